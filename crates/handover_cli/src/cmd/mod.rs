@@ -1,0 +1,9 @@
+//! One module per subcommand; each has `Args` (clap) and `run(Args) -> anyhow::Result<()>`.
+
+pub(crate) mod calibrate;
+pub(crate) mod config;
+pub(crate) mod fuse;
+pub(crate) mod kinematics;
+pub(crate) mod render_markers;
+pub(crate) mod run;
+pub(crate) mod sensors;

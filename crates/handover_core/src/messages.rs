@@ -1,0 +1,171 @@
+//! Messages that cross crate boundaries once per tick.
+//!
+//! Algorithm crates depend on these types rather than on each other's internals
+//! (`shared/DESIGN.md` §4.1): the controller reports a [`ControlStatus`], fusion a
+//! [`FusionStatus`], and the simulator (or the live runner) writes one [`TickRecord`] per
+//! tick, which metrics, figures and replays read.
+
+use crate::body::Skeleton;
+use crate::math::{Point3, UnitQuaternion};
+
+/// The rule that governed the controller's command in one tick (the paper's Table 1, plus
+/// the safety layers added here). When several apply, the first in this list wins.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlStatus {
+    /// No fresh human data (missing or stale): the command is zero, the robot holds.
+    #[default]
+    StaleInput,
+    /// The hand is outside the operational sphere V_OS: hold (Table 1 line 12).
+    OutsideOperationalSpace,
+    /// Hand and tool are in the same meeting sphere V_MP and the tool is at R_H: hand-over.
+    HandOverReached,
+    /// The speed-and-separation monitor scaled the command down (ISO/TS 15066 mode).
+    SeparationLimited,
+    /// A joint is at (or braking before) its position limit.
+    AtJointLimit,
+    /// The arm is close to a singularity (damping dominates the inverse).
+    NearSingularity,
+    /// The repulsion from the body changed the command noticeably.
+    Avoiding,
+    /// The TCP speed cap (0.25 m/s by default) or a joint speed limit scaled the command.
+    SpeedCapped,
+    /// Plain hand following (Table 1 lines 6–11).
+    Following,
+}
+
+impl ControlStatus {
+    /// All statuses in priority order.
+    pub const ALL: [ControlStatus; 9] = [
+        ControlStatus::StaleInput,
+        ControlStatus::OutsideOperationalSpace,
+        ControlStatus::HandOverReached,
+        ControlStatus::SeparationLimited,
+        ControlStatus::AtJointLimit,
+        ControlStatus::NearSingularity,
+        ControlStatus::Avoiding,
+        ControlStatus::SpeedCapped,
+        ControlStatus::Following,
+    ];
+
+    /// The snake-case name used in CSV and JSON (`speed_capped`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControlStatus::StaleInput => "stale_input",
+            ControlStatus::OutsideOperationalSpace => "outside_operational_space",
+            ControlStatus::HandOverReached => "hand_over_reached",
+            ControlStatus::SeparationLimited => "separation_limited",
+            ControlStatus::AtJointLimit => "at_joint_limit",
+            ControlStatus::NearSingularity => "near_singularity",
+            ControlStatus::Avoiding => "avoiding",
+            ControlStatus::SpeedCapped => "speed_capped",
+            ControlStatus::Following => "following",
+        }
+    }
+
+    /// Parses [`ControlStatus::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|s| s.name() == name)
+    }
+
+    /// True when the command may move the robot toward the hand.
+    pub fn is_moving(self) -> bool {
+        !matches!(
+            self,
+            ControlStatus::StaleInput
+                | ControlStatus::OutsideOperationalSpace
+                | ControlStatus::HandOverReached
+        )
+    }
+}
+
+/// Which sensors contributed to a fused skeleton.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum FusionStatus {
+    /// Both sensors, fused by the bone-length-constrained solve.
+    Both,
+    /// Only sensor A was fresh.
+    OnlyA,
+    /// Only sensor B was fresh.
+    OnlyB,
+    /// Neither sensor was fresh: the output must not move the robot.
+    #[default]
+    Stale,
+}
+
+/// Wall-clock compute time of each pipeline stage in one tick (ns). Measured only; never
+/// fed back into results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct StageTimesNs {
+    /// Producing the sensor views (virtual Kinects).
+    pub sensors_ns: u64,
+    /// Duplex fusion.
+    pub fusion_ns: u64,
+    /// Hand target and body capsules.
+    pub human_ns: u64,
+    /// Controller (following, avoidance, limits, SSM).
+    pub control_ns: u64,
+    /// Servo model integration.
+    pub servo_ns: u64,
+}
+
+/// Everything recorded about one tick, in the world frame F_R (m, rad, s).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TickRecord {
+    /// Tick index from 0.
+    pub tick: u64,
+    /// Simulation time (s) = tick / rate.
+    pub t_s: f64,
+    /// The true hand position (from the recording), world frame.
+    pub hand_true_in_world: Point3,
+    /// The hand position the controller used (fused), or `None` when stale.
+    pub hand_in_world: Option<Point3>,
+    /// Tool (TCP) position, world frame.
+    pub tool_in_world: Point3,
+    /// Tool orientation, world frame.
+    pub tool_rotation_in_world: UnitQuaternion,
+    /// Distance between the true hand and the tool (m).
+    pub distance_m: f64,
+    /// Joint positions (rad or m), actual, after the servo step.
+    pub q: Vec<f64>,
+    /// Joint velocities, actual, after the servo step.
+    pub qd: Vec<f64>,
+    /// Origins of the link frames, base first, tip last (for drawing the arm).
+    pub link_origins_in_world: Vec<Point3>,
+    /// Actual TCP linear speed (m/s).
+    pub tcp_speed_m_s: f64,
+    /// Minimum surface distance robot–body (m), excluding the receiving hand and forearm in
+    /// the hand-over zone.
+    pub min_body_distance_m: f64,
+    /// ISO/TS 15066 margin: separation − protective separation distance S_p (m).
+    pub ssm_margin_m: f64,
+    /// The rule that governed the command.
+    pub status: ControlStatus,
+    /// True when the TCP cap or a joint speed limit scaled the command.
+    pub speed_capped: bool,
+    /// The fused skeleton (world frame) the controller saw.
+    pub fused: Skeleton,
+    /// Fusion status.
+    pub fusion_status: FusionStatus,
+    /// Per-stage compute times.
+    pub stage_times: StageTimesNs,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_names_round_trip() {
+        for s in ControlStatus::ALL {
+            assert_eq!(ControlStatus::from_name(s.name()), Some(s));
+        }
+        assert!(ControlStatus::Following.is_moving());
+        assert!(!ControlStatus::StaleInput.is_moving());
+    }
+}
