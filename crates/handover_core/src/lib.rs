@@ -17,11 +17,13 @@
 #![warn(missing_docs)]
 
 pub mod body;
+pub mod body_capsules;
 pub mod geometry;
 pub mod math;
 pub mod messages;
 pub mod time;
 
+pub use body_capsules::{BodyPart, body_capsules};
 pub use body::{BodyJoint, Skeleton, SkeletonTrack, TrackingState, KINECT_V2_BONES};
 pub use geometry::{Capsule, ClosestPoints, Segment};
 pub use math::{Point3, Pose, Twist, UnitQuaternion, Vector3};
