@@ -11,37 +11,85 @@
 
 use crate::model::{ArmData, ArmModel, JointKind};
 use handover_core::{Point3, Pose, Vector3};
-use nalgebra::{DVector, Matrix6, Matrix6xX, Translation3, UnitQuaternion, Vector6};
+use nalgebra::{DVector, Matrix6, Matrix6xX, Quaternion, Translation3, UnitQuaternion, Vector6};
 
 /// Forward kinematics of every joint frame and of the tip, for joint positions `q`
 /// (rad or m, length = dof). Fills `data.base_from_joint`, `data.axes_in_base`,
 /// `data.origins_in_base` and `data.base_from_tip`. Does not allocate.
 ///
+/// For joint `i` with `X_i = parent_from_joint_i` and motion `M_i(q_i)`:
+/// ```text
+/// base_from_joint_i = base_from_joint_{i−1} · X_i · M_i(q_i)
+/// M_i = Rot(a_i, q_i)        (revolute, a_i the unit axis in joint frame i)
+/// M_i = Trans(a_i q_i)       (prismatic)
+/// z_i = R(base_from_joint_{i−1} · X_i) a_i     (the axis is invariant under its motion)
+/// base_from_tip = base_from_joint_n · last_from_tip
+/// ```
+///
+/// # Performance
+/// About 7 `sin_cos` and a few dozen multiplications per joint; the rotation chain is
+/// carried as quaternions, joint axes equal to `+z` (every joint of the built-in iiwa) take
+/// a shorter path, and no isometry is built for the joint motion itself.
+///
 /// # Panics
 /// If `q.len() != model.dof()` (a programming error, not a user input).
 pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
     assert_eq!(q.len(), model.dof(), "q has the wrong length for this arm");
-    let mut base_from_prev = Pose::identity();
+    let n = model.dof();
+    assert!(
+        data.base_from_joint.len() == n && data.axes_in_base.len() == n,
+        "data was made for another model"
+    );
+    let mut r_prev = UnitQuaternion::identity();
+    let mut p_prev = Vector3::zeros();
     for (i, joint) in model.joints.iter().enumerate() {
-        let base_from_joint0 = base_from_prev * joint.parent_from_joint;
-        let motion = match joint.kind {
-            JointKind::Revolute => Pose::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&joint.axis, q[i]),
-            ),
-            JointKind::Prismatic => Pose::from_parts(
-                Translation3::from(joint.axis.into_inner() * q[i]),
-                UnitQuaternion::identity(),
-            ),
+        let x = &joint.parent_from_joint;
+        // Pose of joint frame i at q_i = 0.
+        let r0 = r_prev * x.rotation;
+        let p0 = p_prev + r_prev * x.translation.vector;
+        let a = joint.axis.as_ref();
+        let z_axis = a.x == 0.0 && a.y == 0.0 && a.z == 1.0;
+        let w = r0.quaternion();
+        let axis_in_base = if z_axis {
+            // Third column of the rotation matrix of r0.
+            let (qw, qx, qy, qz) = (w.w, w.i, w.j, w.k);
+            Vector3::new(
+                2.0 * (qx * qz + qw * qy),
+                2.0 * (qy * qz - qw * qx),
+                1.0 - 2.0 * (qx * qx + qy * qy),
+            )
+        } else {
+            r0 * a
         };
-        let base_from_joint = base_from_joint0 * motion;
-        // The axis is invariant under the joint's own motion.
-        data.axes_in_base[i] = base_from_joint0.rotation * joint.axis.into_inner();
-        data.origins_in_base[i] = Point3::from(base_from_joint.translation.vector);
-        data.base_from_joint[i] = base_from_joint;
-        base_from_prev = base_from_joint;
+        let (r, p) = match joint.kind {
+            JointKind::Revolute => {
+                let (s, c) = (0.5 * q[i]).sin_cos();
+                let rq = if z_axis {
+                    // w ⊗ (c, 0, 0, s)
+                    Quaternion::new(
+                        w.w * c - w.k * s,
+                        w.i * c + w.j * s,
+                        w.j * c - w.i * s,
+                        w.k * c + w.w * s,
+                    )
+                } else {
+                    w * Quaternion::from_parts(c, a * s)
+                };
+                (UnitQuaternion::new_unchecked(rq), p0)
+            }
+            JointKind::Prismatic => (r0, p0 + axis_in_base * q[i]),
+        };
+        data.axes_in_base[i] = axis_in_base;
+        data.origins_in_base[i] = Point3::from(p);
+        data.base_from_joint[i] = Pose::from_parts(Translation3::from(p), r);
+        r_prev = r;
+        p_prev = p;
     }
-    data.base_from_tip = base_from_prev * model.last_from_tip;
+    let t = &model.last_from_tip;
+    data.base_from_tip = Pose::from_parts(
+        Translation3::from(p_prev + r_prev * t.translation.vector),
+        r_prev * t.rotation,
+    );
 }
 
 /// Geometric Jacobian of the tip (6 × n, `[linear; angular]`, origin at the tip, base axes),
@@ -141,6 +189,31 @@ pub fn update_capsules(model: &ArmModel, data: &mut ArmData) {
         cap.segment.b = base_from_frame * c.b;
         cap.radius_m = c.radius_m;
     }
+}
+
+/// Pose error of `base_from_actual` relative to `base_from_desired`, as a 6-vector
+/// `[e_p; e_o]` in base axes (m, dimensionless):
+/// ```text
+/// e_p = p_d − p_a
+/// e_o = η_a ε_d − η_d ε_a − ε_d × ε_a      (Siciliano et al. 2009, eq. 3.91)
+/// ```
+/// with `Q = {η, ε}` the unit quaternions of the two rotations, `Q_d` flipped first when
+/// `Q_a · Q_d < 0` so the shorter way round is taken (Antonelli's `QuatError.m` sign fix).
+/// `e_o` is the vector part of `Q_d Q_a⁻¹`, i.e. `sin(θ/2) n` for a rotation by `θ` about
+/// the unit axis `n` (in base axes) taking the actual to the desired orientation; for small
+/// errors `e_o ≈ θ n / 2`. Feeding `K [e_p; e_o]` to [`damped_least_squares`] gives the
+/// paper's resolved-rate law `q̇ = J⁺ C e` (§3.1, C = 10).
+pub fn pose_error(base_from_actual: &Pose, base_from_desired: &Pose) -> Vector6<f64> {
+    let e_p = base_from_desired.translation.vector - base_from_actual.translation.vector;
+    let qa = base_from_actual.rotation.quaternion();
+    let mut qd = *base_from_desired.rotation.quaternion();
+    if qa.coords.dot(&qd.coords) < 0.0 {
+        qd = -qd;
+    }
+    let (eta_a, eps_a) = (qa.w, qa.vector());
+    let (eta_d, eps_d) = (qd.w, qd.vector());
+    let e_o = eps_d * eta_a - eps_a * eta_d - eps_d.cross(&eps_a);
+    Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z)
 }
 
 /// Damping of the least-squares inverse used by default (dimensionless for the mixed

@@ -11,23 +11,29 @@
 //! All SI: metres, radians, seconds. Jacobian rows are `[linear; angular]` in base axes.
 #![warn(missing_docs)]
 
+mod error;
 mod iiwa;
 mod kinematics;
 mod limits;
 mod model;
 mod servo;
+pub mod urdf;
 
+pub use error::RobotError;
 pub use iiwa::{
     IIWA14_ACCELERATION_LIMITS_RAD_S2, IIWA14_POSITION_LIMITS_DEG, IIWA14_SPEED_LIMITS_DEG_S,
     PAPER_Q0_RAD, pose_from_xyz_rpy,
 };
 pub use kinematics::{
     DEFAULT_DAMPING, damped_least_squares, forward_kinematics, jacobian_at_point, jacobian_at_tip,
-    jjt, point_jacobian, smallest_singular_value, update_capsules,
+    jjt, point_jacobian, pose_error, smallest_singular_value, update_capsules,
 };
 pub use limits::{braking_speed_bounds, clamp_to_position_limits, scale_to_speed_limits};
 pub use model::{ArmData, ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
 pub use servo::{DEFAULT_SERVO_TIME_CONSTANT_S, FirstOrderServo};
+pub use urdf::{
+    DEFAULT_URDF_CAPSULE_RADIUS_M, UrdfArm, UrdfOptions, UrdfWarning, load_urdf_file, load_urdf_str,
+};
 
 #[cfg(test)]
 mod smoke {
