@@ -1,2 +1,92 @@
-//! Hand-following controller of Melchiorre et al. 2018 with potential-field avoidance, limits and ISO/TS 15066 speed-and-separation monitoring.
+//! Hand-following controller of Melchiorre et al. 2018 (ICINCO, §3, Tables 1–2) with
+//! potential-field avoidance, joint limits and ISO/TS 15066 speed-and-separation monitoring.
+//!
+//! # Concepts
+//! [`Controller`] holds validated [`ControllerParams`], preallocated scratch and the last
+//! [`ControllerOutput`]; its memory between ticks is the explicit [`ControllerState`].
+//! [`Controller::step`] (or [`Controller::step_with_state`] with a state of your own) runs
+//! one Kinect sample and returns the command with every term kept apart ([`ControlTerms`]).
+//! Nothing allocates per step.
+//!
+//! # Units and frames
+//! SI everywhere. World = the robot base = the paper's F_R. The tool is the model's tip
+//! (the flange for the built-in iiwa).
+//!
+//! # The law, one tick (Table 1)
+//! ```text
+//! gating   : no hand → 0 (StaleInput); p_h ∉ V_OS → 0 (OutsideOperationalSpace);
+//!            hand-over latched → 0 (HandOverReached)                        (lines 5, 12)
+//! follow   : d = |p_h − p_e|, ĥ = (p_h − p_e)/d, e_p = (d − R_H) ĥ           (R_H stop)
+//!            e_o = η_e ε_d − η_d ε_e − ε_d × ε_e  (Siciliano eq. 3.91, double-cover fix)
+//!            v_f = C [e_p; e_o], linear part capped at v_max keeping direction (eqs. 3–4)
+//! avoid    : v_a = v_rep(d_tool) n̂  (closest body part to the tool capsule)  (line 7)
+//!            v = [cap(v_f,lin + v_a); ω_f]                                    (line 8)
+//! inverse  : q̇ = J⁺_λ v + N z,  J⁺_λ = Jᵀ (J Jᵀ + λ² I)⁻¹,  N = I − J⁺_λ J     (eq. 5)
+//!            z = k (q0 − q) + Σ_links N-projected pushes (whole_arm mode)
+//!            λ² = λ_max² (1 − (σ_min/ε)²) if σ_min < ε, else λ_min²
+//! limits   : braking bounds −min(√(2 a d_lo), d_lo/Δt) ≤ q̇_i ≤ min(√(2 a d_hi), d_hi/Δt),
+//!            d = distance to (limit − margin); violating joints are saturated and the task
+//!            re-solved with the others; then one common factor for the joint speed limits;
+//!            then one common factor so that |(J q̇)_lin| ≤ v_max.
+//! SSM      : S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s/2 + C + Z_d + Z_r,
+//!            margin = d_min − S_p; `scale_speed` mode scales q̇ to keep margin ≥ 0.
+//! ```
+//!
+//! # R_H stop
+//! The "target offset" form: the tool is driven to `p_h − R_H ĥ`, i.e. `e_p = (d − R_H) ĥ`.
+//! It approaches along the line to the hand and settles exactly at R_H (backing off if the
+//! hand comes closer). The orientation loop runs throughout.
+//!
+//! # Hand-over rule
+//! Table 1 line 5 follows "while p_h ∈ V_OS and not (p_e, p_h ∈ V_MP)", yet the paper's
+//! result is that "the hand-over happens in all cases at the distance R_H". Read literally,
+//! the tool would stop on entering V_MP up to 0.4 m from the hand. So by default
+//! ([`HandOverRule::SameMeetingSphereAtStopDistance`]) the hand-over is **reached** when hand
+//! and tool are inside the **same** meeting sphere **and** `|p_h − p_e| ≤ R_H + tolerance`
+//! (3 mm). It is then **latched** (the robot holds, zero command, `HandOverReached`) until
+//! the hand leaves that sphere, or [`Controller::reset`]. Inside V_MP but farther than
+//! R_H, the robot keeps following. The literal reading is [`HandOverRule::SameMeetingSphere`].
+//!
+//! # Avoidance
+//! Robot link capsules against body capsules with exact segment–segment closest points
+//! (Ericson). For each link the closest body part gives a distance d and a direction n̂ (body
+//! → link); the magnitude law is Flacco et al. 2012's sigmoid by default, because the
+//! paper's own law (Mauro et al. 2018) is not published; a Khatib-type law is the
+//! alternative. While the hand is inside any meeting sphere (the hand-over zone), the
+//! receiving hand and forearm repel nothing and are left out of `min_body_distance_m`; the
+//! rest of the body still repels.
+//! - `paper`: the tool link's repulsion is added to the following velocity (line 8).
+//! - `whole_arm`: in addition, each other moving link is pushed along n̂ by the minimum-norm
+//!   joint velocity `g v_rep / (|g|² + ε²)`, `g = J_pᵀ n̂` (J_p: point Jacobian of the link's
+//!   closest point), **projected into the null space N of the hand task**: the hand task keeps
+//!   priority and, with 7 joints and a 6-D task, the push moves the elbow (the self-motion).
+//!   Because N is symmetric positive semi-definite, `n̂ᵀ J_p N g ≥ 0`: a single push never
+//!   increases the link's speed toward the body.
+//!
+//! # Status
+//! One [`handover_core::ControlStatus`] per tick, the first that applies in its priority
+//! order: StaleInput, OutsideOperationalSpace, HandOverReached, SeparationLimited,
+//! AtJointLimit (a braking bound saturated a joint), NearSingularity (σ_min < ε), Avoiding
+//! (tool repulsion above the threshold, or any whole-arm push), SpeedCapped, Following.
+//!
+//! # Safety
+//! The ISO/TS 15066 monitor here is a **research reproduction, not a safety function**.
 #![warn(missing_docs)]
+
+mod config;
+mod controller;
+mod terms;
+
+pub use config::{
+    AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
+    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig, RepulsionLaw,
+    Sphere, SphereConfig, SsmConfig, SsmMode,
+};
+pub use controller::{
+    ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
+    LinkTerm, SsmReport, TCP_CAP_MARGIN,
+};
+pub use terms::{
+    cap_norm, protective_distance_affine, protective_distance_m, quaternion_error,
+    ssm_speed_scale, stop_offset_error,
+};

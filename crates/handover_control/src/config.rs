@@ -1,0 +1,586 @@
+//! Controller configuration (`*Config`, as written by people, serde) and its validated form
+//! (`*Params`, what the algorithm reads), following `shared/DESIGN.md` §4.5.
+//!
+//! Every key carries its SI unit in its name. [`ControllerConfig::default`] is the paper's
+//! Table 2 (Melchiorre et al. 2018): C = 10 s⁻¹, 0.25 m/s, R_OS = 0.82 m, R_MP = 0.2 m,
+//! R_H = 0.1 m, q0 = [π/4, −π/6, 0, −π/3, 0, π/3, 0]; everything else is documented where it
+//! is defined.
+
+use handover_core::Point3;
+use handover_robot::{DEFAULT_DAMPING, PAPER_Q0_RAD};
+
+/// Errors of this crate: an invalid configuration or a model the controller cannot drive.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControlError {
+    /// A numeric key is outside its valid range (or not finite).
+    #[error("{field} = {value}, must be {requirement}")]
+    InvalidValue {
+        /// The dotted key path, e.g. `avoidance.repulsion.rho_m`.
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// A list has the wrong length for the arm.
+    #[error("{field} has {got} entries, the arm has {expected} joints")]
+    WrongLength {
+        /// The key path.
+        field: String,
+        /// Joints of the arm.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A joint of the arm has no speed limit: the controller cannot keep speeds bounded.
+    #[error("joint {joint} has no speed limit; give one before controlling the arm")]
+    MissingSpeedLimit {
+        /// The joint name.
+        joint: String,
+    },
+}
+
+/// A sphere in the world frame (F_R = robot base).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereConfig {
+    /// Centre (m), world frame.
+    pub center_m: [f64; 3],
+    /// Radius (m), > 0.
+    pub radius_m: f64,
+}
+
+/// How "hand-over reached" is decided (see the crate docs, *Hand-over rule*).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandOverRule {
+    /// Default. Latched when hand and tool are inside the same meeting sphere V_MP **and**
+    /// the hand–tool distance is at most `R_H + hand_over_tolerance_m`; this reproduces the
+    /// paper's "the hand-over happens in all cases at the distance R_H = 0.1 m".
+    #[default]
+    SameMeetingSphereAtStopDistance,
+    /// Table 1 line 5 read literally: hold as soon as both are inside the same V_MP (the tool
+    /// then stops up to 2 R_MP from the hand; kept for comparison).
+    SameMeetingSphere,
+}
+
+/// Magnitude law of the repulsive velocity as a function of the surface distance `d` (m)
+/// between a robot capsule and a body capsule. The paper's own law (Mauro et al. 2018) is
+/// not published (`shared/notes/algorithms.md` §2.1–2.2), so the default is Flacco's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RepulsionLaw {
+    /// Flacco, Kröger, De Luca, Khatib, ICRA 2012:
+    /// `v(d) = V_max / (1 + exp((2 d / ρ − 1) α))`, so `v(0) = 0.9975 V_max`,
+    /// `v(ρ/2) = 0.5 V_max`, `v(ρ) = 0.0025 V_max`. Distances beyond 2ρ (where
+    /// `v < 1.6e-8 V_max`) are ignored.
+    FlaccoSigmoid {
+        /// V_max (m/s), > 0. Default 0.25 m/s, equal to the TCP cap, so that near contact
+        /// the repulsion can almost cancel a full-speed approach.
+        max_speed_m_s: f64,
+        /// ρ (m), > 0: the distance where the speed has fallen to 0.25 %. Default 0.4 m
+        /// (Flacco's value, in two public implementations).
+        rho_m: f64,
+        /// α (dimensionless), > 0: steepness. Default 6 (Flacco's value).
+        alpha: f64,
+    },
+    /// Khatib-type (1986) law `v(d) = η (1/d − 1/d₀) / d²` for `d < d₀`, 0 beyond, capped
+    /// at `max_speed_m_s` (and at the cap for `d ≤ 0`).
+    Khatib {
+        /// η (m⁴/s), > 0.
+        gain_m4_s: f64,
+        /// d₀ (m), > 0: influence distance.
+        influence_m: f64,
+        /// Cap on the speed (m/s), > 0.
+        max_speed_m_s: f64,
+    },
+}
+
+impl Default for RepulsionLaw {
+    fn default() -> Self {
+        RepulsionLaw::FlaccoSigmoid {
+            max_speed_m_s: 0.25,
+            rho_m: 0.4,
+            alpha: 6.0,
+        }
+    }
+}
+
+/// Where the repulsion acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AvoidanceMode {
+    /// No repulsion (distances and SSM are still computed and reported).
+    Off,
+    /// The paper (Table 1 line 8): one repulsive linear velocity of the tool, added to the
+    /// following velocity before the inverse kinematics.
+    #[default]
+    Paper,
+    /// Beyond the paper: the tool term as in `paper`, plus every other link's closest point
+    /// pushed away through its point Jacobian, projected into the null space of the hand
+    /// task (which keeps priority); on the 7-joint iiwa this moves the elbow.
+    WholeArm,
+}
+
+/// Potential-field collision avoidance (paper §3.2).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AvoidanceConfig {
+    /// `off`, `paper` (default) or `whole_arm`.
+    pub mode: AvoidanceMode,
+    /// The magnitude law (table with key `law`).
+    pub repulsion: RepulsionLaw,
+    /// Damping ε (m) of the per-link null-space push `N g v / (|g|² + ε²)`, `g = J_pᵀ n`,
+    /// which bounds it where the link point barely moves (near the base). > 0; default 0.05 m.
+    pub whole_arm_damping_m: f64,
+    /// A repulsive speed above this (m/s) sets the status `Avoiding`. ≥ 0; default 0.005.
+    pub status_threshold_m_s: f64,
+}
+
+impl Default for AvoidanceConfig {
+    fn default() -> Self {
+        Self {
+            mode: AvoidanceMode::Paper,
+            repulsion: RepulsionLaw::default(),
+            whole_arm_damping_m: 0.05,
+            status_threshold_m_s: 0.005,
+        }
+    }
+}
+
+/// What the speed-and-separation monitor does with its result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SsmMode {
+    /// Default: compute and log S_p and the margin only (the paper's behaviour is unchanged).
+    #[default]
+    MonitorOnly,
+    /// Scale the whole joint-velocity command down so that the margin stays ≥ 0
+    /// (status `SeparationLimited`); stop when no speed keeps it.
+    ScaleSpeed,
+}
+
+/// ISO/TS 15066:2016 §5.5.4.2.3 speed and separation monitoring, constant-speed form
+/// (`shared/notes/algorithms.md` §4.1):
+///
+/// ```text
+/// S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s / 2 + C + Z_d + Z_r,   T_r = reaction + sensor latency
+/// ```
+///
+/// **Research reproduction, not a safety function**: the inputs (Kinect skeleton, a
+/// simulated robot) are not safety-rated, and the defaults are assumptions, not measured
+/// stopping data.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SsmConfig {
+    /// `monitor_only` (default) or `scale_speed`.
+    pub mode: SsmMode,
+    /// Robot system reaction time (s), ≥ 0. Default 0.1 s (about three 33 ms control ticks).
+    pub reaction_time_s: f64,
+    /// Sensing latency (s), ≥ 0, added to T_r. Default 0.067 s: two Kinect frames
+    /// (the latency is not published; §6.4 of the notes).
+    pub sensor_latency_s: f64,
+    /// Robot stopping time T_s (s), ≥ 0. Default 0.25 s (assumed stop-1 time at 0.25 m/s;
+    /// not a KUKA datasheet value). The stopping distance is `v_r T_s / 2` (linear ramp).
+    pub stopping_time_s: f64,
+    /// Intrusion distance C (m), ≥ 0. Default 0: the body capsule radii already contain the
+    /// limbs (ISO 13855's `C = 8 (d − 14) mm` is for optical protective devices).
+    pub intrusion_distance_m: f64,
+    /// Human position uncertainty Z_d (m), ≥ 0. Default 0.05 m (Kinect skeleton joints).
+    pub human_uncertainty_m: f64,
+    /// Robot position uncertainty Z_r (m), ≥ 0. Default 0.01 m.
+    pub robot_uncertainty_m: f64,
+    /// Human approach speed (m/s) used when it cannot be measured (first tick, no previous
+    /// body): ISO 13855's 1.6 m/s. ≥ 0.
+    pub assumed_human_speed_m_s: f64,
+}
+
+impl Default for SsmConfig {
+    fn default() -> Self {
+        Self {
+            mode: SsmMode::MonitorOnly,
+            reaction_time_s: 0.1,
+            sensor_latency_s: 0.067,
+            stopping_time_s: 0.25,
+            intrusion_distance_m: 0.0,
+            human_uncertainty_m: 0.05,
+            robot_uncertainty_m: 0.01,
+            assumed_human_speed_m_s: 1.6,
+        }
+    }
+}
+
+/// Joint position limits: braking before them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimitConfig {
+    /// Braking starts so as to stop this far (rad) inside each position limit, ≥ 0.
+    /// Default 0.05 rad (2.9°), which also absorbs the servo lag (about `v τ`).
+    pub braking_margin_rad: f64,
+    /// Deceleration (rad/s²) for joints without an acceleration limit, > 0. Default 5.
+    pub fallback_acceleration_rad_s2: f64,
+}
+
+impl Default for JointLimitConfig {
+    fn default() -> Self {
+        Self {
+            braking_margin_rad: 0.05,
+            fallback_acceleration_rad_s2: 5.0,
+        }
+    }
+}
+
+/// Damped least squares with adaptive damping (Nakamura & Hanafusa 1986; Maciejewski & Klein
+/// 1988): `λ² = λ_max² (1 − (σ_min/ε)²)` when `σ_min < ε`, else `λ² = λ_min²`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingConfig {
+    /// λ_max (dimensionless, mixed m/rad rows), > 0. Default 0.05 (`handover_robot::DEFAULT_DAMPING`).
+    pub max_damping: f64,
+    /// λ_min ≥ 0, always present (keeps the factorisation well posed). Default 1e-3.
+    pub min_damping: f64,
+    /// ε: σ_min below this sets `NearSingularity` and ramps the damping in. > 0. Default 0.05.
+    pub singular_value_threshold: f64,
+}
+
+impl Default for DampingConfig {
+    fn default() -> Self {
+        Self {
+            max_damping: DEFAULT_DAMPING,
+            min_damping: 1e-3,
+            singular_value_threshold: 0.05,
+        }
+    }
+}
+
+/// The whole controller configuration (TOML `controller.toml`). `Default` = Table 2.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// C (1/s) of eqs. 3–4, > 0. Table 2: 10.
+    pub gain_c_per_s: f64,
+    /// Cap on the tool's linear speed (m/s), > 0. Table 2: 0.25 (ISO 10218-1 reduced speed).
+    pub max_tcp_speed_m_s: f64,
+    /// R_H (m), ≥ 0: the tool stops this far from the hand. Table 2: 0.1.
+    pub hand_stop_distance_m: f64,
+    /// Hand-over reached within `R_H + hand_over_tolerance_m` (m), ≥ 0. Default 0.003.
+    pub hand_over_tolerance_m: f64,
+    /// How hand-over is decided; default `same_meeting_sphere_at_stop_distance`.
+    pub hand_over_rule: HandOverRule,
+    /// V_OS. Default centre (0, 0, 0.36) m = joint J2 (the shoulder), radius 0.82 m: the
+    /// paper gives only the radius, and 0.82 m = 0.42 + 0.40 m is the J2-to-wrist reach.
+    pub operational_sphere: SphereConfig,
+    /// Centres of the meeting spheres V_MP (m, world). Default: x = 0.55 m toward the person,
+    /// y = ±0.30 m, z = 0.25 m (hip) and 0.60 m (shoulder) above the base plane. The paper
+    /// gives no coordinates; the simulator overrides them per scenario.
+    pub meeting_points_m: Vec<[f64; 3]>,
+    /// R_MP (m), > 0. Table 2: 0.2.
+    pub meeting_sphere_radius_m: f64,
+    /// Joint-centring posture for the null-space task (rad). Default the paper's q0.
+    pub q0_rad: Vec<f64>,
+    /// Null-space joint-centring gain k (1/s), ≥ 0: `(I − J⁺J) k (q0 − q)`. Default 0.5.
+    pub null_space_gain_per_s: f64,
+    /// Damped least squares.
+    pub damping: DampingConfig,
+    /// Collision avoidance.
+    pub avoidance: AvoidanceConfig,
+    /// ISO/TS 15066 speed and separation monitoring.
+    pub ssm: SsmConfig,
+    /// Joint position limit braking.
+    pub joint_limits: JointLimitConfig,
+}
+
+/// The default meeting points (m); see [`ControllerConfig::meeting_points_m`].
+pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
+    [0.55, 0.30, 0.25],
+    [0.55, -0.30, 0.25],
+    [0.55, 0.30, 0.60],
+    [0.55, -0.30, 0.60],
+];
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            gain_c_per_s: 10.0,
+            max_tcp_speed_m_s: 0.25,
+            hand_stop_distance_m: 0.1,
+            hand_over_tolerance_m: 0.003,
+            hand_over_rule: HandOverRule::default(),
+            operational_sphere: SphereConfig {
+                center_m: [0.0, 0.0, 0.36],
+                radius_m: 0.82,
+            },
+            meeting_points_m: DEFAULT_MEETING_POINTS_M.to_vec(),
+            meeting_sphere_radius_m: 0.2,
+            q0_rad: PAPER_Q0_RAD.to_vec(),
+            null_space_gain_per_s: 0.5,
+            damping: DampingConfig::default(),
+            avoidance: AvoidanceConfig::default(),
+            ssm: SsmConfig::default(),
+            joint_limits: JointLimitConfig::default(),
+        }
+    }
+}
+
+/// A validated sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Centre (m), world.
+    pub center: Point3,
+    /// Radius (m), > 0.
+    pub radius_m: f64,
+}
+
+impl Sphere {
+    /// True if `p` lies inside or on the sphere: `|p − c| ≤ r`.
+    pub fn contains(&self, p: &Point3) -> bool {
+        (p - self.center).norm_squared() <= self.radius_m * self.radius_m
+    }
+}
+
+/// Validated controller parameters (built by `TryFrom<ControllerConfig>`); the algorithm
+/// reads only these. Field meanings and units are those of [`ControllerConfig`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerParams {
+    /// C (1/s).
+    pub gain_c_per_s: f64,
+    /// TCP linear speed cap (m/s).
+    pub max_tcp_speed_m_s: f64,
+    /// R_H (m).
+    pub hand_stop_distance_m: f64,
+    /// Hand-over tolerance (m).
+    pub hand_over_tolerance_m: f64,
+    /// Hand-over rule.
+    pub hand_over_rule: HandOverRule,
+    /// V_OS.
+    pub operational_sphere: Sphere,
+    /// V_MP spheres (all with radius R_MP).
+    pub meeting_spheres: Vec<Sphere>,
+    /// q0 (rad).
+    pub q0_rad: Vec<f64>,
+    /// k (1/s).
+    pub null_space_gain_per_s: f64,
+    /// Damping.
+    pub damping: DampingConfig,
+    /// Avoidance.
+    pub avoidance: AvoidanceConfig,
+    /// SSM.
+    pub ssm: SsmConfig,
+    /// Joint limits.
+    pub joint_limits: JointLimitConfig,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        // The default config is valid by construction (checked by a unit test).
+        Self::from_valid(ControllerConfig::default())
+    }
+}
+
+fn check(field: &str, value: f64, ok: bool, requirement: &'static str) -> Result<(), ControlError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ControlError::InvalidValue {
+            field: field.to_owned(),
+            value,
+            requirement,
+        })
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ControlError> {
+    check(field, v, v > 0.0, "finite and > 0")
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ControlError> {
+    check(field, v, v >= 0.0, "finite and >= 0")
+}
+
+fn finite(field: &str, v: f64) -> Result<(), ControlError> {
+    check(field, v, true, "finite")
+}
+
+impl ControllerParams {
+    fn from_valid(c: ControllerConfig) -> Self {
+        let center = |p: [f64; 3]| Point3::new(p[0], p[1], p[2]);
+        Self {
+            gain_c_per_s: c.gain_c_per_s,
+            max_tcp_speed_m_s: c.max_tcp_speed_m_s,
+            hand_stop_distance_m: c.hand_stop_distance_m,
+            hand_over_tolerance_m: c.hand_over_tolerance_m,
+            hand_over_rule: c.hand_over_rule,
+            operational_sphere: Sphere {
+                center: center(c.operational_sphere.center_m),
+                radius_m: c.operational_sphere.radius_m,
+            },
+            meeting_spheres: c
+                .meeting_points_m
+                .iter()
+                .map(|p| Sphere {
+                    center: center(*p),
+                    radius_m: c.meeting_sphere_radius_m,
+                })
+                .collect(),
+            q0_rad: c.q0_rad,
+            null_space_gain_per_s: c.null_space_gain_per_s,
+            damping: c.damping,
+            avoidance: c.avoidance,
+            ssm: c.ssm,
+            joint_limits: c.joint_limits,
+        }
+    }
+}
+
+impl TryFrom<ControllerConfig> for ControllerParams {
+    type Error = ControlError;
+
+    /// Checks every key (finite, signs, ranges); the error names the key and the value.
+    fn try_from(c: ControllerConfig) -> Result<Self, ControlError> {
+        positive("gain_c_per_s", c.gain_c_per_s)?;
+        positive("max_tcp_speed_m_s", c.max_tcp_speed_m_s)?;
+        non_negative("hand_stop_distance_m", c.hand_stop_distance_m)?;
+        non_negative("hand_over_tolerance_m", c.hand_over_tolerance_m)?;
+        for (i, x) in c.operational_sphere.center_m.iter().enumerate() {
+            finite(&format!("operational_sphere.center_m[{i}]"), *x)?;
+        }
+        positive("operational_sphere.radius_m", c.operational_sphere.radius_m)?;
+        for (k, p) in c.meeting_points_m.iter().enumerate() {
+            for (i, x) in p.iter().enumerate() {
+                finite(&format!("meeting_points_m[{k}][{i}]"), *x)?;
+            }
+        }
+        positive("meeting_sphere_radius_m", c.meeting_sphere_radius_m)?;
+        for (i, x) in c.q0_rad.iter().enumerate() {
+            finite(&format!("q0_rad[{i}]"), *x)?;
+        }
+        non_negative("null_space_gain_per_s", c.null_space_gain_per_s)?;
+        positive("damping.max_damping", c.damping.max_damping)?;
+        let d = &c.damping;
+        check(
+            "damping.min_damping",
+            d.min_damping,
+            d.min_damping >= 0.0 && d.min_damping <= d.max_damping,
+            "finite, >= 0 and <= damping.max_damping",
+        )?;
+        positive(
+            "damping.singular_value_threshold",
+            c.damping.singular_value_threshold,
+        )?;
+        match &c.avoidance.repulsion {
+            RepulsionLaw::FlaccoSigmoid {
+                max_speed_m_s,
+                rho_m,
+                alpha,
+            } => {
+                positive("avoidance.repulsion.max_speed_m_s", *max_speed_m_s)?;
+                positive("avoidance.repulsion.rho_m", *rho_m)?;
+                positive("avoidance.repulsion.alpha", *alpha)?;
+            }
+            RepulsionLaw::Khatib {
+                gain_m4_s,
+                influence_m,
+                max_speed_m_s,
+            } => {
+                positive("avoidance.repulsion.gain_m4_s", *gain_m4_s)?;
+                positive("avoidance.repulsion.influence_m", *influence_m)?;
+                positive("avoidance.repulsion.max_speed_m_s", *max_speed_m_s)?;
+            }
+        }
+        positive(
+            "avoidance.whole_arm_damping_m",
+            c.avoidance.whole_arm_damping_m,
+        )?;
+        non_negative(
+            "avoidance.status_threshold_m_s",
+            c.avoidance.status_threshold_m_s,
+        )?;
+        let s = &c.ssm;
+        non_negative("ssm.reaction_time_s", s.reaction_time_s)?;
+        non_negative("ssm.sensor_latency_s", s.sensor_latency_s)?;
+        non_negative("ssm.stopping_time_s", s.stopping_time_s)?;
+        non_negative("ssm.intrusion_distance_m", s.intrusion_distance_m)?;
+        non_negative("ssm.human_uncertainty_m", s.human_uncertainty_m)?;
+        non_negative("ssm.robot_uncertainty_m", s.robot_uncertainty_m)?;
+        non_negative("ssm.assumed_human_speed_m_s", s.assumed_human_speed_m_s)?;
+        non_negative(
+            "joint_limits.braking_margin_rad",
+            c.joint_limits.braking_margin_rad,
+        )?;
+        positive(
+            "joint_limits.fallback_acceleration_rad_s2",
+            c.joint_limits.fallback_acceleration_rad_s2,
+        )?;
+        Ok(Self::from_valid(c))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_table_2_and_valid() {
+        let c = ControllerConfig::default();
+        let p = ControllerParams::try_from(c.clone()).unwrap();
+        assert_eq!(p, ControllerParams::default());
+        assert_eq!(p.gain_c_per_s, 10.0);
+        assert_eq!(p.max_tcp_speed_m_s, 0.25);
+        assert_eq!(p.operational_sphere.radius_m, 0.82);
+        assert_eq!(p.meeting_spheres.len(), 4);
+        assert!(p.meeting_spheres.iter().all(|s| s.radius_m == 0.2));
+        assert_eq!(p.hand_stop_distance_m, 0.1);
+        assert_eq!(p.q0_rad, PAPER_Q0_RAD.to_vec());
+        // Every default meeting point lies inside V_OS (0.64–0.67 m from J2).
+        for s in &p.meeting_spheres {
+            assert!(p.operational_sphere.contains(&s.center));
+            assert!((s.center - p.operational_sphere.center).norm() < 0.68);
+        }
+    }
+
+    #[test]
+    fn toml_round_trip_and_unknown_keys_rejected() {
+        let c = ControllerConfig::default();
+        let text = toml::to_string(&c).unwrap();
+        let back: ControllerConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, c);
+        let bad = text.replace("gain_c_per_s", "gain_c");
+        assert!(toml::from_str::<ControllerConfig>(&bad).is_err());
+        let khatib = text.replace(
+            "law = \"flacco_sigmoid\"\nmax_speed_m_s = 0.25\nrho_m = 0.4\nalpha = 6.0",
+            "law = \"khatib\"\ngain_m4_s = 1e-4\ninfluence_m = 0.3\nmax_speed_m_s = 0.2",
+        );
+        assert_ne!(khatib, text, "the repulsion table was not found in:\n{text}");
+        let k: ControllerConfig = toml::from_str(&khatib).unwrap();
+        assert!(matches!(k.avoidance.repulsion, RepulsionLaw::Khatib { .. }));
+        let typo = text.replace("rho_m", "rho");
+        assert!(toml::from_str::<ControllerConfig>(&typo).is_err());
+    }
+
+    #[test]
+    fn invalid_values_name_the_field() {
+        let mut c = ControllerConfig::default();
+        c.avoidance.repulsion = RepulsionLaw::FlaccoSigmoid {
+            max_speed_m_s: 0.25,
+            rho_m: -1.0,
+            alpha: 6.0,
+        };
+        let e = ControllerParams::try_from(c).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "avoidance.repulsion.rho_m = -1, must be finite and > 0"
+        );
+        let mut c = ControllerConfig::default();
+        c.max_tcp_speed_m_s = f64::NAN;
+        let e = ControllerParams::try_from(c).unwrap_err();
+        assert!(e.to_string().starts_with("max_tcp_speed_m_s = NaN"));
+        let mut c = ControllerConfig::default();
+        c.meeting_points_m[2][1] = f64::INFINITY;
+        let e = ControllerParams::try_from(c).unwrap_err();
+        assert!(e.to_string().starts_with("meeting_points_m[2][1]"));
+        let mut c = ControllerConfig::default();
+        c.damping.min_damping = 1.0;
+        assert!(ControllerParams::try_from(c).is_err());
+    }
+}

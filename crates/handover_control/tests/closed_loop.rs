@@ -1,0 +1,194 @@
+//! Closed loop with the first-order servo at 30 Hz (the paper's set-up).
+
+mod common;
+
+use common::{DT, Loop, NO_BODY, person_capsules};
+use handover_control::{
+    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
+};
+use handover_core::{ControlStatus, Point3, TimeNs};
+use handover_robot::{ArmModel, PAPER_Q0_RAD};
+
+fn controller(cfg: ControllerConfig) -> Controller {
+    let model = ArmModel::iiwa14();
+    Controller::new(&model, ControllerParams::try_from(cfg).unwrap()).unwrap()
+}
+
+/// Paper: "the hand-over happens in all cases at the distance R_H = 0.1 m".
+const R_H_TOL_M: f64 = 0.002;
+
+#[test]
+fn static_hand_reached_at_r_h_with_orientation_held() {
+    for (mode, with_body) in [
+        (AvoidanceMode::Paper, false),
+        (AvoidanceMode::Paper, true),
+        (AvoidanceMode::WholeArm, true),
+    ] {
+        for mp in ControllerConfig::default().meeting_points_m {
+            let hand = Point3::new(mp[0], mp[1], mp[2]);
+            let mut cfg = ControllerConfig::default();
+            cfg.avoidance.mode = mode;
+            let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
+            // Person far enough to reach with a straight arm.
+            let body = if with_body {
+                person_capsules(1.15, hand)
+            } else {
+                NO_BODY
+            };
+            let mut reached_at = None;
+            let mut last = None;
+            for k in 0..360 {
+                let (out, v) = lp.tick(Some(hand), &body);
+                assert!(v <= 0.25 * 1.01, "tick {k}: TCP speed {v}");
+                if out.status == ControlStatus::HandOverReached && reached_at.is_none() {
+                    reached_at = Some(k);
+                }
+                last = Some(out);
+            }
+            let out = last.unwrap();
+            let d = (hand - lp.tool()).norm();
+            assert!(
+                reached_at.is_some(),
+                "{mode:?} body={with_body} {mp:?}: never reached, d = {d}, status {:?}",
+                out.status
+            );
+            assert_eq!(out.status, ControlStatus::HandOverReached);
+            assert!(
+                (d - 0.1).abs() <= R_H_TOL_M,
+                "{mode:?} body={with_body} {mp:?}: final distance {d}"
+            );
+            assert!(
+                out.orientation_error_norm < 1e-3,
+                "orientation error {}",
+                out.orientation_error_norm
+            );
+            // At 0.25 m/s from ~0.6–0.9 m away, it takes a few seconds, not forever.
+            assert!(reached_at.unwrap() < 200, "reached at tick {reached_at:?}");
+        }
+    }
+}
+
+#[test]
+fn outside_operational_space_holds_then_follows() {
+    let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
+    let far = Point3::new(1.3, 0.0, 0.5);
+    for _ in 0..10 {
+        let (out, _) = lp.tick(Some(far), &NO_BODY);
+        assert_eq!(out.status, ControlStatus::OutsideOperationalSpace);
+        assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
+    }
+    let (out, _) = lp.tick(Some(Point3::new(0.5, 0.0, 0.6)), &NO_BODY);
+    assert!(out.status.is_moving(), "{:?}", out.status);
+    // Missing hand: zero command, StaleInput.
+    let (out, _) = lp.tick(None, &NO_BODY);
+    assert_eq!(out.status, ControlStatus::StaleInput);
+    assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
+}
+
+#[test]
+fn moving_hand_is_tracked() {
+    // A hand sweeping sideways at 0.1 m/s, outside every meeting sphere, no body: after the
+    // transient the tool trails the hand at R_H plus the lag v/C = 0.01 m (plus servo lag).
+    let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
+    let mut worst: f64 = 0.0;
+    for k in 0..240 {
+        let t = k as f64 * DT;
+        let y = -0.3 + 0.1 * (t - 3.0).clamp(0.0, 6.0);
+        let hand = Point3::new(0.45, y, 0.9);
+        let (out, v) = lp.tick(Some(hand), &NO_BODY);
+        assert!(v <= 0.25 * 1.01);
+        if t > 4.0 {
+            assert_eq!(out.status, ControlStatus::Following, "tick {k}");
+            let d = out.hand_tool_distance_m.unwrap();
+            worst = worst.max((d - 0.1).abs());
+        }
+    }
+    assert!(worst < 0.025, "tracking error {worst}");
+    let d = (Point3::new(0.45, 0.3, 0.9) - lp.tool()).norm();
+    assert!((d - 0.1).abs() < 0.005, "final distance {d}");
+}
+
+#[test]
+fn hand_over_unlatches_when_the_hand_leaves() {
+    let mp = ControllerConfig::default().meeting_points_m[2];
+    let hand = Point3::new(mp[0], mp[1], mp[2]);
+    let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
+    for _ in 0..200 {
+        lp.tick(Some(hand), &NO_BODY);
+    }
+    assert!(lp.ctrl.state.hand_over_latched.is_some());
+    // The hand moves within the sphere: still latched, robot holds.
+    let (out, _) = lp.tick(Some(hand + handover_core::Vector3::new(0.0, 0.0, 0.05)), &NO_BODY);
+    assert_eq!(out.status, ControlStatus::HandOverReached);
+    // The hand leaves the sphere: released, following again.
+    let (out, _) = lp.tick(Some(Point3::new(0.4, 0.0, 0.95)), &NO_BODY);
+    assert!(lp.ctrl.state.hand_over_latched.is_none());
+    assert!(out.status.is_moving(), "{:?}", out.status);
+}
+
+#[test]
+fn singular_stretched_configuration_stays_finite_and_bounded() {
+    let model = ArmModel::iiwa14();
+    let q = [0.0; 7];
+    let mut lp = Loop::new(controller(ControllerConfig::default()), &q);
+    let mut saw_singular = false;
+    for k in 0..150 {
+        let hand = Point3::new(0.3, 0.1, 1.0);
+        let (out, v) = lp.tick(Some(hand), &NO_BODY);
+        saw_singular |= out.status == ControlStatus::NearSingularity;
+        assert!(out.qd_cmd.iter().all(|x| x.is_finite()));
+        assert!(v <= 0.25 * 1.01, "tick {k}: {v}");
+        for (i, j) in model.joints.iter().enumerate() {
+            let vmax = j.limits.velocity.unwrap();
+            assert!(out.qd_cmd[i].abs() <= vmax * (1.0 + 1e-12));
+        }
+    }
+    assert!(saw_singular, "q = 0 is singular; the status should say so");
+    // It left the singularity and made progress toward the hand.
+    let d = (Point3::new(0.3, 0.1, 1.0) - lp.tool()).norm();
+    assert!(d < 0.2, "distance {d}");
+}
+
+#[test]
+fn joint_limits_are_respected_when_the_target_pulls_past_them() {
+    // Start with joint 4 (elbow, ±120°) 0.1 rad from its limit and ask for a pose that
+    // would bend it further; also start with joint 1 at its limit.
+    let model = ArmModel::iiwa14();
+    let mut q = PAPER_Q0_RAD;
+    q[3] = -120f64.to_radians() + 0.1;
+    q[0] = 170f64.to_radians();
+    let mut lp = Loop::new(controller(ControllerConfig::default()), &q);
+    let mut saw_limit = false;
+    for _ in 0..200 {
+        let (out, _) = lp.tick(Some(Point3::new(0.1, -0.2, 0.45)), &NO_BODY);
+        saw_limit |= out.status == ControlStatus::AtJointLimit;
+        for (i, j) in model.joints.iter().enumerate() {
+            assert!(lp.q[i] >= j.limits.lower - 1e-12 && lp.q[i] <= j.limits.upper + 1e-12);
+            assert!(out.qd_cmd[i].is_finite());
+        }
+    }
+    assert!(saw_limit);
+}
+
+#[test]
+fn invalid_input_gives_zero_and_stale() {
+    let model = ArmModel::iiwa14();
+    let mut data = model.new_data();
+    let mut c = controller(ControllerConfig::default());
+    let q = [f64::NAN; 7];
+    let qd = [0.0; 7];
+    for (qq, dt) in [(&q[..], DT), (&PAPER_Q0_RAD[..3], DT), (&PAPER_Q0_RAD[..], 0.0)] {
+        let input = ControllerInput {
+            q: qq,
+            qd: &qd,
+            hand_in_world: Some(Point3::new(0.5, 0.0, 0.6)),
+            body_capsules_in_world: &NO_BODY,
+            receiving_side_right: true,
+            time: TimeNs(0),
+            dt_s: dt,
+        };
+        let out = c.step(&model, &mut data, &input);
+        assert_eq!(out.status, ControlStatus::StaleInput);
+        assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
+    }
+}
