@@ -1,2 +1,56 @@
-//! Human input: skeleton recordings (Kinect v2, skeleton-track CSV, Azure Kinect JSON), reaches, time scaling, virtual Kinects and duplex fusion.
+//! Human input for the hand-over: skeleton recordings, reaches, time scaling, two virtual
+//! Kinect v2 sensors and their duplex-Kinect fusion (Melchiorre et al., ICINCO 2018, §2, §3.2
+//! and §4; Yeung, Kwok and Wang 2013).
+//!
+//! # Concepts
+//! - **Recordings** ([`io`]): KinectReader CSV, skeleton-track CSV and Azure Kinect JSON
+//!   readers with file/line errors, and writers for both CSV formats. [`validate`] checks
+//!   non-finite values, timestamps and jumps under a [`ValidationPolicy`].
+//! - **Placement** ([`placement`]): `world_from_recording`, given or computed by a rule
+//!   ([`PersonPlacement`]).
+//! - **Reaches** ([`reach`]): segmentation by hand speed; [`hand_point`] gives p_h.
+//! - **Time** ([`resample`](mod@resample)): the paper's time scaling of T and 30 Hz resampling.
+//! - **Synthetic reaches** ([`minjerk`]): minimum-jerk hand paths on a whole-body skeleton.
+//! - **Sensors** ([`virtual_kinect`], [`layout`]): two Kinect v2 models at configurable
+//!   poses with noise, occlusion, field of view, left/right confusion and dropped frames.
+//! - **Fusion** ([`fusion`]): [`DuplexFusion`], the bone-length-constrained weighted least
+//!   squares of Yeung et al., with swap detection and single-sensor fallback.
+//! - **Experiment** ([`twin`]): one real stream → two views → fusion → error statistics.
+//!
+//! # Frames
+//! `world` is F_R (robot base on the table top, z up). Sensor frames are Kinect v2 camera
+//! space (x to the sensor's left, y up, z away). Poses are named `target_from_source`.
+//!
+//! # Units
+//! SI everywhere (m, s, m/s); times of validity in integer nanoseconds ([`TimeNs`]).
 #![warn(missing_docs)]
+
+pub mod error;
+pub mod fusion;
+pub mod io;
+pub mod layout;
+pub mod minjerk;
+pub mod placement;
+pub mod reach;
+pub mod resample;
+pub mod twin;
+pub mod validate;
+pub mod virtual_kinect;
+
+pub use error::{PerceptionError, Result};
+pub use fusion::{DuplexFusion, FusedSkeleton, FusionConfig, view_in_world};
+pub use handover_core::TimeNs;
+pub use io::{
+    BodySelection, format_kinect_reader_csv, format_skeleton_track_csv, parse_azure_kinect_json,
+    parse_kinect_reader_csv, parse_skeleton_track_csv, read_azure_kinect_json,
+    read_kinect_reader_csv, read_kinect_reader_csv_with, read_skeleton_track_csv,
+    read_skeleton_track_csv_with, write_kinect_reader_csv, write_skeleton_track_csv,
+};
+pub use layout::{SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml};
+pub use minjerk::{MinimumJerk, SyntheticReach, SyntheticReachConfig, two_link_elbow};
+pub use placement::{Placement, PersonPlacement, TransformSpec, apply_pose, default_placement_toml};
+pub use reach::{Reach, ReachConfig, Side, hand_point, hand_speed_profile, segment_reaches};
+pub use resample::{KINECT_RATE_HZ, PAPER_TIME_FACTORS, crop, interpolate_at, resample, time_scale};
+pub use twin::{FusionEvaluation, ErrorStats, TwinRun, evaluate, fuse_views, fused_track, run_twin, simulate_views, truth_at_sensor_rate};
+pub use validate::{ValidationConfig, ValidationPolicy, ValidationReport, validate_track};
+pub use virtual_kinect::{KinectModel, VirtualKinect, look_at_pose, swap_left_right, torso_facing};

@@ -1,0 +1,217 @@
+//! The two-sensor layout (TOML-configurable, with an embedded default) and the sensor-pose
+//! file written next to the views (`sensors.toml`, the layout of a calibration file).
+//!
+//! # Default layout ([`default_layout_toml`])
+//! World = F_R, the robot base on the table top, z up. The person's shoulder centre is at
+//! (1.3, 0, 0.60) m, facing −x. Sensor A at (−0.5, 0.8, 0.9) m and sensor B at
+//! (−0.5, −0.8, 0.9) m, both looking at (1.3, 0, 0.2) m: on the robot's side of the table,
+//! as in the paper's Figure 1, about 2.1 m from the person, so the arm reaching over the
+//! table can pass behind the robot's links from one sensor but rarely from both.
+//!
+//! # Sensor-pose file
+//! ```toml
+//! [sensor_a]
+//! rotation_matrix = [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]  # row-major, informative
+//! [sensor_a.world_from_sensor]
+//! translation_m = [x, y, z]
+//! quaternion_wxyz = [w, x, y, z]
+//! ```
+
+use std::collections::BTreeMap;
+
+use handover_core::{Point3, Pose};
+
+use crate::error::{Result, config_err};
+use crate::placement::{PersonPlacement, TransformSpec};
+use crate::virtual_kinect::{KinectModel, VirtualKinect, look_at_pose};
+
+/// The embedded default layout (TOML), also printed by `handover config print-default`.
+pub fn default_layout_toml() -> &'static str {
+    include_str!("default_layout.toml")
+}
+
+/// A sensor placed by its position and the point it looks at (world z up).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorPlacement {
+    /// Sensor origin in the world (m).
+    pub position_m: [f64; 3],
+    /// The point on the optical axis (m).
+    pub look_at_m: [f64; 3],
+}
+
+impl SensorPlacement {
+    /// `world_from_sensor` (Kinect camera space).
+    ///
+    /// # Errors
+    /// As [`look_at_pose`].
+    pub fn world_from_sensor(&self) -> Result<Pose> {
+        look_at_pose(&Point3::from(self.position_m), &Point3::from(self.look_at_m))
+    }
+}
+
+/// Two virtual Kinects and the person's default placement.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorLayout {
+    /// Sensor rate (Hz). Default 30.
+    pub rate_hz: f64,
+    /// Where a recording goes when no explicit placement is given.
+    pub person: PersonPlacement,
+    /// Sensor A.
+    pub sensor_a: SensorPlacement,
+    /// Sensor B.
+    pub sensor_b: SensorPlacement,
+    /// The Kinect model of both sensors.
+    #[serde(default)]
+    pub kinect: KinectModel,
+}
+
+impl Default for SensorLayout {
+    fn default() -> Self {
+        // The embedded file is checked by a test; fall back to the same values in code.
+        Self::from_toml_str(default_layout_toml()).unwrap_or(Self {
+            rate_hz: 30.0,
+            person: PersonPlacement::default(),
+            sensor_a: SensorPlacement { position_m: [-0.5, 0.8, 0.9], look_at_m: [1.3, 0.0, 0.2] },
+            sensor_b: SensorPlacement { position_m: [-0.5, -0.8, 0.9], look_at_m: [1.3, 0.0, 0.2] },
+            kinect: KinectModel::default(),
+        })
+    }
+}
+
+impl SensorLayout {
+    /// Parses and validates a layout.
+    ///
+    /// # Errors
+    /// [`crate::PerceptionError::Config`] for TOML errors, unknown keys or invalid values.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let l: Self = toml::from_str(text).map_err(|e| config_err(format!("sensor layout: {e}")))?;
+        l.validate()?;
+        Ok(l)
+    }
+
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// [`crate::PerceptionError::Config`].
+    pub fn validate(&self) -> Result<()> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Err(config_err(format!("rate_hz must be > 0, got {}", self.rate_hz)));
+        }
+        self.kinect.validate()?;
+        self.sensor_a.world_from_sensor()?;
+        self.sensor_b.world_from_sensor()?;
+        Ok(())
+    }
+
+    /// The layout as TOML.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The two sensors, named `sensor_a` and `sensor_b`.
+    ///
+    /// # Errors
+    /// As [`SensorLayout::validate`].
+    pub fn sensors(&self) -> Result<[VirtualKinect; 2]> {
+        Ok([
+            VirtualKinect::new("sensor_a", self.sensor_a.world_from_sensor()?, self.kinect)?,
+            VirtualKinect::new("sensor_b", self.sensor_b.world_from_sensor()?, self.kinect)?,
+        ])
+    }
+}
+
+/// One entry of a sensor-pose (calibration) file.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorPoseEntry {
+    /// Row-major rotation matrix of `world_from_sensor` (informative; the quaternion is
+    /// authoritative when reading).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation_matrix: Option<[[f64; 3]; 3]>,
+    /// The pose of the sensor (Kinect camera space) in the world.
+    pub world_from_sensor: TransformSpec,
+}
+
+/// Poses of named sensors (`sensors.toml`, or a `calib.toml` of the same layout).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(transparent)]
+pub struct SensorPoses {
+    /// Sensor name → pose, in name order.
+    pub sensors: BTreeMap<String, SensorPoseEntry>,
+}
+
+impl SensorPoses {
+    /// Adds `name` with `world_from_sensor`, including the rotation matrix.
+    pub fn insert(&mut self, name: &str, world_from_sensor: &Pose) {
+        let r = world_from_sensor.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        let rows = [
+            [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+            [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+            [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+        ];
+        self.sensors.insert(
+            name.to_string(),
+            SensorPoseEntry { rotation_matrix: Some(rows), world_from_sensor: TransformSpec::from_pose(world_from_sensor) },
+        );
+    }
+
+    /// The pose of `name`.
+    ///
+    /// # Errors
+    /// [`crate::PerceptionError::Config`] if the sensor is missing or its transform invalid.
+    pub fn pose(&self, name: &str) -> Result<Pose> {
+        self.sensors
+            .get(name)
+            .ok_or_else(|| config_err(format!("no sensor '{name}' in the sensor-pose file")))?
+            .world_from_sensor
+            .to_pose()
+    }
+
+    /// Parses a sensor-pose file.
+    ///
+    /// # Errors
+    /// [`crate::PerceptionError::Config`] for TOML errors or unknown keys.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let p: Self = toml::from_str(text).map_err(|e| config_err(format!("sensor poses: {e}")))?;
+        for name in p.sensors.keys() {
+            p.pose(name)?;
+        }
+        Ok(p)
+    }
+
+    /// The file text.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn default_layout_parses_and_round_trips() {
+        let l = SensorLayout::from_toml_str(default_layout_toml()).unwrap();
+        assert_eq!(l, SensorLayout::default());
+        assert_eq!(SensorLayout::from_toml_str(&l.to_toml_string()).unwrap(), l);
+        let [a, b] = l.sensors().unwrap();
+        // Both on the robot's side (x < 0), looking toward +x.
+        for s in [&a, &b] {
+            assert!(s.position_in_world().x < 0.0);
+            let axis = s.world_from_sensor.rotation * nalgebra::Vector3::z();
+            assert!(axis.x > 0.8);
+        }
+        assert!(SensorLayout::from_toml_str(&format!("{}\nfoo = 1\n", default_layout_toml())).is_err());
+        let mut poses = SensorPoses::default();
+        poses.insert("sensor_a", &a.world_from_sensor);
+        poses.insert("sensor_b", &b.world_from_sensor);
+        let back = SensorPoses::from_toml_str(&poses.to_toml_string()).unwrap();
+        let p = Point3::new(0.3, -0.2, 1.0);
+        assert_relative_eq!(back.pose("sensor_b").unwrap() * p, b.world_from_sensor * p, epsilon = 1e-12);
+        assert!(back.pose("sensor_c").is_err());
+    }
+}
