@@ -7,7 +7,7 @@
 //! is defined.
 
 use handover_core::Point3;
-use handover_robot::{DEFAULT_DAMPING, PAPER_Q0_RAD};
+use handover_robot::{DEFAULT_DAMPING, DEFAULT_SERVO_TIME_CONSTANT_S, PAPER_Q0_RAD};
 
 /// Errors of this crate: an invalid configuration or a model the controller cannot drive.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -281,6 +281,11 @@ pub struct ControllerConfig {
     pub q0_rad: Vec<f64>,
     /// Null-space joint-centring gain k (1/s), ≥ 0: `(I − J⁺J) k (q0 − q)`. Default 0.5.
     pub null_space_gain_per_s: f64,
+    /// Time constant τ (s) of the first-order servo, ≥ 0, used only to predict the actual
+    /// velocity for the final TCP check (`v = α q̇_meas + (1 − α) q̇_cmd`, α = exp(−Δt/τ)), so
+    /// that the cap holds on the motion, not only on the command; 0 disables the prediction.
+    /// Default 0.05 s = `handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S`.
+    pub servo_time_constant_s: f64,
     /// Damped least squares.
     pub damping: DampingConfig,
     /// Collision avoidance.
@@ -315,6 +320,7 @@ impl Default for ControllerConfig {
             meeting_sphere_radius_m: 0.2,
             q0_rad: PAPER_Q0_RAD.to_vec(),
             null_space_gain_per_s: 0.5,
+            servo_time_constant_s: DEFAULT_SERVO_TIME_CONSTANT_S,
             damping: DampingConfig::default(),
             avoidance: AvoidanceConfig::default(),
             ssm: SsmConfig::default(),
@@ -361,6 +367,8 @@ pub struct ControllerParams {
     pub q0_rad: Vec<f64>,
     /// k (1/s).
     pub null_space_gain_per_s: f64,
+    /// Servo time constant for the TCP prediction (s).
+    pub servo_time_constant_s: f64,
     /// Damping.
     pub damping: DampingConfig,
     /// Avoidance.
@@ -425,6 +433,7 @@ impl ControllerParams {
                 .collect(),
             q0_rad: c.q0_rad,
             null_space_gain_per_s: c.null_space_gain_per_s,
+            servo_time_constant_s: c.servo_time_constant_s,
             damping: c.damping,
             avoidance: c.avoidance,
             ssm: c.ssm,
@@ -456,6 +465,7 @@ impl TryFrom<ControllerConfig> for ControllerParams {
             finite(&format!("q0_rad[{i}]"), *x)?;
         }
         non_negative("null_space_gain_per_s", c.null_space_gain_per_s)?;
+        non_negative("servo_time_constant_s", c.servo_time_constant_s)?;
         positive("damping.max_damping", c.damping.max_damping)?;
         let d = &c.damping;
         check(

@@ -41,8 +41,9 @@ pub struct ControllerState {
     pub previous_hand: Option<(Point3, TimeNs)>,
     /// Previous body capsules and their time, for the human approach speed.
     pub previous_body: Option<([Option<Capsule>; BodyPart::COUNT], TimeNs)>,
-    /// Index of the meeting sphere in which the hand-over was latched, if any.
-    pub hand_over_latched: Option<usize>,
+    /// The meeting sphere (index) in which the hand-over was latched, and the hand position
+    /// at the latch (m, world), if any.
+    pub hand_over_latched: Option<(usize, Point3)>,
 }
 
 /// The closest robot-link / body-part pair.
@@ -390,7 +391,7 @@ impl Controller {
             return &self.output;
         };
         let dist = (hand - tool).norm();
-        if let Some(i) = state.hand_over_latched {
+        if let Some((i, _)) = state.hand_over_latched {
             // Released when the hand leaves the sphere it was latched in.
             if !p.meeting_spheres.get(i).is_some_and(|s| s.contains(&hand)) {
                 state.hand_over_latched = None;
@@ -407,8 +408,8 @@ impl Controller {
                     dist <= p.hand_stop_distance_m + p.hand_over_tolerance_m
                 }
             };
-            if close_enough {
-                state.hand_over_latched = same;
+            if close_enough && let Some(i) = same {
+                state.hand_over_latched = Some((i, hand));
             }
         }
         if !p.operational_sphere.contains(&hand) {
@@ -416,14 +417,14 @@ impl Controller {
             finish_ssm(out, p, data, model);
             return &self.output;
         }
-        if state.hand_over_latched.is_some() {
-            out.status = ControlStatus::HandOverReached;
-            finish_ssm(out, p, data, model);
-            return &self.output;
-        }
+        // While latched the robot holds its hand-over pose: it keeps regulating to R_H from
+        // the hand position frozen at the latch (the servo's residual motion is taken back
+        // instead of drifting), and ignores later hand motion inside the sphere.
+        let holding = state.hand_over_latched.is_some();
+        let target = state.hand_over_latched.map_or(hand, |(_, h)| h);
 
         // Hand following (line 6): v = C [e_p; e_o], e_p with the R_H offset, linear capped.
-        let e_p = stop_offset_error(&hand, &tool, p.hand_stop_distance_m);
+        let e_p = stop_offset_error(&target, &tool, p.hand_stop_distance_m);
         let (follow_lin, follow_scale) = cap_norm(&(e_p * p.gain_c_per_s), p.max_tcp_speed_m_s);
         let omega = e_o * p.gain_c_per_s;
         out.terms.follow_twist = Twist {
@@ -578,25 +579,37 @@ impl Controller {
         let qd_slice = out.qd_cmd.as_mut_slice();
         out.terms.joint_speed_scale = scale_to_speed_limits(model, qd_slice);
 
-        // Final TCP check on the linear part of J q̇ (null space and avoidance included), at
-        // the start of the tick and at its predicted end q + q̇ Δt: the chord the tool
-        // travels in one tick is bounded by the largest |J q̇| along the way, so checking
-        // both ends keeps the cap on the actual motion, not only on the command.
-        let lin_now = tcp_linear_speed(&data.jacobian_tip, &out.qd_cmd);
-        for i in 0..n {
-            sc.q_pred[i] = input.q[i] + out.qd_cmd[i] * input.dt_s;
-        }
-        forward_kinematics(model, data, &sc.q_pred);
-        let lin_end = tcp_linear_speed(jacobian_at_tip(model, data), &out.qd_cmd);
-        forward_kinematics(model, data, input.q);
-        jacobian_at_tip(model, data);
-        let lin = lin_now.max(lin_end);
+        // Final TCP check on the linear part of J q̇ (null space and avoidance included).
+        // (1) the command itself: |(J q̇_cmd)_lin| ≤ v_max. (2) the motion it will cause: the
+        // first-order servo makes the actual velocity v(s) = α q̇_meas + (1 − α) s q̇_cmd,
+        // α = exp(−Δt/τ); the largest s ∈ [0, 1] with |(J v(s))_lin| ≤ v_max is taken with J
+        // at the start and at the predicted end q + Δt v(1) of the tick (the chord the tool
+        // travels is bounded by the largest |J v| along the way).
         let cap_eff = p.max_tcp_speed_m_s * (1.0 - TCP_CAP_MARGIN);
-        out.terms.final_tcp_scale = 1.0;
-        if lin > cap_eff {
-            let s = cap_eff / lin;
-            out.qd_cmd *= s;
-            out.terms.final_tcp_scale = s;
+        let b_cmd = tcp_linear(&data.jacobian_tip, &out.qd_cmd);
+        let mut s_fin = largest_scale(&Vector3::zeros(), &b_cmd, cap_eff);
+        if p.servo_time_constant_s > 0.0 {
+            let alpha = (-input.dt_s / p.servo_time_constant_s).exp();
+            for i in 0..n {
+                sc.tmp[i] = input.qd[i];
+            }
+            let a_now = tcp_linear(&data.jacobian_tip, &sc.tmp) * alpha;
+            s_fin = s_fin.min(largest_scale(&a_now, &(b_cmd * (1.0 - alpha)), cap_eff));
+            for i in 0..n {
+                let v = alpha * input.qd[i] + (1.0 - alpha) * out.qd_cmd[i];
+                sc.q_pred[i] = input.q[i] + v * input.dt_s;
+            }
+            forward_kinematics(model, data, &sc.q_pred);
+            jacobian_at_tip(model, data);
+            let a_end = tcp_linear(&data.jacobian_tip, &sc.tmp) * alpha;
+            let b_end = tcp_linear(&data.jacobian_tip, &out.qd_cmd) * (1.0 - alpha);
+            s_fin = s_fin.min(largest_scale(&a_end, &b_end, cap_eff));
+            forward_kinematics(model, data, input.q);
+            jacobian_at_tip(model, data);
+        }
+        out.terms.final_tcp_scale = s_fin;
+        if s_fin < 1.0 {
+            out.qd_cmd *= s_fin;
         }
         out.speed_capped = out.terms.tcp_cap_scale < 1.0
             || out.terms.joint_speed_scale < 1.0
@@ -610,7 +623,9 @@ impl Controller {
             out.status = ControlStatus::StaleInput;
             return &self.output;
         }
-        out.status = if ssm_scale < 1.0 {
+        out.status = if holding {
+            ControlStatus::HandOverReached
+        } else if ssm_scale < 1.0 {
             ControlStatus::SeparationLimited
         } else if saturated_count > 0 {
             ControlStatus::AtJointLimit
@@ -666,10 +681,26 @@ impl Controller {
 /// of the previous actual velocity (capped under the previous Jacobian) with the command.
 pub const TCP_CAP_MARGIN: f64 = 0.002;
 
-/// `|(J q̇)_lin|` (m/s).
-fn tcp_linear_speed(j: &Matrix6xX<f64>, qd: &DVector<f64>) -> f64 {
+/// `(J q̇)_lin` (m/s).
+fn tcp_linear(j: &Matrix6xX<f64>, qd: &DVector<f64>) -> Vector3 {
     let jq: Vector6<f64> = j * qd;
-    Vector3::new(jq[0], jq[1], jq[2]).norm()
+    Vector3::new(jq[0], jq[1], jq[2])
+}
+
+/// Largest `s ∈ [0, 1]` with `|a + s b| ≤ c` (0 if `|a| ≥ c` already).
+fn largest_scale(a: &Vector3, b: &Vector3, c: f64) -> f64 {
+    if (a + b).norm() <= c {
+        return 1.0;
+    }
+    let aa = a.norm_squared();
+    if aa >= c * c {
+        return 0.0;
+    }
+    let bb = b.norm_squared();
+    let ab = a.dot(b);
+    // Positive root of bb s² + 2 ab s + aa − c² = 0 (its discriminant is > 0 since aa < c²).
+    let disc = (ab * ab - bb * (aa - c * c)).max(0.0);
+    ((-ab + disc.sqrt()) / bb).clamp(0.0, 1.0)
 }
 
 /// The human's approach speed toward the robot at the closest pair (m/s, ≥ 0), from the

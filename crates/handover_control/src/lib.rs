@@ -15,7 +15,7 @@
 //! # The law, one tick (Table 1)
 //! ```text
 //! gating   : no hand → 0 (StaleInput); p_h ∉ V_OS → 0 (OutsideOperationalSpace);
-//!            hand-over latched → 0 (HandOverReached)                        (lines 5, 12)
+//!            hand-over latched → hold at R_H from the latched p_h (HandOverReached) (5, 12)
 //! follow   : d = |p_h − p_e|, ĥ = (p_h − p_e)/d, e_p = (d − R_H) ĥ           (R_H stop)
 //!            e_o = η_e ε_d − η_d ε_e − ε_d × ε_e  (Siciliano eq. 3.91, double-cover fix)
 //!            v_f = C [e_p; e_o], linear part capped at v_max keeping direction (eqs. 3–4)
@@ -43,8 +43,10 @@
 //! the tool would stop on entering V_MP up to 0.4 m from the hand. So by default
 //! ([`HandOverRule::SameMeetingSphereAtStopDistance`]) the hand-over is **reached** when hand
 //! and tool are inside the **same** meeting sphere **and** `|p_h − p_e| ≤ R_H + tolerance`
-//! (3 mm). It is then **latched** (the robot holds, zero command, `HandOverReached`) until
-//! the hand leaves that sphere, or [`Controller::reset`]. Inside V_MP but farther than
+//! (3 mm). It is then **latched** (`HandOverReached`) until the hand leaves that sphere, or
+//! [`Controller::reset`]: the robot holds its hand-over pose, i.e. it keeps regulating to
+//! R_H from the hand position frozen at the latch (so the servo's residual motion after the
+//! latch is taken back, and the final distance is R_H, not R_H + drift). Inside V_MP but farther than
 //! R_H, the robot keeps following. The literal reading is [`HandOverRule::SameMeetingSphere`].
 //!
 //! # Avoidance

@@ -91,13 +91,13 @@ fn moving_hand_is_tracked() {
     // transient the tool trails the hand at R_H plus the lag v/C = 0.01 m (plus servo lag).
     let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
     let mut worst: f64 = 0.0;
-    for k in 0..240 {
+    for k in 0..300 {
         let t = k as f64 * DT;
         let y = -0.3 + 0.1 * (t - 3.0).clamp(0.0, 6.0);
         let hand = Point3::new(0.45, y, 0.9);
         let (out, v) = lp.tick(Some(hand), &NO_BODY);
         assert!(v <= 0.25 * 1.01);
-        if t > 4.0 {
+        if t > 4.0 && t < 9.0 {
             assert_eq!(out.status, ControlStatus::Following, "tick {k}");
             let d = out.hand_tool_distance_m.unwrap();
             worst = worst.max((d - 0.1).abs());
