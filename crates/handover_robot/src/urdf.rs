@@ -280,6 +280,21 @@ fn build(
         children.entry(j.parent.link.as_str()).or_default().push(k);
     }
 
+    // No cycles: walking up from any link must reach a root within the joint count.
+    for l in &robot.links {
+        let mut at = l.name.as_str();
+        let mut steps = 0;
+        while let Some(&k) = parent_joint.get(at) {
+            at = robot.joints[k].parent.link.as_str();
+            steps += 1;
+            if steps > robot.joints.len() {
+                return Err(RobotError::NotATree {
+                    reason: format!("the joints form a cycle through link `{}`", l.name),
+                });
+            }
+        }
+    }
+
     // Base.
     let base: &str = match &options.base {
         Some(b) => {
