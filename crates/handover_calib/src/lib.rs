@@ -1,2 +1,64 @@
-//! Workspace calibration: the common frame F_R from three spherical markers in depth-sensor point clouds.
+//! Workspace calibration: the common frame F_R from three spherical markers in depth-sensor
+//! point clouds (Melchiorre et al., ICINCO 2018, §4.1).
+//!
+//! # Concepts
+//! - **Frames.** `world` is F_R, the robot base frame (z up, right-handed); the table top is the
+//!   plane z = 0 in the default scene. Each depth sensor measures in its own frame, Kinect camera
+//!   space (x left, y up, z forward). The jig frame F_M is built from the three sphere centres
+//!   (origin at marker 1, x towards marker 2, z up for a counter-clockwise layout; see
+//!   [`layout`]) and sits at the layout's `world_from_marker_frame`. Calibration estimates
+//!   `world_from_sensor = world_from_marker_frame · (sensor_from_marker_frame)⁻¹`.
+//! - **Pipeline.** [`read_ply`] → [`detect_marker_candidates`] (crop, RANSAC table plane, voxel
+//!   clustering, RANSAC sphere with a radius window, fixed-radius Gauss–Newton refit, outlier
+//!   rejection) → identification by the scalene triangle's side lengths → averaging over frames →
+//!   [`kabsch`] → [`SensorCalibration`] with a [`CalibReport`] (fit RMS, inliers, side errors,
+//!   Monte-Carlo pose uncertainty). [`calibrate_sensor`] does all of it.
+//! - **Synthetic data.** [`render_marker_cloud`] ray-casts the table, the cones with their spheres
+//!   and clutter with Kinect v2 intrinsics and the Fankhauser noise model ([`render`]).
+//! - **Files.** PLY clouds ([`cloud`]), the layout TOML ([`default_layout_toml`]), `calib.toml`
+//!   and the sensor-pose file ([`calib_file`]): `sensors.<name>.world_from_sensor.{translation_m,
+//!   quaternion_wxyz, rotation_rowmajor}` plus `sensors.<name>.residuals`.
+//!
+//! # Units
+//! All SI (metres, radians) unless a name says otherwise (`_deg`, `_px`).
+//!
+//! # Example: what a simulator does at start-up
+//! ```
+//! use handover_calib::*;
+//! use handover_core::{Point3, Vector3};
+//! use rand::SeedableRng;
+//! let layout = MarkerLayout::from_toml_str(default_layout_toml()).unwrap();
+//! let truth = look_at(&Point3::new(-0.7, 0.6, 1.1), &Point3::new(0.45, -0.1, 0.1), &Vector3::z()).unwrap();
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+//! let cloud = render_marker_cloud(&layout, &truth, &RenderParams::default(), &mut rng);
+//! let calib = calibrate_sensor(&layout, &[cloud], &CalibParams::default()).unwrap();
+//! assert!(calib.world_from_sensor.rotation.angle_to(&truth.rotation).to_degrees() < 1.0);
+//! ```
 #![warn(missing_docs)]
+
+pub mod calib_file;
+pub mod calibrate;
+pub mod cloud;
+pub mod defaults;
+pub mod detect;
+mod error;
+pub mod geometry;
+pub mod layout;
+pub mod pose_toml;
+pub mod render;
+
+pub use calib_file::{
+    calibration_to_toml, parse_sensor_poses, read_calibration, read_sensor_poses, write_calibration,
+};
+pub use calibrate::{CalibParams, CalibReport, MarkerReport, SensorCalibration, calibrate_sensor};
+pub use cloud::{PlyEncoding, PointCloud, read_ply, read_ply_from, write_ply, write_ply_to};
+pub use defaults::fankhauser_axial_sigma_m;
+pub use detect::{Detection, DetectionParams, SphereFit, detect_marker_candidates};
+pub use error::CalibError;
+pub use geometry::{RigidFit, frame_from_three_points, kabsch, look_at};
+pub use layout::{ConeGeometry, MarkerDistances, MarkerLayout, default_layout_toml};
+pub use pose_toml::PoseToml;
+pub use render::{
+    BoxParams, CylinderParams, DepthIntrinsics, NoiseParams, RenderParams, SceneParams,
+    TableParams, render_marker_cloud,
+};

@@ -1,0 +1,707 @@
+//! Marker detection in one point cloud: crop, table-plane removal, clustering, sphere fits.
+//!
+//! # Pipeline (`shared/notes/algorithms.md` §7.1–7.2)
+//! 1. **Crop** to the depth range `[min_range_m, max_range_m]` (drops Kinect's zero "no return"
+//!    points too).
+//! 2. **Table plane** by RANSAC (3-point planes, scored on a fixed random subset, refitted by least
+//!    squares on the inliers). Its normal, oriented towards the sensor, is "up". Only points more
+//!    than `plane_distance_threshold_m` above it are kept: this cuts the cones off the table.
+//!    If no plane holds `min_plane_fraction` of the points, nothing is removed and "up" is the
+//!    direction towards the sensor.
+//! 3. **Euclidean clustering** on a voxel grid: points are binned into cubes of
+//!    `cluster_voxel_m`; occupied cubes that touch (26-neighbourhood) form one cluster, so points
+//!    closer than one voxel edge always share a cluster. Clusters outside
+//!    `[min_cluster_points, max_cluster_points]` are dropped.
+//! 4. **Cap selection**: a marker's sphere is the top of its cluster (the cone is below it), so
+//!    the points within `2 r + 2 τ` of the cluster's highest point along "up" are the candidate cap
+//!    (`r` the marker radius, `τ` the inlier threshold).
+//! 5. **RANSAC sphere** on the cap (seeded): hypotheses alternate between the exact sphere through
+//!    4 points (accepted only with a radius in `r ± radius_tolerance_m`, the radius window) and the
+//!    sphere of radius `r` through 3 points (the centre on the far side from the sensor); each is
+//!    scored by the points with `|‖p − c‖ − r| < τ`.
+//! 6. **Fixed-radius refit**: Gauss–Newton on `Σ w_i (‖p_i − c‖ − r)²` with the radius fixed at the
+//!    known `r`, because only a cap is visible and the free-radius fit is biased for caps
+//!    (notes §7.2). Weights `w_i = 1/σ_i²`, `σ_i² = (σ_z(z_i, θ_i) cos θ_i)² + σ_0²` from the
+//!    Fankhauser model ([`crate::fankhauser_axial_sigma_m`]), θ_i the incidence angle on the current
+//!    sphere: points near the silhouette are noisier and count less.
+//! 7. **Outlier rejection**: inliers are re-selected from the whole cluster, then residuals beyond
+//!    `max(3 σ_MAD, τ_min)` (σ_MAD = 1.4826 · median |residual|) are dropped, and the refit repeated.
+//! 8. **Isolation test**: a sphere on a thin cone has nothing beside it; a cap that fits a sphere on
+//!    a flat face (box or cylinder top) does. Candidates with more than
+//!    `max(3, isolation_max_fraction · inliers)` cluster points at horizontal distance
+//!    `(r + 2τ, 5r]` from the centre and not more than `2r` below it are rejected.
+//! 9. Candidates closer than `r` to a better one are merged (duplicates).
+//!
+//! All quantities SI (metres).
+
+use std::collections::HashMap;
+
+use nalgebra::{Matrix3, Matrix4, Unit, Vector4};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::cloud::PointCloud;
+use crate::defaults;
+use crate::error::CalibError;
+use handover_core::{Point3, Vector3};
+
+/// Detection settings. Defaults suit a Kinect v2 at 1–3 m and 10 mm spheres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectionParams {
+    /// Points nearer than this depth (m) are dropped. Default 0.5 (Kinect v2).
+    pub min_range_m: f64,
+    /// Points farther than this depth (m) are dropped. Default 4.5 (Kinect v2).
+    pub max_range_m: f64,
+    /// Distance to the table plane (m) within which points count as table. Default 0.010.
+    pub plane_distance_threshold_m: f64,
+    /// RANSAC iterations for the table plane. Default 150.
+    pub plane_iterations: usize,
+    /// Points the plane hypotheses are scored on (a fixed random subset). Default 4000.
+    pub plane_score_points: usize,
+    /// Fraction of the points the table plane must hold to be removed. Default 0.1.
+    pub min_plane_fraction: f64,
+    /// Voxel edge (m) of the Euclidean clustering. Default 0.012.
+    pub cluster_voxel_m: f64,
+    /// Smallest cluster (points) examined. Default 5.
+    pub min_cluster_points: usize,
+    /// Largest cluster (points) examined. Default 50000.
+    pub max_cluster_points: usize,
+    /// Half-width of the radius window of the free RANSAC hypotheses (m). Default 0.004.
+    pub radius_tolerance_m: f64,
+    /// Inlier threshold τ on `|‖p − c‖ − r|` (m). Default 0.005.
+    pub sphere_inlier_threshold_m: f64,
+    /// Floor of the robust outlier threshold (m). Default 0.002.
+    pub min_outlier_threshold_m: f64,
+    /// RANSAC iterations per cluster. Default 200.
+    pub sphere_iterations: usize,
+    /// Fewest inliers for a sphere candidate. Default 5.
+    pub min_sphere_inliers: usize,
+    /// Largest fraction of "neighbour" points an isolated sphere may have (step 8). Default 0.3.
+    pub isolation_max_fraction: f64,
+    /// Noise floor σ_0 added to the model noise in the weights (m). Default 0.0005.
+    pub noise_floor_m: f64,
+    /// Seed of the RANSAC random numbers. Default 0.
+    pub seed: u64,
+}
+
+impl Default for DetectionParams {
+    fn default() -> Self {
+        Self {
+            min_range_m: defaults::KINECT_V2_MIN_RANGE_M,
+            max_range_m: defaults::KINECT_V2_MAX_RANGE_M,
+            plane_distance_threshold_m: 0.010,
+            plane_iterations: 150,
+            plane_score_points: 4000,
+            min_plane_fraction: 0.1,
+            cluster_voxel_m: 0.012,
+            min_cluster_points: 5,
+            max_cluster_points: 50_000,
+            radius_tolerance_m: 0.004,
+            sphere_inlier_threshold_m: 0.005,
+            min_outlier_threshold_m: 0.002,
+            sphere_iterations: 200,
+            min_sphere_inliers: 5,
+            isolation_max_fraction: 0.3,
+            noise_floor_m: 0.0005,
+            seed: 0,
+        }
+    }
+}
+
+impl DetectionParams {
+    /// Checks that all values are finite and in range.
+    ///
+    /// # Errors
+    /// [`CalibError::InvalidConfig`] naming the value.
+    pub fn validate(&self) -> Result<(), CalibError> {
+        let bad = |reason: &str| {
+            Err(CalibError::InvalidConfig {
+                what: "detection parameters".to_owned(),
+                reason: reason.to_owned(),
+            })
+        };
+        let positive = [
+            self.plane_distance_threshold_m,
+            self.cluster_voxel_m,
+            self.radius_tolerance_m,
+            self.sphere_inlier_threshold_m,
+            self.min_outlier_threshold_m,
+        ];
+        if !positive.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return bad("thresholds and the voxel size must be finite and > 0");
+        }
+        if !(self.min_range_m.is_finite() && self.max_range_m > self.min_range_m) {
+            return bad("need finite min_range_m < max_range_m");
+        }
+        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 4 {
+            return bad("iterations must be > 0 and min_sphere_inliers >= 4");
+        }
+        if !(0.0..=1.0).contains(&self.min_plane_fraction)
+            || !(0.0..=1.0).contains(&self.isolation_max_fraction)
+            || !(self.noise_floor_m.is_finite() && self.noise_floor_m >= 0.0)
+        {
+            return bad("fractions must be in [0, 1] and noise_floor_m >= 0");
+        }
+        Ok(())
+    }
+}
+
+/// One sphere found in a cloud, fitted with the radius fixed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SphereFit {
+    /// Fitted centre (m), sensor frame.
+    pub centre_in_sensor: Point3,
+    /// The fixed radius used (m).
+    pub radius_m: f64,
+    /// RMS of `‖p − c‖ − r` over the inliers (m).
+    pub rms_m: f64,
+    /// Number of inlier points.
+    pub inliers: usize,
+    /// Radius of an unconstrained algebraic fit to the same inliers (m), for diagnosis only: it
+    /// is biased on a cap, which is why the centre comes from the fixed-radius fit.
+    pub free_radius_m: f64,
+    /// Covariance of the centre (m²), first order: `s² (Σ w_i u_i u_iᵀ)⁻¹`, `s²` the reduced χ²
+    /// (at least 1).
+    pub centre_covariance_m2: Matrix3<f64>,
+}
+
+/// What [`detect_marker_candidates`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Sphere candidates, best (most inliers) first.
+    pub candidates: Vec<SphereFit>,
+    /// The table normal (towards the sensor), sensor frame, if a plane was found.
+    pub table_normal_in_sensor: Option<Unit<Vector3>>,
+    /// Points after cropping.
+    pub cropped_points: usize,
+    /// Points removed as table.
+    pub plane_points: usize,
+    /// Clusters examined.
+    pub clusters: usize,
+}
+
+/// A plane `n · p + d = 0`, `n` unit.
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    normal: Vector3,
+    offset: f64,
+}
+
+impl Plane {
+    fn distance(&self, p: &Point3) -> f64 {
+        self.normal.dot(&p.coords) + self.offset
+    }
+}
+
+fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Option<Plane> {
+    if idx.len() < 3 {
+        return None;
+    }
+    let n = idx.len() as f64;
+    let c = idx.iter().fold(Vector3::zeros(), |s, &i| s + points[i].coords) / n;
+    let mut cov = Matrix3::zeros();
+    for &i in idx {
+        let d = points[i].coords - c;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let k = eig.eigenvalues.imin();
+    let normal = eig.eigenvectors.column(k).into_owned().try_normalize(1e-12)?;
+    Some(Plane {
+        normal,
+        offset: -normal.dot(&c),
+    })
+}
+
+fn ransac_plane(points: &[Point3], params: &DetectionParams, rng: &mut ChaCha8Rng) -> Option<Plane> {
+    let n = points.len();
+    if n < 3 {
+        return None;
+    }
+    let score_idx: Vec<usize> = if n <= params.plane_score_points {
+        (0..n).collect()
+    } else {
+        (0..params.plane_score_points).map(|_| rng.random_range(0..n)).collect()
+    };
+    let thr = params.plane_distance_threshold_m;
+    let mut best: Option<(usize, Plane)> = None;
+    for _ in 0..params.plane_iterations {
+        let (a, b, c) = (
+            points[rng.random_range(0..n)],
+            points[rng.random_range(0..n)],
+            points[rng.random_range(0..n)],
+        );
+        let Some(normal) = (b - a).cross(&(c - a)).try_normalize(1e-12) else {
+            continue;
+        };
+        let plane = Plane {
+            normal,
+            offset: -normal.dot(&a.coords),
+        };
+        let score = score_idx
+            .iter()
+            .filter(|&&i| plane.distance(&points[i]).abs() < thr)
+            .count();
+        if best.is_none_or(|(s, _)| score > s) {
+            best = Some((score, plane));
+        }
+    }
+    let (_, mut plane) = best?;
+    for _ in 0..2 {
+        let inliers: Vec<usize> = (0..n)
+            .filter(|&i| plane.distance(&points[i]).abs() < thr)
+            .collect();
+        plane = fit_plane_lsq(points, &inliers)?;
+    }
+    // Orient the normal towards the sensor (the origin): distance(origin) = offset > 0.
+    if plane.offset < 0.0 {
+        plane.normal = -plane.normal;
+        plane.offset = -plane.offset;
+    }
+    Some(plane)
+}
+
+/// Euclidean clustering on a voxel grid (26-connected occupied voxels). Deterministic: clusters
+/// are seeded in point order and grown breadth-first.
+fn voxel_clusters(points: &[Point3], voxel_m: f64) -> Vec<Vec<usize>> {
+    let key = |p: &Point3| {
+        // Saturating float-to-int casts; clouds are within a few metres.
+        #[allow(clippy::cast_possible_truncation)]
+        let k = |v: f64| (v / voxel_m).floor() as i64;
+        (k(p.x), k(p.y), k(p.z))
+    };
+    let mut voxels: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in points.iter().enumerate() {
+        voxels.entry(key(p)).or_default().push(i);
+    }
+    let mut visited: HashMap<(i64, i64, i64), bool> = HashMap::with_capacity(voxels.len());
+    let mut clusters = Vec::new();
+    for p in points {
+        let start = key(p);
+        if visited.contains_key(&start) {
+            continue;
+        }
+        visited.insert(start, true);
+        let mut queue = vec![start];
+        let mut members = Vec::new();
+        while let Some(v) = queue.pop() {
+            if let Some(idx) = voxels.get(&v) {
+                members.extend_from_slice(idx);
+            }
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let nb = (v.0 + dx, v.1 + dy, v.2 + dz);
+                        if voxels.contains_key(&nb) && !visited.contains_key(&nb) {
+                            visited.insert(nb, true);
+                            queue.push(nb);
+                        }
+                    }
+                }
+            }
+        }
+        members.sort_unstable();
+        clusters.push(members);
+    }
+    clusters
+}
+
+/// Sphere through 4 points (the linear form `x² + y² + z² + D x + E y + F z + G = 0`, notes §7.1).
+fn sphere_from_4(p: [&Point3; 4]) -> Option<(Point3, f64)> {
+    let mut a = Matrix4::zeros();
+    let mut b = Vector4::zeros();
+    for (k, q) in p.iter().enumerate() {
+        a[(k, 0)] = q.x;
+        a[(k, 1)] = q.y;
+        a[(k, 2)] = q.z;
+        a[(k, 3)] = 1.0;
+        b[k] = -q.coords.norm_squared();
+    }
+    let x = a.lu().solve(&b)?;
+    let c = Point3::new(-x[0] / 2.0, -x[1] / 2.0, -x[2] / 2.0);
+    let r2 = c.coords.norm_squared() - x[3];
+    (r2 > 0.0 && r2.is_finite()).then(|| (c, r2.sqrt()))
+}
+
+/// Least-squares algebraic sphere through many points (free radius).
+fn sphere_algebraic(points: &[Point3], idx: &[usize]) -> Option<(Point3, f64)> {
+    if idx.len() < 4 {
+        return None;
+    }
+    let mut ata = Matrix4::zeros();
+    let mut atb = Vector4::zeros();
+    for &i in idx {
+        let q = points[i];
+        let row = Vector4::new(q.x, q.y, q.z, 1.0);
+        ata += row * row.transpose();
+        atb += row * (-q.coords.norm_squared());
+    }
+    let x = ata.cholesky()?.solve(&atb);
+    let c = Point3::new(-x[0] / 2.0, -x[1] / 2.0, -x[2] / 2.0);
+    let r2 = c.coords.norm_squared() - x[3];
+    (r2 > 0.0 && r2.is_finite()).then(|| (c, r2.sqrt()))
+}
+
+/// Sphere of radius `r` through 3 points; of the two solutions, the centre farther from the
+/// sensor (the origin), since the visible cap faces the sensor.
+fn sphere_from_3_fixed(p: [&Point3; 3], r: f64) -> Option<Point3> {
+    let (a, b, c) = (p[0], p[1], p[2]);
+    let ab = b - a;
+    let ac = c - a;
+    let n = ab.cross(&ac);
+    let n2 = n.norm_squared();
+    if n2 < 1e-14 {
+        return None;
+    }
+    // Circumcentre of the triangle.
+    let cc = a + (ac.norm_squared() * n.cross(&ab) + ab.norm_squared() * ac.cross(&n)) / (2.0 * n2);
+    let rho2 = (cc - a).norm_squared();
+    if rho2 > r * r {
+        return None;
+    }
+    let h = (r * r - rho2).sqrt();
+    let n_unit = n / n2.sqrt();
+    let c1 = cc + n_unit * h;
+    let c2 = cc - n_unit * h;
+    Some(if c1.coords.norm() > c2.coords.norm() { c1 } else { c2 })
+}
+
+fn residual(p: &Point3, c: &Point3, r: f64) -> f64 {
+    (p - c).norm() - r
+}
+
+/// Weight of a point for the fixed-radius fit: `1 / ((σ_z cos θ)² + σ_0²)`.
+fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
+    let depth = p.z.max(1e-3);
+    let Some(normal) = (p - c).try_normalize(1e-12) else {
+        return 0.0;
+    };
+    let Some(to_sensor) = (-p.coords).try_normalize(1e-12) else {
+        return 0.0;
+    };
+    let cos_t = normal.dot(&to_sensor).clamp(0.0, 1.0);
+    let sigma_z = defaults::fankhauser_axial_sigma_m(depth, cos_t.acos());
+    let s2 = (sigma_z * cos_t).powi(2) + sigma0 * sigma0;
+    1.0 / s2
+}
+
+/// Gauss–Newton on `Σ w_i (‖p_i − c‖ − r)²` with `r` fixed; returns the centre and its covariance.
+///
+/// Notation: `u_i = (p_i − c)/‖p_i − c‖`, `e_i = ‖p_i − c‖ − r`; the step solves
+/// `(Σ w_i u_i u_iᵀ) δ = Σ w_i e_i u_i`, then `c ← c + δ`.
+fn fixed_radius_fit(
+    points: &[Point3],
+    idx: &[usize],
+    start: Point3,
+    r: f64,
+    sigma0: f64,
+) -> Option<(Point3, Matrix3<f64>)> {
+    if idx.len() < 4 {
+        return None;
+    }
+    let mut c = start;
+    let mut normal_matrix = Matrix3::zeros();
+    for _ in 0..30 {
+        let mut jtj = Matrix3::zeros();
+        let mut jte = Vector3::zeros();
+        for &i in idx {
+            let p = &points[i];
+            let d = p - c;
+            let dist = d.norm();
+            if dist < 1e-9 {
+                continue;
+            }
+            let u = d / dist;
+            let w = point_weight(p, &c, sigma0);
+            jtj += u * u.transpose() * w;
+            jte += u * ((dist - r) * w);
+        }
+        let damping = 1e-9 * jtj.trace();
+        let step = (jtj + Matrix3::identity() * damping).cholesky()?.solve(&jte);
+        // Limit the step: a cap with few points can make the first steps large.
+        let step = if step.norm() > r { step * (r / step.norm()) } else { step };
+        c += step;
+        normal_matrix = jtj;
+        if step.norm() < 1e-8 {
+            break;
+        }
+    }
+    let mut chi2 = 0.0;
+    for &i in idx {
+        chi2 += point_weight(&points[i], &c, sigma0) * residual(&points[i], &c, r).powi(2);
+    }
+    let dof = (idx.len() as f64 - 3.0).max(1.0);
+    let s2 = (chi2 / dof).max(1.0);
+    let cov = normal_matrix.try_inverse()? * s2;
+    c.coords.iter().all(|v| v.is_finite()).then_some((c, cov))
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    let m = values.len() / 2;
+    if values.len() % 2 == 1 {
+        values[m]
+    } else {
+        0.5 * (values[m - 1] + values[m])
+    }
+}
+
+fn fit_cluster(
+    points: &[Point3],
+    cluster: &[usize],
+    up: &Vector3,
+    r: f64,
+    params: &DetectionParams,
+    rng: &mut ChaCha8Rng,
+) -> Option<SphereFit> {
+    let tau = params.sphere_inlier_threshold_m;
+    let &top = cluster
+        .iter()
+        .max_by(|&&a, &&b| up.dot(&points[a].coords).total_cmp(&up.dot(&points[b].coords)))?;
+    let top_p = points[top];
+    let cap: Vec<usize> = cluster
+        .iter()
+        .copied()
+        .filter(|&i| (points[i] - top_p).norm() <= 2.0 * r + 2.0 * tau)
+        .collect();
+    if cap.len() < params.min_sphere_inliers {
+        return None;
+    }
+    let score = |c: &Point3| {
+        cap.iter()
+            .filter(|&&i| residual(&points[i], c, r).abs() < tau)
+            .count()
+    };
+    let mut best: Option<(usize, Point3)> = None;
+    let n = cap.len();
+    for it in 0..params.sphere_iterations {
+        let mut pick = || cap[rng.random_range(0..n)];
+        let hypothesis = if it % 2 == 0 {
+            let (a, b, c, d) = (pick(), pick(), pick(), pick());
+            if a == b || a == c || a == d || b == c || b == d || c == d {
+                continue;
+            }
+            match sphere_from_4([&points[a], &points[b], &points[c], &points[d]]) {
+                Some((centre, radius)) if (radius - r).abs() <= params.radius_tolerance_m => centre,
+                _ => continue,
+            }
+        } else {
+            let (a, b, c) = (pick(), pick(), pick());
+            if a == b || a == c || b == c {
+                continue;
+            }
+            match sphere_from_3_fixed([&points[a], &points[b], &points[c]], r) {
+                Some(centre) => centre,
+                None => continue,
+            }
+        };
+        let s = score(&hypothesis);
+        if best.is_none_or(|(bs, _)| s > bs) {
+            best = Some((s, hypothesis));
+        }
+    }
+    let (_, mut centre) = best?;
+    let mut cov = Matrix3::zeros();
+    let mut inliers: Vec<usize> = Vec::new();
+    for round in 0..3 {
+        inliers = cluster
+            .iter()
+            .copied()
+            .filter(|&i| residual(&points[i], &centre, r).abs() < tau)
+            .collect();
+        if round > 0 {
+            // Robust outlier rejection on the current residuals.
+            let mut abs_res: Vec<f64> = inliers
+                .iter()
+                .map(|&i| residual(&points[i], &centre, r).abs())
+                .collect();
+            let sigma = 1.4826 * median(&mut abs_res);
+            let limit = (3.0 * sigma).max(params.min_outlier_threshold_m);
+            inliers.retain(|&i| residual(&points[i], &centre, r).abs() <= limit);
+        }
+        if inliers.len() < params.min_sphere_inliers {
+            return None;
+        }
+        let (c, cv) = fixed_radius_fit(points, &inliers, centre, r, params.noise_floor_m)?;
+        centre = c;
+        cov = cv;
+    }
+    // Isolation test (step 8 of the module docs).
+    let up_u = *up;
+    let neighbours = cluster
+        .iter()
+        .filter(|&&i| {
+            let d = points[i] - centre;
+            let h = up_u.dot(&d);
+            let horizontal = (d - up_u * h).norm();
+            h > -2.0 * r && horizontal > r + 2.0 * tau && horizontal <= 5.0 * r
+        })
+        .count();
+    let allowed = (params.isolation_max_fraction * inliers.len() as f64).max(3.0);
+    if neighbours as f64 > allowed {
+        return None;
+    }
+    let rms = (inliers
+        .iter()
+        .map(|&i| residual(&points[i], &centre, r).powi(2))
+        .sum::<f64>()
+        / inliers.len() as f64)
+        .sqrt();
+    let free_radius_m = sphere_algebraic(points, &inliers).map_or(f64::NAN, |(_, rr)| rr);
+    Some(SphereFit {
+        centre_in_sensor: centre,
+        radius_m: r,
+        rms_m: rms,
+        inliers: inliers.len(),
+        free_radius_m,
+        centre_covariance_m2: cov,
+    })
+}
+
+/// Finds sphere candidates of radius `marker_radius_m` in one cloud (see the module docs).
+///
+/// # Errors
+/// [`CalibError::InvalidConfig`] for invalid parameters or radius.
+///
+/// # Examples
+/// ```
+/// use handover_calib::{detect_marker_candidates, look_at, render_marker_cloud, DetectionParams, MarkerLayout, RenderParams};
+/// use handover_core::{Point3, Vector3};
+/// use rand::SeedableRng;
+/// let layout = MarkerLayout::default();
+/// let world_from_sensor = look_at(&Point3::new(-0.6, 0.4, 1.0), &Point3::new(0.45, -0.1, 0.1), &Vector3::z()).unwrap();
+/// let cloud = render_marker_cloud(&layout, &world_from_sensor, &RenderParams::default(),
+///     &mut rand_chacha::ChaCha8Rng::seed_from_u64(3));
+/// let found = detect_marker_candidates(&cloud, layout.marker_radius_m, &DetectionParams::default()).unwrap();
+/// assert_eq!(found.candidates.len(), 3);
+/// ```
+pub fn detect_marker_candidates(
+    cloud: &PointCloud,
+    marker_radius_m: f64,
+    params: &DetectionParams,
+) -> Result<Detection, CalibError> {
+    params.validate()?;
+    if !(marker_radius_m.is_finite() && marker_radius_m > 0.0) {
+        return Err(CalibError::InvalidConfig {
+            what: "marker radius".to_owned(),
+            reason: format!("{marker_radius_m} m must be finite and > 0"),
+        });
+    }
+    let r = marker_radius_m;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let cropped: Vec<Point3> = cloud
+        .points_in_sensor
+        .iter()
+        .copied()
+        .filter(|p| {
+            p.coords.iter().all(|v| v.is_finite())
+                && p.z >= params.min_range_m
+                && p.z <= params.max_range_m
+        })
+        .collect();
+    let plane = ransac_plane(&cropped, params, &mut rng);
+    let mut above = Vec::with_capacity(cropped.len() / 4);
+    let mut table_normal = None;
+    let mut plane_points = 0;
+    match plane {
+        Some(pl) => {
+            let on_plane = cropped
+                .iter()
+                .filter(|p| pl.distance(p).abs() < params.plane_distance_threshold_m)
+                .count();
+            if on_plane as f64 >= params.min_plane_fraction * cropped.len() as f64 {
+                plane_points = on_plane;
+                table_normal = Unit::try_new(pl.normal, 1e-12);
+                above.extend(
+                    cropped
+                        .iter()
+                        .copied()
+                        .filter(|p| pl.distance(p) >= params.plane_distance_threshold_m),
+                );
+            } else {
+                above.clone_from(&cropped);
+            }
+        }
+        None => above.clone_from(&cropped),
+    }
+    let clusters = voxel_clusters(&above, params.cluster_voxel_m);
+    let mut candidates = Vec::new();
+    let mut examined = 0;
+    for cluster in &clusters {
+        if cluster.len() < params.min_cluster_points || cluster.len() > params.max_cluster_points {
+            continue;
+        }
+        examined += 1;
+        let up = match table_normal {
+            Some(n) => n.into_inner(),
+            None => {
+                let c = cluster.iter().fold(Vector3::zeros(), |s, &i| s + above[i].coords)
+                    / cluster.len() as f64;
+                match (-c).try_normalize(1e-12) {
+                    Some(u) => u,
+                    None => continue,
+                }
+            }
+        };
+        if let Some(fit) = fit_cluster(&above, cluster, &up, r, params, &mut rng) {
+            candidates.push(fit);
+        }
+    }
+    candidates.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.rms_m.total_cmp(&b.rms_m)));
+    let mut merged: Vec<SphereFit> = Vec::with_capacity(candidates.len());
+    for c in candidates {
+        if merged
+            .iter()
+            .all(|m| (m.centre_in_sensor - c.centre_in_sensor).norm() >= r)
+        {
+            merged.push(c);
+        }
+    }
+    Ok(Detection {
+        candidates: merged,
+        table_normal_in_sensor: table_normal,
+        cropped_points: cropped.len(),
+        plane_points,
+        clusters: examined,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_primitives_are_exact() {
+        let c = Point3::new(0.1, -0.2, 2.0);
+        let r = 0.01;
+        let on = |a: f64, b: f64| {
+            c + Vector3::new(a.cos() * b.sin(), a.sin() * b.sin(), -b.cos()) * r
+        };
+        let p = [on(0.0, 0.3), on(1.0, 0.8), on(2.5, 0.5), on(4.0, 1.1)];
+        let (c4, r4) = sphere_from_4([&p[0], &p[1], &p[2], &p[3]]).unwrap();
+        assert!((c4 - c).norm() < 1e-9 && (r4 - r).abs() < 1e-9);
+        let c3 = sphere_from_3_fixed([&p[0], &p[1], &p[2]], r).unwrap();
+        assert!((c3 - c).norm() < 1e-9, "far-side solution");
+        let pts: Vec<Point3> = (0..20).map(|k| on(f64::from(k), 0.2 + 0.04 * f64::from(k))).collect();
+        let idx: Vec<usize> = (0..pts.len()).collect();
+        let (cf, _) = fixed_radius_fit(&pts, &idx, c + Vector3::new(0.003, -0.002, 0.004), r, 0.0005).unwrap();
+        assert!((cf - c).norm() < 1e-9);
+    }
+
+    #[test]
+    fn clustering_separates_distant_groups() {
+        let mut pts = Vec::new();
+        for k in 0..10 {
+            pts.push(Point3::new(0.005 * f64::from(k), 0.0, 1.0));
+            pts.push(Point3::new(0.5 + 0.005 * f64::from(k), 0.0, 1.0));
+        }
+        let clusters = voxel_clusters(&pts, 0.012);
+        assert_eq!(clusters.len(), 2);
+        assert!(clusters.iter().all(|c| c.len() == 10));
+    }
+}
