@@ -42,7 +42,7 @@
 //!    `Λ = ∇C` (bone b adds `g = 2(1 − L_b/|x_s − x_e|)(x_s − x_e)` to `Λ_s` and `−g` to
 //!    `Λ_e`), `B = −∇E = 2 Σ_m w_{m,j}(p_{m,j} − x_j)`,
 //!    `λ = (½ Λ·B + C)/(½ Λ·Λ)`, `Δx = (B − λ Λ)/2`. The first step is taken in full; later
-//!    ones go through the Numerical-Recipes `lnsrch` backtracking on `C` (ALF = 1e-4,
+//!    ones (with `iterations` > 1) go through the Numerical-Recipes `lnsrch` backtracking on `C` (ALF = 1e-4,
 //!    STPMX = 100, step ≥ 0.1 × previous). Along `Δx`, `∇C·Δx = −C < 0`, so it is always a
 //!    descent direction for `C`. Stops after `iterations` or when `√C < tolerance_m`.
 //!    A joint seen by neither sensor keeps its previous fused position as the start and is
@@ -79,7 +79,10 @@ pub struct FusionConfig {
     pub max_age_s: f64,
     /// Frames with both views used to learn bone lengths (1..=120). Default 30 (1 s).
     pub init_frames: usize,
-    /// SQP iterations per frame. Default 10 (the port: 50).
+    /// SQP iterations per frame. Default 1: one full SQP step from the weighted mean, a
+    /// "real-time iteration" (the port runs 50). More iterations enforce the learnt bone
+    /// lengths more tightly, which on real recordings, whose own bone lengths vary by 1–4 cm,
+    /// moves the hand away from the recorded stream (measured in `BENCHMARKS.md`).
     pub iterations: usize,
     /// Stop when `√C(x)` (m) falls below this. Default 1e-5.
     pub tolerance_m: f64,
@@ -89,6 +92,11 @@ pub struct FusionConfig {
     pub swap_ratio: f64,
     /// Largest age (s) of the previous fused skeleton used as the swap reference. Default 0.5.
     pub swap_reference_max_age_s: f64,
+    /// Also constrain the hand-tip and thumb bones (Hand–HandTip, Wrist–Thumb). Default
+    /// false: the Kinect v2 hand tip and thumb follow the opening of the hand and are its
+    /// noisiest joints, so their "bone lengths" are not anatomical constants, and holding
+    /// them fixed drags the hand and wrist.
+    pub constrain_hand_tips: bool,
 }
 
 impl Default for FusionConfig {
@@ -96,11 +104,12 @@ impl Default for FusionConfig {
         Self {
             max_age_s: 0.05,
             init_frames: 30,
-            iterations: 10,
+            iterations: 1,
             tolerance_m: 1e-5,
             confidence_prior: 0.4,
             swap_ratio: 0.6,
             swap_reference_max_age_s: 0.5,
+            constrain_hand_tips: false,
         }
     }
 }
@@ -165,6 +174,12 @@ const LATERAL: [(BodyJoint, BodyJoint); 6] = {
         (KneeLeft, KneeRight),
     ]
 };
+
+/// True for the bones ending in a hand tip or a thumb.
+fn is_tip_bone(b: usize) -> bool {
+    use BodyJoint::*;
+    matches!(KINECT_V2_BONES[b].1, HandTipLeft | HandTipRight | ThumbLeft | ThumbRight)
+}
 
 fn mirror_swap(s: &Skeleton) -> Skeleton {
     crate::virtual_kinect::swap_left_right(s)
@@ -484,6 +499,9 @@ impl DuplexFusion {
         };
         for (b, (s, e)) in KINECT_V2_BONES.iter().enumerate() {
             let (s, e) = (s.index(), e.index());
+            if !self.config.constrain_hand_tips && is_tip_bone(b) {
+                continue;
+            }
             if tracked(s) && tracked(e) && self.init_counts[b] < MAX_INIT_FRAMES {
                 self.init_samples[b][self.init_counts[b]] = (x[s] - x[e]).norm();
                 self.init_counts[b] += 1;

@@ -49,7 +49,7 @@ pub use io::{
 pub use layout::{SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml};
 pub use minjerk::{MinimumJerk, SyntheticReach, SyntheticReachConfig, two_link_elbow};
 pub use placement::{Placement, PersonPlacement, TransformSpec, apply_pose, default_placement_toml};
-pub use reach::{Reach, ReachConfig, Side, hand_point, hand_speed_profile, segment_reaches};
+pub use reach::{Reach, ReachConfig, ReachKind, Side, hand_point, hand_speed_profile, segment_reaches};
 pub use resample::{KINECT_RATE_HZ, PAPER_TIME_FACTORS, crop, interpolate_at, resample, time_scale};
 pub use twin::{FusionEvaluation, ErrorStats, TwinRun, evaluate, fuse_views, fused_track, run_twin, simulate_views, truth_at_sensor_rate};
 pub use validate::{ValidationConfig, ValidationPolicy, ValidationReport, validate_track};

@@ -17,9 +17,15 @@
 //!    Onset and end are those crossings, `T = end − onset`. Reaches shorter than
 //!    `min_duration_s` are dropped.
 //!
+//! 6. **Kind**: out-and-back when the net displacement is under half the extent, else out
+//!    or back by whether the point ends farther from the trunk ([`ReachKind`]).
+//!
 //! The 15 % default sits above the resting speed noise of the IIT data (smoothed speed
-//! 0.03–0.10 m/s against reach peaks of 0.7–1.4 m/s); with it each IIT file gives its 8 to 12
-//! out-and-back reaches of about 1.0–1.6 s.
+//! 0.03–0.10 m/s against reach peaks of 0.7–1.4 m/s). A reach is one movement: in the IIT
+//! data the person reaches out, holds the extended arm and comes back, so outward and
+//! return movements alternate. The two `reaching_left` files give 9–10 movements each of
+//! 0.8–1.5 s (median 1.4 s) and 0.5–0.65 m; the longer 2018-09-07 file gives 10 outward and
+//! 10 return movements of 0.5–1.4 s (median about 1.0 s).
 
 use handover_core::{BodyJoint, Point3, Skeleton, SkeletonTrack, TimeNs};
 
@@ -98,6 +104,20 @@ impl Default for ReachConfig {
     }
 }
 
+/// The shape of a reach, from where the point starts and ends relative to the trunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReachKind {
+    /// Out to the extended arm and back in one movement: the net displacement is less
+    /// than half the extent.
+    OutAndBack,
+    /// Outward: the point ends farther from the trunk (SpineShoulder, else SpineBase) than
+    /// it started (the arm then holds, as in the 2018-09-07 IIT file).
+    Out,
+    /// Back toward the body.
+    Back,
+}
+
 /// One reach.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Reach {
@@ -115,6 +135,27 @@ pub struct Reach {
     pub peak_speed_m_s: f64,
     /// Largest distance (m) of the point from its onset position during the reach.
     pub extent_m: f64,
+    /// Distance (m) between the onset and end positions.
+    pub net_displacement_m: f64,
+    /// Out-and-back, out or back.
+    pub kind: ReachKind,
+}
+
+impl Reach {
+    /// True for the movements toward a target: [`ReachKind::Out`] and [`ReachKind::OutAndBack`].
+    pub fn is_outward(&self) -> bool {
+        self.kind != ReachKind::Back
+    }
+}
+
+fn trunk_near(track: &SkeletonTrack, t: TimeNs) -> Option<Point3> {
+    let i = track.frames.partition_point(|f| f.time < t);
+    let trunk = |f: &Skeleton| f.usable(BodyJoint::SpineShoulder).or_else(|| f.usable(BodyJoint::SpineBase));
+    (0..track.frames.len()).find_map(|d| {
+        let after = track.frames.get(i + d).and_then(trunk);
+        let before = i.checked_sub(d + 1).and_then(|k| track.frames.get(k)).and_then(trunk);
+        after.or(before)
+    })
 }
 
 /// The smoothed speed profile of the hand point: grid times and speeds (m/s), and the joint.
@@ -269,6 +310,15 @@ pub fn segment_reaches(track: &SkeletonTrack, config: &ReachConfig) -> Result<Ve
             continue;
         }
         let extent_m = pos[a..=b].iter().map(|q| (q - pos[a]).norm()).fold(0.0, f64::max);
+        let net_displacement_m = (pos[b] - pos[a]).norm();
+        let kind = if net_displacement_m < 0.5 * extent_m {
+            ReachKind::OutAndBack
+        } else {
+            match (trunk_near(track, times[a]), trunk_near(track, times[b])) {
+                (Some(ta), Some(tb)) if (pos[b] - tb).norm() < (pos[a] - ta).norm() => ReachKind::Back,
+                _ => ReachKind::Out,
+            }
+        };
         out.push(Reach {
             joint,
             onset: times[a],
@@ -277,6 +327,8 @@ pub fn segment_reaches(track: &SkeletonTrack, config: &ReachConfig) -> Result<Ve
             duration_s,
             peak_speed_m_s: speed[p],
             extent_m,
+            net_displacement_m,
+            kind,
         });
     }
     Ok(out)
