@@ -75,7 +75,9 @@ pub const MAX_INIT_FRAMES: usize = 120;
 #[serde(deny_unknown_fields, default)]
 pub struct FusionConfig {
     /// Largest age (s) of a view's time of validity relative to `now` for it to be used.
-    /// Default 0.05 (1.5 Kinect periods: a dropped frame makes the view stale).
+    /// Default 0.02, less than one 30 Hz period: the paper triggers both sensors
+    /// synchronously, so a dropped frame makes that view stale for the tick and the fusion
+    /// falls back to the other sensor. Raise it to about 0.05 for free-running sensors.
     pub max_age_s: f64,
     /// Frames with both views used to learn bone lengths (1..=120). Default 30 (1 s).
     pub init_frames: usize,
@@ -102,7 +104,7 @@ pub struct FusionConfig {
 impl Default for FusionConfig {
     fn default() -> Self {
         Self {
-            max_age_s: 0.05,
+            max_age_s: 0.02,
             init_frames: 30,
             iterations: 1,
             tolerance_m: 1e-5,

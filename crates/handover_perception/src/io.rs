@@ -124,7 +124,8 @@ pub fn parse_kinect_reader_csv(
             continue;
         }
         let mut fields: Vec<&str> = raw.split(',').collect();
-        if fields.len() == KINECT_READER_FIELDS + 1 && fields[KINECT_READER_FIELDS].trim().is_empty() {
+        // The trailing comma of KinectReader lines leaves one empty last field.
+        if fields.len() > 1 && fields.last().is_some_and(|f| f.trim().is_empty()) {
             fields.pop();
         }
         if fields.len() != KINECT_READER_FIELDS {
