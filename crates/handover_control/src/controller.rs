@@ -102,7 +102,7 @@ pub struct ControlTerms {
     /// Per link capsule: the repulsion (all modes report it; only `whole_arm` uses the
     /// non-tool links).
     pub links: Vec<LinkTerm>,
-    /// Number of non-tool links pushed in `whole_arm` mode.
+    /// Number of non-tool links pushed in `whole_arm` mode (0 or 1: the closest one).
     pub whole_arm_active_links: usize,
     /// Joint velocity of the null-space terms (centring + whole-arm push), rad/s.
     pub null_space_qd: DVector<f64>,
@@ -473,23 +473,34 @@ impl Controller {
         }
         out.terms.whole_arm_qd.fill(0.0);
         if p.avoidance.mode == AvoidanceMode::WholeArm {
-            let eps2 = p.avoidance.whole_arm_damping_m * p.avoidance.whole_arm_damping_m;
+            // The most critical (closest) moving non-tool link is pushed. With 7 joints and a
+            // 6-D task the null space is the 1-D self-motion (the elbow): summing pushes of
+            // several links would trade one link against another, whereas pushing the closest
+            // one alone provably never moves it toward the body (n̂ᵀ J_p N g = gᵀ N g ≥ 0).
+            let mut pick: Option<usize> = None;
             for (l, cap) in model.capsules.iter().enumerate() {
                 let term = out.terms.links[l];
                 if Some(l) == self.tool_capsule || cap.frame == 0 || term.repulsion_m_s <= 0.0 {
                     continue;
                 }
-                let Some(pair) = sc.link_closest[l] else { continue };
-                let jp = point_jacobian(model, data, cap.frame, &pair.on_link);
-                // g = J_pᵀ n: the minimum-norm q̇ giving the point speed v along n is
-                // g v / |g|² (damped by ε²).
-                jp.tr_mul_to(&term.direction, &mut sc.tmp);
-                let g2 = sc.tmp.norm_squared();
-                let k = term.repulsion_m_s / (g2 + eps2);
-                out.terms.whole_arm_qd.axpy(k, &sc.tmp, 1.0);
-                out.terms.whole_arm_active_links += 1;
+                if pick.is_none_or(|b| term.distance_m < out.terms.links[b].distance_m) {
+                    pick = Some(l);
+                }
             }
-            sc.z += &out.terms.whole_arm_qd;
+            if let Some(l) = pick
+                && let Some(pair) = sc.link_closest[l]
+            {
+                let eps2 = p.avoidance.whole_arm_damping_m * p.avoidance.whole_arm_damping_m;
+                let term = out.terms.links[l];
+                let jp = point_jacobian(model, data, model.capsules[l].frame, &pair.on_link);
+                // g = J_pᵀ n̂: the minimum-norm q̇ giving the point the speed v along n̂ is
+                // g v / |g|² (damped by ε²).
+                jp.tr_mul_to(&term.direction, &mut out.terms.whole_arm_qd);
+                let g2 = out.terms.whole_arm_qd.norm_squared();
+                out.terms.whole_arm_qd *= term.repulsion_m_s / (g2 + eps2);
+                out.terms.whole_arm_active_links = 1;
+                sc.z += &out.terms.whole_arm_qd;
+            }
         }
 
         // Joint-limit braking bounds (rad/s): stop `margin` inside each limit with the joint's
@@ -581,29 +592,85 @@ impl Controller {
 
         // Final TCP check on the linear part of J q̇ (null space and avoidance included).
         // (1) the command itself: |(J q̇_cmd)_lin| ≤ v_max. (2) the motion it will cause: the
-        // first-order servo makes the actual velocity v(s) = α q̇_meas + (1 − α) s q̇_cmd,
-        // α = exp(−Δt/τ); the largest s ∈ [0, 1] with |(J v(s))_lin| ≤ v_max is taken with J
-        // at the start and at the predicted end q + Δt v(1) of the tick (the chord the tool
-        // travels is bounded by the largest |J v| along the way).
+        // first-order servo makes the actual velocity
+        //   v_i(s) = clamp(α q̇_meas,i + (1 − α) s q̇_cmd,i,  q̇_meas,i ± a_i Δt,  ±v_max,i),
+        // α = exp(−Δt/τ); the largest s ∈ [0, 1] with |(J v(s))_lin| ≤ v_max with J at the
+        // start and at the predicted end q + Δt v(1) of the tick is taken (bisection when
+        // the clamps make v(s) non-affine). The chord the tool travels in one tick is bounded
+        // by the largest |J v| along the way, so the cap holds on the motion.
         let cap_eff = p.max_tcp_speed_m_s * (1.0 - TCP_CAP_MARGIN);
         let b_cmd = tcp_linear(&data.jacobian_tip, &out.qd_cmd);
         let mut s_fin = largest_scale(&Vector3::zeros(), &b_cmd, cap_eff);
+        let mut coasting = false;
         if p.servo_time_constant_s > 0.0 {
             let alpha = (-input.dt_s / p.servo_time_constant_s).exp();
+            let predict = |s: f64, out_v: &mut DVector<f64>, qd_cmd: &DVector<f64>| {
+                for i in 0..n {
+                    let lim = &model.joints[i].limits;
+                    let mut v = alpha * input.qd[i] + (1.0 - alpha) * s * qd_cmd[i];
+                    if let Some(a) = lim.acceleration {
+                        v = v.clamp(input.qd[i] - a * input.dt_s, input.qd[i] + a * input.dt_s);
+                    }
+                    if let Some(vm) = lim.velocity {
+                        v = v.clamp(-vm, vm);
+                    }
+                    out_v[i] = v;
+                }
+            };
+            sc.jm.copy_from(&data.jacobian_tip);
+            predict(s_fin, &mut sc.tmp, &out.qd_cmd);
             for i in 0..n {
-                sc.tmp[i] = input.qd[i];
-            }
-            let a_now = tcp_linear(&data.jacobian_tip, &sc.tmp) * alpha;
-            s_fin = s_fin.min(largest_scale(&a_now, &(b_cmd * (1.0 - alpha)), cap_eff));
-            for i in 0..n {
-                let v = alpha * input.qd[i] + (1.0 - alpha) * out.qd_cmd[i];
-                sc.q_pred[i] = input.q[i] + v * input.dt_s;
+                sc.q_pred[i] = input.q[i] + sc.tmp[i] * input.dt_s;
             }
             forward_kinematics(model, data, &sc.q_pred);
             jacobian_at_tip(model, data);
-            let a_end = tcp_linear(&data.jacobian_tip, &sc.tmp) * alpha;
-            let b_end = tcp_linear(&data.jacobian_tip, &out.qd_cmd) * (1.0 - alpha);
-            s_fin = s_fin.min(largest_scale(&a_end, &b_end, cap_eff));
+            let j_end = &data.jacobian_tip;
+            let f = |s: f64, buf: &mut DVector<f64>| {
+                predict(s, buf, &out.qd_cmd);
+                tcp_linear(&sc.jm, buf).norm().max(tcp_linear(j_end, buf).norm())
+            };
+            if f(s_fin, &mut sc.tmp) > cap_eff {
+                if f(0.0, &mut sc.tmp) > cap_eff {
+                    // Even a zero command would exceed the cap: the servo's deceleration
+                    // clamps would break the joint-speed cancellation of a near-singular
+                    // motion. Coast instead: command the measured velocity slowed down
+                    // uniformly, as fast as the acceleration limits allow (keeping its
+                    // direction), and not above the cap itself.
+                    // Uniform slowdown q̇_cmd = c q̇_meas changes joint i by (1 − α)(1 − c)|q̇_i|,
+                    // which the servo follows unclamped iff c ≥ 1 − a_i Δt / ((1 − α)|q̇_i|).
+                    let mut c: f64 = 0.0;
+                    for i in 0..n {
+                        let a = model.joints[i].limits.acceleration.unwrap_or(acc);
+                        let dv = (1.0 - alpha) * input.qd[i].abs();
+                        if dv > 0.0 {
+                            c = c.max(1.0 - a * input.dt_s / dv);
+                        }
+                    }
+                    for i in 0..n {
+                        sc.tmp[i] = input.qd[i];
+                    }
+                    let meas = tcp_linear(&sc.jm, &sc.tmp).norm();
+                    if c * meas > cap_eff {
+                        c = cap_eff / meas;
+                    }
+                    for i in 0..n {
+                        out.qd_cmd[i] = (c * input.qd[i]).clamp(sc.lo[i], sc.hi[i]);
+                    }
+                    s_fin = 1.0;
+                    coasting = true;
+                } else {
+                    let (mut lo, mut hi) = (0.0, s_fin);
+                    for _ in 0..12 {
+                        let mid = 0.5 * (lo + hi);
+                        if f(mid, &mut sc.tmp) <= cap_eff {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    s_fin = lo;
+                }
+            }
             forward_kinematics(model, data, input.q);
             jacobian_at_tip(model, data);
         }
@@ -611,7 +678,8 @@ impl Controller {
         if s_fin < 1.0 {
             out.qd_cmd *= s_fin;
         }
-        out.speed_capped = out.terms.tcp_cap_scale < 1.0
+        out.speed_capped = coasting
+            || out.terms.tcp_cap_scale < 1.0
             || out.terms.joint_speed_scale < 1.0
             || out.terms.final_tcp_scale < 1.0;
 
