@@ -10,7 +10,9 @@ use std::process::{Command, Output};
 const ANCHOR_TOL: f64 = 1e-9;
 
 fn repo(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(rel)
 }
 
 fn handover(args: &[&str]) -> Output {
@@ -47,7 +49,13 @@ fn assert_matches(line: &Value, case: &Value) {
     }
     // Exactly the three fields.
     assert_eq!(line.as_object().unwrap().len(), 3);
-    assert_eq!(line["jacobian_rows_linear_then_angular"].as_array().unwrap().len(), 6);
+    assert_eq!(
+        line["jacobian_rows_linear_then_angular"]
+            .as_array()
+            .unwrap()
+            .len(),
+        6
+    );
 }
 
 fn q_string(case: &Value) -> String {
@@ -93,7 +101,11 @@ fn built_in_iiwa14_reproduces_drake_anchor() {
 #[test]
 fn drake_urdf_at_flange_reproduces_anchor() {
     let urdf = repo("data/robots/iiwa14_drake.urdf");
-    check_robot_with_q(urdf.to_str().unwrap(), Some("iiwa_link_ee_kuka"), "iiwa14_drake_flange.json");
+    check_robot_with_q(
+        urdf.to_str().unwrap(),
+        Some("iiwa_link_ee_kuka"),
+        "iiwa14_drake_flange.json",
+    );
 }
 
 #[test]
@@ -156,16 +168,45 @@ fn bad_inputs_fail_with_clear_messages() {
     assert!(err.contains("NaN"), "{err}");
     let err = failure(&["kinematics", "--robot", "/no/such/arm.urdf", "--q", "0"]);
     assert!(err.contains("/no/such/arm.urdf"), "{err}");
-    let err = failure(&["kinematics", "--robot", "iiwa14", "--q-file", "/no/such/q.txt"]);
+    let err = failure(&[
+        "kinematics",
+        "--robot",
+        "iiwa14",
+        "--q-file",
+        "/no/such/q.txt",
+    ]);
     assert!(err.contains("/no/such/q.txt"), "{err}");
     let urdf = repo("data/robots/iiwa14_drake.urdf");
-    let err = failure(&["kinematics", "--robot", urdf.to_str().unwrap(), "--q", "0,0,0,0,0,0,0"]);
-    assert!(err.contains("ambiguous") && err.contains("iiwa_link_ee_kuka"), "{err}");
     let err = failure(&[
-        "kinematics", "--robot", urdf.to_str().unwrap(), "--tip", "nope", "--q", "0,0,0,0,0,0,0",
+        "kinematics",
+        "--robot",
+        urdf.to_str().unwrap(),
+        "--q",
+        "0,0,0,0,0,0,0",
+    ]);
+    assert!(
+        err.contains("ambiguous") && err.contains("iiwa_link_ee_kuka"),
+        "{err}"
+    );
+    let err = failure(&[
+        "kinematics",
+        "--robot",
+        urdf.to_str().unwrap(),
+        "--tip",
+        "nope",
+        "--q",
+        "0,0,0,0,0,0,0",
     ]);
     assert!(err.contains("nope"), "{err}");
-    let err = failure(&["kinematics", "--robot", "iiwa14", "--tip", "iiwa_link_7", "--q", "0,0,0,0,0,0,0"]);
+    let err = failure(&[
+        "kinematics",
+        "--robot",
+        "iiwa14",
+        "--tip",
+        "iiwa_link_7",
+        "--q",
+        "0,0,0,0,0,0,0",
+    ]);
     assert!(err.contains("iiwa_link_7"), "{err}");
     // Neither --q nor --q-file.
     failure(&["kinematics", "--robot", "iiwa14"]);
@@ -185,5 +226,11 @@ fn base_flag_selects_a_sub_chain() {
         "--q",
         "0 0 0 0 0",
     ]));
-    assert_eq!(out[0]["jacobian_rows_linear_then_angular"][0].as_array().unwrap().len(), 5);
+    assert_eq!(
+        out[0]["jacobian_rows_linear_then_angular"][0]
+            .as_array()
+            .unwrap()
+            .len(),
+        5
+    );
 }

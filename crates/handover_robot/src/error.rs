@@ -26,7 +26,9 @@ pub enum RobotError {
     },
     /// A number in a joint is NaN, infinite where it must be finite, out of its range, not a
     /// number, or has the wrong count (for example `xyz="0 0"`).
-    #[error("joint `{joint}`: attribute `{attribute}` = \"{value}\" is invalid: expected {expected}")]
+    #[error(
+        "joint `{joint}`: attribute `{attribute}` = \"{value}\" is invalid: expected {expected}"
+    )]
     BadNumber {
         /// Joint name.
         joint: String,
@@ -117,7 +119,9 @@ pub enum RobotError {
     },
     /// The tip is not below the base in the tree, so there is no serial chain from one to
     /// the other.
-    #[error("no chain from base `{base}` down to tip `{tip}`: `{tip}` is not a descendant of `{base}`")]
+    #[error(
+        "no chain from base `{base}` down to tip `{tip}`: `{tip}` is not a descendant of `{base}`"
+    )]
     NoPath {
         /// Base link.
         base: String,
@@ -126,7 +130,7 @@ pub enum RobotError {
     },
     /// No tip was given and several leaves end equally long chains of moving joints.
     #[error(
-        "no tip given and the tip is ambiguous: leaves {} all end {moving_joints} moving joints below `{base}`; choose one with a tip frame",
+        "no tip given and the tip is ambiguous: leaves {} all end {moving_joints} moving joints below `{base}`; choose one as the tip (`--tip` in the CLI)",
         candidates.join(", ")
     )]
     AmbiguousTip {

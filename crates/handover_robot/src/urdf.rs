@@ -104,14 +104,20 @@ impl std::fmt::Display for UrdfWarning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::MissingVelocityLimit { joint } => {
-                write!(f, "joint `{joint}` has no speed limit (set one before control)")
+                write!(
+                    f,
+                    "joint `{joint}` has no speed limit (set one before control)"
+                )
             }
             Self::ZeroVelocityLimit { joint } => write!(
                 f,
                 "joint `{joint}` has a zero speed limit, treated as no limit (set one before control)"
             ),
             Self::EmptyPositionRange { joint, value } => {
-                write!(f, "joint `{joint}` has lower = upper = {value}: it cannot move")
+                write!(
+                    f,
+                    "joint `{joint}` has lower = upper = {value}: it cannot move"
+                )
             }
         }
     }
@@ -184,7 +190,10 @@ fn options(base: Option<&str>, tip: Option<&str>) -> UrdfOptions {
 /// # Errors
 /// [`RobotError::Io`] (with the path) if the file cannot be read, otherwise as
 /// [`load_urdf_str`].
-pub fn load_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<UrdfArm, RobotError> {
+pub fn load_urdf_file(
+    path: impl AsRef<Path>,
+    options: &UrdfOptions,
+) -> Result<UrdfArm, RobotError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
         path: path.to_owned(),
@@ -322,10 +331,7 @@ fn build(
                 }
                 _ => {
                     return Err(RobotError::NotATree {
-                        reason: format!(
-                            "several roots ({}); choose a base link",
-                            roots.join(", ")
-                        ),
+                        reason: format!("several roots ({}); choose a base link", roots.join(", ")),
                     });
                 }
             }
@@ -592,12 +598,10 @@ fn joint_limits(
     } else {
         Some(v)
     };
-    let acceleration = limit_text
-        .and_then(|l| l.acceleration)
-        .or_else(|| {
-            let a = j.limit.acceleration;
-            (a.is_finite() && a > 0.0).then_some(a)
-        });
+    let acceleration = limit_text.and_then(|l| l.acceleration).or_else(|| {
+        let a = j.limit.acceleration;
+        (a.is_finite() && a > 0.0).then_some(a)
+    });
     Ok(JointLimits {
         lower,
         upper,
@@ -671,10 +675,11 @@ fn scan_joints(text: &str) -> Result<BTreeMap<String, ScannedJoint>, RobotError>
             if let Some(pos) = stack.iter().rposition(|n| *n == tag.name) {
                 stack.truncate(pos);
             }
-            if tag.name == "joint" && stack.len() == 1 {
-                if let Some((name, j)) = current.take() {
-                    out.insert(name, j);
-                }
+            if tag.name == "joint"
+                && stack.len() == 1
+                && let Some((name, j)) = current.take()
+            {
+                out.insert(name, j);
             }
             continue;
         }
@@ -687,10 +692,11 @@ fn scan_joints(text: &str) -> Result<BTreeMap<String, ScannedJoint>, RobotError>
             } else {
                 current = Some((name, ScannedJoint::default()));
             }
-        } else if parent == Some("joint") && stack.len() == 2 {
-            if let Some((joint, scanned)) = current.as_mut() {
-                check_joint_child(joint, &tag, scanned)?;
-            }
+        } else if parent == Some("joint")
+            && stack.len() == 2
+            && let Some((joint, scanned)) = current.as_mut()
+        {
+            check_joint_child(joint, &tag, scanned)?;
         }
         if !tag.self_closing {
             stack.push(tag.name);
@@ -845,10 +851,8 @@ fn check_joint_child(
                     "lower" | "upper" => {
                         number()?;
                     }
-                    "velocity" | "effort" => {
-                        if number()? < 0.0 {
-                            return Err(bad(joint, "limit", key, value, "a number >= 0"));
-                        }
+                    "velocity" | "effort" if number()? < 0.0 => {
+                        return Err(bad(joint, "limit", key, value, "a number >= 0"));
                     }
                     "drake:acceleration" | "acceleration" => {
                         let a = number()?;
@@ -856,7 +860,9 @@ fn check_joint_child(
                             return Err(bad(joint, "limit", key, value, "a number >= 0"));
                         }
                         // Drake's attribute wins over URDF 1.2's if both are given.
-                        if a > 0.0 && a.is_finite() && (acceleration.is_none() || key != "acceleration")
+                        if a > 0.0
+                            && a.is_finite()
+                            && (acceleration.is_none() || key != "acceleration")
                         {
                             acceleration = Some(a);
                         }

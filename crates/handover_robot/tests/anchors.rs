@@ -15,7 +15,9 @@ use std::path::PathBuf;
 const ANCHOR_TOL: f64 = 1e-9;
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(rel)
 }
 
 fn anchor(name: &str) -> Value {
@@ -87,7 +89,9 @@ fn check_model_against(model: &ArmModel, file: &str) {
             ANCHOR_TOL,
         );
         let j = jacobian_at_tip(model, &mut d);
-        let rows = case["jacobian_rows_linear_then_angular"].as_array().unwrap();
+        let rows = case["jacobian_rows_linear_then_angular"]
+            .as_array()
+            .unwrap();
         assert_eq!(rows.len(), 6);
         for (i, row) in rows.iter().enumerate() {
             let ours: Vec<f64> = (0..model.dof()).map(|k| j[(i, k)]).collect();
@@ -118,14 +122,17 @@ fn drake_urdf_at_flange_matches_drake_flange_anchor() {
         .iter()
         .map(|j| j.limits.acceleration.unwrap())
         .collect();
-    assert_eq!(acc, handover_robot::IIWA14_ACCELERATION_LIMITS_RAD_S2.to_vec());
+    assert_eq!(
+        acc,
+        handover_robot::IIWA14_ACCELERATION_LIMITS_RAD_S2.to_vec()
+    );
 }
 
 #[test]
 fn drake_urdf_matches_built_in_model_exactly_in_structure() {
     let path = data("robots/iiwa14_drake.urdf");
-    let urdf = ArmModel::from_urdf_file(&path, Some("iiwa_link_0"), Some("iiwa_link_ee_kuka"))
-        .unwrap();
+    let urdf =
+        ArmModel::from_urdf_file(&path, Some("iiwa_link_0"), Some("iiwa_link_ee_kuka")).unwrap();
     let built_in = ArmModel::iiwa14();
     assert_eq!(urdf.dof(), built_in.dof());
     for (a, b) in urdf.joints.iter().zip(&built_in.joints) {
@@ -134,7 +141,10 @@ fn drake_urdf_matches_built_in_model_exactly_in_structure() {
         assert!((a.axis.into_inner() - b.axis.into_inner()).norm() < 1e-15);
         let dt = (a.parent_from_joint.translation.vector - b.parent_from_joint.translation.vector)
             .norm();
-        let dr = a.parent_from_joint.rotation.angle_to(&b.parent_from_joint.rotation);
+        let dr = a
+            .parent_from_joint
+            .rotation
+            .angle_to(&b.parent_from_joint.rotation);
         assert!(dt < 1e-15 && dr < 1e-12, "{}: {dt} {dr}", a.name);
         assert_eq!(a.limits.acceleration, b.limits.acceleration);
     }
@@ -173,7 +183,10 @@ fn drake_urdf_default_tip_is_ambiguous_and_names_both_leaves() {
     };
     assert_eq!(candidates, ["iiwa_link_ee_kuka", "iiwa_link_ee"]);
     assert_eq!(moving_joints, 7);
-    assert!(msg.contains("iiwa_link_ee_kuka") && msg.contains("iiwa_link_ee"), "{msg}");
+    assert!(
+        msg.contains("iiwa_link_ee_kuka") && msg.contains("iiwa_link_ee"),
+        "{msg}"
+    );
 }
 
 /// `data/anchors/README.md`: resolved-rate reference at q0, v = (0.1, 0, 0, 0, 0, 0), printed
@@ -195,7 +208,12 @@ fn resolved_rate_pseudo_inverse_matches_reference() {
     let want = [
         0.134059, 0.097202, -0.200254, -0.004860, 0.045456, -0.102062, -0.122855,
     ];
-    check_close("pinv", &resolved_rate(&ArmModel::iiwa14(), 0.0), &want, PRINTED_TOL);
+    check_close(
+        "pinv",
+        &resolved_rate(&ArmModel::iiwa14(), 0.0),
+        &want,
+        PRINTED_TOL,
+    );
 }
 
 #[test]
@@ -212,5 +230,10 @@ fn resolved_rate_damped_matches_reference() {
     // The same through the URDF-loaded model.
     let path = data("robots/iiwa14_drake.urdf");
     let m = ArmModel::from_urdf_file(&path, None, Some("iiwa_link_ee_kuka")).unwrap();
-    check_close("damped 0.05 (URDF)", &resolved_rate(&m, 0.05), &want, PRINTED_TOL);
+    check_close(
+        "damped 0.05 (URDF)",
+        &resolved_rate(&m, 0.05),
+        &want,
+        PRINTED_TOL,
+    );
 }

@@ -7,10 +7,10 @@
 //! - Points: a random point fixed on a random frame `k < n` (base included), through
 //!   [`jacobian_at_point`] (6 rows, the angular ones being frame k's) and [`point_jacobian`].
 
+use handover_core::{Point3, Pose};
 use handover_robot::{
     ArmData, ArmModel, forward_kinematics, jacobian_at_point, jacobian_at_tip, point_jacobian,
 };
-use handover_core::{Point3, Pose};
 use nalgebra::{Matrix6xX, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -85,7 +85,10 @@ fn rotation_log(r: &UnitQuaternion<f64>) -> Vector3<f64> {
 
 fn assert_close(what: &str, got: &Matrix6xX<f64>, want: &Matrix6xX<f64>, q: &[f64]) {
     let err = (got - want).abs().max();
-    assert!(err < FD_TOL, "{what}: max error {err:e} at q = {q:?}\n{got}\n{want}");
+    assert!(
+        err < FD_TOL,
+        "{what}: max error {err:e} at q = {q:?}\n{got}\n{want}"
+    );
 }
 
 fn check_tip(model: &ArmModel, seed: u64) {

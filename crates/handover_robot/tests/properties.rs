@@ -6,8 +6,7 @@
 
 use handover_core::Pose;
 use handover_robot::{
-    ArmModel, FirstOrderServo, clamp_to_position_limits, forward_kinematics,
-    scale_to_speed_limits,
+    ArmModel, FirstOrderServo, clamp_to_position_limits, forward_kinematics, scale_to_speed_limits,
 };
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -54,9 +53,15 @@ fn q_from_unit(model: &ArmModel, u: &[f64]) -> Vec<f64> {
 
 fn assert_rigid(p: &Pose) {
     let r = p.rotation.to_rotation_matrix().into_inner();
-    let e = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+    let e = (r.transpose() * r - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
     assert!(e < 1e-12, "not orthonormal: {e:e}");
-    assert!((r.determinant() - 1.0).abs() < 1e-12, "det {}", r.determinant());
+    assert!(
+        (r.determinant() - 1.0).abs() < 1e-12,
+        "det {}",
+        r.determinant()
+    );
     assert!(p.translation.vector.iter().all(|x| x.is_finite()));
 }
 
@@ -210,7 +215,10 @@ fn speed_scaling_keeps_direction_and_respects_limits() {
                     prop_assert!((qd[i] - s * original[i]).abs() <= 1e-15 * original[i].abs());
                     at_limit |= (qd[i].abs() - vmax).abs() <= 1e-12 * vmax;
                 }
-                prop_assert!(s == 1.0 || at_limit, "scaled by {s} but no joint at its limit");
+                prop_assert!(
+                    s == 1.0 || at_limit,
+                    "scaled by {s} but no joint at its limit"
+                );
                 Ok(())
             },
         )
@@ -246,7 +254,10 @@ fn servo_with_small_time_constant_converges_to_the_command() {
             servo.step(&model, &mut q, &mut qd, &cmd, 1.0 / 30.0);
         }
         for i in 0..7 {
-            assert!((qd[i] - cmd[i]).abs() < 1e-12, "substeps {substeps}: {qd:?}");
+            assert!(
+                (qd[i] - cmd[i]).abs() < 1e-12,
+                "substeps {substeps}: {qd:?}"
+            );
         }
     }
 }
@@ -278,7 +289,11 @@ fn servo_follows_the_exact_first_order_response() {
             let t = k as f64 * dt;
             for i in 0..7 {
                 let want = cmd[i] * (1.0 - (-t / tau).exp());
-                assert!((qd[i] - want).abs() < 1e-12, "k {k} joint {i}: {} vs {want}", qd[i]);
+                assert!(
+                    (qd[i] - want).abs() < 1e-12,
+                    "k {k} joint {i}: {} vs {want}",
+                    qd[i]
+                );
             }
             // Semi-implicit Euler sum of the exact velocities at the internal steps.
             for s in 1..=substeps {

@@ -37,8 +37,7 @@ fn small(joint1_body: &str, more: &str) -> String {
     )
 }
 
-const GOOD_J1: &str =
-    r#"<origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>"#;
+const GOOD_J1: &str = r#"<origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>"#;
 
 fn err(text: &str, base: Option<&str>, tip: Option<&str>) -> (RobotError, String) {
     let e = load_urdf_str(text, &opts(base, tip)).unwrap_err();
@@ -68,7 +67,10 @@ fn fixture_chain_to_flange_folds_fixed_joints() {
     );
     // The mount (0.1, 0, 0.05) is folded into j1's origin.
     let t = m.joints[0].parent_from_joint.translation.vector;
-    assert!((t - nalgebra::Vector3::new(0.1, 0.0, 0.25)).norm() < 1e-15, "{t}");
+    assert!(
+        (t - nalgebra::Vector3::new(0.1, 0.0, 0.25)).norm() < 1e-15,
+        "{t}"
+    );
     // Axes normalised: (1, 2, 2) / 3.
     let a = m.joints[1].axis.into_inner();
     assert!((a - nalgebra::Vector3::new(1.0, 2.0, 2.0) / 3.0).norm() < 1e-15);
@@ -93,7 +95,11 @@ fn fixture_chain_to_flange_folds_fixed_joints() {
     assert!(arm.warnings[0].to_string().contains("j4"));
     // Capsules: base (mount + j1 offset is non-zero) plus one per moving link.
     assert_eq!(m.capsules.len(), 6);
-    assert!(m.capsules.iter().all(|c| c.radius_m == DEFAULT_URDF_CAPSULE_RADIUS_M));
+    assert!(
+        m.capsules
+            .iter()
+            .all(|c| c.radius_m == DEFAULT_URDF_CAPSULE_RADIUS_M)
+    );
     let last = m.capsules.last().unwrap();
     assert_eq!(last.frame, 5);
     assert!((last.b.coords - m.last_from_tip.translation.vector).norm() == 0.0);
@@ -101,7 +107,8 @@ fn fixture_chain_to_flange_folds_fixed_joints() {
 
 #[test]
 fn fixture_sensor_branch_and_sub_chain() {
-    let m = ArmModel::from_urdf_file(fixture_path(), Some("link_1"), Some("camera_optical")).unwrap();
+    let m =
+        ArmModel::from_urdf_file(fixture_path(), Some("link_1"), Some("camera_optical")).unwrap();
     assert_eq!(m.dof(), 2);
     assert_eq!(m.base_frame, "link_1");
     // Camera mount and optical frame folded into last_from_tip.
@@ -132,7 +139,10 @@ fn fixture_gripper_finger_is_reachable_and_default_tip_is_ambiguous() {
 fn mimic_joint_on_the_chain_is_rejected_naming_it() {
     let (e, msg) = err(&fixture_text(), None, Some("finger_right"));
     assert!(matches!(e, RobotError::UnsupportedJoint { .. }), "{msg}");
-    assert!(msg.contains("finger_right_joint") && msg.contains("mimic"), "{msg}");
+    assert!(
+        msg.contains("finger_right_joint") && msg.contains("mimic"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -172,18 +182,46 @@ fn malformed_xml_is_an_xml_error() {
 #[test]
 fn nan_and_miscounted_numbers_name_joint_and_attribute() {
     for (body, attribute) in [
-        (r#"<origin xyz="0 nan 0.1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#, "origin xyz"),
-        (r#"<origin xyz="0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#, "origin xyz"),
-        (r#"<origin rpy="0 0 abc"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#, "origin rpy"),
-        (r#"<axis xyz="0 0 inf"/><limit lower="-1" upper="1" velocity="1"/>"#, "axis xyz"),
-        (r#"<axis xyz="0 0 1"/><limit lower="NaN" upper="1" velocity="1"/>"#, "limit lower"),
-        (r#"<axis xyz="0 0 1"/><limit lower="-1" upper="" velocity="1"/>"#, "limit upper"),
-        (r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="-2"/>"#, "limit velocity"),
-        (r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="nan"/>"#, "limit velocity"),
+        (
+            r#"<origin xyz="0 nan 0.1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "origin xyz",
+        ),
+        (
+            r#"<origin xyz="0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "origin xyz",
+        ),
+        (
+            r#"<origin rpy="0 0 abc"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "origin rpy",
+        ),
+        (
+            r#"<axis xyz="0 0 inf"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "axis xyz",
+        ),
+        (
+            r#"<axis xyz="0 0 1"/><limit lower="NaN" upper="1" velocity="1"/>"#,
+            "limit lower",
+        ),
+        (
+            r#"<axis xyz="0 0 1"/><limit lower="-1" upper="" velocity="1"/>"#,
+            "limit upper",
+        ),
+        (
+            r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="-2"/>"#,
+            "limit velocity",
+        ),
+        (
+            r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="nan"/>"#,
+            "limit velocity",
+        ),
     ] {
         let (e, msg) = err(&small(body, ""), None, None);
         match &e {
-            RobotError::BadNumber { joint, attribute: a, .. } => {
+            RobotError::BadNumber {
+                joint,
+                attribute: a,
+                ..
+            } => {
                 assert_eq!((joint.as_str(), a.as_str()), ("j1", attribute), "{msg}");
             }
             other => panic!("{body}: {other}"),
@@ -194,8 +232,18 @@ fn nan_and_miscounted_numbers_name_joint_and_attribute() {
 
 #[test]
 fn zero_axis_is_rejected() {
-    let (e, msg) = err(&small(r#"<axis xyz="0 0 0"/><limit lower="-1" upper="1" velocity="1"/>"#, ""), None, None);
-    assert!(matches!(e, RobotError::ZeroAxis { .. }) && msg.contains("j1"), "{msg}");
+    let (e, msg) = err(
+        &small(
+            r#"<axis xyz="0 0 0"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "",
+        ),
+        None,
+        None,
+    );
+    assert!(
+        matches!(e, RobotError::ZeroAxis { .. }) && msg.contains("j1"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -218,17 +266,30 @@ fn missing_limit_of_a_revolute_joint_is_rejected() {
 
 #[test]
 fn lower_above_upper_is_rejected() {
-    let (e, msg) = err(&small(r#"<limit lower="1" upper="-1" velocity="1"/>"#, ""), None, None);
-    assert!(matches!(e, RobotError::InvalidLimits { .. }) && msg.contains("j1"), "{msg}");
+    let (e, msg) = err(
+        &small(r#"<limit lower="1" upper="-1" velocity="1"/>"#, ""),
+        None,
+        None,
+    );
+    assert!(
+        matches!(e, RobotError::InvalidLimits { .. }) && msg.contains("j1"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn empty_position_range_is_a_warning() {
-    let arm = load_urdf_str(&small(r#"<limit lower="0" upper="0" velocity="1"/>"#, ""), &opts(None, None))
-        .unwrap();
+    let arm = load_urdf_str(
+        &small(r#"<limit lower="0" upper="0" velocity="1"/>"#, ""),
+        &opts(None, None),
+    )
+    .unwrap();
     assert_eq!(
         arm.warnings,
-        [UrdfWarning::EmptyPositionRange { joint: "j1".into(), value: 0.0 }]
+        [UrdfWarning::EmptyPositionRange {
+            joint: "j1".into(),
+            value: 0.0
+        }]
     );
 }
 
@@ -236,9 +297,15 @@ fn empty_position_range_is_a_warning() {
 fn unknown_base_and_tip_are_named() {
     let text = small(GOOD_J1, "");
     let (e, msg) = err(&text, Some("nope"), None);
-    assert!(matches!(e, RobotError::UnknownBaseLink { .. }) && msg.contains("nope"), "{msg}");
+    assert!(
+        matches!(e, RobotError::UnknownBaseLink { .. }) && msg.contains("nope"),
+        "{msg}"
+    );
     let (e, msg) = err(&text, None, Some("tool9"));
-    assert!(matches!(e, RobotError::UnknownTipLink { .. }) && msg.contains("tool9"), "{msg}");
+    assert!(
+        matches!(e, RobotError::UnknownTipLink { .. }) && msg.contains("tool9"),
+        "{msg}"
+    );
     assert!(msg.contains("l2"), "lists the known links: {msg}");
 }
 
@@ -260,10 +327,19 @@ fn not_a_tree_is_rejected() {
     assert!(matches!(e, RobotError::NotATree { .. }), "{msg}");
     assert!(msg.contains("l2") && msg.contains("j3"), "{msg}");
     // Two roots.
-    let (e, msg) = err(&small(GOOD_J1, r#"<link name="floating_thing"/>"#), None, None);
-    assert!(matches!(e, RobotError::NotATree { .. }) && msg.contains("floating_thing"), "{msg}");
+    let (e, msg) = err(
+        &small(GOOD_J1, r#"<link name="floating_thing"/>"#),
+        None,
+        None,
+    );
+    assert!(
+        matches!(e, RobotError::NotATree { .. }) && msg.contains("floating_thing"),
+        "{msg}"
+    );
     // ... which is fine once a base is chosen.
-    assert!(ArmModel::from_urdf_str(&small(GOOD_J1, r#"<link name="x"/>"#), Some("base"), None).is_ok());
+    assert!(
+        ArmModel::from_urdf_str(&small(GOOD_J1, r#"<link name="x"/>"#), Some("base"), None).is_ok()
+    );
     // A cycle: no root.
     let cycle = r#"<robot name="c"><link name="a"/><link name="b"/>
       <joint name="ab" type="continuous"><parent link="a"/><child link="b"/></joint>
@@ -271,20 +347,29 @@ fn not_a_tree_is_rejected() {
     let (e, _) = err(cycle, None, None);
     assert!(matches!(e, RobotError::NotATree { .. }));
     let (e, msg) = err(cycle, Some("a"), Some("b"));
-    assert!(matches!(e, RobotError::NotATree { .. }) && msg.contains("cycle"), "{msg}");
+    assert!(
+        matches!(e, RobotError::NotATree { .. }) && msg.contains("cycle"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn dangling_and_duplicate_names_are_rejected() {
     let (e, msg) = err(
-        &small(GOOD_J1, r#"<joint name="j9" type="fixed"><parent link="l2"/><child link="ghost"/></joint>"#),
+        &small(
+            GOOD_J1,
+            r#"<joint name="j9" type="fixed"><parent link="l2"/><child link="ghost"/></joint>"#,
+        ),
         None,
         None,
     );
     assert!(matches!(e, RobotError::UnknownJointLink { .. }), "{msg}");
     assert!(msg.contains("j9") && msg.contains("ghost"), "{msg}");
     let (e, msg) = err(&small(GOOD_J1, r#"<link name="l1"/>"#), None, None);
-    assert!(matches!(e, RobotError::DuplicateName { .. }) && msg.contains("l1"), "{msg}");
+    assert!(
+        matches!(e, RobotError::DuplicateName { .. }) && msg.contains("l1"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -317,7 +402,10 @@ fn comments_and_transmissions_do_not_confuse_the_scanner() {
     let arm = load_urdf_str(&fixture_text(), &opts(None, Some("flange"))).unwrap();
     assert_eq!(arm.model.joints[0].limits.acceleration, Some(5.0));
     // A bad number inside a comment is ignored.
-    let text = small(GOOD_J1, r#"<!-- <joint name="x"><origin xyz="nan"/></joint> -->"#);
+    let text = small(
+        GOOD_J1,
+        r#"<!-- <joint name="x"><origin xyz="nan"/></joint> -->"#,
+    );
     assert!(ArmModel::from_urdf_str(&text, None, None).is_ok());
 }
 
