@@ -382,6 +382,32 @@ pub fn write_skeleton_track_csv(path: &Path, track: &SkeletonTrack) -> Result<()
 }
 
 // ---------------------------------------------------------------------------------------
+// Any format.
+
+/// Reads a recording in any supported format, chosen by content: a `.json` file is Azure
+/// Kinect JSON (first body); text whose first non-empty line starts with `#` or `t_s` is a
+/// skeleton-track CSV; anything else is KinectReader CSV. Default validation.
+///
+/// # Errors
+/// As the format's reader.
+pub fn read_track(path: &Path) -> Result<SkeletonTrack> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        return read_azure_kinect_json(path, BodySelection::First);
+    }
+    let text = read_text(path)?;
+    let first = text.lines().map(str::trim).find(|l| !l.is_empty()).unwrap_or("");
+    let source = path.display().to_string();
+    let cfg = ValidationConfig::default();
+    let mut track = if first.starts_with('#') || first.starts_with("t_s") {
+        parse_skeleton_track_csv(&text, &source, &cfg)?.0
+    } else {
+        parse_kinect_reader_csv(&text, &source, &cfg)?.0
+    };
+    track.name = stem(path);
+    Ok(track)
+}
+
+// ---------------------------------------------------------------------------------------
 // Azure Kinect body-tracking JSON.
 
 /// Which body of a multi-person Azure Kinect recording to read.

@@ -43,7 +43,7 @@ pub use handover_core::TimeNs;
 pub use io::{
     BodySelection, format_kinect_reader_csv, format_skeleton_track_csv, parse_azure_kinect_json,
     parse_kinect_reader_csv, parse_skeleton_track_csv, read_azure_kinect_json,
-    read_kinect_reader_csv, read_kinect_reader_csv_with, read_skeleton_track_csv,
+    read_kinect_reader_csv, read_kinect_reader_csv_with, read_track, read_skeleton_track_csv,
     read_skeleton_track_csv_with, write_kinect_reader_csv, write_skeleton_track_csv,
 };
 pub use layout::{SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml};
