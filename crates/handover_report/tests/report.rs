@@ -1,0 +1,451 @@
+//! End-to-end checks of the report on synthetic runs: every file is written, has the right
+//! size and series count, the page is offline, and the replay reads back.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use handover_report::synthetic::{
+    SPEED_FACTORS, SyntheticRun, SyntheticSpec, synthetic_experiment, synthetic_run,
+};
+use handover_report::{
+    Camera, FigureKind, REPLAY_TOPICS, RenderOptions, ReportError, ReportMeta, RunView,
+    SceneGeometry, base64, key_moments, render_all, run_events, write_replay,
+};
+
+/// Width and height from a PNG's IHDR chunk.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let w = u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
+    let h = u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
+    (w, h)
+}
+
+/// Width, height and frame count of a GIF (walks the block structure).
+fn gif_info(b: &[u8]) -> (u32, u32, usize) {
+    assert!(
+        b.starts_with(b"GIF89a") || b.starts_with(b"GIF87a"),
+        "not a GIF"
+    );
+    let w = u32::from(u16::from_le_bytes([b[6], b[7]]));
+    let h = u32::from(u16::from_le_bytes([b[8], b[9]]));
+    let mut i = 13;
+    if b[10] & 0x80 != 0 {
+        i += 3 << ((b[10] & 7) + 1);
+    }
+    let skip_sub_blocks = |mut i: usize| {
+        while b[i] != 0 {
+            i += usize::from(b[i]) + 1;
+        }
+        i + 1
+    };
+    let mut frames = 0;
+    loop {
+        match b[i] {
+            0x21 => i = skip_sub_blocks(i + 2),
+            0x2C => {
+                frames += 1;
+                let packed = b[i + 9];
+                i += 10;
+                if packed & 0x80 != 0 {
+                    i += 3 << ((packed & 7) + 1);
+                }
+                i = skip_sub_blocks(i + 1);
+            }
+            0x3B => break,
+            other => panic!("unexpected GIF block 0x{other:02x} at {i}"),
+        }
+    }
+    (w, h, frames)
+}
+
+fn views(runs: &[SyntheticRun]) -> Vec<RunView<'_>> {
+    runs.iter().map(|r| r.view()).collect()
+}
+
+fn small_meta() -> ReportMeta {
+    ReportMeta {
+        title: "test report".into(),
+        scenario_toml: "[space]\nos_radius_m = 0.82 # <escaped & shown>\n".into(),
+        render: RenderOptions::small(),
+        ..ReportMeta::default()
+    }
+}
+
+#[test]
+fn render_all_writes_every_file_with_the_expected_content() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SceneGeometry::paper_default();
+    let runs = synthetic_experiment(&scene, &SyntheticSpec::quick());
+    assert_eq!(runs.len(), 20);
+    let v = views(&runs);
+    let files = render_all(dir.path(), &scene, &v, &small_meta()).unwrap();
+
+    let by_id: BTreeMap<&str, _> = files.figures.iter().map(|f| (f.id.as_str(), f)).collect();
+    let expected_ids = [
+        "fig9b_distance_time",
+        "fig9c_distance_normalised",
+        "fig9d_paths",
+        "fig9e_hand_over_positions",
+        "table2_timing",
+        "fig4_scene",
+        "fig9a_test1",
+        "fig9a_test2",
+        "fig9a_test3",
+        "fig9a_test4",
+        "anim_test1",
+        "anim_test2",
+        "anim_test3",
+        "anim_test4",
+    ];
+    for id in expected_ids {
+        assert!(by_id.contains_key(id), "missing figure {id}");
+    }
+    assert_eq!(files.figures.len(), expected_ids.len());
+
+    // Every raster exists with the recorded size; every SVG is an SVG document.
+    for f in &files.figures {
+        let bytes = std::fs::read(&f.raster).unwrap();
+        assert!(bytes.len() > 1000, "{} is nearly empty", f.id);
+        match f.kind {
+            FigureKind::Animation => {
+                let (w, h, frames) = gif_info(&bytes);
+                assert_eq!((w, h), f.size_px, "{}", f.id);
+                assert_eq!(frames, f.frames, "{}", f.id);
+                assert!(frames >= 5, "{}: only {frames} frames", f.id);
+            }
+            _ => {
+                assert_eq!(png_size(&bytes), f.size_px, "{}", f.id);
+                let svg = std::fs::read_to_string(f.svg.as_ref().unwrap()).unwrap();
+                assert!(
+                    svg.trim_start().starts_with("<svg") || svg.contains("<svg "),
+                    "{}",
+                    f.id
+                );
+                assert!(svg.trim_end().ends_with("</svg>"), "{}", f.id);
+                assert_eq!(
+                    svg.matches('<').count(),
+                    svg.matches('>').count(),
+                    "{}",
+                    f.id
+                );
+            }
+        }
+    }
+
+    // Series counts: one curve per test at the original speed, one per run, two paths and
+    // two markers per run, one bar group per timing stage.
+    assert_eq!(by_id["fig9b_distance_time"].series, 4);
+    assert_eq!(by_id["fig9c_distance_normalised"].series, 20);
+    assert_eq!(by_id["fig9d_paths"].series, 40);
+    let with_hand_over = v.iter().filter(|r| r.hand_over_time_s.is_some()).count();
+    assert!(
+        with_hand_over >= 16,
+        "only {with_hand_over} synthetic runs reach the hand-over"
+    );
+    assert_eq!(
+        by_id["fig9e_hand_over_positions"].series,
+        2 * with_hand_over
+    );
+    assert_eq!(by_id["table2_timing"].series, 5);
+    assert_eq!(by_id["fig9a_test1"].size_px, (3 * 320, 240));
+
+    // The SVGs carry the series labels.
+    let svg = |id: &str| std::fs::read_to_string(by_id[id].svg.as_ref().unwrap()).unwrap();
+    let b = svg("fig9b_distance_time");
+    for t in 1..=4 {
+        assert!(b.contains(&format!("test {t}")), "fig9b lacks test {t}");
+    }
+    let c = svg("fig9c_distance_normalised");
+    for f in SPEED_FACTORS {
+        assert_eq!(
+            c.matches(&format!("{f:.1} T: ")).count(),
+            4,
+            "fig9c legend for {f}"
+        );
+    }
+    assert!(svg("table2_timing").contains("paper: 5 ms"));
+
+    // The page: every figure embedded, nothing from the network, the self-check script.
+    let html = std::fs::read_to_string(&files.html).unwrap();
+    for id in expected_ids {
+        assert!(
+            html.contains(&format!("data-id=\"{id}\"")),
+            "page lacks {id}"
+        );
+    }
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "page references the network"
+    );
+    assert_eq!(html.matches("<img ").count(), expected_ids.len());
+    assert_eq!(
+        html.matches("src=\"data:image/").count(),
+        expected_ids.len()
+    );
+    assert!(html.contains("data-report-ok"));
+    assert!(html.contains("naturalWidth"));
+    assert!(
+        html.contains("&lt;escaped &amp; shown&gt;"),
+        "scenario TOML is shown escaped"
+    );
+    assert!(html.contains("hand-over happens at the stop distance"));
+
+    // The manifest.
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("report_files.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        manifest["figures"].as_array().unwrap().len(),
+        expected_ids.len()
+    );
+    assert!(files.mcap.exists());
+}
+
+#[test]
+fn relative_mode_references_files_beside_the_page() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SceneGeometry::paper_default();
+    let spec = SyntheticSpec::quick();
+    let runs = vec![
+        synthetic_run(&scene, 2, 1.0, &spec),
+        synthetic_run(&scene, 2, 0.6, &spec),
+    ];
+    let v = views(&runs);
+    let mut meta = small_meta();
+    meta.render.embed_images = false;
+    meta.render.write_svg = false;
+    let files = render_all(dir.path(), &scene, &v, &meta).unwrap();
+    let html = std::fs::read_to_string(&files.html).unwrap();
+    assert!(!html.contains("data:image/"));
+    let mut n = 0;
+    for part in html.split("src=\"").skip(1) {
+        let name = &part[..part.find('"').unwrap()];
+        assert!(
+            dir.path().join(name).is_file(),
+            "{name} is not beside the page"
+        );
+        n += 1;
+    }
+    assert_eq!(n, files.figures.len());
+    assert!(files.figures.iter().all(|f| f.svg.is_none()));
+    // Test 2 only: one curve in 9(b), two in 9(c).
+    let series: BTreeMap<&str, usize> = files
+        .figures
+        .iter()
+        .map(|f| (f.id.as_str(), f.series))
+        .collect();
+    assert_eq!(series["fig9b_distance_time"], 1);
+    assert_eq!(series["fig9c_distance_normalised"], 2);
+}
+
+#[test]
+fn replay_reads_back_with_topics_schemas_and_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("replay.mcap");
+    let scene = SceneGeometry::paper_default();
+    let spec = SyntheticSpec::quick();
+    let runs = vec![
+        synthetic_run(&scene, 1, 1.0, &spec),
+        synthetic_run(&scene, 3, 1.6, &spec),
+    ];
+    let v = views(&runs);
+    let summary = write_replay(&scene, &v, &path).unwrap();
+    let ticks: u64 = runs.iter().map(|r| r.ticks.len() as u64).sum();
+
+    let bytes = std::fs::read(&path).unwrap();
+    let mut counts: BTreeMap<String, (String, String, String, u64)> = BTreeMap::new();
+    let mut last_log_time = 0;
+    let mut first_robot: Option<serde_json::Value> = None;
+    let mut scene_schema: Option<serde_json::Value> = None;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
+        let e = counts.entry(m.channel.topic.clone()).or_insert_with(|| {
+            (
+                schema.name.clone(),
+                schema.encoding.clone(),
+                m.channel.message_encoding.clone(),
+                0,
+            )
+        });
+        e.3 += 1;
+        assert_eq!(m.log_time, m.publish_time);
+        assert!(m.log_time >= last_log_time, "messages in time order");
+        last_log_time = m.log_time;
+        if m.channel.topic == "/robot" && first_robot.is_none() {
+            first_robot = Some(serde_json::from_slice(&m.data).unwrap());
+            scene_schema = Some(serde_json::from_slice(&schema.data).unwrap());
+        }
+    }
+    for topic in REPLAY_TOPICS {
+        assert!(counts.contains_key(topic), "missing {topic}");
+    }
+    assert!(counts.contains_key("/human/sensor_a") && counts.contains_key("/human/sensor_b"));
+    for (topic, (schema, enc, menc, n)) in &counts {
+        assert_eq!(enc, "jsonschema", "{topic}");
+        assert_eq!(menc, "json", "{topic}");
+        let per_tick = !matches!(topic.as_str(), "/run" | "/volumes");
+        if per_tick {
+            assert_eq!(*n, ticks, "{topic} has one message per tick");
+        }
+        let want = match topic.as_str() {
+            "/tf" => "foxglove.FrameTransforms",
+            "/joint_states" => "handover.JointState",
+            "/controller/status" => "handover.ControllerStatus",
+            "/run" => "handover.RunInfo",
+            _ => "foxglove.SceneUpdate",
+        };
+        assert_eq!(schema, want, "{topic}");
+    }
+    assert_eq!(counts["/run"].3, 2);
+    assert!(counts["/volumes"].3 >= 2);
+    assert_eq!(summary.messages, counts.values().map(|c| c.3).sum::<u64>());
+    assert_eq!(summary.run_offsets_ns.len(), 2);
+    assert!(summary.run_offsets_ns[1].1 > summary.run_offsets_ns[0].1);
+
+    // The robot is drawn as Foxglove cylinders in the world frame.
+    let robot = first_robot.unwrap();
+    let entity = &robot["entities"][0];
+    assert_eq!(entity["frame_id"], "world");
+    assert_eq!(
+        entity["cylinders"].as_array().unwrap().len(),
+        runs[0].ticks[0].link_origins_in_world.len() - 1
+    );
+    assert!(entity["timestamp"]["sec"].is_u64() && entity["timestamp"]["nsec"].is_u64());
+    // The schema names the fields Foxglove reads.
+    let schema = scene_schema.unwrap();
+    assert_eq!(schema["title"], "foxglove.SceneUpdate");
+    let props = &schema["properties"]["entities"]["items"]["properties"];
+    for key in [
+        "timestamp",
+        "frame_id",
+        "id",
+        "lifetime",
+        "frame_locked",
+        "spheres",
+        "cylinders",
+        "lines",
+        "cubes",
+        "texts",
+    ] {
+        assert!(props.get(key).is_some(), "SceneEntity schema lacks {key}");
+    }
+    let sphere = &props["spheres"]["items"]["properties"];
+    for key in ["pose", "size", "color"] {
+        assert!(
+            sphere.get(key).is_some(),
+            "SpherePrimitive schema lacks {key}"
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_file_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SceneGeometry::paper_default();
+    let meta = small_meta();
+    match render_all(dir.path(), &scene, &[], &meta) {
+        Err(ReportError::InvalidInput { .. }) => {}
+        other => panic!("expected InvalidInput, got {other:?}"),
+    }
+    let run = synthetic_run(&scene, 1, 1.0, &SyntheticSpec::quick());
+    let mut empty = run.view();
+    empty.ticks = &[];
+    let err = render_all(dir.path(), &scene, &[empty], &meta).unwrap_err();
+    assert!(err.to_string().contains("no ticks"), "{err}");
+    let mut nan_scene = scene.clone();
+    nan_scene.os_radius_m = f64::NAN;
+    let err = write_replay(&nan_scene, &[run.view()], &dir.path().join("x.mcap")).unwrap_err();
+    assert!(err.to_string().contains("x.mcap"), "{err}");
+    let err = handover_report::fig9b_distance_vs_time(
+        &scene,
+        &[synthetic_run(&scene, 1, 0.6, &SyntheticSpec::quick()).view()],
+        &dir.path().join("b.png"),
+        None,
+        (300, 200),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("b.png") && err.to_string().contains("original speed"),
+        "{err}"
+    );
+}
+
+#[test]
+fn events_of_a_synthetic_run_are_consistent() {
+    let scene = SceneGeometry::paper_default();
+    let run = synthetic_run(&scene, 1, 1.0, &SyntheticSpec::quick());
+    let v = run.view();
+    let e = run_events(&scene, &v);
+    let enter = e.hand_enters_os_s.unwrap();
+    let ho = e.hand_over_s.unwrap();
+    assert!(enter > 0.0 && enter < e.hand_stop_s && e.hand_stop_s <= ho);
+    assert!(e.waiting_s.unwrap() >= 0.0);
+    approx::assert_abs_diff_eq!(
+        e.distance_at_hand_over_m.unwrap(),
+        scene.hand_stop_distance_m,
+        epsilon = 0.01
+    );
+    assert!(e.max_tcp_speed_m_s <= 0.25 + 1e-12);
+    let moments = key_moments(&scene, &v);
+    assert_eq!(moments.len(), 3);
+    assert!(moments[0].1 < moments[1].1 && moments[1].1 < moments[2].1);
+}
+
+#[test]
+fn camera_puts_the_person_right_and_z_up() {
+    let cam = Camera::default();
+    let (u_person, _, _) = cam.project([1.0, 0.0, 0.0]);
+    let (_, v_up, _) = cam.project([0.0, 0.0, 1.0]);
+    let (u0, v0, _) = cam.project([0.0, 0.0, 0.0]);
+    assert!(u_person > u0 + 0.5, "the person (+x) is on the right");
+    approx::assert_abs_diff_eq!(v_up - v0, 20f64.to_radians().cos(), epsilon = 1e-12);
+}
+
+#[test]
+fn base64_matches_rfc4648() {
+    assert_eq!(base64(b""), "");
+    assert_eq!(base64(b"f"), "Zg==");
+    assert_eq!(base64(b"fo"), "Zm8=");
+    assert_eq!(base64(b"foo"), "Zm9v");
+    assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+}
+
+#[test]
+fn single_figures_can_be_drawn_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SceneGeometry::paper_default();
+    let run = synthetic_run(&scene, 4, 1.3, &SyntheticSpec::quick());
+    let v = [run.view()];
+    let p = |n: &str| dir.path().join(n);
+    assert_eq!(
+        handover_report::fig9d_paths(&scene, &v, &p("d.png"), Some(&p("d.svg")), (400, 300))
+            .unwrap(),
+        2
+    );
+    assert_eq!(
+        handover_report::fig9e_hand_over_positions(&scene, &v, &p("e.png"), None, (400, 300))
+            .unwrap(),
+        2
+    );
+    let frames = handover_report::scene_animation(
+        &scene,
+        &v[0],
+        Camera::default(),
+        &p("a.gif"),
+        (200, 150),
+        6,
+    )
+    .unwrap();
+    let (w, h, n) = gif_info(&std::fs::read(p("a.gif")).unwrap());
+    assert_eq!((w, h, n), (200, 150, frames));
+    assert_eq!(png_size(&std::fs::read(p("d.png")).unwrap()), (400, 300));
+    assert!(Path::new(&p("d.svg")).is_file());
+}
