@@ -1,2 +1,48 @@
 //! The simulator: scenarios, the tick pipeline, the paper's experiment, metrics.
+//!
+//! # Concepts
+//! - A [`Scenario`] (TOML) holds everything an experiment needs; [`Scenario::paper_protocol`]
+//!   is the embedded default: the paper's four tests on real recorded reaches, plus the same
+//!   four on minimum-jerk reaches, each at the five speed factors 0.6, 0.8, 1, 1.3, 1.6 × T.
+//! - [`prepare`] builds the robot, the controller parameters, the two virtual sensors (and
+//!   calibrates them from rendered marker clouds, as the paper does at initialisation) and
+//!   the human motion of each test.
+//! - A [`Pipeline`] runs one tick in the paper's order; [`PreparedExperiment::run_all`] runs
+//!   every test at every speed in parallel, deterministically.
+//! - [`Summary`] holds the metrics ([`RunMetrics`]) and the paper's findings with our
+//!   numbers; [`write_outputs`] writes `summary.json`, `summary.csv`,
+//!   `resolved_scenario.toml` and `runs/<name>/ticks.csv`.
+//!
+//! # Units
+//! SI everywhere; the world frame is F_R at the robot base, z up.
 #![warn(missing_docs)]
+
+mod defaults;
+mod embedded;
+mod error;
+mod experiment;
+mod human;
+mod metrics;
+mod pipeline;
+mod prepare;
+mod scenario;
+
+pub use defaults::{DEFAULT_MEETING_POINTS_M, SYNTHETIC_REACH_DURATION_S};
+pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
+pub use error::SimError;
+pub use experiment::{
+    CalibrationSummary, Finding, PreparedExperiment, RunPlan, RunResult, Summary,
+    TCP_CAP_TOLERANCE, Violations, check_tick, findings, path_deviation_m, pose_error, summary_csv,
+    ticks_csv, ticks_csv_header, write_outputs,
+};
+pub use human::{
+    HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
+    recording_text, synthetic_motion, true_hand,
+};
+pub use metrics::{MetricsContext, RunMetrics, StageTimings, TimingStats, compute_metrics};
+pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
+pub use prepare::prepare;
+pub use scenario::{
+    Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
+    TestConfig, WorkspaceConfig,
+};

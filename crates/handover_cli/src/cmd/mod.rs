@@ -5,5 +5,6 @@ pub(crate) mod config;
 pub(crate) mod fuse;
 pub(crate) mod kinematics;
 pub(crate) mod render_markers;
+pub(crate) mod report;
 pub(crate) mod run;
 pub(crate) mod sensors;

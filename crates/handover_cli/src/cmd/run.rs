@@ -1,9 +1,170 @@
-//! `handover run` (placeholder until its issue lands).
+//! `handover run [--scenario FILE] [--out DIR] [--seed N]`: the paper's experiment.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use anyhow::Context;
 
 /// Arguments of `handover run`.
 #[derive(Debug, clap::Args)]
-pub(crate) struct Args {}
+pub(crate) struct Args {
+    /// Scenario file (TOML). Default: the embedded paper protocol
+    /// (`handover config print-default`).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "handover-out")]
+    out: PathBuf,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Run with ideal sensing (the true skeleton, no sensors, no fusion).
+    #[arg(long)]
+    ideal_sensing: bool,
+    /// Skip figures, the HTML report and the MCAP replay (metrics and ticks only).
+    #[arg(long)]
+    no_report: bool,
+    /// Number of worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
 
-pub(crate) fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`handover run` is not available in this build yet")
+pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    let (mut scenario, base_dir) = match &args.scenario {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read scenario {}", path.display()))?;
+            (
+                handover_sim::Scenario::from_toml_str(&text, &path.display().to_string())?,
+                path.parent().map(|p| p.to_path_buf()),
+            )
+        }
+        None => (handover_sim::Scenario::paper_protocol(), None),
+    };
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    if args.ideal_sensing {
+        scenario.sensing = handover_sim::Sensing::Ideal;
+    }
+    if let Some(n) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .context("cannot set the thread count")?;
+    }
+    let prep = handover_sim::prepare(scenario, base_dir.as_deref())?;
+    let n_runs = prep.plan().len();
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(n_runs as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:30}] {pos}/{len} runs ({elapsed})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_message("simulating");
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let runs = prep.run_all(&|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let summary = handover_sim::Summary::new(&prep, runs);
+    handover_sim::write_outputs(&args.out, &prep, &summary)?;
+    if !args.no_report {
+        crate::cmd::report::write_report(&args.out, &prep, &summary)?;
+    }
+    print_summary(&args.out, &prep, &summary);
+    if summary.violations.total() > 0 {
+        anyhow::bail!(
+            "safety invariants were violated in {} ticks: {:?}",
+            summary.violations.total(),
+            summary.violations
+        );
+    }
+    Ok(())
+}
+
+fn print_summary(
+    out: &std::path::Path,
+    prep: &handover_sim::PreparedExperiment,
+    summary: &handover_sim::Summary,
+) {
+    let s = &prep.scenario;
+    println!(
+        "handover run: scenario '{}', seed {}, {} runs ({} tests × {} speeds), sensing {:?}",
+        s.name,
+        s.seed,
+        summary.runs.len(),
+        s.tests.len(),
+        s.speed_factors.len(),
+        s.sensing
+    );
+    for c in &summary.calibration {
+        println!(
+            "  calibration {}: translation error {:.1} mm, rotation error {:.2}°",
+            c.sensor,
+            c.translation_error_m * 1e3,
+            c.rotation_error_deg
+        );
+    }
+    println!(
+        "  {:<14} {:>6} {:>7} {:>9} {:>9} {:>8} {:>9}",
+        "run", "T [s]", "stop[s]", "handover", "wait [T]", "d_ho [m]", "path [m]"
+    );
+    for r in &summary.runs {
+        let m = &r.metrics;
+        let f = |v: Option<f64>, p: usize| {
+            v.map(|x| format!("{x:.p$}"))
+                .unwrap_or_else(|| "none".into())
+        };
+        println!(
+            "  {:<14} {:>6.2} {:>7.2} {:>9} {:>9} {:>8} {:>9.3}",
+            r.name,
+            m.reach_duration_s,
+            m.hand_stop_time_s,
+            f(m.hand_over_time_s, 2),
+            f(m.waiting_time_t, 2),
+            f(m.hand_over_distance_m, 3),
+            m.tool_path_length_m
+        );
+        if !m.no_hand_over_reason.is_empty() {
+            println!("      no hand-over: {}", m.no_hand_over_reason);
+        }
+    }
+    for (set, fs) in &summary.findings {
+        println!("  findings ({set}):");
+        for f in fs {
+            println!(
+                "    [{}] {}",
+                if f.reproduced {
+                    "reproduced"
+                } else {
+                    "differs"
+                },
+                f.claim
+            );
+            println!("        paper: {}", f.paper);
+            println!("        ours:  {}", f.ours);
+        }
+    }
+    let c = &summary.compute_time_us;
+    println!(
+        "  compute per tick (median / p99 / max µs): sensors {:.1}/{:.1}/{:.1}, fusion {:.1}/{:.1}/{:.1}, control {:.1}/{:.1}/{:.1}",
+        c.sensors.median_us,
+        c.sensors.p99_us,
+        c.sensors.max_us,
+        c.fusion.median_us,
+        c.fusion.p99_us,
+        c.fusion.max_us,
+        c.control.median_us,
+        c.control.p99_us,
+        c.control.max_us
+    );
+    println!(
+        "  safety checks over every tick: {} violations; results in {}",
+        summary.violations.total(),
+        out.display()
+    );
 }

@@ -1,0 +1,74 @@
+//! Lists the outgoing reaches of every embedded recording, with how far the hand ends from
+//! the trunk: the numbers behind the choice of reaches in the default scenario.
+//!
+//! `cargo run -p handover_sim --example list_reaches`
+
+use handover_core::{BodyJoint, Point3, Segment};
+use handover_perception::interpolate_at;
+use handover_sim::{
+    Arm, EMBEDDED_RECORDINGS, HumanSource, PlacementRule, RecordingFormat, TestConfig,
+};
+
+fn main() {
+    for (name, _) in EMBEDDED_RECORDINGS {
+        let format = if name.starts_with("kinect_v2") {
+            RecordingFormat::KinectReaderCsv
+        } else {
+            RecordingFormat::SkeletonTrackCsv
+        };
+        for arm in [Arm::Right, Arm::Left] {
+            for reach_index in 0..20 {
+                let test = TestConfig {
+                    name: "probe".into(),
+                    set: "probe".into(),
+                    meeting_point: 0,
+                    human: HumanSource::Recording {
+                        recording: format!("embedded:{name}"),
+                        format,
+                        reach_index,
+                        arm,
+                        placement: PlacementRule::HandAtMeetingPoint,
+                    },
+                };
+                let Ok(p) =
+                    handover_sim::prepare_recording(&test, Point3::new(0.6, 0.22, 0.65), None)
+                else {
+                    break;
+                };
+                let Some(s) = interpolate_at(&p.track, p.end) else {
+                    continue;
+                };
+                let s = s.transformed(&p.world_from_recording);
+                let hand = handover_sim::true_hand(&s, arm).unwrap_or(Point3::origin());
+                let trunk = match (
+                    s.usable(BodyJoint::SpineShoulder),
+                    s.usable(BodyJoint::SpineBase),
+                ) {
+                    (Some(a), Some(b)) => Segment::new(a, b).distance_to_point(&hand),
+                    _ => f64::NAN,
+                };
+                let shoulder = s
+                    .usable(if arm == Arm::Right {
+                        BodyJoint::ShoulderRight
+                    } else {
+                        BodyJoint::ShoulderLeft
+                    })
+                    .map(|p| (p - hand).norm())
+                    .unwrap_or(f64::NAN);
+                let start = interpolate_at(&p.track, p.onset)
+                    .map(|s| s.transformed(&p.world_from_recording))
+                    .and_then(|s| handover_sim::true_hand(&s, arm))
+                    .map(|q| (q - hand).norm())
+                    .unwrap_or(f64::NAN);
+                println!(
+                    "{name:<58} {arm:?} reach {reach_index:>2}: onset {:6.2} s, T {:.2} s, path chord {:.2} m, hand–shoulder {:.2} m, hand–trunk axis {:.2} m",
+                    (p.onset.0 - p.track.frames[0].time.0) as f64 * 1e-9,
+                    p.duration_s,
+                    start,
+                    shoulder,
+                    trunk
+                );
+            }
+        }
+    }
+}

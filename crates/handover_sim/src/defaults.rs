@@ -1,0 +1,151 @@
+//! The embedded default scenario: the paper's protocol on real recorded motion.
+//!
+//! # Meeting points
+//! Four points in F_R (robot base on the table top, z up, the person on the +x side facing
+//! −x, their right on +y): x = 0.60 m toward the person, y = ±0.22 m (right/left of the
+//! table as the operator sees it), z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level,
+//! just above the table top). Each lies inside the robot's operational sphere V_OS (centre
+//! J2 at (0, 0, 0.36) m, radius 0.82 m = 0.42 + 0.40 m): their distances from the centre are
+//! 0.70 m and 0.66 m. The spheres of radius 0.2 m touch but do not overlap.
+//!
+//! | test | meeting point | recorded reach (set `recorded`) |
+//! |---|---|---|
+//! | 1 | right, shoulder (0.60, 0.22, 0.65) | Kinect v2 `KinectReader_Data_joints.csv`, right arm, outgoing reach 3 |
+//! | 2 | right, hip (0.60, 0.22, 0.25) | KTH `giver.csv`, the real human-to-human hand-over, right arm |
+//! | 3 | left, shoulder (0.60, −0.22, 0.65) | IIT `reaching_left_2018_11_30`, left arm, outgoing reach 1 |
+//! | 4 | left, hip (0.60, −0.22, 0.25) | IIT `reaching_left_2019_06_17`, left arm, outgoing reach 2 |
+//!
+//! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
+//! of 1.2 s that end exactly on the meeting points, from a standing body placed 0.40 m
+//! behind the point.
+
+use handover_calib::MarkerLayout;
+use handover_control::ControllerConfig;
+use handover_perception::{FusionConfig, SensorLayout};
+
+use crate::scenario::{
+    Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
+    TestConfig, WorkspaceConfig,
+};
+
+/// The default meeting points (m); see the module docs.
+pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
+    [0.60, 0.22, 0.65],
+    [0.60, 0.22, 0.25],
+    [0.60, -0.22, 0.65],
+    [0.60, -0.22, 0.25],
+];
+
+/// Reach duration of the synthetic minimum-jerk tests at speed factor 1 (s), within the
+/// 1.0–1.6 s of the recorded reaches.
+pub const SYNTHETIC_REACH_DURATION_S: f64 = 1.2;
+
+fn recorded(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) -> TestConfig {
+    TestConfig {
+        name: name.into(),
+        set: "recorded".into(),
+        meeting_point: mp,
+        human: HumanSource::Recording {
+            recording: format!("embedded:{file}"),
+            format: RecordingFormat::SkeletonTrackCsv,
+            reach_index: reach,
+            arm,
+            placement: PlacementRule::HandAtMeetingPoint,
+        },
+    }
+}
+
+fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) -> TestConfig {
+    let mut t = recorded(name, mp, file, reach, arm);
+    if let HumanSource::Recording { format, .. } = &mut t.human {
+        *format = RecordingFormat::KinectReaderCsv;
+    }
+    t
+}
+
+fn synthetic(name: &str, mp: usize, arm: Arm) -> TestConfig {
+    let p = DEFAULT_MEETING_POINTS_M[mp];
+    let sgn = if arm == Arm::Right { 1.0 } else { -1.0 };
+    // The person's shoulder centre 0.40 m behind the point, shifted so that the reaching
+    // shoulder is roughly behind it; the hand starts beside the hip.
+    let body = [p[0] + 0.40, p[1] - sgn * 0.15];
+    TestConfig {
+        name: name.into(),
+        set: "minimum_jerk".into(),
+        meeting_point: mp,
+        human: HumanSource::MinimumJerk {
+            arm,
+            body_position_m: body,
+            shoulder_height_m: 0.60,
+            hand_start_m: [body[0] - 0.05, body[1] + sgn * 0.22, 0.15],
+            duration_s: SYNTHETIC_REACH_DURATION_S,
+        },
+    }
+}
+
+impl Scenario {
+    /// The paper's protocol (see the module docs): four tests on real recordings and the
+    /// same four on minimum-jerk reaches, each at the five speed factors.
+    pub fn paper_protocol() -> Self {
+        let controller = ControllerConfig {
+            meeting_points_m: DEFAULT_MEETING_POINTS_M.to_vec(),
+            ..ControllerConfig::default()
+        };
+        Scenario {
+            name: "paper_protocol".into(),
+            seed: 2018,
+            rate_hz: 30.0,
+            speed_factors: vec![0.6, 0.8, 1.0, 1.3, 1.6],
+            lead_time_s: 0.5,
+            max_wait_after_hand_stop_s: 10.0,
+            after_hand_over_s: 0.5,
+            sensing: Sensing::VirtualKinects,
+            calibrate_sensors: true,
+            robot: RobotConfig {
+                model: "iiwa14".into(),
+                base_frame: None,
+                tip_frame: None,
+            },
+            servo: ServoConfig {
+                time_constant_s: handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S,
+                substeps: 4,
+            },
+            workspace: WorkspaceConfig {
+                table_center_m: [0.55, 0.0, 0.0],
+                table_size_m: [1.4, 1.6],
+            },
+            controller,
+            sensors: SensorLayout::default(),
+            fusion: FusionConfig::default(),
+            markers: MarkerLayout::default(),
+            tests: vec![
+                recorded_kinect(
+                    "test1",
+                    0,
+                    "kinect_v2_kinectreader/KinectReader_Data_joints.csv",
+                    3,
+                    Arm::Right,
+                ),
+                recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Arm::Right),
+                recorded(
+                    "test3",
+                    2,
+                    "rgbd_reaching_iit/reaching_left_2018_11_30_blob17c8f30.csv",
+                    1,
+                    Arm::Left,
+                ),
+                recorded(
+                    "test4",
+                    3,
+                    "rgbd_reaching_iit/reaching_left_2019_06_17_blob0fb2d0f.csv",
+                    2,
+                    Arm::Left,
+                ),
+                synthetic("mj1", 0, Arm::Right),
+                synthetic("mj2", 1, Arm::Right),
+                synthetic("mj3", 2, Arm::Left),
+                synthetic("mj4", 3, Arm::Left),
+            ],
+        }
+    }
+}

@@ -1,0 +1,343 @@
+//! The human side of a run: the person's motion on the run's clock, in the world frame.
+//!
+//! # Recorded tests
+//! 1. Read the recording (embedded or a file) and clean it: non-finite coordinates and
+//!    detector jumps are marked not tracked, frames with bad timestamps removed
+//!    (`ValidationConfig::cleaning`); the counts are reported.
+//! 2. Segment the reaches of the chosen arm from the hand (or wrist) speed
+//!    (`handover_perception::segment_reaches`) and keep the **outgoing** ones: those whose
+//!    hand point gets at least [`MIN_OUTGOING_M`] farther forward (toward the robot) than
+//!    where it started; the outgoing reach ends where the hand is farthest forward (for an
+//!    out-and-back movement without a pause, its turning point), so T is the outgoing time.
+//!    `reach_index` picks one of them.
+//! 3. Placement rule `hand_at_meeting_point`: rotate the recording so the person stands
+//!    upright facing the robot (`PersonPlacement`, from the torso), then translate it so
+//!    the hand point at the end of the reach lies exactly on the test's meeting point.
+//! 4. Crop from `lead_time_s / f` before the onset to the reach end, time-scale by the
+//!    speed factor `f`, resample at the sensor rate from t = 0. After the reach the
+//!    person holds the last pose (waits with the hand still for the robot, as the paper's
+//!    subject does); the recorded motion itself is never edited.
+//!
+//! # Synthetic tests
+//! A minimum-jerk reach of duration `f × T` from the given start to the meeting point,
+//! after `lead_time_s` of standing still.
+
+use handover_core::{Point3, Pose, Skeleton, SkeletonTrack, TimeNs, Vector3};
+use handover_perception::{
+    PersonPlacement, ReachConfig, Side, SyntheticReach, SyntheticReachConfig, ValidationConfig,
+    apply_pose, crop, hand_point, interpolate_at, parse_azure_kinect_json, parse_kinect_reader_csv,
+    parse_skeleton_track_csv, resample, segment_reaches, time_scale,
+};
+
+use crate::embedded::{EMBEDDED_PREFIX, embedded_recording};
+use crate::error::SimError;
+use crate::scenario::{Arm, HumanSource, PlacementRule, RecordingFormat, TestConfig};
+
+/// A reach counts as outgoing when its hand point ends this much (m) closer to the robot,
+/// along the person's forward direction, than it started.
+pub const MIN_OUTGOING_M: f64 = 0.10;
+
+/// Rate (Hz) at which a movement is scanned for its farthest-forward point.
+const OUTGOING_SCAN_HZ: f64 = 120.0;
+
+impl Arm {
+    /// The perception crate's side.
+    pub fn side(self) -> Side {
+        match self {
+            Arm::Right => Side::Right,
+            Arm::Left => Side::Left,
+        }
+    }
+}
+
+/// A recording prepared once per test (independent of the speed factor).
+#[derive(Debug, Clone)]
+pub struct PreparedRecording {
+    /// Cleaned track, in the recording's own frame.
+    pub track: SkeletonTrack,
+    /// `world_from_recording` by the placement rule.
+    pub world_from_recording: Pose,
+    /// Reach onset and end (recording clock).
+    pub onset: TimeNs,
+    /// Reach end (recording clock).
+    pub end: TimeNs,
+    /// Reach duration at factor 1 (s).
+    pub duration_s: f64,
+    /// Number of outgoing reaches found.
+    pub outgoing_reaches: usize,
+    /// Joints marked not tracked and frames removed while cleaning.
+    pub cleaning_summary: String,
+}
+
+/// The person's motion for one run.
+#[derive(Debug, Clone)]
+pub struct HumanMotion {
+    /// Frames at `k / rate_hz`, k = 0, 1, …, world frame; past the end the last frame holds.
+    pub frames: Vec<Skeleton>,
+    /// The reaching (and receiving) arm.
+    pub arm: Arm,
+    /// Reach duration after time scaling (s).
+    pub reach_duration_s: f64,
+    /// Time the hand stops, on the run clock (s).
+    pub hand_stop_time_s: f64,
+    /// What the motion is (file and reach, or synthetic).
+    pub source_label: String,
+}
+
+impl HumanMotion {
+    /// The true skeleton at tick `k` (the last frame once the track has ended), time-stamped
+    /// with the tick's time.
+    pub fn truth_at(&self, k: u64, rate_hz: f64) -> Skeleton {
+        let i = (k as usize).min(self.frames.len().saturating_sub(1));
+        let mut s = self.frames.get(i).copied().unwrap_or_default();
+        s.time = TimeNs::of_tick(k, rate_hz);
+        s
+    }
+}
+
+fn human_err(test: &TestConfig, reason: impl std::fmt::Display) -> SimError {
+    SimError::Human {
+        test: test.name.clone(),
+        reason: reason.to_string(),
+    }
+}
+
+/// Reads the text of a recording named in a scenario.
+pub fn recording_text(
+    name: &str,
+    base_dir: Option<&std::path::Path>,
+) -> Result<(String, String), String> {
+    if let Some(rest) = name.strip_prefix(EMBEDDED_PREFIX) {
+        let text = embedded_recording(rest)
+            .ok_or_else(|| format!("no embedded recording named '{rest}'"))?;
+        return Ok((text.to_owned(), rest.to_owned()));
+    }
+    let path = match base_dir {
+        Some(d) if std::path::Path::new(name).is_relative() => d.join(name),
+        _ => std::path::PathBuf::from(name),
+    };
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Ok((text, path.display().to_string()))
+}
+
+/// Prepares a recorded test (steps 1–3 of the module docs).
+///
+/// # Errors
+/// [`SimError::Human`] when the file cannot be read or parsed, has too few outgoing
+/// reaches, or cannot be placed.
+pub fn prepare_recording(
+    test: &TestConfig,
+    meeting_point: Point3,
+    base_dir: Option<&std::path::Path>,
+) -> Result<PreparedRecording, SimError> {
+    let HumanSource::Recording {
+        recording,
+        format,
+        reach_index,
+        arm,
+        placement,
+    } = &test.human
+    else {
+        return Err(human_err(test, "not a recorded test"));
+    };
+    let (text, origin) = recording_text(recording, base_dir).map_err(|e| human_err(test, e))?;
+    let cleaning = ValidationConfig::cleaning();
+    let (mut track, report) = match format {
+        RecordingFormat::KinectReaderCsv => parse_kinect_reader_csv(&text, &origin, &cleaning),
+        RecordingFormat::SkeletonTrackCsv => parse_skeleton_track_csv(&text, &origin, &cleaning),
+        RecordingFormat::AzureKinectJson => {
+            parse_azure_kinect_json(&text, &origin, Default::default())
+                .map(|t| (t, Default::default()))
+        }
+    }
+    .map_err(|e| human_err(test, e))?;
+    track.name = recording.clone();
+    let side = arm.side();
+    let reach_cfg = ReachConfig {
+        side: Some(side),
+        ..ReachConfig::default()
+    };
+    let reaches = segment_reaches(&track, &reach_cfg).map_err(|e| human_err(test, e))?;
+    let base_placement = PersonPlacement::default()
+        .placement_for(&track)
+        .and_then(|p| p.pose())
+        .map_err(|e| human_err(test, e))?;
+    // Forward of the person in the recording frame: the world's −x mapped back.
+    let forward_rec = base_placement.rotation.inverse() * -Vector3::x();
+    let hand_at = |t: TimeNs| {
+        interpolate_at(&track, t)
+            .and_then(|s| hand_point(&s, side))
+            .map(|(p, _)| p)
+    };
+    // Each movement's outgoing part ends where the hand is farthest forward from where it
+    // started (for an out-and-back movement without a pause, its turning point).
+    let outgoing: Vec<(TimeNs, TimeNs)> = reaches
+        .iter()
+        .filter_map(|r| {
+            let start = hand_at(r.onset)?;
+            let steps = ((r.end.0 - r.onset.0) as f64 * 1e-9 * OUTGOING_SCAN_HZ)
+                .ceil()
+                .max(1.0) as i64;
+            let mut best = (f64::NEG_INFINITY, r.end);
+            for k in 0..=steps {
+                let t = TimeNs(r.onset.0 + (r.end.0 - r.onset.0) * k / steps);
+                if let Some(p) = hand_at(t) {
+                    let d = (p - start).dot(&forward_rec);
+                    if d > best.0 {
+                        best = (d, t);
+                    }
+                }
+            }
+            (best.0 >= MIN_OUTGOING_M).then_some((r.onset, best.1))
+        })
+        .collect();
+    let reach = outgoing.get(*reach_index).ok_or_else(|| {
+        human_err(
+            test,
+            format!(
+                "asked for outgoing reach {reach_index} but {} has {} outgoing reaches ({} in all)",
+                recording,
+                outgoing.len(),
+                reaches.len()
+            ),
+        )
+    })?;
+    let world_from_recording = match placement {
+        PlacementRule::Given {
+            world_from_recording,
+        } => world_from_recording
+            .to_pose()
+            .map_err(|e| human_err(test, e))?,
+        PlacementRule::HandAtMeetingPoint => {
+            let end = hand_at(reach.1)
+                .ok_or_else(|| human_err(test, "no hand point at the reach end"))?;
+            let end_world = base_placement * end;
+            let mut pose = base_placement;
+            pose.translation.vector += meeting_point - end_world;
+            pose
+        }
+    };
+    Ok(PreparedRecording {
+        track,
+        world_from_recording,
+        onset: reach.0,
+        end: reach.1,
+        duration_s: (reach.1.0 - reach.0.0) as f64 * 1e-9,
+        outgoing_reaches: outgoing.len(),
+        cleaning_summary: format!("{report:?}"),
+    })
+}
+
+/// The motion of one run of a recorded test at speed factor `factor` (step 4).
+///
+/// # Errors
+/// [`SimError::Human`] if scaling or resampling fails.
+pub fn recorded_motion(
+    test: &TestConfig,
+    prepared: &PreparedRecording,
+    factor: f64,
+    lead_time_s: f64,
+    rate_hz: f64,
+) -> Result<HumanMotion, SimError> {
+    let HumanSource::Recording { arm, recording, .. } = &test.human else {
+        return Err(human_err(test, "not a recorded test"));
+    };
+    let lead = TimeNs::from_secs_f64(lead_time_s / factor);
+    let start = TimeNs(prepared.onset.0 - lead.0);
+    let cut = crop(&prepared.track, start, prepared.end);
+    // The crop starts at the first frame at or after `start`; put a frame exactly at
+    // `start` and at `end` by interpolation so the run clock is exact.
+    let mut frames = Vec::with_capacity(cut.frames.len() + 2);
+    if let Some(s) = interpolate_at(&prepared.track, start) {
+        frames.push(s);
+    }
+    frames.extend(
+        cut.frames
+            .iter()
+            .filter(|f| f.time > start && f.time < prepared.end)
+            .copied(),
+    );
+    if let Some(s) = interpolate_at(&prepared.track, prepared.end) {
+        frames.push(s);
+    }
+    let cut = SkeletonTrack { frames, ..cut };
+    let placed = apply_pose(&cut, &prepared.world_from_recording);
+    let scaled = time_scale(&placed, factor).map_err(|e| human_err(test, e))?;
+    let sampled = resample(&scaled, rate_hz).map_err(|e| human_err(test, e))?;
+    let t0 = sampled.frames.first().map(|f| f.time.0).unwrap_or(0);
+    let frames = sampled
+        .frames
+        .into_iter()
+        .map(|mut f| {
+            f.time = TimeNs(f.time.0 - t0);
+            f
+        })
+        .collect();
+    let reach_duration_s = prepared.duration_s * factor;
+    Ok(HumanMotion {
+        frames,
+        arm: *arm,
+        reach_duration_s,
+        hand_stop_time_s: lead_time_s + reach_duration_s,
+        source_label: format!(
+            "{recording} (outgoing reach of {:.2} s at {:.2} s)",
+            prepared.duration_s,
+            prepared.onset.as_secs_f64()
+                - prepared
+                    .track
+                    .frames
+                    .first()
+                    .map(|f| f.time.as_secs_f64())
+                    .unwrap_or(0.0)
+        ),
+    })
+}
+
+/// The motion of one run of a synthetic minimum-jerk test.
+///
+/// # Errors
+/// [`SimError::Human`] if the reach is not reachable by the synthetic arm.
+pub fn synthetic_motion(
+    test: &TestConfig,
+    meeting_point: Point3,
+    factor: f64,
+    lead_time_s: f64,
+    rate_hz: f64,
+) -> Result<HumanMotion, SimError> {
+    let HumanSource::MinimumJerk {
+        arm,
+        body_position_m,
+        shoulder_height_m,
+        hand_start_m,
+        duration_s,
+    } = &test.human
+    else {
+        return Err(human_err(test, "not a synthetic test"));
+    };
+    let cfg = SyntheticReachConfig {
+        side: arm.side(),
+        position_m: *body_position_m,
+        shoulder_height_m: *shoulder_height_m,
+        hand_start_m: Some(*hand_start_m),
+        hand_end_m: Some(meeting_point.coords.into()),
+        duration_s: duration_s * factor,
+        hold_before_s: lead_time_s,
+        hold_after_s: 0.0,
+        rate_hz,
+    };
+    let reach = SyntheticReach::new(&cfg).map_err(|e| human_err(test, e))?;
+    let track = reach.track();
+    Ok(HumanMotion {
+        frames: track.frames,
+        arm: *arm,
+        reach_duration_s: duration_s * factor,
+        hand_stop_time_s: lead_time_s + duration_s * factor,
+        source_label: format!("minimum-jerk reach of {duration_s:.2} s"),
+    })
+}
+
+/// The hand point the metrics use: the true hand (or wrist) of `arm`, if usable.
+pub fn true_hand(skeleton: &Skeleton, arm: Arm) -> Option<Point3> {
+    hand_point(skeleton, arm.side()).map(|(p, _)| p)
+}

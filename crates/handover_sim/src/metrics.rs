@@ -1,0 +1,295 @@
+//! Metrics of one run, computed from its tick records (issue 6's list), and per-stage
+//! timing statistics.
+//!
+//! Definitions (all in the world frame F_R, SI units):
+//! - *hand stops*: the end of the segmented reach, on the run's clock;
+//! - *hand / tool enters V_MP*: the first tick at which the true hand / the tool is inside
+//!   the test's meeting sphere;
+//! - *hand-over*: the first tick whose controller status is `hand_over_reached`;
+//! - *waiting time*: hand-over time − hand-stop time (s, and in units of the scaled reach
+//!   duration T), the human's wait in the paper's Fig. 9(c);
+//! - *tool path length*: Σ ‖p_e,k+1 − p_e,k‖ over the run;
+//! - *jerk*: RMS over the run of the third backward difference of the tool position,
+//!   `(p_k − 3p_{k−1} + 3p_{k−2} − p_{k−3}) / Δt³` (m/s³);
+//! - *minimum body distance*: the controller's robot–body surface distance, which excludes
+//!   the receiving hand and forearm inside the hand-over zone.
+
+use handover_core::{ControlStatus, Point3, TickRecord};
+use serde::{Deserialize, Serialize};
+
+/// Median, 99th percentile and maximum of a set of durations (µs).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimingStats {
+    /// Median (µs).
+    pub median_us: f64,
+    /// 99th percentile, nearest rank (µs).
+    pub p99_us: f64,
+    /// Maximum (µs).
+    pub max_us: f64,
+}
+
+impl TimingStats {
+    /// Statistics of `values_ns` (nanoseconds); all zero for an empty set.
+    pub fn from_ns(values_ns: &mut [u64]) -> Self {
+        if values_ns.is_empty() {
+            return Self::default();
+        }
+        values_ns.sort_unstable();
+        let n = values_ns.len();
+        let rank = |p: f64| values_ns[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
+        Self {
+            median_us: rank(0.5) as f64 * 1e-3,
+            p99_us: rank(0.99) as f64 * 1e-3,
+            max_us: values_ns[n - 1] as f64 * 1e-3,
+        }
+    }
+}
+
+/// Per-stage compute time of a run (the paper's Table 2 "processing times").
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct StageTimings {
+    /// Virtual sensor views.
+    pub sensors: TimingStats,
+    /// Duplex fusion (paper: 5 ms).
+    pub fusion: TimingStats,
+    /// Hand target and body capsules.
+    pub human: TimingStats,
+    /// Controller: following + avoidance + limits + SSM (paper: < 1 ms + 10 ms).
+    pub control: TimingStats,
+    /// Servo integration.
+    pub servo: TimingStats,
+}
+
+impl StageTimings {
+    /// Statistics over the ticks of one or more runs.
+    pub fn from_ticks<'a>(ticks: impl IntoIterator<Item = &'a TickRecord>) -> Self {
+        let (mut s, mut f, mut h, mut c, mut v) = (vec![], vec![], vec![], vec![], vec![]);
+        for t in ticks {
+            s.push(t.stage_times.sensors_ns);
+            f.push(t.stage_times.fusion_ns);
+            h.push(t.stage_times.human_ns);
+            c.push(t.stage_times.control_ns);
+            v.push(t.stage_times.servo_ns);
+        }
+        Self {
+            sensors: TimingStats::from_ns(&mut s),
+            fusion: TimingStats::from_ns(&mut f),
+            human: TimingStats::from_ns(&mut h),
+            control: TimingStats::from_ns(&mut c),
+            servo: TimingStats::from_ns(&mut v),
+        }
+    }
+}
+
+/// What a run needs to know to compute its metrics, besides its ticks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricsContext {
+    /// Centre of the test's meeting sphere (m).
+    pub meeting_point_m: Point3,
+    /// Radius of the meeting spheres (m).
+    pub meeting_sphere_radius_m: f64,
+    /// Reach duration T of this run, after time scaling (s).
+    pub reach_duration_s: f64,
+    /// Time the hand stops (end of the reach), on the run's clock (s).
+    pub hand_stop_time_s: f64,
+    /// Speed limit of each joint (rad/s or m/s; `None` when unknown).
+    pub joint_speed_limits: Vec<Option<f64>>,
+    /// Sensor period (s).
+    pub dt_s: f64,
+}
+
+/// The metrics of one run (one row of `summary.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// Reach duration T after time scaling (s).
+    pub reach_duration_s: f64,
+    /// Time the hand stops (s).
+    pub hand_stop_time_s: f64,
+    /// First time the true hand is inside the meeting sphere (s).
+    pub hand_enters_mp_time_s: Option<f64>,
+    /// First time the tool is inside the meeting sphere (s).
+    pub tool_enters_mp_time_s: Option<f64>,
+    /// Hand-over time (s), `None` if it never happened.
+    pub hand_over_time_s: Option<f64>,
+    /// Human's waiting time: hand-over − hand stop (s).
+    pub waiting_time_s: Option<f64>,
+    /// Waiting time in units of T.
+    pub waiting_time_t: Option<f64>,
+    /// Why the hand-over did not happen (empty when it did).
+    pub no_hand_over_reason: String,
+    /// Hand–tool distance at the end of the run (m).
+    pub final_hand_tool_distance_m: f64,
+    /// Hand–tool distance at the hand-over tick (m).
+    pub hand_over_distance_m: Option<f64>,
+    /// Hand position at the hand-over tick (m).
+    pub hand_over_hand_m: Option<[f64; 3]>,
+    /// Tool position at the hand-over tick (m).
+    pub hand_over_tool_m: Option<[f64; 3]>,
+    /// Minimum robot–body surface distance (m).
+    pub min_body_distance_m: f64,
+    /// Minimum ISO/TS 15066 margin (m).
+    pub min_ssm_margin_m: f64,
+    /// Tool path length (m).
+    pub tool_path_length_m: f64,
+    /// Maximum actual TCP speed (m/s).
+    pub max_tcp_speed_m_s: f64,
+    /// Maximum over joints and ticks of |q̇_i| / q̇_max,i.
+    pub max_joint_speed_fraction: f64,
+    /// Share of ticks whose command was speed-capped (0–1).
+    pub speed_capped_share: f64,
+    /// RMS jerk of the tool path (m/s³).
+    pub tool_jerk_rms_m_s3: f64,
+    /// Number of ticks.
+    pub ticks: usize,
+}
+
+/// Computes [`RunMetrics`] from a run's ticks.
+pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics {
+    let inside = |p: &Point3| (p - ctx.meeting_point_m).norm() <= ctx.meeting_sphere_radius_m;
+    let hand_enters = ticks
+        .iter()
+        .find(|t| inside(&t.hand_true_in_world))
+        .map(|t| t.t_s);
+    let tool_enters = ticks
+        .iter()
+        .find(|t| inside(&t.tool_in_world))
+        .map(|t| t.t_s);
+    let hand_over = ticks
+        .iter()
+        .find(|t| t.status == ControlStatus::HandOverReached);
+    let hand_over_time = hand_over.map(|t| t.t_s);
+    let waiting = hand_over_time.map(|t| t - ctx.hand_stop_time_s);
+    let reason = if hand_over.is_some() {
+        String::new()
+    } else if hand_enters.is_none() {
+        "the hand never entered its meeting sphere".to_owned()
+    } else if tool_enters.is_none() {
+        "the tool never entered the meeting sphere before the run ended".to_owned()
+    } else {
+        let last = ticks.last().map(|t| t.distance_m).unwrap_or(f64::NAN);
+        format!(
+            "hand and tool were both in the meeting sphere but never closer than the stop rule requires (final distance {last:.3} m)"
+        )
+    };
+    let mut path = 0.0;
+    let mut jerk_sq = 0.0;
+    let mut jerk_n = 0usize;
+    for k in 1..ticks.len() {
+        path += (ticks[k].tool_in_world - ticks[k - 1].tool_in_world).norm();
+        if k >= 3 {
+            let p = |i: usize| ticks[i].tool_in_world.coords;
+            let j = (p(k) - 3.0 * p(k - 1) + 3.0 * p(k - 2) - p(k - 3)) / ctx.dt_s.powi(3);
+            jerk_sq += j.norm_squared();
+            jerk_n += 1;
+        }
+    }
+    let mut max_frac: f64 = 0.0;
+    for t in ticks {
+        for (v, lim) in t.qd.iter().zip(&ctx.joint_speed_limits) {
+            if let Some(l) = lim {
+                max_frac = max_frac.max(v.abs() / l);
+            }
+        }
+    }
+    let n = ticks.len().max(1) as f64;
+    RunMetrics {
+        reach_duration_s: ctx.reach_duration_s,
+        hand_stop_time_s: ctx.hand_stop_time_s,
+        hand_enters_mp_time_s: hand_enters,
+        tool_enters_mp_time_s: tool_enters,
+        hand_over_time_s: hand_over_time,
+        waiting_time_s: waiting,
+        waiting_time_t: waiting.map(|w| w / ctx.reach_duration_s),
+        no_hand_over_reason: reason,
+        final_hand_tool_distance_m: ticks.last().map(|t| t.distance_m).unwrap_or(f64::NAN),
+        hand_over_distance_m: hand_over.map(|t| t.distance_m),
+        hand_over_hand_m: hand_over.map(|t| t.hand_true_in_world.coords.into()),
+        hand_over_tool_m: hand_over.map(|t| t.tool_in_world.coords.into()),
+        min_body_distance_m: ticks
+            .iter()
+            .map(|t| t.min_body_distance_m)
+            .fold(f64::INFINITY, f64::min),
+        min_ssm_margin_m: ticks
+            .iter()
+            .map(|t| t.ssm_margin_m)
+            .fold(f64::INFINITY, f64::min),
+        tool_path_length_m: path,
+        max_tcp_speed_m_s: ticks.iter().map(|t| t.tcp_speed_m_s).fold(0.0, f64::max),
+        max_joint_speed_fraction: max_frac,
+        speed_capped_share: ticks.iter().filter(|t| t.speed_capped).count() as f64 / n,
+        tool_jerk_rms_m_s3: if jerk_n > 0 {
+            (jerk_sq / jerk_n as f64).sqrt()
+        } else {
+            0.0
+        },
+        ticks: ticks.len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use handover_core::{Skeleton, TimeNs, UnitQuaternion};
+
+    fn tick(k: u64, tool_x: f64, status: ControlStatus) -> TickRecord {
+        TickRecord {
+            tick: k,
+            t_s: k as f64 / 30.0,
+            hand_true_in_world: Point3::new(0.6, 0.0, 0.5),
+            hand_in_world: Some(Point3::new(0.6, 0.0, 0.5)),
+            tool_in_world: Point3::new(tool_x, 0.0, 0.5),
+            tool_rotation_in_world: UnitQuaternion::identity(),
+            distance_m: (0.6 - tool_x).abs(),
+            q: vec![0.0; 2],
+            qd: vec![0.5, -1.0],
+            link_origins_in_world: vec![],
+            tcp_speed_m_s: 0.2,
+            min_body_distance_m: 0.3 - k as f64 * 0.001,
+            ssm_margin_m: 0.1,
+            status,
+            speed_capped: k % 2 == 0,
+            fused: Skeleton::empty(TimeNs(0)),
+            fusion_status: Default::default(),
+            stage_times: Default::default(),
+        }
+    }
+
+    #[test]
+    fn metrics_of_a_constant_speed_approach() {
+        // Tool moves at 0.2 m/s (1/150 m per tick) from x = 0 toward the hand at 0.6.
+        let ticks: Vec<_> = (0..76)
+            .map(|k| {
+                let x = k as f64 * 0.2 / 30.0;
+                let s = if k == 75 {
+                    ControlStatus::HandOverReached
+                } else {
+                    ControlStatus::Following
+                };
+                tick(k, x, s)
+            })
+            .collect();
+        let ctx = MetricsContext {
+            meeting_point_m: Point3::new(0.6, 0.0, 0.5),
+            meeting_sphere_radius_m: 0.2,
+            reach_duration_s: 1.0,
+            hand_stop_time_s: 1.5,
+            joint_speed_limits: vec![Some(1.0), Some(2.0)],
+            dt_s: 1.0 / 30.0,
+        };
+        let m = compute_metrics(&ticks, &ctx);
+        assert_eq!(m.hand_enters_mp_time_s, Some(0.0));
+        // Tool enters when x ≥ 0.4, i.e. k = 60.
+        assert!((m.tool_enters_mp_time_s.unwrap() - 2.0).abs() < 1e-12);
+        assert!((m.hand_over_time_s.unwrap() - 2.5).abs() < 1e-12);
+        assert!((m.waiting_time_s.unwrap() - 1.0).abs() < 1e-12);
+        assert!((m.tool_path_length_m - 0.5).abs() < 1e-12);
+        assert!(m.tool_jerk_rms_m_s3 < 1e-6, "constant speed has no jerk");
+        assert!((m.max_joint_speed_fraction - 0.5).abs() < 1e-12);
+        assert!((m.speed_capped_share - 38.0 / 76.0).abs() < 1e-12);
+        assert!((m.min_body_distance_m - 0.225).abs() < 1e-12);
+        assert!(m.no_hand_over_reason.is_empty());
+        let mut ns = vec![5_000u64, 1_000, 3_000, 2_000, 4_000];
+        let st = TimingStats::from_ns(&mut ns);
+        assert_eq!((st.median_us, st.p99_us, st.max_us), (3.0, 5.0, 5.0));
+    }
+}

@@ -1,0 +1,227 @@
+//! One tick of the system, in the order of the paper's Table 1 — the same code a live mode
+//! runs with a wall clock:
+//!
+//! ```text
+//! sensor views (two virtual Kinects) → fusion → hand target and body capsules
+//!   → controller (following + avoidance + limits + SSM) → servo model → record
+//! ```
+//!
+//! The clock is injected ([`Clock`]): the pipeline never reads the wall clock except for the
+//! per-stage timers, which are recorded and never feed back into results.
+
+use std::time::Instant;
+
+use handover_control::{Controller, ControllerInput, ControllerParams};
+use handover_core::{
+    BodyPart, Capsule, FusionStatus, Point3, Pose, Skeleton, TickRecord, TimeNs, body_capsules,
+    messages::StageTimesNs,
+};
+use handover_perception::FusionConfig;
+use handover_perception::{DuplexFusion, VirtualKinect, hand_point};
+use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics, update_capsules};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::SimError;
+use crate::scenario::Arm;
+
+/// A source of time for the pipeline.
+pub trait Clock {
+    /// The current time.
+    fn now(&self) -> TimeNs;
+}
+
+/// The simulation clock: tick `k` at rate `rate_hz` is at `k / rate_hz`, derived, never
+/// accumulated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimClock {
+    /// The current tick.
+    pub tick: u64,
+    /// Tick rate (Hz).
+    pub rate_hz: f64,
+}
+
+impl Clock for SimClock {
+    fn now(&self) -> TimeNs {
+        TimeNs::of_tick(self.tick, self.rate_hz)
+    }
+}
+
+/// The two sensors: what they see with (true poses) and how fusion maps them (estimated
+/// poses, from calibration, or the true ones without it).
+#[derive(Debug, Clone)]
+pub struct SensorRig {
+    /// The virtual Kinects, each with its true `world_from_sensor`.
+    pub kinects: [VirtualKinect; 2],
+    /// The `world_from_sensor` used by fusion (estimated by calibration, or true).
+    pub world_from_sensor_used: [Pose; 2],
+}
+
+/// Everything that changes during a run.
+#[derive(Debug)]
+pub struct Pipeline<'a> {
+    model: &'a ArmModel,
+    data: ArmData,
+    servo: &'a FirstOrderServo,
+    controller: Controller,
+    sensors: Option<&'a SensorRig>,
+    fusion: DuplexFusion,
+    rng: ChaCha8Rng,
+    arm: Arm,
+    rate_hz: f64,
+    /// Joint positions (actual).
+    pub q: Vec<f64>,
+    /// Joint velocities (actual).
+    pub qd: Vec<f64>,
+    qd_cmd: Vec<f64>,
+    tool_prev: Point3,
+    hand_true_prev: Point3,
+}
+
+impl<'a> Pipeline<'a> {
+    /// A pipeline at the controller's initial configuration `q0`, at rest.
+    ///
+    /// # Errors
+    /// [`SimError::Controller`] or [`SimError::Sensors`] if the controller or the fusion
+    /// cannot be built from the given parameters.
+    #[allow(clippy::too_many_arguments)] // Each argument is a distinct part of the system.
+    pub fn new(
+        model: &'a ArmModel,
+        params: &ControllerParams,
+        fusion: &FusionConfig,
+        servo: &'a FirstOrderServo,
+        sensors: Option<&'a SensorRig>,
+        arm: Arm,
+        rate_hz: f64,
+        rng: ChaCha8Rng,
+    ) -> Result<Self, SimError> {
+        let mut data = model.new_data();
+        let q = params.q0_rad.clone();
+        forward_kinematics(model, &mut data, &q);
+        update_capsules(model, &mut data);
+        let tool = Point3::from(data.base_from_tip.translation.vector);
+        Ok(Self {
+            model,
+            controller: Controller::new(model, params.clone())
+                .map_err(|e| SimError::Controller(e.to_string()))?,
+            data,
+            servo,
+            sensors,
+            fusion: DuplexFusion::new(*fusion).map_err(|e| SimError::Sensors(e.to_string()))?,
+            rng,
+            arm,
+            rate_hz,
+            qd: vec![0.0; model.dof()],
+            q,
+            qd_cmd: vec![0.0; model.dof()],
+            tool_prev: tool,
+            hand_true_prev: Point3::origin(),
+        })
+    }
+
+    /// One tick at the clock's time with the person in pose `truth_in_world`.
+    pub fn tick(&mut self, tick: u64, clock: &dyn Clock, truth_in_world: &Skeleton) -> TickRecord {
+        let now = clock.now();
+        let dt_s = 1.0 / self.rate_hz;
+        let mut times = StageTimesNs::default();
+
+        // 1. Sensor views, in each sensor's frame (or the truth with ideal sensing).
+        let t0 = Instant::now();
+        let views: Option<[Option<Skeleton>; 2]> = self.sensors.map(|rig| {
+            let caps = &self.data.capsules_in_base;
+            [
+                rig.kinects[0].observe(truth_in_world, caps, &mut self.rng),
+                rig.kinects[1].observe(truth_in_world, caps, &mut self.rng),
+            ]
+        });
+        times.sensors_ns = t0.elapsed().as_nanos() as u64;
+
+        // 2. Fusion in the world frame.
+        let t1 = Instant::now();
+        let (fused, fusion_status) = match (views, self.sensors) {
+            (Some([a, b]), Some(rig)) => {
+                let a = a.map(|s| s.transformed(&rig.world_from_sensor_used[0]));
+                let b = b.map(|s| s.transformed(&rig.world_from_sensor_used[1]));
+                let out = self.fusion.update(a.as_ref(), b.as_ref(), now);
+                (out.skeleton, out.status)
+            }
+            _ => (*truth_in_world, FusionStatus::Both),
+        };
+        times.fusion_ns = t1.elapsed().as_nanos() as u64;
+
+        // 3. Hand target and body capsules.
+        let t2 = Instant::now();
+        let fresh = fusion_status != FusionStatus::Stale;
+        let hand = if fresh {
+            hand_point(&fused, self.arm.side()).map(|(p, _)| p)
+        } else {
+            None
+        };
+        let body: [Option<Capsule>; BodyPart::COUNT] = if fresh {
+            body_capsules(&fused)
+        } else {
+            [None; BodyPart::COUNT]
+        };
+        times.human_ns = t2.elapsed().as_nanos() as u64;
+
+        // 4. Controller.
+        let t3 = Instant::now();
+        let input = ControllerInput {
+            q: &self.q,
+            qd: &self.qd,
+            hand_in_world: hand,
+            body_capsules_in_world: &body,
+            receiving_side_right: self.arm == Arm::Right,
+            time: now,
+            dt_s,
+        };
+        let out = self.controller.step(self.model, &mut self.data, &input);
+        let status = out.status;
+        let speed_capped = out.speed_capped;
+        let min_body = out.min_body_distance_m.unwrap_or(f64::INFINITY);
+        let ssm_margin = out.ssm.margin_m.unwrap_or(f64::INFINITY);
+        for (dst, src) in self.qd_cmd.iter_mut().zip(out.qd_cmd.iter()) {
+            *dst = *src;
+        }
+        times.control_ns = t3.elapsed().as_nanos() as u64;
+
+        // 5. Servo.
+        let t4 = Instant::now();
+        self.servo
+            .step(self.model, &mut self.q, &mut self.qd, &self.qd_cmd, dt_s);
+        forward_kinematics(self.model, &mut self.data, &self.q);
+        update_capsules(self.model, &mut self.data);
+        times.servo_ns = t4.elapsed().as_nanos() as u64;
+
+        // 6. Record.
+        let tool = Point3::from(self.data.base_from_tip.translation.vector);
+        let tcp_speed = (tool - self.tool_prev).norm() / dt_s;
+        self.tool_prev = tool;
+        let hand_true =
+            crate::human::true_hand(truth_in_world, self.arm).unwrap_or(self.hand_true_prev);
+        self.hand_true_prev = hand_true;
+        let mut link_origins = Vec::with_capacity(self.model.dof() + 2);
+        link_origins.push(Point3::origin());
+        link_origins.extend(self.data.origins_in_base.iter().copied());
+        link_origins.push(tool);
+        TickRecord {
+            tick,
+            t_s: now.as_secs_f64(),
+            hand_true_in_world: hand_true,
+            hand_in_world: hand,
+            tool_in_world: tool,
+            tool_rotation_in_world: self.data.base_from_tip.rotation,
+            distance_m: (hand_true - tool).norm(),
+            q: self.q.clone(),
+            qd: self.qd.clone(),
+            link_origins_in_world: link_origins,
+            tcp_speed_m_s: tcp_speed,
+            min_body_distance_m: min_body,
+            ssm_margin_m: ssm_margin,
+            status,
+            speed_capped,
+            fused,
+            fusion_status,
+            stage_times: times,
+        }
+    }
+}

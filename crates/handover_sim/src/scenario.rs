@@ -1,0 +1,297 @@
+//! Scenarios: everything one experiment needs, in one TOML file.
+//!
+//! A scenario holds the robot, the servo model, the controller (which carries the workspace
+//! volumes: V_OS, the meeting points and V_MP radius, R_H), the two virtual sensors, the
+//! calibration markers, the human source of each test and the speed factors. Unknown keys
+//! are errors; every key carries its unit. `handover config print-default` prints the
+//! embedded default ([`Scenario::paper_protocol`]); every run writes the fully resolved
+//! scenario next to its results (`resolved_scenario.toml`).
+
+use handover_calib::MarkerLayout;
+use handover_control::ControllerConfig;
+use handover_perception::{FusionConfig, SensorLayout, TransformSpec};
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+/// How the controller sees the person.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensing {
+    /// Two virtual Kinect v2 sensors (noise, occlusion, dropped frames) and duplex fusion,
+    /// as in the paper.
+    VirtualKinects,
+    /// The true skeleton, no sensors and no fusion (for comparison).
+    Ideal,
+}
+
+/// The arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// `"iiwa14"` for the built-in LBR iiwa 14 R820, or a path to a URDF file (relative
+    /// paths are resolved against the scenario file's folder).
+    pub model: String,
+    /// URDF base link (default: the root). Ignored for `iiwa14`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_frame: Option<String>,
+    /// URDF tip frame (default: the last link of the chain). Ignored for `iiwa14`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip_frame: Option<String>,
+}
+
+/// The first-order servo model of every axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoConfig {
+    /// Velocity time constant of every axis (s), > 0. Default 0.05 (see
+    /// `handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S`).
+    pub time_constant_s: f64,
+    /// Internal integration steps per sensor period (≥ 1). The paper integrates once per
+    /// Kinect sample (1); the default 4 resolves the servo lag more finely.
+    pub substeps: u32,
+}
+
+/// The table, for drawing (the robot base stands on it at F_R).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceConfig {
+    /// Centre of the table top (m), world frame.
+    pub table_center_m: [f64; 3],
+    /// Table top size along x and y (m).
+    pub table_size_m: [f64; 2],
+}
+
+/// Which arm of the person reaches (and receives).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Arm {
+    /// The right arm (the paper's tests).
+    Right,
+    /// The left arm.
+    Left,
+}
+
+/// Format of a recording file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingFormat {
+    /// Kinect v2 KinectReader CSV (format 1 in `data/recordings/README.md`).
+    KinectReaderCsv,
+    /// Skeleton-track CSV (format 2).
+    SkeletonTrackCsv,
+    /// Azure Kinect body-tracking JSON (first body).
+    AzureKinectJson,
+}
+
+/// How a recording is placed in the workspace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "rule", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlacementRule {
+    /// The documented rule (see [`crate::experiment`]): the person upright and facing the
+    /// robot (rotation from the torso, `handover_perception::PersonPlacement`), then
+    /// translated so that the hand's rest point at the end of the chosen reach lies on the
+    /// test's meeting point. Only a rigid transform: the motion is never edited.
+    HandAtMeetingPoint,
+    /// A transform given by the user.
+    Given {
+        /// The rigid transform from the recording's frame to the world frame F_R.
+        world_from_recording: TransformSpec,
+    },
+}
+
+/// Where a test's human motion comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum HumanSource {
+    /// A real recording: one segmented reach of it.
+    Recording {
+        /// `embedded:<folder>/<file>` for a recording that ships inside the program
+        /// (`data/recordings/`), or a path (relative to the scenario file's folder).
+        recording: String,
+        /// File format.
+        format: RecordingFormat,
+        /// Which outgoing reach of the recording (0-based, in time order).
+        reach_index: usize,
+        /// The reaching arm.
+        arm: Arm,
+        /// Placement in the workspace.
+        placement: PlacementRule,
+    },
+    /// A synthetic minimum-jerk reach (Flash & Hogan 1985) to the exact meeting point, on a
+    /// standing body with a two-link arm (`handover_perception::SyntheticReach`).
+    MinimumJerk {
+        /// The reaching arm.
+        arm: Arm,
+        /// Horizontal position (m) of the person's shoulder centre (SpineShoulder), world.
+        body_position_m: [f64; 2],
+        /// Height (m) of the shoulder centre above the world origin (the table top).
+        shoulder_height_m: f64,
+        /// Start of the hand path (m), world frame; the end is the meeting point.
+        hand_start_m: [f64; 3],
+        /// Reach duration at speed factor 1 (s).
+        duration_s: f64,
+    },
+}
+
+/// One test: a human motion toward one meeting point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestConfig {
+    /// Short name (`test1`), used in folder names.
+    pub name: String,
+    /// Which set it belongs to (`recorded`, `minimum_jerk`).
+    pub set: String,
+    /// Index into `controller.meeting_points_m`.
+    pub meeting_point: usize,
+    /// The human motion.
+    pub human: HumanSource,
+}
+
+/// A whole experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name of the scenario.
+    pub name: String,
+    /// Seed of every random generator (each run derives its own stream from it).
+    pub seed: u64,
+    /// Sensor and control rate (Hz). The paper: 30.
+    pub rate_hz: f64,
+    /// Time-scaling factors of the reach duration T (the paper: 0.6, 0.8, 1, 1.3, 1.6).
+    pub speed_factors: Vec<f64>,
+    /// Time before the reach onset at which a run starts (s).
+    pub lead_time_s: f64,
+    /// Longest wait after the hand stops before a run is ended without a hand-over (s).
+    pub max_wait_after_hand_stop_s: f64,
+    /// Time recorded after the hand-over (s).
+    pub after_hand_over_s: f64,
+    /// Virtual Kinects + fusion, or ideal sensing.
+    pub sensing: Sensing,
+    /// Calibrate the virtual sensors from rendered marker clouds at start-up (the paper's
+    /// initialisation) and fuse with the estimated poses.
+    pub calibrate_sensors: bool,
+    /// The arm.
+    pub robot: RobotConfig,
+    /// The servo model.
+    pub servo: ServoConfig,
+    /// The table.
+    pub workspace: WorkspaceConfig,
+    /// The controller, including the workspace volumes (V_OS, meeting points, V_MP, R_H).
+    pub controller: ControllerConfig,
+    /// The two virtual sensors.
+    pub sensors: SensorLayout,
+    /// The duplex fusion.
+    pub fusion: FusionConfig,
+    /// The calibration markers.
+    pub markers: MarkerLayout,
+    /// The tests.
+    pub tests: Vec<TestConfig>,
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; `origin` names the file in errors.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming the file and the offending key.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SimError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: e.to_string(),
+        })?;
+        s.validate(origin)?;
+        Ok(s)
+    }
+
+    /// The scenario as TOML text.
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] if a value cannot be written as TOML (not expected).
+    pub fn to_toml_string(&self) -> Result<String, SimError> {
+        toml::to_string(self).map_err(|e| SimError::Scenario {
+            origin: self.name.clone(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// Checks the values that are this crate's own (the controller, sensors and markers
+    /// are checked by their crates when they are built).
+    ///
+    /// # Errors
+    /// [`SimError::Scenario`] naming the key and the reason.
+    pub fn validate(&self, origin: &str) -> Result<(), SimError> {
+        let bad = |key: &str, why: String| SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: format!("{key}: {why}"),
+        };
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Err(bad("rate_hz", format!("must be > 0, got {}", self.rate_hz)));
+        }
+        if self.speed_factors.is_empty() {
+            return Err(bad("speed_factors", "must not be empty".into()));
+        }
+        for f in &self.speed_factors {
+            if !(f.is_finite() && *f > 0.0) {
+                return Err(bad(
+                    "speed_factors",
+                    format!("each factor must be > 0, got {f}"),
+                ));
+            }
+        }
+        for (key, v) in [
+            ("lead_time_s", self.lead_time_s),
+            (
+                "max_wait_after_hand_stop_s",
+                self.max_wait_after_hand_stop_s,
+            ),
+            ("after_hand_over_s", self.after_hand_over_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(key, format!("must be finite and ≥ 0, got {v}")));
+            }
+        }
+        if !(self.servo.time_constant_s.is_finite() && self.servo.time_constant_s > 0.0) {
+            return Err(bad(
+                "servo.time_constant_s",
+                format!("must be > 0, got {}", self.servo.time_constant_s),
+            ));
+        }
+        if self.servo.substeps == 0 {
+            return Err(bad("servo.substeps", "must be ≥ 1".into()));
+        }
+        if self.tests.is_empty() {
+            return Err(bad("tests", "at least one test is needed".into()));
+        }
+        let n_mp = self.controller.meeting_points_m.len();
+        let mut names = std::collections::BTreeSet::new();
+        for (i, t) in self.tests.iter().enumerate() {
+            if t.meeting_point >= n_mp {
+                return Err(bad(
+                    &format!("tests[{i}].meeting_point"),
+                    format!(
+                        "is {} but controller.meeting_points_m has {n_mp} points",
+                        t.meeting_point
+                    ),
+                ));
+            }
+            if t.name.is_empty() || t.name.contains(['/', '\\']) || !names.insert(t.name.clone()) {
+                return Err(bad(
+                    &format!("tests[{i}].name"),
+                    format!(
+                        "'{}' must be non-empty, unique and contain no path separator",
+                        t.name
+                    ),
+                ));
+            }
+            if let HumanSource::MinimumJerk { duration_s, .. } = &t.human {
+                if !(duration_s.is_finite() && *duration_s > 0.0) {
+                    return Err(bad(
+                        &format!("tests[{i}].human.duration_s"),
+                        format!("must be > 0, got {duration_s}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
