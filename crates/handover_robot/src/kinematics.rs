@@ -42,7 +42,15 @@ pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
     );
     let mut r_prev = UnitQuaternion::identity();
     let mut p_prev = Vector3::zeros();
-    for (i, joint) in model.joints.iter().enumerate() {
+    // Zipped iterators: no bounds checks in the loop.
+    let outputs = data
+        .base_from_joint
+        .iter_mut()
+        .zip(data.axes_in_base.iter_mut())
+        .zip(data.origins_in_base.iter_mut());
+    for ((joint, &qi), ((base_from_joint, axis_out), origin_out)) in
+        model.joints.iter().zip(q).zip(outputs)
+    {
         let x = &joint.parent_from_joint;
         // Pose of joint frame i at q_i = 0.
         let r0 = r_prev * x.rotation;
@@ -63,7 +71,7 @@ pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
         };
         let (r, p) = match joint.kind {
             JointKind::Revolute => {
-                let (s, c) = (0.5 * q[i]).sin_cos();
+                let (s, c) = (0.5 * qi).sin_cos();
                 let rq = if z_axis {
                     // w ⊗ (c, 0, 0, s)
                     Quaternion::new(
@@ -77,11 +85,11 @@ pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
                 };
                 (UnitQuaternion::new_unchecked(rq), p0)
             }
-            JointKind::Prismatic => (r0, p0 + axis_in_base * q[i]),
+            JointKind::Prismatic => (r0, p0 + axis_in_base * qi),
         };
-        data.axes_in_base[i] = axis_in_base;
-        data.origins_in_base[i] = Point3::from(p);
-        data.base_from_joint[i] = Pose::from_parts(Translation3::from(p), r);
+        *axis_out = axis_in_base;
+        *origin_out = Point3::from(p);
+        *base_from_joint = Pose::from_parts(Translation3::from(p), r);
         r_prev = r;
         p_prev = p;
     }
@@ -93,7 +101,14 @@ pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
 }
 
 /// Geometric Jacobian of the tip (6 × n, `[linear; angular]`, origin at the tip, base axes),
-/// written into `data.jacobian_tip` and returned. Needs [`forward_kinematics`] first.
+/// written into `data.jacobian_tip` and returned:
+/// ```text
+/// J_i = [z_i × (p_tip − o_i); z_i]   (revolute)      J_i = [z_i; 0]   (prismatic)
+/// ```
+/// so that `[v_tip; ω] = J q̇` (m/s, rad/s). Does not allocate.
+///
+/// # Preconditions
+/// Call [`forward_kinematics`] first; the Jacobian is the one at that configuration.
 pub fn jacobian_at_tip<'a>(model: &ArmModel, data: &'a mut ArmData) -> &'a Matrix6xX<f64> {
     let p = Point3::from(data.base_from_tip.translation.vector);
     let n = model.dof();
@@ -108,8 +123,15 @@ pub fn jacobian_at_tip<'a>(model: &ArmModel, data: &'a mut ArmData) -> &'a Matri
 }
 
 /// Geometric Jacobian (6 × n) of the point `point_in_base` rigidly attached to frame
-/// `frame` (0 = base, i = joint frame i), written into `out`. Columns of joints after
-/// `frame` are zero: they do not move the point. Needs [`forward_kinematics`] first.
+/// `frame` (0 = base, i = joint frame i), written into `out`: column `i ≤ frame` is
+/// `[z_i × (p − o_i); z_i]` (revolute) or `[z_i; 0]` (prismatic); columns of joints after
+/// `frame` are zero, as they do not move the point. The angular rows are frame `frame`'s
+/// angular velocity. Used for points on the arm's capsules (collision avoidance). Does not
+/// allocate.
+///
+/// # Preconditions
+/// Call [`forward_kinematics`] first; `point_in_base` is in base coordinates at that
+/// configuration (e.g. `data.base_from_frame(frame) * point_in_frame`).
 ///
 /// # Panics
 /// If `frame > dof` or `out` is not 6 × dof.
@@ -133,7 +155,14 @@ pub fn jacobian_at_point(
 }
 
 /// Positional (3 × n) Jacobian of `point_in_base` attached to frame `frame`, written into
-/// `data.jacobian_point` (the scratch buffer) and returned. Needs [`forward_kinematics`].
+/// `data.jacobian_point` (the scratch buffer) and returned: the linear rows of
+/// [`jacobian_at_point`], `v_p = J q̇` (m/s). Does not allocate.
+///
+/// # Preconditions
+/// Call [`forward_kinematics`] first.
+///
+/// # Panics
+/// If `frame > dof`.
 pub fn point_jacobian<'a>(
     model: &ArmModel,
     data: &'a mut ArmData,
@@ -167,20 +196,22 @@ fn fill_jacobian(
     upto: usize,
     out: &mut Matrix6xX<f64>,
 ) {
-    for j in 0..upto {
-        let z = axes[j];
-        let col = match model.joints[j].kind {
+    // Column-major storage: column j is out[6j..6j+6].
+    let columns = out.as_mut_slice().chunks_exact_mut(6);
+    for (((col, joint), z), o) in columns.zip(&model.joints).zip(axes).zip(origins).take(upto) {
+        match joint.kind {
             JointKind::Revolute => {
-                let v = z.cross(&(p - origins[j]));
-                Vector6::new(v.x, v.y, v.z, z.x, z.y, z.z)
+                let v = z.cross(&(p - o));
+                col.copy_from_slice(&[v.x, v.y, v.z, z.x, z.y, z.z]);
             }
-            JointKind::Prismatic => Vector6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
-        };
-        out.set_column(j, &col);
+            JointKind::Prismatic => col.copy_from_slice(&[z.x, z.y, z.z, 0.0, 0.0, 0.0]),
+        }
     }
 }
 
-/// Updates `data.capsules_in_base` from the frames of the last [`forward_kinematics`].
+/// Updates `data.capsules_in_base` from the frames of the last [`forward_kinematics`]:
+/// capsule `k` of the model, attached to frame `f`, becomes
+/// `(base_from_frame(f) · a, base_from_frame(f) · b, r)`. Does not allocate.
 pub fn update_capsules(model: &ArmModel, data: &mut ArmData) {
     for (k, c) in model.capsules.iter().enumerate() {
         let base_from_frame = data.base_from_frame(c.frame);
@@ -216,17 +247,28 @@ pub fn pose_error(base_from_actual: &Pose, base_from_desired: &Pose) -> Vector6<
     Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z)
 }
 
-/// Damping of the least-squares inverse used by default (dimensionless for the mixed
-/// linear/angular rows; 0.05 is the value of the resolved-rate reference in
-/// `data/anchors/README.md`). Near a singularity it bounds `‖q̇‖ ≤ ‖v‖ / (2λ)`.
+/// Damping `λ` of the least-squares inverse used by default: 0.05 (in the Jacobian's
+/// units: m for the linear rows, 1 for the angular ones).
+///
+/// Why 0.05: each singular value `σ` of `J` is inverted as `σ / (σ² + λ²)`, at most
+/// `1 / (2λ)`, so near a singularity `‖q̇‖ ≤ ‖v‖ / (2λ) = 10 ‖v‖`; away from singularities the
+/// change is small (at the paper's q0 the damped and undamped reference solutions of
+/// `data/anchors/README.md` differ by at most 4 %). The paper inverts `J` without damping;
+/// `shared/notes/algorithms.md` §3.4 gives 0.01–0.05 as the usual range, and 0.05 is the
+/// value of the reference vector the tests reproduce.
 pub const DEFAULT_DAMPING: f64 = 0.05;
 
 /// Damped least-squares inverse: `q̇ = Jᵀ (J Jᵀ + λ² I₆)⁻¹ v` (Nakamura & Hanafusa 1986;
 /// Wampler 1986). With `λ = 0` it is the Moore–Penrose solution `J⁺ v` of a full-row-rank
 /// `J`. Writes into `qd_out` (length n) without allocating.
 ///
-/// Returns `false` (leaving `qd_out` zero) only if `J Jᵀ + λ² I` is not positive definite,
-/// which for `λ > 0` and finite inputs cannot happen.
+/// Solved by a 6 × 6 Cholesky factorisation of `J Jᵀ + λ² I₆` (never an n × n system).
+/// Returns `false` (leaving `qd_out` zero) only if that matrix is not positive definite:
+/// for `λ > 0` and finite inputs this cannot happen; with `λ = 0` it happens at a
+/// singularity. See [`DEFAULT_DAMPING`].
+///
+/// # Panics
+/// If `qd_out.len() != jacobian.ncols()`.
 pub fn damped_least_squares(
     jacobian: &Matrix6xX<f64>,
     twist: &Vector6<f64>,
@@ -246,7 +288,7 @@ pub fn damped_least_squares(
     true
 }
 
-/// `J Jᵀ` (6 × 6) without allocating.
+/// `J Jᵀ = Σ_i J_i J_iᵀ` (6 × 6, sum of the columns' outer products) without allocating.
 pub fn jjt(jacobian: &Matrix6xX<f64>) -> Matrix6<f64> {
     let mut m = Matrix6::<f64>::zeros();
     for c in 0..jacobian.ncols() {

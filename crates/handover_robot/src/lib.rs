@@ -3,12 +3,50 @@
 //! point of any link, damped least squares, joint limits, and the first-order servo model.
 //!
 //! # Concepts
-//! [`ArmModel`] is the constant description, [`ArmData`] the per-thread scratch memory
-//! (Pinocchio's Model/Data split): call [`forward_kinematics`] once per configuration, then
-//! any Jacobian function reads the frames it stored. Nothing allocates per call.
+//! - [`ArmModel`] is the constant description of an arm: its moving joints from base to
+//!   tip (each with the pose of its frame in the previous one, its axis and its limits),
+//!   the tip's pose in the last joint frame, and collision capsules. Build it with
+//!   [`ArmModel::iiwa14`] (the paper's robot, Drake's kinematics, datasheet limits) or from
+//!   a URDF with [`ArmModel::from_urdf_file`] / [`load_urdf_file`] (see [`urdf`] for which
+//!   chain of a tree is taken and how fixed joints are folded).
+//! - [`ArmData`] is the per-thread scratch memory (Pinocchio's Model/Data split): call
+//!   [`forward_kinematics`] once per configuration, then any Jacobian function reads the
+//!   frames it stored. Nothing allocates per call.
+//! - Limits ([`scale_to_speed_limits`], [`clamp_to_position_limits`],
+//!   [`braking_speed_bounds`]) and the servo ([`FirstOrderServo`]) act on plain `&mut [f64]`
+//!   joint vectors, so the controller and the simulator share them.
+//!
+//! # Notation
+//! - Poses are named `target_from_source` (`base_from_tip` maps tip coordinates to base
+//!   coordinates; Drake's `X_BT`). `Pose` is `nalgebra::Isometry3<f64>`.
+//! - Frames: `0` = base, `i = 1..=n` = joint frame `i` (the child frame of moving joint `i`
+//!   after its motion), then the tip. `z_i` is joint `i`'s unit axis and `o_i` its frame's
+//!   origin, both in base coordinates.
+//! - Jacobians are geometric, 6 × n, rows `[v; ω] = [vx vy vz wx wy wz]`, expressed in base
+//!   axes with the origin at the point considered (Pinocchio's `LOCAL_WORLD_ALIGNED`, the
+//!   layout of `data/anchors/*.json`). Column `i` is `[z_i × (p − o_i); z_i]` for a revolute
+//!   joint and `[z_i; 0]` for a prismatic one (Siciliano et al. 2009, §3.1.3).
 //!
 //! # Units
-//! All SI: metres, radians, seconds. Jacobian rows are `[linear; angular]` in base axes.
+//! All SI: metres, radians, seconds (rad/s, rad/s², m/s for prismatic joints). Datasheet
+//! constants in degrees say so in their names (`*_DEG`, `*_DEG_S`).
+//!
+//! # Sources
+//! Kinematics: Drake's `iiwa14_no_collision.urdf` (`data/robots/iiwa14_drake.urdf`); limits:
+//! "LBR iiwa 7 R800, LBR iiwa 14 R820 Specification" §4.3.2 via Drake's `iiwa_constants.cc`;
+//! checked against Pinocchio 4.1 to 1e-9 (`tests/anchors.rs`).
+//!
+//! # Examples
+//! ```
+//! use handover_robot::{ArmModel, PAPER_Q0_RAD, forward_kinematics, jacobian_at_tip};
+//! let arm = ArmModel::iiwa14();
+//! let mut data = arm.new_data();
+//! forward_kinematics(&arm, &mut data, &PAPER_Q0_RAD);
+//! let p = data.base_from_tip.translation.vector; // the flange, m
+//! assert!((p.z - 1.070141).abs() < 1e-6);
+//! let j = jacobian_at_tip(&arm, &mut data); // 6 x 7
+//! assert_eq!(j.ncols(), 7);
+//! ```
 #![warn(missing_docs)]
 
 mod error;

@@ -12,10 +12,12 @@
 //! command that respects a speed bound yields an actual velocity that respects it too: the
 //! TCP speed cap holds on the actual motion up to the change of the Jacobian within a tick.
 //!
-//! Default time constant τ = 0.05 s for every axis: the paper gives none (gap, see
-//! `shared/notes/algorithms.md` §3.4); 50 ms is a typical closed-loop velocity response of
-//! an industrial servo axis (bandwidth ≈ 3 Hz), fast against the 33 ms sensor period times
-//! a few, slow enough to show lag. Configurable per axis.
+//! Default time constant τ = 0.05 s for every axis, an assumption: the paper gives none
+//! (a gap, `shared/notes/algorithms.md` §3.4). With 50 ms a velocity step reaches 63 % of
+//! the command after 50 ms and 95 % after 150 ms (4.5 Kinect periods), a bandwidth of
+//! `1/(2πτ)` ≈ 3 Hz, typical of the velocity loop of an industrial axis seen from an
+//! external command interface: fast enough that the arm follows a 30 Hz command within a
+//! few samples, slow enough that the lag is visible in the results. Configurable per axis.
 
 use crate::model::ArmModel;
 
@@ -25,9 +27,11 @@ pub const DEFAULT_SERVO_TIME_CONSTANT_S: f64 = 0.05;
 /// First-order servo model of every axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FirstOrderServo {
-    /// Time constant per axis (s), > 0.
+    /// Time constant `τ_i` per axis (s), ≥ 0; default [`DEFAULT_SERVO_TIME_CONSTANT_S`].
     pub time_constants_s: Vec<f64>,
-    /// Number of internal integration steps per call (≥ 1).
+    /// Number of internal integration steps per call (0 is treated as 1). The paper
+    /// integrates once per Kinect period (1/30 s); more substeps integrate the position
+    /// more finely (the velocity response is exact either way).
     pub substeps: u32,
 }
 
@@ -41,8 +45,20 @@ impl FirstOrderServo {
         }
     }
 
-    /// Advances `q` and `qd` (actual) by `dt_s` under command `qd_cmd`, with speed,
-    /// acceleration and position limits applied at every internal step. Does not allocate.
+    /// Advances `q` and `qd` (actual positions and velocities) by `dt_s` seconds under the
+    /// velocity command `qd_cmd`, in `substeps` internal steps of `dt_s / substeps`, with
+    /// speed, acceleration and position limits applied at every internal step (the update
+    /// of the module docs). Joints without a speed or acceleration limit are not limited
+    /// in that respect. For a constant command and no active limit the result is exact:
+    /// `q̇(t) = q̇_cmd + (q̇(0) − q̇_cmd) exp(−t/τ)`, whatever the number of substeps.
+    /// Does not allocate.
+    ///
+    /// # Preconditions
+    /// `time_constants_s` finite and ≥ 0 (0 = follow the command at once), `dt_s` finite
+    /// and ≥ 0, `q` within the position limits.
+    ///
+    /// # Panics
+    /// If `q`, `qd`, `qd_cmd` or `time_constants_s` is shorter than `model.dof()`.
     pub fn step(&self, model: &ArmModel, q: &mut [f64], qd: &mut [f64], qd_cmd: &[f64], dt_s: f64) {
         let n = model.dof();
         let steps = self.substeps.max(1);
