@@ -17,13 +17,26 @@ fn bench(c: &mut Criterion) {
     let mut views = Vec::new();
     for k in 0..60u64 {
         let truth = reach.skeleton_at(TimeNs::of_tick(k, 30.0).as_secs_f64());
-        let (Some(va), Some(vb)) = (a.observe(&truth, &[], &mut rng), b.observe(&truth, &[], &mut rng)) else {
+        let (Some(va), Some(vb)) = (
+            a.observe(&truth, &[], &mut rng),
+            b.observe(&truth, &[], &mut rng),
+        ) else {
             continue;
         };
-        views.push((view_in_world(&va, &a.world_from_sensor), view_in_world(&vb, &b.world_from_sensor)));
+        views.push((
+            view_in_world(&va, &a.world_from_sensor),
+            view_in_world(&vb, &b.world_from_sensor),
+        ));
     }
-    for (name, iterations) in [("fusion_update_1_iteration", 1usize), ("fusion_update_10_iterations", 10)] {
-        let mut fusion = DuplexFusion::new(FusionConfig { iterations, ..Default::default() }).expect("config");
+    for (name, iterations) in [
+        ("fusion_update_1_iteration", 1usize),
+        ("fusion_update_10_iterations", 10),
+    ] {
+        let mut fusion = DuplexFusion::new(FusionConfig {
+            iterations,
+            ..Default::default()
+        })
+        .expect("config");
         for (va, vb) in &views[..30] {
             fusion.update(Some(va), Some(vb), va.time);
         }

@@ -128,14 +128,22 @@ impl FusionConfig {
             ("swap_reference_max_age_s", self.swap_reference_max_age_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(config_err(format!("fusion.{k} must be finite and > 0, got {v}")));
+                return Err(config_err(format!(
+                    "fusion.{k} must be finite and > 0, got {v}"
+                )));
             }
         }
         if !(1..=MAX_INIT_FRAMES).contains(&self.init_frames) {
-            return Err(config_err(format!("fusion.init_frames must be in 1..={MAX_INIT_FRAMES}, got {}", self.init_frames)));
+            return Err(config_err(format!(
+                "fusion.init_frames must be in 1..={MAX_INIT_FRAMES}, got {}",
+                self.init_frames
+            )));
         }
         if !(self.swap_ratio > 0.0 && self.swap_ratio < 1.0) {
-            return Err(config_err(format!("fusion.swap_ratio must be in (0, 1), got {}", self.swap_ratio)));
+            return Err(config_err(format!(
+                "fusion.swap_ratio must be in (0, 1), got {}",
+                self.swap_ratio
+            )));
         }
         if !self.confidence_prior.is_finite() {
             return Err(config_err("fusion.confidence_prior must be finite"));
@@ -180,7 +188,10 @@ const LATERAL: [(BodyJoint, BodyJoint); 6] = {
 /// True for the bones ending in a hand tip or a thumb.
 fn is_tip_bone(b: usize) -> bool {
     use BodyJoint::*;
-    matches!(KINECT_V2_BONES[b].1, HandTipLeft | HandTipRight | ThumbLeft | ThumbRight)
+    matches!(
+        KINECT_V2_BONES[b].1,
+        HandTipLeft | HandTipRight | ThumbLeft | ThumbRight
+    )
 }
 
 fn mirror_swap(s: &Skeleton) -> Skeleton {
@@ -192,9 +203,12 @@ fn mirror_swap(s: &Skeleton) -> Skeleton {
 fn swap_costs(view: &Skeleton, reference: &Skeleton) -> (f64, f64, usize) {
     let (mut straight, mut cross, mut n) = (0.0, 0.0, 0);
     for (l, r) in LATERAL {
-        if let (Some(vl), Some(vr), Some(rl), Some(rr)) =
-            (view.usable(l), view.usable(r), reference.usable(l), reference.usable(r))
-        {
+        if let (Some(vl), Some(vr), Some(rl), Some(rr)) = (
+            view.usable(l),
+            view.usable(r),
+            reference.usable(l),
+            reference.usable(r),
+        ) {
             straight += (vl - rl).norm() + (vr - rr).norm();
             cross += (vl - rr).norm() + (vr - rl).norm();
             n += 1;
@@ -222,6 +236,9 @@ pub struct DuplexFusion {
     known: [bool; NJ],
 }
 
+// The solver walks parallel fixed-size arrays (views, weights, positions, gradients) by
+// joint and bone index, as the formulas in the module docs do.
+#[allow(clippy::needless_range_loop)]
 impl DuplexFusion {
     /// A fusion that learns bone lengths from its first `config.init_frames` two-view frames.
     ///
@@ -247,7 +264,8 @@ impl DuplexFusion {
         let t = config.confidence_prior;
         Ok(Self {
             config,
-            prior_high: (1.0 + (2.0 / std::f64::consts::PI) * (t * std::f64::consts::PI).atan()) / 2.0,
+            prior_high: (1.0 + (2.0 / std::f64::consts::PI) * (t * std::f64::consts::PI).atan())
+                / 2.0,
             near_mask,
             bone_len_m: [0.0; NB],
             bone_active: [false; NB],
@@ -307,7 +325,12 @@ impl DuplexFusion {
 
     /// Fuses the latest views (each in the **world** frame; `None` = no new frame from that
     /// sensor this tick) at time `now`. See the module docs for the steps.
-    pub fn update(&mut self, a: Option<&Skeleton>, b: Option<&Skeleton>, now: TimeNs) -> FusedSkeleton {
+    pub fn update(
+        &mut self,
+        a: Option<&Skeleton>,
+        b: Option<&Skeleton>,
+        now: TimeNs,
+    ) -> FusedSkeleton {
         if let Some(a) = a {
             self.last[0] = Some(*a);
         }
@@ -403,7 +426,9 @@ impl DuplexFusion {
         let ref_age_ns = (self.config.swap_reference_max_age_s * 1e9) as i64;
         let reference = self
             .prev
-            .filter(|p| p.status != FusionStatus::Stale && (now.0 - p.skeleton.time.0).abs() <= ref_age_ns)
+            .filter(|p| {
+                p.status != FusionStatus::Stale && (now.0 - p.skeleton.time.0).abs() <= ref_age_ns
+            })
             .map(|p| p.skeleton);
         if let Some(r) = reference {
             for m in 0..2 {
@@ -421,7 +446,12 @@ impl DuplexFusion {
         } else if let (Some(a), Some(b)) = (&raw[0], &raw[1]) {
             let (straight, cross, n) = swap_costs(b, a);
             if n >= 2 && cross < ratio * straight {
-                let tracked = |s: &Skeleton| s.states.iter().filter(|s| **s == TrackingState::Tracked).count();
+                let tracked = |s: &Skeleton| {
+                    s.states
+                        .iter()
+                        .filter(|s| **s == TrackingState::Tracked)
+                        .count()
+                };
                 if tracked(a) < tracked(b) {
                     self.swapped = [true, false];
                 } else {
@@ -473,7 +503,11 @@ impl DuplexFusion {
                         _ => (0.5, 0.5),
                     };
                     let sum = da + db;
-                    let (fa, fb) = if sum > 0.0 { (da / sum, db / sum) } else { (0.5, 0.5) };
+                    let (fa, fb) = if sum > 0.0 {
+                        (da / sum, db / sum)
+                    } else {
+                        (0.5, 0.5)
+                    };
                     let p8 = |v: f64| {
                         let v2 = v * v;
                         let v4 = v2 * v2;
@@ -495,9 +529,10 @@ impl DuplexFusion {
 
     fn learn_bones(&mut self, x: &[Vector3; NJ], views: &[Option<Skeleton>; 2]) {
         let tracked = |j: usize| {
-            views
-                .iter()
-                .any(|v| v.as_ref().is_some_and(|v| v.states[j] == TrackingState::Tracked))
+            views.iter().any(|v| {
+                v.as_ref()
+                    .is_some_and(|v| v.states[j] == TrackingState::Tracked)
+            })
         };
         for (b, (s, e)) in KINECT_V2_BONES.iter().enumerate() {
             let (s, e) = (s.index(), e.index());
@@ -517,7 +552,11 @@ impl DuplexFusion {
                 if n >= min_count {
                     let buf = &mut self.init_samples[b][..n];
                     buf.sort_by(f64::total_cmp);
-                    let med = if n % 2 == 1 { buf[n / 2] } else { 0.5 * (buf[n / 2 - 1] + buf[n / 2]) };
+                    let med = if n % 2 == 1 {
+                        buf[n / 2]
+                    } else {
+                        0.5 * (buf[n / 2 - 1] + buf[n / 2])
+                    };
                     if med > 1e-6 {
                         self.bone_len_m[b] = med;
                         self.bone_active[b] = true;
@@ -540,7 +579,12 @@ impl DuplexFusion {
         c
     }
 
-    fn solve(&self, x: &mut [Vector3; NJ], views: &[Option<Skeleton>; 2], w: &[[f64; NJ]; 2]) -> f64 {
+    fn solve(
+        &self,
+        x: &mut [Vector3; NJ],
+        views: &[Option<Skeleton>; 2],
+        w: &[[f64; NJ]; 2],
+    ) -> f64 {
         let mut active = [false; NB];
         for (b, (s, e)) in KINECT_V2_BONES.iter().enumerate() {
             active[b] = self.bone_active[b] && self.known[s.index()] && self.known[e.index()];
@@ -574,10 +618,10 @@ impl DuplexFusion {
             for j in 0..NJ {
                 let mut v = Vector3::zeros();
                 for m in 0..2 {
-                    if let Some(view) = &views[m] {
-                        if w[m][j] > 0.0 {
-                            v += (view.positions[j].coords - x[j]) * (2.0 * w[m][j]);
-                        }
+                    if let Some(view) = &views[m]
+                        && w[m][j] > 0.0
+                    {
+                        v += (view.positions[j].coords - x[j]) * (2.0 * w[m][j]);
                     }
                 }
                 bx[j] = v;
@@ -587,7 +631,11 @@ impl DuplexFusion {
                 lb += grad[j].dot(&bx[j]);
                 ll += grad[j].norm_squared();
             }
-            let lambda = if ll > 0.0 { (0.5 * lb + c) / (0.5 * ll) } else { 0.0 };
+            let lambda = if ll > 0.0 {
+                (0.5 * lb + c) / (0.5 * ll)
+            } else {
+                0.0
+            };
             for j in 0..NJ {
                 dx[j] = (bx[j] - grad[j] * lambda) * 0.5;
             }
@@ -664,7 +712,8 @@ impl DuplexFusion {
                 let rhs1 = f - f_old - alam * slope;
                 let rhs2 = f2 - f_old - alam2 * slope;
                 let a = (rhs1 / (alam * alam) - rhs2 / (alam2 * alam2)) / (alam - alam2);
-                let b = (-alam2 * rhs1 / (alam * alam) + alam * rhs2 / (alam2 * alam2)) / (alam - alam2);
+                let b = (-alam2 * rhs1 / (alam * alam) + alam * rhs2 / (alam2 * alam2))
+                    / (alam - alam2);
                 let t = if a == 0.0 {
                     -slope / (2.0 * b)
                 } else {
@@ -681,7 +730,11 @@ impl DuplexFusion {
             };
             alam2 = alam;
             f2 = f;
-            alam = if tmplam.is_finite() { tmplam.max(0.1 * alam) } else { 0.1 * alam };
+            alam = if tmplam.is_finite() {
+                tmplam.max(0.1 * alam)
+            } else {
+                0.1 * alam
+            };
         }
     }
 }

@@ -62,10 +62,12 @@ fn parse_f64(source: &str, line: usize, what: &str, field: &str) -> Result<f64> 
 
 fn parse_state(source: &str, line: usize, what: &str, field: &str) -> Result<TrackingState> {
     let f = field.trim();
-    let code: Option<u8> = f
-        .parse::<u8>()
-        .ok()
-        .or_else(|| f.parse::<f64>().ok().filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v <= 2.0).map(|v| v as u8));
+    let code: Option<u8> = f.parse::<u8>().ok().or_else(|| {
+        f.parse::<f64>()
+            .ok()
+            .filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v <= 2.0)
+            .map(|v| v as u8)
+    });
     code.and_then(TrackingState::from_code).ok_or_else(|| {
         parse_err(
             source,
@@ -139,10 +141,18 @@ pub fn parse_kinect_reader_csv(
             ));
         }
         let ticks: i64 = fields[0].trim().parse().map_err(|_| {
-            parse_err(source, line, format!("timestamp: '{}' is not an integer tick count", fields[0]))
+            parse_err(
+                source,
+                line,
+                format!("timestamp: '{}' is not an integer tick count", fields[0]),
+            )
         })?;
         let time_ns = ticks.checked_mul(100).ok_or_else(|| {
-            parse_err(source, line, format!("timestamp {ticks} overflows nanoseconds"))
+            parse_err(
+                source,
+                line,
+                format!("timestamp {ticks} overflows nanoseconds"),
+            )
         })?;
         let mut s = Skeleton::empty(TimeNs(time_ns));
         for j in BodyJoint::ALL {
@@ -157,7 +167,9 @@ pub fn parse_kinect_reader_csv(
         lines.push(line);
     }
     if frames.is_empty() {
-        return Err(PerceptionError::Empty { path: source.into() });
+        return Err(PerceptionError::Empty {
+            path: source.into(),
+        });
     }
     let (frames, report) = validate_frames(source, frames, Some(&lines), config)?;
     Ok((
@@ -253,7 +265,9 @@ pub fn parse_skeleton_track_csv(
         if let Some(meta) = raw.strip_prefix('#') {
             let meta = meta.trim();
             match meta.split_once(':') {
-                Some((key, value)) => metadata.push((key.trim().to_string(), value.trim().to_string())),
+                Some((key, value)) => {
+                    metadata.push((key.trim().to_string(), value.trim().to_string()))
+                }
                 None => metadata.push(("comment".to_string(), meta.to_string())),
             }
             continue;
@@ -268,12 +282,20 @@ pub fn parse_skeleton_track_csv(
             return Err(parse_err(
                 source,
                 line,
-                format!("expected {expected} fields (t_s + {} joints × x,y,z,state), found {}", joints.len(), fields.len()),
+                format!(
+                    "expected {expected} fields (t_s + {} joints × x,y,z,state), found {}",
+                    joints.len(),
+                    fields.len()
+                ),
             ));
         }
         let t_s = parse_f64(source, line, "t_s", fields[0])?;
         if !t_s.is_finite() {
-            return Err(parse_err(source, line, format!("t_s: '{}' is not a finite time", fields[0])));
+            return Err(parse_err(
+                source,
+                line,
+                format!("t_s: '{}' is not a finite time", fields[0]),
+            ));
         }
         let mut s = Skeleton::empty(TimeNs::from_secs_f64(t_s));
         for (c, j) in joints.iter().enumerate() {
@@ -288,7 +310,9 @@ pub fn parse_skeleton_track_csv(
         lines.push(line);
     }
     if frames.is_empty() {
-        return Err(PerceptionError::Empty { path: source.into() });
+        return Err(PerceptionError::Empty {
+            path: source.into(),
+        });
     }
     let (frames, report) = validate_frames(source, frames, Some(&lines), config)?;
     Ok((
@@ -306,24 +330,41 @@ fn parse_header(source: &str, line: usize, fields: &[&str]) -> Result<Vec<BodyJo
         return Err(parse_err(
             source,
             line,
-            format!("header must start with 't_s', found '{}'", fields.first().copied().unwrap_or("")),
+            format!(
+                "header must start with 't_s', found '{}'",
+                fields.first().copied().unwrap_or("")
+            ),
         ));
     }
     let rest = &fields[1..];
-    if rest.len() % 4 != 0 {
+    if !rest.len().is_multiple_of(4) {
         return Err(parse_err(
             source,
             line,
-            format!("header has {} joint columns, not a multiple of 4 (x,y,z,state)", rest.len()),
+            format!(
+                "header has {} joint columns, not a multiple of 4 (x,y,z,state)",
+                rest.len()
+            ),
         ));
     }
     let mut joints: Vec<BodyJoint> = Vec::with_capacity(rest.len() / 4);
     for group in rest.chunks(4) {
         let name = group[0].strip_suffix("_x").ok_or_else(|| {
-            parse_err(source, line, format!("header column '{}' should be <Joint>_x", group[0]))
+            parse_err(
+                source,
+                line,
+                format!("header column '{}' should be <Joint>_x", group[0]),
+            )
         })?;
         let joint = BodyJoint::from_name(name).ok_or_else(|| {
-            parse_err(source, line, format!("header column '{}': '{name}' is not a Kinect v2 joint", group[0]))
+            parse_err(
+                source,
+                line,
+                format!(
+                    "header column '{}': '{name}' is not a Kinect v2 joint",
+                    group[0]
+                ),
+            )
         })?;
         for (col, suffix) in group[1..].iter().zip(["_y", "_z", "_state"]) {
             if *col != format!("{name}{suffix}") {
@@ -335,7 +376,11 @@ fn parse_header(source: &str, line: usize, fields: &[&str]) -> Result<Vec<BodyJo
             }
         }
         if joints.contains(&joint) {
-            return Err(parse_err(source, line, format!("joint {name} appears twice in the header")));
+            return Err(parse_err(
+                source,
+                line,
+                format!("joint {name} appears twice in the header"),
+            ));
         }
         joints.push(joint);
     }
@@ -391,11 +436,18 @@ pub fn write_skeleton_track_csv(path: &Path, track: &SkeletonTrack) -> Result<()
 /// # Errors
 /// As the format's reader.
 pub fn read_track(path: &Path) -> Result<SkeletonTrack> {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
         return read_azure_kinect_json(path, BodySelection::First);
     }
     let text = read_text(path)?;
-    let first = text.lines().map(str::trim).find(|l| !l.is_empty()).unwrap_or("");
+    let first = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .unwrap_or("");
     let source = path.display().to_string();
     let cfg = ValidationConfig::default();
     let mut track = if first.starts_with('#') || first.starts_with("t_s") {
@@ -493,16 +545,26 @@ pub fn read_azure_kinect_json(path: &Path, body: BodySelection) -> Result<Skelet
 /// [`PerceptionError::Parse`] (with the JSON line) for malformed JSON, a body with other
 /// than 32 joints, or a non-finite coordinate; [`PerceptionError::Empty`] for no frame;
 /// [`PerceptionError::Invalid`] for non-increasing timestamps.
-pub fn parse_azure_kinect_json(text: &str, source: &str, body: BodySelection) -> Result<SkeletonTrack> {
+pub fn parse_azure_kinect_json(
+    text: &str,
+    source: &str,
+    body: BodySelection,
+) -> Result<SkeletonTrack> {
     let file: AzureFile = serde_json::from_str(text)
         .map_err(|e| parse_err(source, e.line(), format!("Azure Kinect JSON: {e}")))?;
     if file.frames.is_empty() {
-        return Err(PerceptionError::Empty { path: source.into() });
+        return Err(PerceptionError::Empty {
+            path: source.into(),
+        });
     }
     let mut frames = Vec::with_capacity(file.frames.len());
     for (k, f) in file.frames.iter().enumerate() {
         let time_ns = f.timestamp_usec.checked_mul(1000).ok_or_else(|| {
-            parse_err(source, 0, format!("frame {k}: timestamp_usec {} overflows", f.timestamp_usec))
+            parse_err(
+                source,
+                0,
+                format!("frame {k}: timestamp_usec {} overflows", f.timestamp_usec),
+            )
         })?;
         let mut s = Skeleton::empty(TimeNs(time_ns));
         let chosen = match body {
@@ -514,15 +576,27 @@ pub fn parse_azure_kinect_json(text: &str, source: &str, body: BodySelection) ->
                 return Err(parse_err(
                     source,
                     0,
-                    format!("frame {k}: body {} has {} joints, expected 32", b.body_id, b.joint_positions.len()),
+                    format!(
+                        "frame {k}: body {} has {} joints, expected 32",
+                        b.body_id,
+                        b.joint_positions.len()
+                    ),
                 ));
             }
             for j in BodyJoint::ALL {
                 let [x, y, z] = b.joint_positions[AZURE_FROM_KINECT_V2[j.index()]];
                 if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-                    return Err(parse_err(source, 0, format!("frame {k}: joint {} is not finite", j.name())));
+                    return Err(parse_err(
+                        source,
+                        0,
+                        format!("frame {k}: joint {} is not finite", j.name()),
+                    ));
                 }
-                s.set(j, Point3::new(x * 1e-3, y * 1e-3, z * 1e-3), TrackingState::Tracked);
+                s.set(
+                    j,
+                    Point3::new(x * 1e-3, y * 1e-3, z * 1e-3),
+                    TrackingState::Tracked,
+                );
             }
         }
         frames.push(s);
@@ -531,8 +605,14 @@ pub fn parse_azure_kinect_json(text: &str, source: &str, body: BodySelection) ->
     Ok(SkeletonTrack {
         name: source.to_string(),
         metadata: vec![
-            ("source".into(), "Azure Kinect body tracking JSON (offline_processor)".into()),
-            ("frame".into(), "Azure Kinect depth camera: x right, y down, z forward; metres".into()),
+            (
+                "source".into(),
+                "Azure Kinect body tracking JSON (offline_processor)".into(),
+            ),
+            (
+                "frame".into(),
+                "Azure Kinect depth camera: x right, y down, z forward; metres".into(),
+            ),
         ],
         frames,
     })

@@ -46,7 +46,10 @@ impl SensorPlacement {
     /// # Errors
     /// As [`look_at_pose`].
     pub fn world_from_sensor(&self) -> Result<Pose> {
-        look_at_pose(&Point3::from(self.position_m), &Point3::from(self.look_at_m))
+        look_at_pose(
+            &Point3::from(self.position_m),
+            &Point3::from(self.look_at_m),
+        )
     }
 }
 
@@ -73,8 +76,14 @@ impl Default for SensorLayout {
         Self::from_toml_str(default_layout_toml()).unwrap_or(Self {
             rate_hz: 30.0,
             person: PersonPlacement::default(),
-            sensor_a: SensorPlacement { position_m: [-0.5, 0.8, 0.9], look_at_m: [1.3, 0.0, 0.2] },
-            sensor_b: SensorPlacement { position_m: [-0.5, -0.8, 0.9], look_at_m: [1.3, 0.0, 0.2] },
+            sensor_a: SensorPlacement {
+                position_m: [-0.5, 0.8, 0.9],
+                look_at_m: [1.3, 0.0, 0.2],
+            },
+            sensor_b: SensorPlacement {
+                position_m: [-0.5, -0.8, 0.9],
+                look_at_m: [1.3, 0.0, 0.2],
+            },
             kinect: KinectModel::default(),
         })
     }
@@ -86,7 +95,8 @@ impl SensorLayout {
     /// # Errors
     /// [`crate::PerceptionError::Config`] for TOML errors, unknown keys or invalid values.
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let l: Self = toml::from_str(text).map_err(|e| config_err(format!("sensor layout: {e}")))?;
+        let l: Self =
+            toml::from_str(text).map_err(|e| config_err(format!("sensor layout: {e}")))?;
         l.validate()?;
         Ok(l)
     }
@@ -97,7 +107,10 @@ impl SensorLayout {
     /// [`crate::PerceptionError::Config`].
     pub fn validate(&self) -> Result<()> {
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(config_err(format!("rate_hz must be > 0, got {}", self.rate_hz)));
+            return Err(config_err(format!(
+                "rate_hz must be > 0, got {}",
+                self.rate_hz
+            )));
         }
         self.kinect.validate()?;
         self.sensor_a.world_from_sensor()?;
@@ -154,7 +167,10 @@ impl SensorPoses {
         ];
         self.sensors.insert(
             name.to_string(),
-            SensorPoseEntry { rotation_matrix: Some(rows), world_from_sensor: TransformSpec::from_pose(world_from_sensor) },
+            SensorPoseEntry {
+                rotation_matrix: Some(rows),
+                world_from_sensor: TransformSpec::from_pose(world_from_sensor),
+            },
         );
     }
 
@@ -205,13 +221,19 @@ mod tests {
             let axis = s.world_from_sensor.rotation * nalgebra::Vector3::z();
             assert!(axis.x > 0.8);
         }
-        assert!(SensorLayout::from_toml_str(&format!("{}\nfoo = 1\n", default_layout_toml())).is_err());
+        assert!(
+            SensorLayout::from_toml_str(&format!("{}\nfoo = 1\n", default_layout_toml())).is_err()
+        );
         let mut poses = SensorPoses::default();
         poses.insert("sensor_a", &a.world_from_sensor);
         poses.insert("sensor_b", &b.world_from_sensor);
         let back = SensorPoses::from_toml_str(&poses.to_toml_string()).unwrap();
         let p = Point3::new(0.3, -0.2, 1.0);
-        assert_relative_eq!(back.pose("sensor_b").unwrap() * p, b.world_from_sensor * p, epsilon = 1e-12);
+        assert_relative_eq!(
+            back.pose("sensor_b").unwrap() * p,
+            b.world_from_sensor * p,
+            epsilon = 1e-12
+        );
         assert!(back.pose("sensor_c").is_err());
     }
 }

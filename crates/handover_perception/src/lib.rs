@@ -43,14 +43,26 @@ pub use handover_core::TimeNs;
 pub use io::{
     BodySelection, format_kinect_reader_csv, format_skeleton_track_csv, parse_azure_kinect_json,
     parse_kinect_reader_csv, parse_skeleton_track_csv, read_azure_kinect_json,
-    read_kinect_reader_csv, read_kinect_reader_csv_with, read_track, read_skeleton_track_csv,
-    read_skeleton_track_csv_with, write_kinect_reader_csv, write_skeleton_track_csv,
+    read_kinect_reader_csv, read_kinect_reader_csv_with, read_skeleton_track_csv,
+    read_skeleton_track_csv_with, read_track, write_kinect_reader_csv, write_skeleton_track_csv,
 };
-pub use layout::{SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml};
+pub use layout::{
+    SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml,
+};
 pub use minjerk::{MinimumJerk, SyntheticReach, SyntheticReachConfig, two_link_elbow};
-pub use placement::{Placement, PersonPlacement, TransformSpec, apply_pose, default_placement_toml};
-pub use reach::{Reach, ReachConfig, ReachKind, Side, hand_point, hand_speed_profile, segment_reaches};
-pub use resample::{KINECT_RATE_HZ, PAPER_TIME_FACTORS, crop, interpolate_at, resample, time_scale};
-pub use twin::{FusionEvaluation, ErrorStats, TwinRun, evaluate, fuse_views, fused_track, run_twin, simulate_views, truth_at_sensor_rate};
+pub use placement::{
+    PersonPlacement, Placement, TransformSpec, apply_pose, default_placement_toml,
+};
+pub use reach::{
+    Reach, ReachConfig, ReachKind, Side, SpeedProfile, hand_point, hand_speed_profile,
+    segment_reaches,
+};
+pub use resample::{
+    KINECT_RATE_HZ, PAPER_TIME_FACTORS, crop, interpolate_at, resample, time_scale,
+};
+pub use twin::{
+    ErrorStats, FusionEvaluation, TwinRun, evaluate, fuse_views, fused_track, run_twin,
+    simulate_views, truth_at_sensor_rate,
+};
 pub use validate::{ValidationConfig, ValidationPolicy, ValidationReport, validate_track};
 pub use virtual_kinect::{KinectModel, VirtualKinect, look_at_pose, swap_left_right, torso_facing};

@@ -48,12 +48,18 @@ impl MinimumJerk {
     /// [`crate::PerceptionError::Config`] if the duration is not finite and > 0 or a point is not finite.
     pub fn new(start_m: Point3, end_m: Point3, duration_s: f64) -> Result<Self> {
         if !(duration_s.is_finite() && duration_s > 0.0) {
-            return Err(config_err(format!("minimum jerk: duration_s must be > 0, got {duration_s}")));
+            return Err(config_err(format!(
+                "minimum jerk: duration_s must be > 0, got {duration_s}"
+            )));
         }
         if !(start_m.iter().chain(end_m.iter()).all(|v| v.is_finite())) {
             return Err(config_err("minimum jerk: start and end must be finite"));
         }
-        Ok(Self { start_m, end_m, duration_s })
+        Ok(Self {
+            start_m,
+            end_m,
+            duration_s,
+        })
     }
 
     fn tau(&self, t_s: f64) -> f64 {
@@ -99,7 +105,13 @@ impl MinimumJerk {
 ///
 /// With `d = |w − s|`, `u = (w − s)/d`: `a = (l1² − l2² + d²)/(2d)`, `r = √(l1² − a²)`,
 /// elbow `= s + a u + r n`, `n` = unit(pole − (pole·u) u).
-pub fn two_link_elbow(shoulder: &Point3, wrist: &Point3, l1: f64, l2: f64, pole: &Vector3) -> Option<Point3> {
+pub fn two_link_elbow(
+    shoulder: &Point3,
+    wrist: &Point3,
+    l1: f64,
+    l2: f64,
+    pole: &Vector3,
+) -> Option<Point3> {
     let sw = wrist - shoulder;
     let d = sw.norm();
     if d > l1 + l2 + 1e-12 || d < (l1 - l2).abs() - 1e-12 || d < 1e-9 {
@@ -173,13 +185,21 @@ impl SyntheticReach {
     /// [`crate::PerceptionError::Config`] for invalid durations/rates or an unreachable path.
     pub fn new(config: &SyntheticReachConfig) -> Result<Self> {
         let c = config;
-        for (name, v) in [("hold_before_s", c.hold_before_s), ("hold_after_s", c.hold_after_s)] {
+        for (name, v) in [
+            ("hold_before_s", c.hold_before_s),
+            ("hold_after_s", c.hold_after_s),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(config_err(format!("synthetic reach: {name} must be >= 0, got {v}")));
+                return Err(config_err(format!(
+                    "synthetic reach: {name} must be >= 0, got {v}"
+                )));
             }
         }
         if !(c.rate_hz.is_finite() && c.rate_hz > 0.0) {
-            return Err(config_err(format!("synthetic reach: rate_hz must be > 0, got {}", c.rate_hz)));
+            return Err(config_err(format!(
+                "synthetic reach: rate_hz must be > 0, got {}",
+                c.rate_hz
+            )));
         }
         let (px, py, h) = (c.position_m[0], c.position_m[1], c.shoulder_height_m);
         // Lateral sign: +1 for the right side (+y), −1 for the left.
@@ -187,14 +207,16 @@ impl SyntheticReach {
             Side::Right => 1.0,
             Side::Left => -1.0,
         };
-        let start = c
-            .hand_start_m
-            .map(Point3::from)
-            .unwrap_or(Point3::new(px - 0.08, py + sgn * 0.20, h - 0.48));
-        let end = c
-            .hand_end_m
-            .map(Point3::from)
-            .unwrap_or(Point3::new(px - 0.55, py + sgn * 0.15, h - 0.25));
+        let start = c.hand_start_m.map(Point3::from).unwrap_or(Point3::new(
+            px - 0.08,
+            py + sgn * 0.20,
+            h - 0.48,
+        ));
+        let end = c.hand_end_m.map(Point3::from).unwrap_or(Point3::new(
+            px - 0.55,
+            py + sgn * 0.15,
+            h - 0.25,
+        ));
         let hand = MinimumJerk::new(start, end, c.duration_s)?;
         let rest = standing_body(px, py, h);
         let shoulder = rest.position(match c.side {
@@ -215,7 +237,14 @@ impl SyntheticReach {
                 )));
             }
         }
-        Ok(Self { config: *c, hand, rest, shoulder, pole, side: c.side })
+        Ok(Self {
+            config: *c,
+            hand,
+            rest,
+            shoulder,
+            pole,
+            side: c.side,
+        })
     }
 
     /// Total duration (s) including the rests.
@@ -236,8 +265,20 @@ impl SyntheticReach {
         let elbow = two_link_elbow(&self.shoulder, &wrist, UPPER_ARM_M, FOREARM_M, &self.pole)
             .unwrap_or(self.shoulder + u * UPPER_ARM_M);
         let (e, w, hj, tip, th) = match self.side {
-            Side::Right => (BodyJoint::ElbowRight, BodyJoint::WristRight, BodyJoint::HandRight, BodyJoint::HandTipRight, BodyJoint::ThumbRight),
-            Side::Left => (BodyJoint::ElbowLeft, BodyJoint::WristLeft, BodyJoint::HandLeft, BodyJoint::HandTipLeft, BodyJoint::ThumbLeft),
+            Side::Right => (
+                BodyJoint::ElbowRight,
+                BodyJoint::WristRight,
+                BodyJoint::HandRight,
+                BodyJoint::HandTipRight,
+                BodyJoint::ThumbRight,
+            ),
+            Side::Left => (
+                BodyJoint::ElbowLeft,
+                BodyJoint::WristLeft,
+                BodyJoint::HandLeft,
+                BodyJoint::HandTipLeft,
+                BodyJoint::ThumbLeft,
+            ),
         };
         let tr = TrackingState::Tracked;
         s.set(e, elbow, tr);
@@ -260,10 +301,22 @@ impl SyntheticReach {
         SkeletonTrack {
             name: "synthetic_minimum_jerk".into(),
             metadata: vec![
-                ("source".into(), "synthetic minimum-jerk reach (Flash & Hogan 1985)".into()),
-                ("frame".into(), "world (robot base frame F_R): z up, metres".into()),
-                ("reach_onset_s".into(), format!("{}", self.config.hold_before_s)),
-                ("reach_duration_s".into(), format!("{}", self.config.duration_s)),
+                (
+                    "source".into(),
+                    "synthetic minimum-jerk reach (Flash & Hogan 1985)".into(),
+                ),
+                (
+                    "frame".into(),
+                    "world (robot base frame F_R): z up, metres".into(),
+                ),
+                (
+                    "reach_onset_s".into(),
+                    format!("{}", self.config.hold_before_s),
+                ),
+                (
+                    "reach_duration_s".into(),
+                    format!("{}", self.config.duration_s),
+                ),
             ],
             frames,
         }
@@ -283,8 +336,32 @@ fn standing_body(px: f64, py: f64, h: f64) -> Skeleton {
     s.set(J::SpineMid, v(0.01, 0.0, -0.25), tr);
     s.set(J::SpineBase, v(0.02, 0.0, -0.50), tr);
     for (sgn, sh, el, wr, ha, tip, th, hip, kn, an, ft) in [
-        (1.0, J::ShoulderRight, J::ElbowRight, J::WristRight, J::HandRight, J::HandTipRight, J::ThumbRight, J::HipRight, J::KneeRight, J::AnkleRight, J::FootRight),
-        (-1.0, J::ShoulderLeft, J::ElbowLeft, J::WristLeft, J::HandLeft, J::HandTipLeft, J::ThumbLeft, J::HipLeft, J::KneeLeft, J::AnkleLeft, J::FootLeft),
+        (
+            1.0,
+            J::ShoulderRight,
+            J::ElbowRight,
+            J::WristRight,
+            J::HandRight,
+            J::HandTipRight,
+            J::ThumbRight,
+            J::HipRight,
+            J::KneeRight,
+            J::AnkleRight,
+            J::FootRight,
+        ),
+        (
+            -1.0,
+            J::ShoulderLeft,
+            J::ElbowLeft,
+            J::WristLeft,
+            J::HandLeft,
+            J::HandTipLeft,
+            J::ThumbLeft,
+            J::HipLeft,
+            J::KneeLeft,
+            J::AnkleLeft,
+            J::FootLeft,
+        ),
     ] {
         let shoulder = v(0.0, sgn * 0.18, -0.04);
         s.set(sh, shoulder, tr);
@@ -314,10 +391,15 @@ mod tests {
 
     #[test]
     fn closed_form_values() {
-        let mj = MinimumJerk::new(Point3::new(0.0, 0.0, 0.0), Point3::new(0.3, 0.4, 0.0), 1.2).unwrap();
+        let mj =
+            MinimumJerk::new(Point3::new(0.0, 0.0, 0.0), Point3::new(0.3, 0.4, 0.0), 1.2).unwrap();
         assert_relative_eq!(mj.position(0.0), mj.start_m);
         assert_relative_eq!(mj.position(1.2), mj.end_m, epsilon = 1e-15);
-        assert_relative_eq!(mj.position(0.6), Point3::new(0.15, 0.2, 0.0), epsilon = 1e-15);
+        assert_relative_eq!(
+            mj.position(0.6),
+            Point3::new(0.15, 0.2, 0.0),
+            epsilon = 1e-15
+        );
         assert_relative_eq!(mj.velocity(0.6).norm(), 1.875 * 0.5 / 1.2, epsilon = 1e-12);
         assert_relative_eq!(mj.peak_speed_m_s(), 1.875 * 0.5 / 1.2);
         assert_relative_eq!(mj.velocity(0.0).norm(), 0.0);
@@ -333,7 +415,9 @@ mod tests {
             assert_relative_eq!(fa, mj.acceleration(t), epsilon = 1e-6);
         }
         // Peak speed at tau = 0.5 is the maximum.
-        let vmax = (0..=1200).map(|k| mj.velocity(k as f64 * 1e-3).norm()).fold(0.0, f64::max);
+        let vmax = (0..=1200)
+            .map(|k| mj.velocity(k as f64 * 1e-3).norm())
+            .fold(0.0, f64::max);
         assert_relative_eq!(vmax, mj.peak_speed_m_s(), epsilon = 1e-12);
         assert!(MinimumJerk::new(mj.start_m, mj.end_m, 0.0).is_err());
     }
@@ -341,28 +425,68 @@ mod tests {
     #[test]
     fn synthetic_body_has_exact_bones_and_follows_the_path() {
         for side in [Side::Right, Side::Left] {
-            let r = SyntheticReach::new(&SyntheticReachConfig { side, ..Default::default() }).unwrap();
+            let r = SyntheticReach::new(&SyntheticReachConfig {
+                side,
+                ..Default::default()
+            })
+            .unwrap();
             let track = r.track();
-            assert_eq!(track.frames.len(), (r.total_s() * 30.0).round() as usize + 1);
+            assert_eq!(
+                track.frames.len(),
+                (r.total_s() * 30.0).round() as usize + 1
+            );
             let (sh, el, wr, ha) = match side {
-                Side::Right => (BodyJoint::ShoulderRight, BodyJoint::ElbowRight, BodyJoint::WristRight, BodyJoint::HandRight),
-                Side::Left => (BodyJoint::ShoulderLeft, BodyJoint::ElbowLeft, BodyJoint::WristLeft, BodyJoint::HandLeft),
+                Side::Right => (
+                    BodyJoint::ShoulderRight,
+                    BodyJoint::ElbowRight,
+                    BodyJoint::WristRight,
+                    BodyJoint::HandRight,
+                ),
+                Side::Left => (
+                    BodyJoint::ShoulderLeft,
+                    BodyJoint::ElbowLeft,
+                    BodyJoint::WristLeft,
+                    BodyJoint::HandLeft,
+                ),
             };
             for f in &track.frames {
                 assert!(f.states.iter().all(|s| *s == TrackingState::Tracked));
-                assert_relative_eq!((f.position(el) - f.position(sh)).norm(), UPPER_ARM_M, epsilon = 1e-9);
-                assert_relative_eq!((f.position(wr) - f.position(el)).norm(), FOREARM_M, epsilon = 1e-9);
-                assert_relative_eq!((f.position(ha) - f.position(wr)).norm(), HAND_LENGTH_M, epsilon = 1e-9);
+                assert_relative_eq!(
+                    (f.position(el) - f.position(sh)).norm(),
+                    UPPER_ARM_M,
+                    epsilon = 1e-9
+                );
+                assert_relative_eq!(
+                    (f.position(wr) - f.position(el)).norm(),
+                    FOREARM_M,
+                    epsilon = 1e-9
+                );
+                assert_relative_eq!(
+                    (f.position(ha) - f.position(wr)).norm(),
+                    HAND_LENGTH_M,
+                    epsilon = 1e-9
+                );
                 // Elbow below the shoulder–wrist line (points down).
                 let mid = nalgebra::center(&f.position(sh), &f.position(wr));
                 assert!(f.position(el).z < mid.z);
                 let t = f.time.as_secs_f64() - r.config.hold_before_s;
                 assert_relative_eq!(f.position(ha), r.hand.position(t), epsilon = 1e-12);
             }
-            assert_relative_eq!(track.frames[0].position(ha), r.hand.start_m, epsilon = 1e-12);
-            assert_relative_eq!(track.frames.last().unwrap().position(ha), r.hand.end_m, epsilon = 1e-12);
+            assert_relative_eq!(
+                track.frames[0].position(ha),
+                r.hand.start_m,
+                epsilon = 1e-12
+            );
+            assert_relative_eq!(
+                track.frames.last().unwrap().position(ha),
+                r.hand.end_m,
+                epsilon = 1e-12
+            );
         }
-        let far = SyntheticReachConfig { hand_end_m: Some([0.2, 0.0, 0.4]), ..Default::default() };
+        let far = SyntheticReachConfig {
+            hand_end_m: Some([0.2, 0.0, 0.4]),
+            ..Default::default()
+        };
         assert!(SyntheticReach::new(&far).is_err());
     }
 }

@@ -55,12 +55,17 @@ impl TransformSpec {
     /// [`crate::PerceptionError::Config`] otherwise.
     pub fn to_pose(&self) -> Result<Pose> {
         if self.translation_m.iter().any(|v| !v.is_finite()) {
-            return Err(config_err(format!("translation_m {:?} is not finite", self.translation_m)));
+            return Err(config_err(format!(
+                "translation_m {:?} is not finite",
+                self.translation_m
+            )));
         }
         let rotation = match (self.roll_pitch_yaw_deg, self.quaternion_wxyz) {
             (Some(rpy), None) => {
                 if rpy.iter().any(|v| !v.is_finite()) {
-                    return Err(config_err(format!("roll_pitch_yaw_deg {rpy:?} is not finite")));
+                    return Err(config_err(format!(
+                        "roll_pitch_yaw_deg {rpy:?} is not finite"
+                    )));
                 }
                 UnitQuaternion::from_euler_angles(
                     rpy[0].to_radians(),
@@ -72,17 +77,29 @@ impl TransformSpec {
                 let q = nalgebra::Quaternion::new(w, x, y, z);
                 let n = q.norm();
                 if !(n.is_finite() && n > 1e-9) {
-                    return Err(config_err(format!("quaternion_wxyz {:?} is zero or not finite", [w, x, y, z])));
+                    return Err(config_err(format!(
+                        "quaternion_wxyz {:?} is zero or not finite",
+                        [w, x, y, z]
+                    )));
                 }
                 UnitQuaternion::from_quaternion(q)
             }
             (Some(_), Some(_)) => {
-                return Err(config_err("give either roll_pitch_yaw_deg or quaternion_wxyz, not both"));
+                return Err(config_err(
+                    "give either roll_pitch_yaw_deg or quaternion_wxyz, not both",
+                ));
             }
-            (None, None) => return Err(config_err("a rotation is missing: give roll_pitch_yaw_deg or quaternion_wxyz")),
+            (None, None) => {
+                return Err(config_err(
+                    "a rotation is missing: give roll_pitch_yaw_deg or quaternion_wxyz",
+                ));
+            }
         };
         let t = self.translation_m;
-        Ok(Pose::from_parts(Translation3::new(t[0], t[1], t[2]), rotation))
+        Ok(Pose::from_parts(
+            Translation3::new(t[0], t[1], t[2]),
+            rotation,
+        ))
     }
 }
 
@@ -215,7 +232,10 @@ impl PersonPlacement {
                 (Some(a), Some(b)) => Some(nalgebra::center(&a, &b)),
                 _ => None,
             };
-            let bottom = f.usable(J::SpineBase).or(hips).or_else(|| f.usable(J::SpineMid));
+            let bottom = f
+                .usable(J::SpineBase)
+                .or(hips)
+                .or_else(|| f.usable(J::SpineMid));
             if let (Some(t), Some(b)) = (top, bottom) {
                 up += t - b;
             }
@@ -236,23 +256,43 @@ impl PersonPlacement {
                 n_centre += 1;
             }
         }
-        let up = nalgebra::Unit::try_new(up, 1e-9)
-            .ok_or_else(|| config_err(format!("{}: no frame shows the spine (cannot find 'up')", track.name)))?;
+        let up = nalgebra::Unit::try_new(up, 1e-9).ok_or_else(|| {
+            config_err(format!(
+                "{}: no frame shows the spine (cannot find 'up')",
+                track.name
+            ))
+        })?;
         let right = nalgebra::Unit::try_new(right - up.into_inner() * right.dot(&up), 1e-9)
-            .ok_or_else(|| config_err(format!("{}: no frame shows shoulders or hips (cannot find 'right')", track.name)))?;
+            .ok_or_else(|| {
+                config_err(format!(
+                    "{}: no frame shows shoulders or hips (cannot find 'right')",
+                    track.name
+                ))
+            })?;
         if n_centre == 0 {
-            return Err(config_err(format!("{}: no frame shows the shoulder centre", track.name)));
+            return Err(config_err(format!(
+                "{}: no frame shows the shoulder centre",
+                track.name
+            )));
         }
         let forward = up.cross(&right);
-        let recording_basis = Matrix3::from_columns(&[right.into_inner(), up.into_inner(), forward]);
+        let recording_basis =
+            Matrix3::from_columns(&[right.into_inner(), up.into_inner(), forward]);
         let world_basis = Matrix3::from_columns(&[Vector3::y(), Vector3::z(), -Vector3::x()]);
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
             world_basis * recording_basis.transpose(),
         ));
         let centre = Point3::from(centre / n_centre as f64);
-        let target = Point3::new(self.position_m[0], self.position_m[1], self.shoulder_height_m);
+        let target = Point3::new(
+            self.position_m[0],
+            self.position_m[1],
+            self.shoulder_height_m,
+        );
         let t = target - rotation * centre;
-        Ok(Placement::from_pose(&Pose::from_parts(Translation3::from(t), rotation)))
+        Ok(Placement::from_pose(&Pose::from_parts(
+            Translation3::from(t),
+            rotation,
+        )))
     }
 }
 
@@ -276,7 +316,10 @@ mod tests {
         let pa = a.pose().unwrap() * p;
         assert_relative_eq!(pa, b.pose().unwrap() * p, epsilon = 1e-12);
         assert_relative_eq!(pa, Point3::new(1.0, 3.0, 3.0), epsilon = 1e-12);
-        assert!(Placement::from_toml_str("[world_from_recording]\ntranslation_m = [0.0, 0.0, 0.0]\n").is_err());
+        assert!(
+            Placement::from_toml_str("[world_from_recording]\ntranslation_m = [0.0, 0.0, 0.0]\n")
+                .is_err()
+        );
         assert!(Placement::from_toml_str(
             "[world_from_recording]\ntranslation_m = [0.0, 0.0, 0.0]\nroll_pitch_yaw_deg = [0.0, 0.0, 0.0]\nextra = 1\n"
         )

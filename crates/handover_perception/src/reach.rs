@@ -150,23 +150,41 @@ impl Reach {
 
 fn trunk_near(track: &SkeletonTrack, t: TimeNs) -> Option<Point3> {
     let i = track.frames.partition_point(|f| f.time < t);
-    let trunk = |f: &Skeleton| f.usable(BodyJoint::SpineShoulder).or_else(|| f.usable(BodyJoint::SpineBase));
+    let trunk = |f: &Skeleton| {
+        f.usable(BodyJoint::SpineShoulder)
+            .or_else(|| f.usable(BodyJoint::SpineBase))
+    };
     (0..track.frames.len()).find_map(|d| {
         let after = track.frames.get(i + d).and_then(trunk);
-        let before = i.checked_sub(d + 1).and_then(|k| track.frames.get(k)).and_then(trunk);
+        let before = i
+            .checked_sub(d + 1)
+            .and_then(|k| track.frames.get(k))
+            .and_then(trunk);
         after.or(before)
     })
 }
 
-/// The smoothed speed profile of the hand point: grid times and speeds (m/s), and the joint.
+/// The smoothed speed profile of the hand point on a uniform grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedProfile {
+    /// The joint used (hand, or wrist without a hand).
+    pub joint: BodyJoint,
+    /// Grid times.
+    pub times: Vec<TimeNs>,
+    /// Smoothed speed (m/s) at each grid time.
+    pub speed_m_s: Vec<f64>,
+    /// Interpolated point position at each grid time (m).
+    pub positions: Vec<Point3>,
+}
+
+type Samples = Vec<(TimeNs, Point3)>;
+
+/// The smoothed speed profile of the hand point (module docs, steps 1–4).
 ///
 /// # Errors
 /// [`crate::PerceptionError::Config`] for invalid parameters or a track without any usable
 /// hand or wrist.
-pub fn hand_speed_profile(
-    track: &SkeletonTrack,
-    config: &ReachConfig,
-) -> Result<(BodyJoint, Vec<TimeNs>, Vec<f64>, Vec<Point3>)> {
+pub fn hand_speed_profile(track: &SkeletonTrack, config: &ReachConfig) -> Result<SpeedProfile> {
     let c = config;
     for (name, v) in [
         ("grid_rate_hz", c.grid_rate_hz),
@@ -176,16 +194,22 @@ pub fn hand_speed_profile(
         ("max_point_speed_m_s", c.max_point_speed_m_s),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(config_err(format!("reach: {name} must be finite and > 0, got {v}")));
+            return Err(config_err(format!(
+                "reach: {name} must be finite and > 0, got {v}"
+            )));
         }
     }
     let sides = match c.side {
         Some(s) => vec![s],
         None => vec![Side::Left, Side::Right],
     };
-    let mut best: Option<(f64, BodyJoint, Vec<(TimeNs, Point3)>)> = None;
+    let mut best: Option<(f64, BodyJoint, Samples)> = None;
     for side in sides {
-        let usable_hands = track.frames.iter().filter(|f| f.state(side.hand()).is_usable()).count();
+        let usable_hands = track
+            .frames
+            .iter()
+            .filter(|f| f.state(side.hand()).is_usable())
+            .count();
         let joint = if usable_hands * 2 >= track.frames.len() && usable_hands > 0 {
             side.hand()
         } else {
@@ -198,11 +222,14 @@ pub fn hand_speed_profile(
         }
     }
     let (_, joint, samples) = best.ok_or_else(|| {
-        config_err(format!("{}: no usable hand or wrist in two or more frames", track.name))
+        config_err(format!(
+            "{}: no usable hand or wrist in two or more frames",
+            track.name
+        ))
     })?;
     // Grid.
-    let t0 = samples[0].0 .0;
-    let t1 = samples[samples.len() - 1].0 .0;
+    let t0 = samples[0].0.0;
+    let t1 = samples[samples.len() - 1].0.0;
     let n = ((t1 - t0) as f64 * 1e-9 * c.grid_rate_hz).floor() as usize + 1;
     let mut times = Vec::with_capacity(n);
     let mut pos = Vec::with_capacity(n);
@@ -240,11 +267,16 @@ pub fn hand_speed_profile(
         let b = (k + half).min(n - 1);
         *s = raw[a..=b].iter().sum::<f64>() / (b - a + 1) as f64;
     }
-    Ok((joint, times, speed, pos))
+    Ok(SpeedProfile {
+        joint,
+        times,
+        speed_m_s: speed,
+        positions: pos,
+    })
 }
 
-fn clean_samples(track: &SkeletonTrack, joint: BodyJoint, max_speed: f64) -> Vec<(TimeNs, Point3)> {
-    let mut out: Vec<(TimeNs, Point3)> = Vec::with_capacity(track.frames.len());
+fn clean_samples(track: &SkeletonTrack, joint: BodyJoint, max_speed: f64) -> Samples {
+    let mut out: Samples = Vec::with_capacity(track.frames.len());
     for f in &track.frames {
         let Some(p) = f.usable(joint) else { continue };
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
@@ -266,10 +298,19 @@ fn clean_samples(track: &SkeletonTrack, joint: BodyJoint, max_speed: f64) -> Vec
 /// # Errors
 /// As [`hand_speed_profile`].
 pub fn segment_reaches(track: &SkeletonTrack, config: &ReachConfig) -> Result<Vec<Reach>> {
-    let (joint, times, speed, pos) = hand_speed_profile(track, config)?;
+    let SpeedProfile {
+        joint,
+        times,
+        speed_m_s: speed,
+        positions: pos,
+    } = hand_speed_profile(track, config)?;
     let n = speed.len();
     let mut peaks: Vec<usize> = (1..n.saturating_sub(1))
-        .filter(|&k| speed[k] >= config.min_peak_speed_m_s && speed[k] >= speed[k - 1] && speed[k] > speed[k + 1])
+        .filter(|&k| {
+            speed[k] >= config.min_peak_speed_m_s
+                && speed[k] >= speed[k - 1]
+                && speed[k] > speed[k + 1]
+        })
         .collect();
     peaks.sort_by(|a, b| speed[*b].total_cmp(&speed[*a]));
     let mut spans: Vec<(usize, usize, usize)> = Vec::new(); // (onset, end, peak)
@@ -309,13 +350,18 @@ pub fn segment_reaches(track: &SkeletonTrack, config: &ReachConfig) -> Result<Ve
         if duration_s < config.min_duration_s {
             continue;
         }
-        let extent_m = pos[a..=b].iter().map(|q| (q - pos[a]).norm()).fold(0.0, f64::max);
+        let extent_m = pos[a..=b]
+            .iter()
+            .map(|q| (q - pos[a]).norm())
+            .fold(0.0, f64::max);
         let net_displacement_m = (pos[b] - pos[a]).norm();
         let kind = if net_displacement_m < 0.5 * extent_m {
             ReachKind::OutAndBack
         } else {
             match (trunk_near(track, times[a]), trunk_near(track, times[b])) {
-                (Some(ta), Some(tb)) if (pos[b] - tb).norm() < (pos[a] - ta).norm() => ReachKind::Back,
+                (Some(ta), Some(tb)) if (pos[b] - tb).norm() < (pos[a] - ta).norm() => {
+                    ReachKind::Back
+                }
                 _ => ReachKind::Out,
             }
         };

@@ -33,14 +33,17 @@ pub const KINECT_RATE_HZ: f64 = 30.0;
 /// [`crate::PerceptionError::Config`] if `factor` is not finite and > 0.
 pub fn time_scale(track: &SkeletonTrack, factor: f64) -> Result<SkeletonTrack> {
     if !(factor.is_finite() && factor > 0.0) {
-        return Err(config_err(format!("time factor must be finite and > 0, got {factor}")));
+        return Err(config_err(format!(
+            "time factor must be finite and > 0, got {factor}"
+        )));
     }
     let t0 = track.frames.first().map(|f| f.time.0).unwrap_or(0);
     let mut out = track.clone();
     for f in out.frames.iter_mut() {
         f.time = TimeNs(t0 + ((f.time.0 - t0) as f64 * factor).round() as i64);
     }
-    out.metadata.push(("time_factor".into(), format!("{factor}")));
+    out.metadata
+        .push(("time_factor".into(), format!("{factor}")));
     Ok(out)
 }
 
@@ -97,7 +100,9 @@ pub fn interpolate_at(track: &SkeletonTrack, t: TimeNs) -> Option<Skeleton> {
 /// [`crate::PerceptionError::Config`] if `rate_hz` is not finite and > 0.
 pub fn resample(track: &SkeletonTrack, rate_hz: f64) -> Result<SkeletonTrack> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(config_err(format!("rate_hz must be finite and > 0, got {rate_hz}")));
+        return Err(config_err(format!(
+            "rate_hz must be finite and > 0, got {rate_hz}"
+        )));
     }
     let mut frames = Vec::new();
     if let (Some(first), Some(last)) = (track.frames.first(), track.frames.last()) {
@@ -136,17 +141,27 @@ mod tests {
             .map(|&t| {
                 let mut s = Skeleton::empty(TimeNs::from_secs_f64(t));
                 s.set(BodyJoint::HandRight, analytic(t), TrackingState::Tracked);
-                s.set(BodyJoint::Head, Point3::new(0.0, 0.0, 1.7), TrackingState::Inferred);
+                s.set(
+                    BodyJoint::Head,
+                    Point3::new(0.0, 0.0, 1.7),
+                    TrackingState::Inferred,
+                );
                 s
             })
             .collect();
-        SkeletonTrack { name: "a".into(), metadata: vec![], frames }
+        SkeletonTrack {
+            name: "a".into(),
+            metadata: vec![],
+            frames,
+        }
     }
 
     #[test]
     fn resampling_matches_an_analytic_motion_to_interpolation_accuracy() {
         // Irregular 100 Hz-ish samples.
-        let times: Vec<f64> = (0..300).map(|k| k as f64 * 0.01 + 0.003 * ((k * 7 % 5) as f64 / 5.0)).collect();
+        let times: Vec<f64> = (0..300)
+            .map(|k| k as f64 * 0.01 + 0.003 * ((k * 7 % 5) as f64 / 5.0))
+            .collect();
         let track = track_of(&times);
         let r = resample(&track, 30.0).unwrap();
         assert_eq!(r.frames.len(), (times[299] * 30.0).floor() as usize + 1);
@@ -182,7 +197,11 @@ mod tests {
         let track = track_of(&times);
         for factor in PAPER_TIME_FACTORS {
             let s = time_scale(&track, factor).unwrap();
-            assert_relative_eq!(s.duration_secs(), track.duration_secs() * factor, epsilon = 1e-9);
+            assert_relative_eq!(
+                s.duration_secs(),
+                track.duration_secs() * factor,
+                epsilon = 1e-9
+            );
             for (a, b) in s.frames.iter().zip(&track.frames) {
                 assert_eq!(a.positions, b.positions);
             }

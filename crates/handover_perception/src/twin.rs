@@ -28,8 +28,12 @@ use crate::resample::resample;
 use crate::validate::{ValidationConfig, validate_track};
 
 /// The joints scored by [`evaluate`]: both hands and both wrists (the hand point p_h).
-pub const HAND_WRIST_JOINTS: [BodyJoint; 4] =
-    [BodyJoint::HandLeft, BodyJoint::HandRight, BodyJoint::WristLeft, BodyJoint::WristRight];
+pub const HAND_WRIST_JOINTS: [BodyJoint; 4] = [
+    BodyJoint::HandLeft,
+    BodyJoint::HandRight,
+    BodyJoint::WristLeft,
+    BodyJoint::WristRight,
+];
 
 /// The truth stream: `track_in_world` cleaned and resampled at `rate_hz` (module docs).
 ///
@@ -57,8 +61,17 @@ pub fn simulate_views(
     for (v, s) in views.iter_mut().zip(&sensors) {
         v.name = s.name.clone();
         v.metadata = vec![
-            ("source".into(), format!("virtual Kinect v2 '{}' viewing '{}', seed {seed}", s.name, truth_in_world.name)),
-            ("frame".into(), format!("{} camera space: x left, y up, z away; metres", s.name)),
+            (
+                "source".into(),
+                format!(
+                    "virtual Kinect v2 '{}' viewing '{}', seed {seed}",
+                    s.name, truth_in_world.name
+                ),
+            ),
+            (
+                "frame".into(),
+                format!("{} camera space: x left, y up, z away; metres", s.name),
+            ),
         ];
         v.frames.reserve(truth_in_world.frames.len());
     }
@@ -121,14 +134,30 @@ pub fn fused_track(name: &str, fused: &[FusedSkeleton]) -> SkeletonTrack {
     SkeletonTrack {
         name: name.to_string(),
         metadata: vec![
-            ("source".into(), "duplex-Kinect fusion (Yeung, Kwok and Wang 2013), handover_perception".into()),
-            ("frame".into(), "world (robot base frame F_R): z up, metres".into()),
+            (
+                "source".into(),
+                "duplex-Kinect fusion (Yeung, Kwok and Wang 2013), handover_perception".into(),
+            ),
+            (
+                "frame".into(),
+                "world (robot base frame F_R): z up, metres".into(),
+            ),
             (
                 "fusion_status".into(),
-                format!("both {}, only_a {}, only_b {}, stale {}", count(S::Both), count(S::OnlyA), count(S::OnlyB), count(S::Stale)),
+                format!(
+                    "both {}, only_a {}, only_b {}, stale {}",
+                    count(S::Both),
+                    count(S::OnlyA),
+                    count(S::OnlyB),
+                    count(S::Stale)
+                ),
             ),
         ],
-        frames: fused.iter().filter(|f| f.status != S::Stale).map(|f| f.skeleton).collect(),
+        frames: fused
+            .iter()
+            .filter(|f| f.status != S::Stale)
+            .map(|f| f.skeleton)
+            .collect(),
     }
 }
 
@@ -152,7 +181,11 @@ impl ErrorStats {
         errors.sort_by(f64::total_cmp);
         let n = errors.len();
         let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n);
-        Self { count: n, mean_m: errors.iter().sum::<f64>() / n as f64, p95_m: errors[rank - 1] }
+        Self {
+            count: n,
+            mean_m: errors.iter().sum::<f64>() / n as f64,
+            p95_m: errors[rank - 1],
+        }
     }
 }
 
@@ -177,13 +210,23 @@ fn frame_at(track: &[Skeleton], t: handover_core::TimeNs) -> Option<&Skeleton> {
 }
 
 /// Scores `views_in_world` and `fused_in_world` against `truth` (module docs).
-pub fn evaluate(truth: &SkeletonTrack, views_in_world: [&SkeletonTrack; 2], fused_in_world: &SkeletonTrack) -> FusionEvaluation {
-    let estimates = [&views_in_world[0].frames, &views_in_world[1].frames, &fused_in_world.frames];
+pub fn evaluate(
+    truth: &SkeletonTrack,
+    views_in_world: [&SkeletonTrack; 2],
+    fused_in_world: &SkeletonTrack,
+) -> FusionEvaluation {
+    let estimates = [
+        &views_in_world[0].frames,
+        &views_in_world[1].frames,
+        &fused_in_world.frames,
+    ];
     let mut stats = [ErrorStats::default(); 3];
     for (e, st) in estimates.iter().zip(stats.iter_mut()) {
         let mut errs = Vec::new();
         for t in &truth.frames {
-            let Some(f) = frame_at(e, t.time) else { continue };
+            let Some(f) = frame_at(e, t.time) else {
+                continue;
+            };
             for j in HAND_WRIST_JOINTS {
                 if let (Some(pt), Some(pe)) = (t.usable(j), f.usable(j)) {
                     errs.push((pe - pt).norm());
@@ -208,7 +251,8 @@ pub fn evaluate(truth: &SkeletonTrack, views_in_world: [&SkeletonTrack; 2], fuse
                 break;
             }
             let mean = lens.iter().sum::<f64>() / lens.len() as f64;
-            sd[k] = (lens.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lens.len() as f64).sqrt();
+            sd[k] =
+                (lens.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lens.len() as f64).sqrt();
         }
         if ok {
             bones += 1;
@@ -257,8 +301,17 @@ pub fn run_twin(
 ) -> Result<TwinRun> {
     let truth = truth_at_sensor_rate(track_in_world, layout.rate_hz)?;
     let views = simulate_views(&truth, layout, robot_capsules_in_world, seed)?;
-    let world_from_sensor = [layout.sensor_a.world_from_sensor()?, layout.sensor_b.world_from_sensor()?];
-    let fused = fuse_views(&views[0], &views[1], &world_from_sensor[0], &world_from_sensor[1], fusion)?;
+    let world_from_sensor = [
+        layout.sensor_a.world_from_sensor()?,
+        layout.sensor_b.world_from_sensor()?,
+    ];
+    let fused = fuse_views(
+        &views[0],
+        &views[1],
+        &world_from_sensor[0],
+        &world_from_sensor[1],
+        fusion,
+    )?;
     let to_world = |v: &SkeletonTrack, p: &Pose| SkeletonTrack {
         name: v.name.clone(),
         metadata: vec![],
@@ -268,5 +321,11 @@ pub fn run_twin(
     let b_w = to_world(&views[1], &world_from_sensor[1]);
     let ft = fused_track(&truth.name, &fused);
     let evaluation = evaluate(&truth, [&a_w, &b_w], &ft);
-    Ok(TwinRun { truth, views, world_from_sensor, fused, evaluation })
+    Ok(TwinRun {
+        truth,
+        views,
+        world_from_sensor,
+        fused,
+        evaluation,
+    })
 }

@@ -154,8 +154,10 @@ pub(crate) fn validate_frames(
     let mut last: [Option<(i64, Point3)>; BodyJoint::COUNT] = [None; BodyJoint::COUNT];
     for (k, mut frame) in frames.into_iter().enumerate() {
         // Time.
-        if let Some(prev) = out.last() {
-            if frame.time <= prev.time {
+        if let Some(prev) = out.last()
+            && frame.time <= prev.time
+        {
+            {
                 if frame.time == prev.time {
                     report.duplicated_times += 1;
                 } else {
@@ -248,7 +250,11 @@ mod tests {
 
     fn frame(t_s: f64, x: f64) -> Skeleton {
         let mut s = Skeleton::empty(TimeNs::from_secs_f64(t_s));
-        s.set(BodyJoint::HandRight, Point3::new(x, 0.0, 1.0), TrackingState::Tracked);
+        s.set(
+            BodyJoint::HandRight,
+            Point3::new(x, 0.0, 1.0),
+            TrackingState::Tracked,
+        );
         s
     }
 
@@ -257,12 +263,16 @@ mod tests {
         let frames = vec![
             frame(0.0, 0.0),
             frame(0.1, 0.01),
-            frame(0.1, 0.02),  // duplicated time
-            frame(0.2, 2.0),   // jump: 2 m in 0.1 s
+            frame(0.1, 0.02), // duplicated time
+            frame(0.2, 2.0),  // jump: 2 m in 0.1 s
             frame(0.3, f64::NAN),
             frame(0.4, 0.04),
         ];
-        let track = SkeletonTrack { name: "t".into(), metadata: vec![], frames };
+        let track = SkeletonTrack {
+            name: "t".into(),
+            metadata: vec![],
+            frames,
+        };
         let err = validate_track(track.clone(), &ValidationConfig::default()).unwrap_err();
         assert!(err.to_string().contains("t:3"), "{err}");
         let (clean, rep) = validate_track(track.clone(), &ValidationConfig::cleaning()).unwrap();
@@ -272,8 +282,14 @@ mod tests {
         assert_eq!(rep.non_finite_joints, 1);
         assert_eq!(rep.joints_marked_not_tracked, 2);
         assert_eq!(clean.frames.len(), 5);
-        assert_eq!(clean.frames[2].state(BodyJoint::HandRight), TrackingState::NotTracked);
-        assert_eq!(clean.frames[4].state(BodyJoint::HandRight), TrackingState::Tracked);
+        assert_eq!(
+            clean.frames[2].state(BodyJoint::HandRight),
+            TrackingState::NotTracked
+        );
+        assert_eq!(
+            clean.frames[4].state(BodyJoint::HandRight),
+            TrackingState::Tracked
+        );
         let keep = ValidationConfig {
             non_finite: ValidationPolicy::Keep,
             time: ValidationPolicy::Keep,
@@ -283,8 +299,16 @@ mod tests {
         let (kept, rep) = validate_track(track, &keep).unwrap();
         assert_eq!(kept.frames.len(), 6);
         assert!(!rep.is_clean());
-        let err_jump = ValidationConfig { jump: ValidationPolicy::Error, time: ValidationPolicy::Keep, ..Default::default() };
-        let t2 = SkeletonTrack { name: "j".into(), metadata: vec![], frames: vec![frame(0.0, 0.0), frame(0.1, 2.0)] };
+        let err_jump = ValidationConfig {
+            jump: ValidationPolicy::Error,
+            time: ValidationPolicy::Keep,
+            ..Default::default()
+        };
+        let t2 = SkeletonTrack {
+            name: "j".into(),
+            metadata: vec![],
+            frames: vec![frame(0.0, 0.0), frame(0.1, 2.0)],
+        };
         let e = validate_track(t2, &err_jump).unwrap_err().to_string();
         assert!(e.contains("jumps") && e.contains("j:2"), "{e}");
     }

@@ -101,7 +101,9 @@ impl KinectModel {
         ];
         for (k, v) in pos {
             if !(v.is_finite() && v > 0.0) {
-                return Err(config_err(format!("kinect.{k} must be finite and > 0, got {v}")));
+                return Err(config_err(format!(
+                    "kinect.{k} must be finite and > 0, got {v}"
+                )));
             }
         }
         for (k, v) in [
@@ -112,7 +114,9 @@ impl KinectModel {
             ("occlusion_margin_m", self.occlusion_margin_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(config_err(format!("kinect.{k} must be finite and >= 0, got {v}")));
+                return Err(config_err(format!(
+                    "kinect.{k} must be finite and >= 0, got {v}"
+                )));
             }
         }
         for (k, v) in [
@@ -178,9 +182,15 @@ fn own_parts(j: BodyJoint) -> u8 {
 pub fn torso_facing(s: &Skeleton) -> Option<Vector3> {
     use BodyJoint as J;
     let top = s.usable(J::SpineShoulder).or_else(|| s.usable(J::Neck))?;
-    let bottom = s.usable(J::SpineBase).or_else(|| s.usable(J::SpineMid)).or_else(|| {
-        Some(nalgebra::center(&s.usable(J::HipLeft)?, &s.usable(J::HipRight)?))
-    })?;
+    let bottom = s
+        .usable(J::SpineBase)
+        .or_else(|| s.usable(J::SpineMid))
+        .or_else(|| {
+            Some(nalgebra::center(
+                &s.usable(J::HipLeft)?,
+                &s.usable(J::HipRight)?,
+            ))
+        })?;
     let right = match (s.usable(J::ShoulderLeft), s.usable(J::ShoulderRight)) {
         (Some(l), Some(r)) => r - l,
         _ => s.usable(J::HipRight)? - s.usable(J::HipLeft)?,
@@ -259,9 +269,14 @@ impl VirtualKinect {
         if len <= self.model.occlusion_margin_m {
             return false;
         }
-        let sight = Segment::new(origin, origin + ray * ((len - self.model.occlusion_margin_m) / len));
+        let sight = Segment::new(
+            origin,
+            origin + ray * ((len - self.model.occlusion_margin_m) / len),
+        );
         let own = own_parts(joint);
-        let blocked = |c: &Capsule| closest_points_segment_segment(&sight, &c.segment).distance_m < c.radius_m;
+        let blocked = |c: &Capsule| {
+            closest_points_segment_segment(&sight, &c.segment).distance_m < c.radius_m
+        };
         body.iter()
             .enumerate()
             .any(|(k, c)| own & (1 << k) == 0 && c.as_ref().is_some_and(blocked))
@@ -291,25 +306,39 @@ impl VirtualKinect {
         let mut out = Skeleton::empty(truth_in_world.time);
         for j in BodyJoint::ALL {
             // Draw the same number of normals for every joint: deterministic per-joint streams.
-            let n: [f64; 3] = [rng.sample(StandardNormal), rng.sample(StandardNormal), rng.sample(StandardNormal)];
-            let Some(p_w) = truth_in_world.usable(j) else { continue };
+            let n: [f64; 3] = [
+                rng.sample(StandardNormal),
+                rng.sample(StandardNormal),
+                rng.sample(StandardNormal),
+            ];
+            let Some(p_w) = truth_in_world.usable(j) else {
+                continue;
+            };
             let p_s = self.sensor_from_world * p_w;
             if !self.in_view(&p_s) {
                 continue;
             }
             let (q, st) = if self.is_occluded(j, &p_w, &body, robot_capsules_in_world) {
                 let s = m.inferred_offset_sigma_m;
-                (p_s + Vector3::new(n[0], n[1], n[2]) * s, TrackingState::Inferred)
+                (
+                    p_s + Vector3::new(n[0], n[1], n[2]) * s,
+                    TrackingState::Inferred,
+                )
             } else {
                 let z = p_s.z;
                 let sigma_z = (1.5 - 0.5 * z + 0.3 * z * z) * 1e-3 * m.noise_scale;
                 let sigma_l = m.lateral_noise_px * z / m.focal_length_px * m.noise_scale;
-                (p_s + Vector3::new(n[0] * sigma_l, n[1] * sigma_l, n[2] * sigma_z), TrackingState::Tracked)
+                (
+                    p_s + Vector3::new(n[0] * sigma_l, n[1] * sigma_l, n[2] * sigma_z),
+                    TrackingState::Tracked,
+                )
             };
             out.set(j, q, st);
         }
         if let Some(facing) = torso_facing(truth_in_world) {
-            let centre = truth_in_world.usable(BodyJoint::SpineShoulder).unwrap_or(Point3::origin());
+            let centre = truth_in_world
+                .usable(BodyJoint::SpineShoulder)
+                .unwrap_or(Point3::origin());
             let to_sensor = self.position_in_world() - centre;
             if facing.dot(&to_sensor) < 0.0 && u_swap < m.lr_confusion_probability {
                 out = swap_left_right(&out);
@@ -328,7 +357,15 @@ mod tests {
 
     fn sensor_facing_person() -> VirtualKinect {
         let pose = look_at_pose(&Point3::new(-0.5, 0.0, 0.8), &Point3::new(1.3, 0.0, 0.3)).unwrap();
-        VirtualKinect::new("a", pose, KinectModel { drop_probability: 0.0, ..Default::default() }).unwrap()
+        VirtualKinect::new(
+            "a",
+            pose,
+            KinectModel {
+                drop_probability: 0.0,
+                ..Default::default()
+            },
+        )
+        .unwrap()
     }
 
     #[test]
@@ -336,23 +373,47 @@ mod tests {
         let pose = look_at_pose(&Point3::new(0.0, 0.0, 1.0), &Point3::new(2.0, 0.0, 1.0)).unwrap();
         let sensor_from_world = pose.inverse();
         // Sensor looks along +x_world: its left is +y_world.
-        assert_relative_eq!(sensor_from_world * Point3::new(2.0, 0.0, 1.0), Point3::new(0.0, 0.0, 2.0), epsilon = 1e-12);
-        assert_relative_eq!(sensor_from_world * Point3::new(0.0, 1.0, 1.0), Point3::new(1.0, 0.0, 0.0), epsilon = 1e-12);
-        assert_relative_eq!(sensor_from_world * Point3::new(0.0, 0.0, 2.0), Point3::new(0.0, 1.0, 0.0), epsilon = 1e-12);
-        assert_relative_eq!(pose.rotation.to_rotation_matrix().matrix().determinant(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            sensor_from_world * Point3::new(2.0, 0.0, 1.0),
+            Point3::new(0.0, 0.0, 2.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            sensor_from_world * Point3::new(0.0, 1.0, 1.0),
+            Point3::new(1.0, 0.0, 0.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            sensor_from_world * Point3::new(0.0, 0.0, 2.0),
+            Point3::new(0.0, 1.0, 0.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            pose.rotation.to_rotation_matrix().matrix().determinant(),
+            1.0,
+            epsilon = 1e-12
+        );
     }
 
     #[test]
     fn fov_noise_occlusion_and_determinism() {
         let k = sensor_facing_person();
-        let truth = SyntheticReach::new(&SyntheticReachConfig::default()).unwrap().skeleton_at(0.0);
+        let truth = SyntheticReach::new(&SyntheticReachConfig::default())
+            .unwrap()
+            .skeleton_at(0.0);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut rng2 = ChaCha8Rng::seed_from_u64(1);
         let a = k.observe(&truth, &[], &mut rng).unwrap();
         let b = k.observe(&truth, &[], &mut rng2).unwrap();
         assert_eq!(a, b);
         // Facing the sensor, standing free: the arm joints are tracked, near the truth.
-        for j in [BodyJoint::HandRight, BodyJoint::WristRight, BodyJoint::ElbowLeft, BodyJoint::Head, BodyJoint::SpineShoulder] {
+        for j in [
+            BodyJoint::HandRight,
+            BodyJoint::WristRight,
+            BodyJoint::ElbowLeft,
+            BodyJoint::Head,
+            BodyJoint::SpineShoulder,
+        ] {
             assert_eq!(a.state(j), TrackingState::Tracked, "{j:?}");
             let e = (k.world_from_sensor * a.position(j) - truth.position(j)).norm();
             assert!(e < 0.05, "{j:?} {e}");
@@ -365,11 +426,23 @@ mod tests {
         let c = k.observe(&truth, &[wall], &mut rng).unwrap();
         assert_eq!(c.state(BodyJoint::HandRight), TrackingState::Inferred);
         // A sensor behind the person: hands hidden by the trunk, labels swapped sometimes.
-        let behind = look_at_pose(&Point3::new(3.5, 0.0, 0.8), &Point3::new(1.3, 0.0, 0.3)).unwrap();
-        let kb = VirtualKinect::new("b", behind, KinectModel { drop_probability: 0.0, lr_confusion_probability: 1.0, ..Default::default() }).unwrap();
+        let behind =
+            look_at_pose(&Point3::new(3.5, 0.0, 0.8), &Point3::new(1.3, 0.0, 0.3)).unwrap();
+        let kb = VirtualKinect::new(
+            "b",
+            behind,
+            KinectModel {
+                drop_probability: 0.0,
+                lr_confusion_probability: 1.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let d = kb.observe(&truth, &[], &mut rng).unwrap();
         // Labels swapped: reported HandLeft is (near) the true right hand.
-        let e = (kb.world_from_sensor * d.position(BodyJoint::HandLeft) - truth.position(BodyJoint::HandRight)).norm();
+        let e = (kb.world_from_sensor * d.position(BodyJoint::HandLeft)
+            - truth.position(BodyJoint::HandRight))
+        .norm();
         assert!(e < 0.2, "{e}");
         // Out of range: everything not tracked.
         let far = look_at_pose(&Point3::new(-5.0, 0.0, 0.8), &Point3::new(1.3, 0.0, 0.3)).unwrap();
@@ -378,8 +451,18 @@ mod tests {
             assert!(s.states.iter().all(|s| *s == TrackingState::NotTracked));
         }
         // Drop rate.
-        let kd = VirtualKinect::new("d", k.world_from_sensor, KinectModel { drop_probability: 0.3, ..Default::default() }).unwrap();
-        let drops = (0..2000).filter(|_| kd.observe(&truth, &[], &mut rng).is_none()).count();
+        let kd = VirtualKinect::new(
+            "d",
+            k.world_from_sensor,
+            KinectModel {
+                drop_probability: 0.3,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let drops = (0..2000)
+            .filter(|_| kd.observe(&truth, &[], &mut rng).is_none())
+            .count();
         assert!((500..700).contains(&drops), "{drops}");
     }
 }

@@ -7,7 +7,9 @@ use handover_core::{BodyJoint, FusionStatus, KINECT_V2_BONES, Point3, Skeleton, 
 use handover_perception::*;
 
 fn data(p: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/recordings").join(p)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/recordings")
+        .join(p)
 }
 
 const RECORDINGS: [&str; 11] = [
@@ -37,15 +39,31 @@ fn fused_hand_error_and_bone_spread_beat_each_sensor_on_every_recording() {
     let layout = SensorLayout::default();
     for f in RECORDINGS {
         let track = read(f);
-        let placed = layout.person.placement_for(&track).unwrap().apply(&track).unwrap();
+        let placed = layout
+            .person
+            .placement_for(&track)
+            .unwrap()
+            .apply(&track)
+            .unwrap();
         let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), 7).unwrap();
         let e = run.evaluation;
         println!(
             "{f}: A {:.4}/{:.4} B {:.4}/{:.4} fused {:.4}/{:.4}  spread A {:.4} B {:.4} fused {:.4} ({} bones)",
-            e.sensor_a.mean_m, e.sensor_a.p95_m, e.sensor_b.mean_m, e.sensor_b.p95_m, e.fused.mean_m, e.fused.p95_m,
-            e.bone_spread_m[0], e.bone_spread_m[1], e.bone_spread_m[2], e.bones_compared
+            e.sensor_a.mean_m,
+            e.sensor_a.p95_m,
+            e.sensor_b.mean_m,
+            e.sensor_b.p95_m,
+            e.fused.mean_m,
+            e.fused.p95_m,
+            e.bone_spread_m[0],
+            e.bone_spread_m[1],
+            e.bone_spread_m[2],
+            e.bones_compared
         );
-        assert!(e.sensor_a.count > 100 && e.sensor_b.count > 100 && e.fused.count >= e.sensor_a.count, "{f}");
+        assert!(
+            e.sensor_a.count > 100 && e.sensor_b.count > 100 && e.fused.count >= e.sensor_a.count,
+            "{f}"
+        );
         let best_single_mean = e.sensor_a.mean_m.min(e.sensor_b.mean_m);
         if f.contains("reaching_left_2019") {
             // Known shortfall: this OpenPose-lifted stream's own forearm and upper-arm
@@ -55,17 +73,31 @@ fn fused_hand_error_and_bone_spread_beat_each_sensor_on_every_recording() {
         } else {
             assert!(e.fused.mean_m < best_single_mean, "{f}: mean {e:?}");
         }
-        assert!(e.fused.p95_m < e.sensor_a.p95_m && e.fused.p95_m < e.sensor_b.p95_m, "{f}: p95 {e:?}");
-        assert!(e.bone_spread_m[2] < e.bone_spread_m[0] && e.bone_spread_m[2] < e.bone_spread_m[1], "{f}: spread {e:?}");
+        assert!(
+            e.fused.p95_m < e.sensor_a.p95_m && e.fused.p95_m < e.sensor_b.p95_m,
+            "{f}: p95 {e:?}"
+        );
+        assert!(
+            e.bone_spread_m[2] < e.bone_spread_m[0] && e.bone_spread_m[2] < e.bone_spread_m[1],
+            "{f}: spread {e:?}"
+        );
         assert!(e.bones_compared >= 8, "{f}");
         // Dropped frames fall back to one sensor; no frame is stale with 2 % drops.
-        assert!(run.fused.iter().any(|x| x.status != FusionStatus::Both), "{f}");
-        assert!(run.fused.iter().all(|x| x.status != FusionStatus::Stale), "{f}");
+        assert!(
+            run.fused.iter().any(|x| x.status != FusionStatus::Both),
+            "{f}"
+        );
+        assert!(
+            run.fused.iter().all(|x| x.status != FusionStatus::Stale),
+            "{f}"
+        );
     }
 }
 
 fn synthetic(t_s: f64) -> Skeleton {
-    SyntheticReach::new(&SyntheticReachConfig::default()).unwrap().skeleton_at(t_s)
+    SyntheticReach::new(&SyntheticReachConfig::default())
+        .unwrap()
+        .skeleton_at(t_s)
 }
 
 fn noisy(s: &Skeleton, k: usize, amp: f64) -> Skeleton {
@@ -79,7 +111,11 @@ fn noisy(s: &Skeleton, k: usize, amp: f64) -> Skeleton {
 
 #[test]
 fn learns_bone_lengths_then_enforces_them_and_handles_missing_views() {
-    let mut fusion = DuplexFusion::new(FusionConfig { iterations: 20, ..Default::default() }).unwrap();
+    let mut fusion = DuplexFusion::new(FusionConfig {
+        iterations: 20,
+        ..Default::default()
+    })
+    .unwrap();
     let truth = synthetic(0.0);
     let dt = 33_333_333;
     let mut k = 0usize;
@@ -99,11 +135,20 @@ fn learns_bone_lengths_then_enforces_them_and_handles_missing_views() {
     let lengths = fusion.bone_lengths_m();
     // Learnt lengths are the true ones to the noise level; tip bones are not constrained.
     for (b, (s, e)) in KINECT_V2_BONES.iter().enumerate() {
-        let tip = matches!(e, BodyJoint::HandTipLeft | BodyJoint::HandTipRight | BodyJoint::ThumbLeft | BodyJoint::ThumbRight);
+        let tip = matches!(
+            e,
+            BodyJoint::HandTipLeft
+                | BodyJoint::HandTipRight
+                | BodyJoint::ThumbLeft
+                | BodyJoint::ThumbRight
+        );
         match lengths[b] {
             Some(l) => {
                 assert!(!tip);
-                assert!((l - (truth.position(*s) - truth.position(*e)).norm()).abs() < 0.01, "bone {b}");
+                assert!(
+                    (l - (truth.position(*s) - truth.position(*e)).norm()).abs() < 0.01,
+                    "bone {b}"
+                );
             }
             None => assert!(tip, "bone {b} not learnt"),
         }
@@ -121,10 +166,16 @@ fn learns_bone_lengths_then_enforces_them_and_handles_missing_views() {
     a.time = now;
     let out = fusion.update(Some(&a), None, now);
     assert_eq!(out.status, FusionStatus::OnlyA);
-    assert!((out.skeleton.position(BodyJoint::HandRight) - truth.position(BodyJoint::HandRight)).norm() < 0.05);
+    assert!(
+        (out.skeleton.position(BodyJoint::HandRight) - truth.position(BodyJoint::HandRight)).norm()
+            < 0.05
+    );
     now = TimeNs(now.0 + dt);
     b.time = now;
-    assert_eq!(fusion.update(None, Some(&b), now).status, FusionStatus::OnlyB);
+    assert_eq!(
+        fusion.update(None, Some(&b), now).status,
+        FusionStatus::OnlyB
+    );
     // Nothing new for 0.1 s: stale, confidence zero, last skeleton kept.
     now = TimeNs(now.0 + 3 * dt);
     let out = fusion.update(None, None, now);
@@ -151,9 +202,13 @@ fn weights_follow_tracking_states_and_swaps_are_undone() {
     b.positions[BodyJoint::HandRight.index()] += off;
     b.states[BodyJoint::HandRight.index()] = TrackingState::Inferred;
     let out = fusion.update(Some(&a), Some(&b), truth.time);
-    let e = (out.skeleton.position(BodyJoint::HandRight) - truth.position(BodyJoint::HandRight)).norm();
+    let e =
+        (out.skeleton.position(BodyJoint::HandRight) - truth.position(BodyJoint::HandRight)).norm();
     assert!(e < 0.01, "tracked view should dominate: {e}");
-    assert_eq!(out.skeleton.state(BodyJoint::HandRight), TrackingState::Tracked);
+    assert_eq!(
+        out.skeleton.state(BodyJoint::HandRight),
+        TrackingState::Tracked
+    );
     // B reports left and right swapped (seen from behind): detected against the previous
     // fused skeleton and undone.
     let b_swapped = swap_left_right(&truth);
@@ -163,7 +218,11 @@ fn weights_follow_tracking_states_and_swaps_are_undone() {
     bs.time = t.time;
     let out = fusion.update(Some(&t), Some(&bs), t.time);
     assert_eq!(out.swapped, [false, true]);
-    for j in [BodyJoint::HandRight, BodyJoint::HandLeft, BodyJoint::ElbowRight] {
+    for j in [
+        BodyJoint::HandRight,
+        BodyJoint::HandLeft,
+        BodyJoint::ElbowRight,
+    ] {
         let e = (out.skeleton.position(j) - truth.position(j)).norm();
         assert!(e < 0.01, "{j:?}: {e}");
     }

@@ -33,14 +33,23 @@ pub(crate) struct Args {
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let a = hp::read_track(&args.a)?;
     let b = hp::read_track(&args.b)?;
-    let text = std::fs::read_to_string(&args.calib).with_context(|| format!("reading {}", args.calib.display()))?;
-    let poses = hp::SensorPoses::from_toml_str(&text).with_context(|| format!("in {}", args.calib.display()))?;
+    let text = std::fs::read_to_string(&args.calib)
+        .with_context(|| format!("reading {}", args.calib.display()))?;
+    let poses = hp::SensorPoses::from_toml_str(&text)
+        .with_context(|| format!("in {}", args.calib.display()))?;
     let world_from_a = poses.pose(&args.name_a)?;
     let world_from_b = poses.pose(&args.name_b)?;
-    let fused = hp::fuse_views(&a, &b, &world_from_a, &world_from_b, &hp::FusionConfig::default())?;
+    let fused = hp::fuse_views(
+        &a,
+        &b,
+        &world_from_a,
+        &world_from_b,
+        &hp::FusionConfig::default(),
+    )?;
     let track = hp::fused_track("fused", &fused);
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
     hp::write_skeleton_track_csv(&args.out, &track)?;
     println!(

@@ -35,7 +35,8 @@ pub(crate) struct Args {
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let layout = match &args.layout {
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             hp::SensorLayout::from_toml_str(&text).with_context(|| format!("in {}", p.display()))?
         }
         None => hp::SensorLayout::default(),
@@ -43,7 +44,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let track = hp::read_track(&args.track)?;
     let placement = match &args.placement {
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             hp::Placement::from_toml_str(&text).with_context(|| format!("in {}", p.display()))?
         }
         None => layout.person.placement_for(&track)?,
@@ -51,7 +53,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let placed = placement.apply(&track)?;
     let truth = hp::truth_at_sensor_rate(&placed, layout.rate_hz)?;
     let views = hp::simulate_views(&truth, &layout, &[], args.seed)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     hp::write_kinect_reader_csv(&args.out.join("sensor_a.csv"), &views[0])?;
     hp::write_kinect_reader_csv(&args.out.join("sensor_b.csv"), &views[1])?;
     hp::write_skeleton_track_csv(&args.out.join("truth.csv"), &truth)?;
