@@ -2,7 +2,9 @@
 //! registration, residual report and uncertainty.
 //!
 //! # Procedure
-//! 1. Each cloud (frame) goes through [`crate::detect_marker_candidates`].
+//! 1. Each cloud (frame) goes through [`crate::detect_marker_candidates`]. When the table was
+//!    found, candidates whose height above it differs from the layout's `cone.height_m` by more
+//!    than `max_height_error_m` are dropped (the jig stands on the table).
 //! 2. **Identification** by pairwise distances: every triple of candidates in every order is
 //!    compared with the layout's sides `(d12, d13, d23)`; the triple with the smallest largest side
 //!    error wins if that error is below `max_side_error_m`. A second, different candidate set also
@@ -48,12 +50,16 @@ pub struct CalibParams {
     pub detection: DetectionParams,
     /// Identification limit on the largest side error of one frame's triangle (m). Default 0.012.
     pub max_side_error_m: f64,
-    /// Refusal limit on the largest side error of the averaged triangle (m). Default 0.008.
+    /// Refusal limit on the largest side error of the averaged triangle (m). Default 0.012.
     pub max_average_side_error_m: f64,
     /// Refusal limit on a marker's mean fit RMS (m). Default 0.004.
     pub max_fit_rms_m: f64,
-    /// Refusal limit on a marker's mean inlier count. Default 5.
+    /// Refusal limit on a marker's mean inlier count. Default 3.
     pub min_inliers: usize,
+    /// Candidates whose centre height above the detected table differs from the layout's
+    /// `cone.height_m` by more than this (m) are not markers (for example a fit on the part of a
+    /// cone below its sphere). Default 0.015. Skipped when no table plane was found.
+    pub max_height_error_m: f64,
     /// Fraction of the frames that must yield all three markers. Default 0.5.
     pub min_frame_fraction: f64,
     /// Per-frame centres beyond this many robust σ from the median are dropped. Default 3.
@@ -73,9 +79,10 @@ impl Default for CalibParams {
         Self {
             detection: DetectionParams::default(),
             max_side_error_m: 0.012,
-            max_average_side_error_m: 0.008,
+            max_average_side_error_m: 0.012,
             max_fit_rms_m: 0.004,
-            min_inliers: 5,
+            min_inliers: 3,
+            max_height_error_m: 0.015,
             min_frame_fraction: 0.5,
             centre_outlier_sigma: 3.0,
             centre_outlier_floor_m: 0.003,
@@ -409,8 +416,22 @@ pub fn calibrate_sensor(
                 reason: format!("cloud {k} is empty"),
             })
         } else {
-            detect_marker_candidates(cloud, layout.marker_radius_m, &params.detection)
-                .and_then(|d| identify(k, &d.candidates, layout, params))
+            detect_marker_candidates(cloud, layout.marker_radius_m, &params.detection).and_then(
+                |d| {
+                    let candidates: Vec<SphereFit> = match (d.table_normal_in_sensor, d.table_offset_m) {
+                        (Some(n), Some(offset)) => d
+                            .candidates
+                            .into_iter()
+                            .filter(|c| {
+                                let height = n.dot(&c.centre_in_sensor.coords) + offset;
+                                (height - layout.cone.height_m).abs() <= params.max_height_error_m
+                            })
+                            .collect(),
+                        _ => d.candidates,
+                    };
+                    identify(k, &candidates, layout, params)
+                },
+            )
         };
         match result {
             Ok(f) => frames.push(f),

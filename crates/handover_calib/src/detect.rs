@@ -14,11 +14,15 @@
 //!    `[min_cluster_points, max_cluster_points]` are dropped.
 //! 4. **Cap selection**: a marker's sphere is the top of its cluster (the cone is below it), so
 //!    the points within `2 r + 2 τ` of the cluster's highest point along "up" are the candidate cap
-//!    (`r` the marker radius, `τ` the inlier threshold).
+//!    (`r` the marker radius, `τ` the inlier threshold). The highest point must have at least
+//!    two neighbours within `2 r`, so that an isolated noisy point does not anchor the cap.
 //! 5. **RANSAC sphere** on the cap (seeded): hypotheses alternate between the exact sphere through
 //!    4 points (accepted only with a radius in `r ± radius_tolerance_m`, the radius window) and the
 //!    sphere of radius `r` through 3 points (the centre on the far side from the sensor); each is
-//!    scored by the points with `|‖p − c‖ − r| < τ`.
+//!    scored by the MSAC cost `Σ min((‖p − c‖ − r)², τ²)` over the cap (Torr & Zisserman 2000),
+//!    which prefers tight fits where plain inlier counting ties. A point counts only if its
+//!    outward normal on the hypothesised sphere faces the sensor: otherwise a centre in front of
+//!    the cap (the cap read as a concave bowl) fits as well as the true one.
 //! 6. **Fixed-radius refit**: Gauss–Newton on `Σ w_i (‖p_i − c‖ − r)²` with the radius fixed at the
 //!    known `r`, because only a cap is visible and the free-radius fit is biased for caps
 //!    (notes §7.2). Weights `w_i = 1/σ_i²`, `σ_i² = (σ_z(z_i, θ_i) cos θ_i)² + σ_0²` from the
@@ -30,7 +34,11 @@
 //!    a flat face (box or cylinder top) does. Candidates with more than
 //!    `max(3, isolation_max_fraction · inliers)` cluster points at horizontal distance
 //!    `(r + 2τ, 5r]` from the centre and not more than `2r` below it are rejected.
-//! 9. Candidates closer than `r` to a better one are merged (duplicates).
+//! 9. Duplicates are dropped: a candidate closer than `3 r` to a better one (more inliers), and,
+//!    when the table was found, a candidate that lies below another one within `3 r` horizontally
+//!    (a marker is the top of its cone; the part of a cone below the sphere, cut off into its own
+//!    cluster by the sphere's shadow, can fit a sphere too). Two spheres of radius `r` cannot be
+//!    closer than `2 r`.
 //!
 //! All quantities SI (metres).
 
@@ -64,7 +72,7 @@ pub struct DetectionParams {
     pub min_plane_fraction: f64,
     /// Voxel edge (m) of the Euclidean clustering. Default 0.012.
     pub cluster_voxel_m: f64,
-    /// Smallest cluster (points) examined. Default 5.
+    /// Smallest cluster (points) examined. Default 3 (a far sphere cut off from its cone).
     pub min_cluster_points: usize,
     /// Largest cluster (points) examined. Default 50000.
     pub max_cluster_points: usize,
@@ -76,7 +84,8 @@ pub struct DetectionParams {
     pub min_outlier_threshold_m: f64,
     /// RANSAC iterations per cluster. Default 200.
     pub sphere_iterations: usize,
-    /// Fewest inliers for a sphere candidate. Default 5.
+    /// Fewest inliers for a sphere candidate (at least 3: the centre of a sphere of known radius
+    /// through 3 points is determined). Default 3: at 2.5 m a marker shows only 3–7 points.
     pub min_sphere_inliers: usize,
     /// Largest fraction of "neighbour" points an isolated sphere may have (step 8). Default 0.3.
     pub isolation_max_fraction: f64,
@@ -96,13 +105,13 @@ impl Default for DetectionParams {
             plane_score_points: 4000,
             min_plane_fraction: 0.1,
             cluster_voxel_m: 0.012,
-            min_cluster_points: 5,
+            min_cluster_points: 3,
             max_cluster_points: 50_000,
             radius_tolerance_m: 0.004,
             sphere_inlier_threshold_m: 0.005,
             min_outlier_threshold_m: 0.002,
             sphere_iterations: 200,
-            min_sphere_inliers: 5,
+            min_sphere_inliers: 3,
             isolation_max_fraction: 0.3,
             noise_floor_m: 0.0005,
             seed: 0,
@@ -135,8 +144,8 @@ impl DetectionParams {
         if !(self.min_range_m.is_finite() && self.max_range_m > self.min_range_m) {
             return bad("need finite min_range_m < max_range_m");
         }
-        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 4 {
-            return bad("iterations must be > 0 and min_sphere_inliers >= 4");
+        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 3 {
+            return bad("iterations must be > 0 and min_sphere_inliers >= 3");
         }
         if !(0.0..=1.0).contains(&self.min_plane_fraction)
             || !(0.0..=1.0).contains(&self.isolation_max_fraction)
@@ -174,6 +183,9 @@ pub struct Detection {
     pub candidates: Vec<SphereFit>,
     /// The table normal (towards the sensor), sensor frame, if a plane was found.
     pub table_normal_in_sensor: Option<Unit<Vector3>>,
+    /// Distance of the sensor origin above the table plane (m), if a plane was found: the height
+    /// of a point `p` above the table is `n · p + table_offset_m`.
+    pub table_offset_m: Option<f64>,
     /// Points after cropping.
     pub cropped_points: usize,
     /// Points removed as table.
@@ -372,6 +384,20 @@ fn residual(p: &Point3, c: &Point3, r: f64) -> f64 {
     (p - c).norm() - r
 }
 
+/// Whether `p` can be a visible point of a sphere centred at `c`: its outward normal must face
+/// the sensor (the origin), up to noise (cos ≥ −0.2). Without this a centre on the sensor's side
+/// of the cap (the cap seen as a concave bowl) fits as well as the true one.
+fn faces_sensor(p: &Point3, c: &Point3) -> bool {
+    let n = p - c;
+    let to_sensor = -p.coords;
+    n.dot(&to_sensor) >= -0.2 * n.norm() * to_sensor.norm()
+}
+
+/// Residual of a point for inlier tests: back-facing points count as infinitely far.
+fn visible_residual(p: &Point3, c: &Point3, r: f64) -> f64 {
+    if faces_sensor(p, c) { residual(p, c, r) } else { f64::INFINITY }
+}
+
 /// Weight of a point for the fixed-radius fit: `1 / ((σ_z cos θ)² + σ_0²)`.
 fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
     let depth = p.z.max(1e-3);
@@ -381,7 +407,9 @@ fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
     let Some(to_sensor) = (-p.coords).try_normalize(1e-12) else {
         return 0.0;
     };
-    let cos_t = normal.dot(&to_sensor).clamp(0.0, 1.0);
+    // Points facing away from the sensor (for the current centre) get the grazing-angle noise,
+    // not the floor: cos θ is kept at or above cos 88°.
+    let cos_t = normal.dot(&to_sensor).clamp(88f64.to_radians().cos(), 1.0);
     let sigma_z = defaults::fankhauser_axial_sigma_m(depth, cos_t.acos());
     let s2 = (sigma_z * cos_t).powi(2) + sigma0 * sigma0;
     1.0 / s2
@@ -398,7 +426,7 @@ fn fixed_radius_fit(
     r: f64,
     sigma0: f64,
 ) -> Option<(Point3, Matrix3<f64>)> {
-    if idx.len() < 4 {
+    if idx.len() < 3 {
         return None;
     }
     let mut c = start;
@@ -460,9 +488,17 @@ fn fit_cluster(
     rng: &mut ChaCha8Rng,
 ) -> Option<SphereFit> {
     let tau = params.sphere_inlier_threshold_m;
-    let &top = cluster
-        .iter()
-        .max_by(|&&a, &&b| up.dot(&points[a].coords).total_cmp(&up.dot(&points[b].coords)))?;
+    // The highest point that has at least 2 neighbours within 2 r: isolated outliers (grazing
+    // silhouette pixels have centimetre noise) must not anchor the cap.
+    let mut by_height: Vec<usize> = cluster.to_vec();
+    by_height.sort_by(|&a, &b| up.dot(&points[b].coords).total_cmp(&up.dot(&points[a].coords)));
+    let &top = by_height.iter().find(|&&i| {
+        cluster
+            .iter()
+            .filter(|&&j| j != i && (points[j] - points[i]).norm() <= 2.0 * r)
+            .count()
+            >= 2
+    })?;
     let top_p = points[top];
     let cap: Vec<usize> = cluster
         .iter()
@@ -472,12 +508,13 @@ fn fit_cluster(
     if cap.len() < params.min_sphere_inliers {
         return None;
     }
+    // MSAC cost (Torr & Zisserman 2000): truncated squared residuals, lower is better.
     let score = |c: &Point3| {
         cap.iter()
-            .filter(|&&i| residual(&points[i], c, r).abs() < tau)
-            .count()
+            .map(|&i| visible_residual(&points[i], c, r).powi(2).min(tau * tau))
+            .sum::<f64>()
     };
-    let mut best: Option<(usize, Point3)> = None;
+    let mut best: Option<(f64, Point3)> = None;
     let n = cap.len();
     for it in 0..params.sphere_iterations {
         let mut pick = || cap[rng.random_range(0..n)];
@@ -501,7 +538,7 @@ fn fit_cluster(
             }
         };
         let s = score(&hypothesis);
-        if best.is_none_or(|(bs, _)| s > bs) {
+        if best.is_none_or(|(bs, _)| s < bs) {
             best = Some((s, hypothesis));
         }
     }
@@ -512,7 +549,7 @@ fn fit_cluster(
         inliers = cluster
             .iter()
             .copied()
-            .filter(|&i| residual(&points[i], &centre, r).abs() < tau)
+            .filter(|&i| visible_residual(&points[i], &centre, r).abs() < tau)
             .collect();
         if round > 0 {
             // Robust outlier rejection on the current residuals.
@@ -607,6 +644,7 @@ pub fn detect_marker_candidates(
     let plane = ransac_plane(&cropped, params, &mut rng);
     let mut above = Vec::with_capacity(cropped.len() / 4);
     let mut table_normal = None;
+    let mut table_offset_m = None;
     let mut plane_points = 0;
     match plane {
         Some(pl) => {
@@ -617,6 +655,7 @@ pub fn detect_marker_candidates(
             if on_plane as f64 >= params.min_plane_fraction * cropped.len() as f64 {
                 plane_points = on_plane;
                 table_normal = Unit::try_new(pl.normal, 1e-12);
+                table_offset_m = Some(pl.offset);
                 above.extend(
                     cropped
                         .iter()
@@ -653,18 +692,30 @@ pub fn detect_marker_candidates(
         }
     }
     candidates.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.rms_m.total_cmp(&b.rms_m)));
+    // Duplicates: within 3 r of a better candidate, or (with a table) below another candidate
+    // within 3 r horizontally: a marker is the top of its cone.
+    let below_other = |c: &SphereFit, others: &[SphereFit]| {
+        table_normal.is_some_and(|up| {
+            others.iter().any(|o| {
+                let d = o.centre_in_sensor - c.centre_in_sensor;
+                let h = up.dot(&d);
+                h > 0.0 && (d - up.into_inner() * h).norm() < 3.0 * r
+            })
+        })
+    };
     let mut merged: Vec<SphereFit> = Vec::with_capacity(candidates.len());
-    for c in candidates {
-        if merged
+    for (k, c) in candidates.iter().enumerate() {
+        let duplicate = merged
             .iter()
-            .all(|m| (m.centre_in_sensor - c.centre_in_sensor).norm() >= r)
-        {
-            merged.push(c);
+            .any(|m| (m.centre_in_sensor - c.centre_in_sensor).norm() < 3.0 * r);
+        if !duplicate && !below_other(c, &candidates[..k]) && !below_other(c, &candidates[k + 1..]) {
+            merged.push(c.clone());
         }
     }
     Ok(Detection {
         candidates: merged,
         table_normal_in_sensor: table_normal,
+        table_offset_m,
         cropped_points: cropped.len(),
         plane_points,
         clusters: examined,

@@ -60,5 +60,5 @@ pub use layout::{ConeGeometry, MarkerDistances, MarkerLayout, default_layout_tom
 pub use pose_toml::PoseToml;
 pub use render::{
     BoxParams, CylinderParams, DepthIntrinsics, NoiseParams, RenderParams, SceneParams,
-    TableParams, render_marker_cloud,
+    TableParams, render_frames, render_marker_cloud,
 };

@@ -29,7 +29,7 @@
 //! Everything is seeded through the caller's RNG; the same seed gives the same cloud.
 
 use nalgebra::{Matrix3, Rotation3};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
@@ -553,10 +553,38 @@ pub fn render_marker_cloud<R: Rng + ?Sized>(
     PointCloud::new(points)
 }
 
+/// Renders `frames` independent noisy frames of a static scene with a ChaCha8 generator seeded
+/// by `seed` on stream `stream` (use one stream per sensor so that sensors never share noise).
+///
+/// # Examples
+/// ```
+/// use handover_calib::{look_at, render_frames, MarkerLayout, RenderParams};
+/// use handover_core::{Point3, Vector3};
+/// let pose = look_at(&Point3::new(-0.8, 0.3, 1.2), &Point3::new(0.45, -0.1, 0.1), &Vector3::z()).unwrap();
+/// let params = RenderParams { pixel_stride: 8, ..RenderParams::default() };
+/// let a = render_frames(&MarkerLayout::default(), &pose, &params, 2, 7, 0);
+/// assert_eq!(a.len(), 2);
+/// assert_ne!(a[0], a[1]);
+/// assert_eq!(a, render_frames(&MarkerLayout::default(), &pose, &params, 2, 7, 0));
+/// ```
+pub fn render_frames(
+    layout: &MarkerLayout,
+    world_from_sensor: &Pose,
+    params: &RenderParams,
+    frames: usize,
+    seed: u64,
+    stream: u64,
+) -> Vec<PointCloud> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    (0..frames)
+        .map(|_| render_marker_cloud(layout, world_from_sensor, params, &mut rng))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
     fn sensor() -> Pose {
