@@ -1,1 +1,114 @@
-fn main() {}
+//! One controller step: the iiwa's 8 capsules (base + 7 links) against a full upper-body
+//! skeleton (8 body capsules from a standing Kinect-v2 skeleton), 64 exact segment–segment
+//! queries, DLS with adaptive damping, null space, braking, servo-aware TCP check, SSM.
+//!
+//! Run: `cargo bench -p handover_control --bench step`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use handover_control::{
+    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams, SsmMode,
+};
+use handover_core::{
+    BodyJoint as J, Point3, Skeleton, TimeNs, TrackingState, Vector3, body_capsules,
+};
+use handover_robot::{ArmModel, PAPER_Q0_RAD};
+use std::hint::black_box;
+
+/// A person at `x_m` facing the robot, right arm reaching toward `hand` (as in the tests).
+fn skeleton(x_m: f64, hand: Point3) -> Skeleton {
+    let mut s = Skeleton::empty(TimeNs(0));
+    let mut set = |j: J, p: Point3| s.set(j, p, TrackingState::Tracked);
+    set(J::SpineBase, Point3::new(x_m, 0.0, 0.25));
+    set(J::SpineMid, Point3::new(x_m, 0.0, 0.45));
+    set(J::SpineShoulder, Point3::new(x_m, 0.0, 0.65));
+    set(J::Neck, Point3::new(x_m, 0.0, 0.72));
+    set(J::Head, Point3::new(x_m, 0.0, 0.85));
+    let sl = Point3::new(x_m, -0.2, 0.6);
+    set(J::ShoulderLeft, sl);
+    set(J::ElbowLeft, sl + Vector3::new(0.0, -0.03, -0.28));
+    set(J::WristLeft, sl + Vector3::new(-0.05, -0.03, -0.53));
+    set(J::HandLeft, sl + Vector3::new(-0.06, -0.03, -0.6));
+    let sr = Point3::new(x_m, 0.2, 0.6);
+    let dir = (hand - sr).normalize();
+    set(J::ShoulderRight, sr);
+    set(J::ElbowRight, sr + dir * 0.28);
+    set(J::WristRight, hand - dir * 0.08);
+    set(J::HandRight, hand);
+    set(J::HandTipRight, hand + dir * 0.06);
+    s
+}
+
+fn bench_step(c: &mut Criterion) {
+    let model = ArmModel::iiwa14();
+    let mut data = model.new_data();
+    // Mid-approach: the hand reaches over the table, outside every meeting sphere, so the
+    // controller follows (no hold); the body is within the influence distance of the tool.
+    let hand = Point3::new(0.45, 0.05, 0.75);
+    let body = body_capsules(&skeleton(0.95, hand));
+    let far_body = body_capsules(&skeleton(2.5, Point3::new(2.0, 0.2, 0.6)));
+    let q = PAPER_Q0_RAD;
+    let qd = [0.05, -0.1, 0.02, 0.1, -0.05, 0.08, 0.0];
+    let cases = [
+        (
+            "paper_body_far",
+            AvoidanceMode::Paper,
+            SsmMode::MonitorOnly,
+            &far_body,
+        ),
+        (
+            "paper_body_near",
+            AvoidanceMode::Paper,
+            SsmMode::MonitorOnly,
+            &body,
+        ),
+        (
+            "whole_arm_body_near",
+            AvoidanceMode::WholeArm,
+            SsmMode::MonitorOnly,
+            &body,
+        ),
+        (
+            "whole_arm_ssm_scale",
+            AvoidanceMode::WholeArm,
+            SsmMode::ScaleSpeed,
+            &body,
+        ),
+    ];
+    let mut group = c.benchmark_group("controller_step");
+    for (name, mode, ssm, b) in cases {
+        let mut cfg = ControllerConfig::default();
+        cfg.avoidance.mode = mode;
+        cfg.ssm.mode = ssm;
+        let params = ControllerParams::try_from(cfg).expect("default config is valid");
+        let mut ctrl = Controller::new(&model, params).expect("iiwa has speed limits");
+        let mut tick = 0i64;
+        group.bench_function(name, |bencher| {
+            bencher.iter(|| {
+                tick += 33_333_333;
+                let input = ControllerInput {
+                    q: &q,
+                    qd: &qd,
+                    hand_in_world: Some(hand),
+                    body_capsules_in_world: b,
+                    receiving_side_right: true,
+                    time: TimeNs(tick),
+                    dt_s: 1.0 / 30.0,
+                };
+                let out = ctrl.step(&model, &mut data, black_box(&input));
+                black_box(out.qd_cmd[0])
+            })
+        });
+        let out = ctrl.output();
+        eprintln!(
+            "{name}: status {:?}, min distance {:?} m, tool repulsion {:.3} m/s, whole-arm links {}",
+            out.status,
+            out.min_body_distance_m,
+            out.terms.avoidance_velocity_m_s.norm(),
+            out.terms.whole_arm_active_links
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step);
+criterion_main!(benches);

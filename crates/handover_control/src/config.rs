@@ -561,7 +561,10 @@ mod tests {
             "law = \"flacco_sigmoid\"\nmax_speed_m_s = 0.25\nrho_m = 0.4\nalpha = 6.0",
             "law = \"khatib\"\ngain_m4_s = 1e-4\ninfluence_m = 0.3\nmax_speed_m_s = 0.2",
         );
-        assert_ne!(khatib, text, "the repulsion table was not found in:\n{text}");
+        assert_ne!(
+            khatib, text,
+            "the repulsion table was not found in:\n{text}"
+        );
         let k: ControllerConfig = toml::from_str(&khatib).unwrap();
         assert!(matches!(k.avoidance.repulsion, RepulsionLaw::Khatib { .. }));
         let typo = text.replace("rho_m", "rho");
@@ -581,8 +584,10 @@ mod tests {
             e.to_string(),
             "avoidance.repulsion.rho_m = -1, must be finite and > 0"
         );
-        let mut c = ControllerConfig::default();
-        c.max_tcp_speed_m_s = f64::NAN;
+        let c = ControllerConfig {
+            max_tcp_speed_m_s: f64::NAN,
+            ..ControllerConfig::default()
+        };
         let e = ControllerParams::try_from(c).unwrap_err();
         assert!(e.to_string().starts_with("max_tcp_speed_m_s = NaN"));
         let mut c = ControllerConfig::default();

@@ -5,7 +5,9 @@ use crate::terms::{
     cap_norm, protective_distance_m, quaternion_error, ssm_speed_scale, stop_offset_error,
 };
 use handover_core::geometry::closest_points_segment_segment;
-use handover_core::{BodyPart, Capsule, ControlStatus, Point3, TimeNs, Twist, UnitQuaternion, Vector3};
+use handover_core::{
+    BodyPart, Capsule, ControlStatus, Point3, TimeNs, Twist, UnitQuaternion, Vector3,
+};
 use handover_robot::{
     ArmData, ArmModel, braking_speed_bounds, forward_kinematics, jacobian_at_tip, jjt,
     point_jacobian, scale_to_speed_limits, update_capsules,
@@ -116,7 +118,8 @@ pub struct ControlTerms {
     pub final_tcp_scale: f64,
     /// Number of joints saturated by the braking bounds.
     pub saturated_joints: usize,
-    /// Smallest singular value of the tip Jacobian.
+    /// Smallest singular value of the tip Jacobian when it is below the threshold ε
+    /// (exact); otherwise a certified lower bound ≥ ε (see `sigma_min_if_below`).
     pub sigma_min: f64,
     /// Damping λ used.
     pub damping: f64,
@@ -165,6 +168,7 @@ struct Scratch {
     sat_value: Vec<f64>,
     link_closest: Vec<Option<ClosestPair>>,
     q_pred: Vec<f64>,
+    data_end: ArmData,
 }
 
 /// The hand-following controller (see the crate docs for the law and the rules).
@@ -217,6 +221,7 @@ impl Controller {
                 sat_value: vec![0.0; n],
                 link_closest: vec![None; ncap],
                 q_pred: vec![0.0; n],
+                data_end: model.new_data(),
             },
             output: ControllerOutput {
                 qd_cmd: zeros.clone(),
@@ -322,8 +327,11 @@ impl Controller {
         let e_o = quaternion_error(&rot, &desired);
         out.orientation_error_norm = e_o.norm();
 
-        let hand = input.hand_in_world.filter(|h| h.coords.iter().all(|x| x.is_finite()));
-        out.in_hand_over_zone = hand.is_some_and(|h| p.meeting_spheres.iter().any(|s| s.contains(&h)));
+        let hand = input
+            .hand_in_world
+            .filter(|h| h.coords.iter().all(|x| x.is_finite()));
+        out.in_hand_over_zone =
+            hand.is_some_and(|h| p.meeting_spheres.iter().any(|s| s.contains(&h)));
         out.hand_tool_distance_m = hand.map(|h| (h - tool).norm());
 
         // Distances: every link capsule against every (non-exempt) body capsule.
@@ -337,6 +345,16 @@ impl Controller {
                 let part = BodyPart::ALL[k];
                 if out.in_hand_over_zone && part.is_receiving_limb(input.receiving_side_right) {
                     continue;
+                }
+                // Lower bound from the bounding spheres of the two axes: skip the exact query
+                // when it cannot beat this link's best so far.
+                if let Some(b) = best {
+                    let (ca, ha) = centre_half_length(&cap.segment);
+                    let (cb, hb) = centre_half_length(&body.segment);
+                    let lower = (ca - cb).norm() - ha - hb - cap.radius_m - body.radius_m;
+                    if lower >= b.distance_m {
+                        continue;
+                    }
                 }
                 let cp = closest_points_segment_segment(&cap.segment, &body.segment);
                 let d = cp.distance_m - cap.radius_m - body.radius_m;
@@ -374,7 +392,8 @@ impl Controller {
         out.min_body_distance_m = closest.map(|c| c.distance_m);
 
         // Human approach speed at the closest pair (ISO/TS 15066 v_h).
-        let (v_h, measured) = human_approach_speed(state, input, closest, p.ssm.assumed_human_speed_m_s);
+        let (v_h, measured) =
+            human_approach_speed(state, input, closest, p.ssm.assumed_human_speed_m_s);
         out.ssm.human_speed_m_s = v_h;
         out.ssm.human_speed_measured = measured;
 
@@ -453,9 +472,8 @@ impl Controller {
         // Damped least squares with adaptive damping.
         jacobian_at_tip(model, data);
         sc.jm.copy_from(&data.jacobian_tip);
-        let jjt_full = jjt(&sc.jm);
-        let sigma_min = jjt_full.symmetric_eigenvalues().min().max(0.0).sqrt();
         let eps = p.damping.singular_value_threshold;
+        let sigma_min = sigma_min_if_below(&jjt(&sc.jm), eps);
         let lmin2 = p.damping.min_damping * p.damping.min_damping;
         let lambda2 = if sigma_min < eps {
             let r = sigma_min / eps;
@@ -622,12 +640,13 @@ impl Controller {
             for i in 0..n {
                 sc.q_pred[i] = input.q[i] + sc.tmp[i] * input.dt_s;
             }
-            forward_kinematics(model, data, &sc.q_pred);
-            jacobian_at_tip(model, data);
-            let j_end = &data.jacobian_tip;
+            forward_kinematics(model, &mut sc.data_end, &sc.q_pred);
+            let j_end = jacobian_at_tip(model, &mut sc.data_end);
             let f = |s: f64, buf: &mut DVector<f64>| {
                 predict(s, buf, &out.qd_cmd);
-                tcp_linear(&sc.jm, buf).norm().max(tcp_linear(j_end, buf).norm())
+                tcp_linear(&sc.jm, buf)
+                    .norm()
+                    .max(tcp_linear(j_end, buf).norm())
             };
             if f(s_fin, &mut sc.tmp) > cap_eff {
                 if f(0.0, &mut sc.tmp) > cap_eff {
@@ -671,8 +690,6 @@ impl Controller {
                     s_fin = lo;
                 }
             }
-            forward_kinematics(model, data, input.q);
-            jacobian_at_tip(model, data);
         }
         out.terms.final_tcp_scale = s_fin;
         if s_fin < 1.0 {
@@ -748,6 +765,46 @@ impl Controller {
 /// Relative margin of the final TCP check (0.2 %), which absorbs the servo's convex blend
 /// of the previous actual velocity (capped under the previous Jacobian) with the command.
 pub const TCP_CAP_MARGIN: f64 = 0.002;
+
+/// Centre and half length of a segment.
+fn centre_half_length(s: &handover_core::Segment) -> (Point3, f64) {
+    (nalgebra::center(&s.a, &s.b), 0.5 * (s.b - s.a).norm())
+}
+
+/// σ_min of `J` from `M = J Jᵀ` (6 × 6), computed exactly (symmetric eigen-decomposition)
+/// only when it may be below `eps`. The cheap certificate: balance the rows,
+/// `M_w = D M D` with `D = diag(1, 1, 1, w, w, w)`, `w = 0.4` m (so that linear and angular
+/// rows have similar scale); since `D ⪯ I`, `λ_min(M) ≥ λ_min(M_w)`. With `L` the Cholesky
+/// factor of `M_w + μ I` (μ = 1e-12), `det = Π L_ii²` and, by the AM–GM inequality on the
+/// other five eigenvalues, `λ_min(M_w) ≥ det / (tr/5)⁵ − μ`. When that bound is ≥ ε² its
+/// square root is returned (a certified lower bound ≥ ε: no damping, no `NearSingularity`);
+/// otherwise the exact value.
+fn sigma_min_if_below(m: &Matrix6<f64>, eps: f64) -> f64 {
+    const MU: f64 = 1e-12;
+    const W: f64 = 0.4;
+    let mut mm = *m;
+    for r in 0..6 {
+        for c in 0..6 {
+            let wr = if r < 3 { 1.0 } else { W };
+            let wc = if c < 3 { 1.0 } else { W };
+            mm[(r, c)] *= wr * wc;
+        }
+        mm[(r, r)] += MU;
+    }
+    let tr = mm.trace();
+    if let Some(ch) = mm.cholesky() {
+        let l = ch.l_dirty();
+        let mut det = 1.0;
+        for d in 0..6 {
+            det *= l[(d, d)] * l[(d, d)];
+        }
+        let bound = det / (tr / 5.0).powi(5) - MU;
+        if bound.is_finite() && bound >= eps * eps {
+            return bound.sqrt();
+        }
+    }
+    m.symmetric_eigenvalues().min().max(0.0).sqrt()
+}
 
 /// `(J q̇)_lin` (m/s).
 fn tcp_linear(j: &Matrix6xX<f64>, qd: &DVector<f64>) -> Vector3 {
@@ -840,4 +897,50 @@ fn finish_ssm(
     out.ssm.protective_distance_m = protective_distance_m(&p.ssm, v_h, v_r);
     out.ssm.margin_m = Some(c.distance_m - out.ssm.protective_distance_m);
     scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use handover_robot::PAPER_Q0_RAD;
+
+    #[test]
+    fn sigma_min_certificate_is_a_lower_bound_and_exact_below_the_threshold() {
+        let model = ArmModel::iiwa14();
+        let mut data = model.new_data();
+        let mut checked_bound = 0;
+        let mut above = 0;
+        for k in 0..400 {
+            // Deterministic spread of configurations, including q = 0 (singular) at k = 0.
+            let q: Vec<f64> = (0..7)
+                .map(|i| {
+                    let x = ((k * 7 + i) as f64 * 0.618_033_988_75).fract() * 2.0 - 1.0;
+                    x * 2.0 * (k.min(1) as f64)
+                })
+                .collect();
+            forward_kinematics(&model, &mut data, &q);
+            let m = jjt(jacobian_at_tip(&model, &mut data));
+            let exact = m.symmetric_eigenvalues().min().max(0.0).sqrt();
+            let eps = 0.05;
+            let got = sigma_min_if_below(&m, eps);
+            if exact < eps {
+                assert!((got - exact).abs() < 1e-12, "{k}: {got} vs {exact}");
+            }
+            assert!(got <= exact + 1e-9, "{k}: bound {got} above exact {exact}");
+            if got >= eps {
+                checked_bound += 1;
+            }
+            if exact >= eps {
+                above += 1;
+            }
+        }
+        // The certificate avoids the eigen-decomposition in most configurations.
+        assert!(
+            checked_bound * 10 >= above * 9,
+            "{checked_bound} of {above}"
+        );
+        forward_kinematics(&model, &mut data, &PAPER_Q0_RAD);
+        let m = jjt(jacobian_at_tip(&model, &mut data));
+        assert!(sigma_min_if_below(&m, 0.05) >= 0.05);
+    }
 }

@@ -81,14 +81,14 @@ mod terms;
 
 pub use config::{
     AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
-    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig, RepulsionLaw,
-    Sphere, SphereConfig, SsmConfig, SsmMode,
+    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig, RepulsionLaw, Sphere,
+    SphereConfig, SsmConfig, SsmMode,
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
     LinkTerm, SsmReport, TCP_CAP_MARGIN,
 };
 pub use terms::{
-    cap_norm, protective_distance_affine, protective_distance_m, quaternion_error,
-    ssm_speed_scale, stop_offset_error,
+    cap_norm, protective_distance_affine, protective_distance_m, quaternion_error, ssm_speed_scale,
+    stop_offset_error,
 };

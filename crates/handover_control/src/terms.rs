@@ -123,7 +123,12 @@ pub fn protective_distance_affine(ssm: &SsmConfig, human_speed_m_s: f64) -> (f64
 /// Largest factor `s ∈ [0, 1]` on the robot speed that keeps the margin
 /// `separation − S_p(s v_r) ≥ 0`: `s = clamp((separation − a) / (b v_r), 0, 1)`; 1 when the
 /// robot is not approaching (`v_r ≤ 0`), since motion away is never slowed.
-pub fn ssm_speed_scale(ssm: &SsmConfig, separation_m: f64, human_speed_m_s: f64, robot_speed_m_s: f64) -> f64 {
+pub fn ssm_speed_scale(
+    ssm: &SsmConfig,
+    separation_m: f64,
+    human_speed_m_s: f64,
+    robot_speed_m_s: f64,
+) -> f64 {
     if robot_speed_m_s <= 0.0 {
         return 1.0;
     }
@@ -180,7 +185,11 @@ mod tests {
         let far = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 3.5);
         let e = quaternion_error(&UnitQuaternion::identity(), &far);
         assert!(e.z < 0.0, "{e}");
-        assert_relative_eq!(e.norm(), ((2.0 * std::f64::consts::PI - 3.5) / 2.0).sin(), epsilon = EPS);
+        assert_relative_eq!(
+            e.norm(),
+            ((2.0 * std::f64::consts::PI - 3.5) / 2.0).sin(),
+            epsilon = EPS
+        );
         // Without the fix the raw formula would point +z.
         let raw = far.imag() * 1.0;
         assert!(raw.z > 0.0);
@@ -264,6 +273,10 @@ mod tests {
         assert_eq!(ssm_speed_scale(&ssm, 0.1, 1.0, -0.2), 1.0);
         // At the scale, the margin is exactly zero.
         let s = ssm_speed_scale(&ssm, 0.65, 1.0, 0.2);
-        assert_relative_eq!(0.65 - protective_distance_m(&ssm, 1.0, s * 0.2), 0.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            0.65 - protective_distance_m(&ssm, 1.0, s * 0.2),
+            0.0,
+            epsilon = 1e-12
+        );
     }
 }

@@ -118,7 +118,10 @@ fn hand_over_unlatches_when_the_hand_leaves() {
     }
     assert!(lp.ctrl.state.hand_over_latched.is_some());
     // The hand moves within the sphere: still latched, robot holds.
-    let (out, _) = lp.tick(Some(hand + handover_core::Vector3::new(0.0, 0.0, 0.05)), &NO_BODY);
+    let (out, _) = lp.tick(
+        Some(hand + handover_core::Vector3::new(0.0, 0.0, 0.05)),
+        &NO_BODY,
+    );
     assert_eq!(out.status, ControlStatus::HandOverReached);
     // The hand leaves the sphere: released, following again.
     let (out, _) = lp.tick(Some(Point3::new(0.4, 0.0, 0.95)), &NO_BODY);
@@ -177,7 +180,11 @@ fn invalid_input_gives_zero_and_stale() {
     let mut c = controller(ControllerConfig::default());
     let q = [f64::NAN; 7];
     let qd = [0.0; 7];
-    for (qq, dt) in [(&q[..], DT), (&PAPER_Q0_RAD[..3], DT), (&PAPER_Q0_RAD[..], 0.0)] {
+    for (qq, dt) in [
+        (&q[..], DT),
+        (&PAPER_Q0_RAD[..3], DT),
+        (&PAPER_Q0_RAD[..], 0.0),
+    ] {
         let input = ControllerInput {
             q: qq,
             qd: &qd,

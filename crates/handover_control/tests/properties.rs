@@ -45,7 +45,11 @@ fn random_config(rng: &mut ChaCha8Rng) -> ControllerConfig {
 fn random_body(rng: &mut ChaCha8Rng, hand: Point3) -> [Option<Capsule>; BodyPart::COUNT] {
     let x = rng.random_range(0.5..1.5);
     let mut caps = person_capsules(x, hand);
-    let shift = Vector3::new(0.0, rng.random_range(-0.4..0.4), rng.random_range(-0.1..0.3));
+    let shift = Vector3::new(
+        0.0,
+        rng.random_range(-0.4..0.4),
+        rng.random_range(-0.1..0.3),
+    );
     for c in caps.iter_mut().flatten() {
         c.segment.a += shift;
         c.segment.b += shift;
@@ -84,7 +88,11 @@ fn single_steps_never_violate_limits_or_the_cap() {
         let input = ControllerInput {
             q: &q,
             qd: &qd,
-            hand_in_world: if rng.random_bool(0.05) { None } else { Some(hand) },
+            hand_in_world: if rng.random_bool(0.05) {
+                None
+            } else {
+                Some(hand)
+            },
             body_capsules_in_world: &body,
             receiving_side_right: rng.random_bool(0.8),
             time: TimeNs(case),
@@ -99,14 +107,23 @@ fn single_steps_never_violate_limits_or_the_cap() {
         for (i, jm) in model.joints.iter().enumerate() {
             let v = out.qd_cmd[i];
             assert!(v.is_finite(), "case {case}: NaN");
-            assert!(v.abs() <= jm.limits.velocity.unwrap() * (1.0 + 1e-12), "case {case}");
+            assert!(
+                v.abs() <= jm.limits.velocity.unwrap() * (1.0 + 1e-12),
+                "case {case}"
+            );
             // Braking: the command never takes a joint past (limit − margin) within a tick,
             // and never pushes further into a limit it is already inside the margin of.
             let next = q[i] + v * DT;
             if v > 0.0 {
-                assert!(next <= (jm.limits.upper - margin).max(q[i]) + 1e-12, "case {case} joint {i}");
+                assert!(
+                    next <= (jm.limits.upper - margin).max(q[i]) + 1e-12,
+                    "case {case} joint {i}"
+                );
             } else if v < 0.0 {
-                assert!(next >= (jm.limits.lower + margin).min(q[i]) - 1e-12, "case {case} joint {i}");
+                assert!(
+                    next >= (jm.limits.lower + margin).min(q[i]) - 1e-12,
+                    "case {case} joint {i}"
+                );
             }
         }
         assert!(out.ssm.protective_distance_m.is_finite());
@@ -154,7 +171,11 @@ fn closed_loop_episodes_keep_limits_and_cap_on_the_actual_motion() {
             let body = person_capsules(person_x, hand);
             let (out, v) = lp.tick(Some(hand), &body);
             worst_tcp = worst_tcp.max(v);
-            assert!(v <= 0.25 * 1.01, "episode {ep} tick {k}: actual TCP {v} ({:?})", out.status);
+            assert!(
+                v <= 0.25 * 1.01,
+                "episode {ep} tick {k}: actual TCP {v} ({:?})",
+                out.status
+            );
             for (i, j) in model.joints.iter().enumerate() {
                 assert!(lp.q[i].is_finite() && lp.qd[i].is_finite());
                 assert!(lp.q[i] >= j.limits.lower && lp.q[i] <= j.limits.upper);
@@ -162,7 +183,10 @@ fn closed_loop_episodes_keep_limits_and_cap_on_the_actual_motion() {
             }
         }
     }
-    assert!(worst_tcp > 0.2, "the episodes should reach the cap: {worst_tcp}");
+    assert!(
+        worst_tcp > 0.2,
+        "the episodes should reach the cap: {worst_tcp}"
+    );
 }
 
 /// Speed (m/s) of the point `p` (attached to `frame`) toward `body_point`, under `qd`.
@@ -227,23 +251,44 @@ fn avoidance_never_increases_the_speed_toward_the_body() {
             let u = -tool_term.direction;
             let before = paper.terms.follow_twist.linear.dot(&u).max(0.0);
             let after = paper.terms.task_twist.linear.dot(&u);
-            assert!(after <= before + 1e-12, "tool, task space: {after} > {before}");
+            assert!(
+                after <= before + 1e-12,
+                "tool, task space: {after} > {before}"
+            );
             assert!(after < before || before == 0.0 || after <= 0.0);
             checked_tool += 1;
         }
         // (2) Whole-arm, realised joint velocities: the link closest to the body does not move
         // toward it faster than without the whole-arm pushes (paper mode).
-        let Some(cp) = whole.closest_pair else { continue };
+        let Some(cp) = whole.closest_pair else {
+            continue;
+        };
         let cap = model.capsules[cp.link];
         if cp.link == tool_link || cap.frame == 0 || cp.distance_m >= influence {
             continue;
         }
-        if whole.status == ControlStatus::AtJointLimit || paper.status == ControlStatus::AtJointLimit {
+        if whole.status == ControlStatus::AtJointLimit
+            || paper.status == ControlStatus::AtJointLimit
+        {
             // Saturation re-solves the task differently in the two runs.
             continue;
         }
-        let with = speed_toward(&model, &mut data, cap.frame, &cp.on_link, &cp.on_body, &whole.qd_cmd);
-        let without = speed_toward(&model, &mut data, cap.frame, &cp.on_link, &cp.on_body, &paper.qd_cmd);
+        let with = speed_toward(
+            &model,
+            &mut data,
+            cap.frame,
+            &cp.on_link,
+            &cp.on_body,
+            &whole.qd_cmd,
+        );
+        let without = speed_toward(
+            &model,
+            &mut data,
+            cap.frame,
+            &cp.on_link,
+            &cp.on_body,
+            &paper.qd_cmd,
+        );
         // Common scale factors differ between the runs (speed limits, cap); compare the
         // speeds normalised by them, with a small tolerance for the damping.
         let sw = whole.terms.joint_speed_scale * whole.terms.final_tcp_scale * whole.ssm.scale;
@@ -258,5 +303,8 @@ fn avoidance_never_increases_the_speed_toward_the_body() {
         );
         checked_link += 1;
     }
-    assert!(checked_tool >= 1000 && checked_link >= 300, "{checked_tool} {checked_link} after {tried}");
+    assert!(
+        checked_tool >= 1000 && checked_link >= 300,
+        "{checked_tool} {checked_link} after {tried}"
+    );
 }

@@ -1,0 +1,78 @@
+//! A fixed number of controller steps (the `paper_body_near` bench case), for measuring
+//! CPU time on a loaded machine: `perf stat -e task-clock cargo run --release -p
+//! handover_control --example step_loop -- 200000 paper` (or `whole_arm`).
+
+use handover_control::{
+    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
+};
+use handover_core::{
+    BodyJoint as J, Point3, Skeleton, TimeNs, TrackingState, Vector3, body_capsules,
+};
+use handover_robot::{ArmModel, PAPER_Q0_RAD};
+use std::hint::black_box;
+
+/// A person at `x_m` facing the robot, right arm reaching toward `hand` (as in the tests).
+fn skeleton(x_m: f64, hand: Point3) -> Skeleton {
+    let mut s = Skeleton::empty(TimeNs(0));
+    let mut set = |j: J, p: Point3| s.set(j, p, TrackingState::Tracked);
+    set(J::SpineBase, Point3::new(x_m, 0.0, 0.25));
+    set(J::SpineMid, Point3::new(x_m, 0.0, 0.45));
+    set(J::SpineShoulder, Point3::new(x_m, 0.0, 0.65));
+    set(J::Neck, Point3::new(x_m, 0.0, 0.72));
+    set(J::Head, Point3::new(x_m, 0.0, 0.85));
+    let sl = Point3::new(x_m, -0.2, 0.6);
+    set(J::ShoulderLeft, sl);
+    set(J::ElbowLeft, sl + Vector3::new(0.0, -0.03, -0.28));
+    set(J::WristLeft, sl + Vector3::new(-0.05, -0.03, -0.53));
+    set(J::HandLeft, sl + Vector3::new(-0.06, -0.03, -0.6));
+    let sr = Point3::new(x_m, 0.2, 0.6);
+    let dir = (hand - sr).normalize();
+    set(J::ShoulderRight, sr);
+    set(J::ElbowRight, sr + dir * 0.28);
+    set(J::WristRight, hand - dir * 0.08);
+    set(J::HandRight, hand);
+    set(J::HandTipRight, hand + dir * 0.06);
+    s
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let n: u64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    let mode = match args.next().as_deref() {
+        Some("whole_arm") => AvoidanceMode::WholeArm,
+        _ => AvoidanceMode::Paper,
+    };
+    let model = ArmModel::iiwa14();
+    let mut data = model.new_data();
+    let hand = Point3::new(0.45, 0.05, 0.75);
+    let body = body_capsules(&skeleton(0.95, hand));
+    let q = PAPER_Q0_RAD;
+    let qd = [0.05, -0.1, 0.02, 0.1, -0.05, 0.08, 0.0];
+    let mut cfg = ControllerConfig::default();
+    cfg.avoidance.mode = mode;
+    let Ok(params) = ControllerParams::try_from(cfg) else {
+        return;
+    };
+    let Ok(mut ctrl) = Controller::new(&model, params) else {
+        return;
+    };
+    let mut acc = 0.0;
+    let start = std::time::Instant::now();
+    for k in 0..n {
+        let input = ControllerInput {
+            q: &q,
+            qd: &qd,
+            hand_in_world: Some(hand),
+            body_capsules_in_world: &body,
+            receiving_side_right: true,
+            time: TimeNs(k as i64 * 33_333_333),
+            dt_s: 1.0 / 30.0,
+        };
+        acc += ctrl.step(&model, &mut data, black_box(&input)).qd_cmd[0];
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "{n} steps ({mode:?}): wall {:.3} us/step (checksum {acc:.6})",
+        wall * 1e6 / n as f64
+    );
+}
