@@ -55,7 +55,7 @@ impl SyntheticSpec {
             nominal_reach_s: 1.5,
             start_delay_s: 0.5,
             tool_start_m: [0.30, 0.0, 0.75],
-            hold_after_s: 1.5,
+            hold_after_s: 2.0,
             max_ticks: 300,
             sensor_views: true,
         }
