@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::SimError;
 use crate::human::{HumanMotion, PreparedRecording, recorded_motion, synthetic_motion};
 use crate::metrics::{MetricsContext, RunMetrics, StageTimings, compute_metrics};
-use crate::pipeline::{Pipeline, SensorRig, SimClock};
+use crate::pipeline::{Pipeline, SensorRig, SensorViewsInWorld, SimClock};
 use crate::scenario::{HumanSource, Scenario, Sensing};
 
 /// Tolerance of the per-tick TCP-speed check on the actual motion: 1 % above the cap
@@ -85,6 +85,9 @@ pub struct RunResult {
     /// The ticks (not serialized into the summary).
     #[serde(skip)]
     pub ticks: Vec<TickRecord>,
+    /// What each sensor delivered per tick, world frame (not serialized).
+    #[serde(skip)]
+    pub sensor_views: Vec<SensorViewsInWorld>,
 }
 
 /// Counts of ticks that broke a safety invariant (all must be zero).
@@ -208,6 +211,7 @@ impl PreparedExperiment {
         )?;
         let end_by_s = motion.hand_stop_time_s + s.max_wait_after_hand_stop_s;
         let mut ticks = Vec::with_capacity(((end_by_s + 1.0) * s.rate_hz) as usize);
+        let mut sensor_views = Vec::with_capacity(ticks.capacity());
         let mut violations = Violations::default();
         let mut hand_over_at: Option<f64> = None;
         let mut k = 0u64;
@@ -217,7 +221,8 @@ impl PreparedExperiment {
                 rate_hz: s.rate_hz,
             };
             let truth = motion.truth_at(k, s.rate_hz);
-            let rec = pipeline.tick(k, &clock, &truth);
+            let (rec, views) = pipeline.tick(k, &clock, &truth);
+            sensor_views.push(views);
             check_tick(
                 &self.model,
                 self.params.max_tcp_speed_m_s,
@@ -277,6 +282,7 @@ impl PreparedExperiment {
             compute_time_us: StageTimings::from_ticks(&ticks),
             violations,
             ticks,
+            sensor_views,
         })
     }
 
@@ -346,15 +352,23 @@ pub fn findings(runs: &[RunResult], set: &str, hand_stop_distance_m: f64) -> Vec
     let mut out = Vec::new();
     let mut tests: Vec<&str> = runs.iter().map(|r| r.test.as_str()).collect();
     tests.dedup();
-    // 1. Hand-over at R_H in every run.
+    // 1. Hand-over at R_H in every run: the controller stops at R_H from the hand it senses
+    // (the fused one); the true distance differs by the fusion's hand error.
+    let range = |v: &[f64]| {
+        v.iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), d| (l.min(*d), h.max(*d)))
+    };
     let dists: Vec<f64> = runs
         .iter()
         .filter_map(|r| r.metrics.hand_over_distance_m)
         .collect();
-    let all = dists.len() == runs.len() && !runs.is_empty();
-    let (lo, hi) = dists
+    let sensed: Vec<f64> = runs
         .iter()
-        .fold((f64::INFINITY, 0.0f64), |(l, h), d| (l.min(*d), h.max(*d)));
+        .filter_map(|r| r.metrics.hand_over_sensed_distance_m)
+        .collect();
+    let all = dists.len() == runs.len() && !runs.is_empty();
+    let (lo, hi) = range(&dists);
+    let (slo, shi) = range(&sensed);
     out.push(Finding {
         claim: "the hand-over happens in every test at the distance R_H = 0.1 m".into(),
         paper: "all tests at 0.1 m (Fig. 9 b, c)".into(),
@@ -362,16 +376,20 @@ pub fn findings(runs: &[RunResult], set: &str, hand_stop_distance_m: f64) -> Vec
             format!("no hand-over in any of {} runs", runs.len())
         } else {
             format!(
-                "{} of {} runs; hand–tool distance at hand-over {:.3}–{:.3} m",
+                "{} of {} runs; distance to the sensed (fused) hand {:.3}–{:.3} m, to the true hand {:.3}–{:.3} m (the difference is the fusion's hand error)",
                 dists.len(),
                 runs.len(),
+                slo,
+                shi,
                 lo,
                 hi
             )
         },
         reproduced: all
-            && (hi - hand_stop_distance_m).abs() < 0.02
-            && (lo - hand_stop_distance_m).abs() < 0.02,
+            && (shi - hand_stop_distance_m).abs() < 0.01
+            && (slo - hand_stop_distance_m).abs() < 0.01
+            && (hi - hand_stop_distance_m).abs() < 0.03
+            && (lo - hand_stop_distance_m).abs() < 0.03,
     });
     // 2. Normalised waiting time grows as the human speeds up (smaller factor).
     let mut monotone = true;
@@ -526,6 +544,27 @@ impl Summary {
     }
 }
 
+impl Summary {
+    /// The summary as JSON without the wall-clock compute times (`compute_time_us`), the only
+    /// fields that differ between two runs of the same scenario and seed: what the golden
+    /// test and the thread-count test compare.
+    pub fn deterministic_json(&self) -> serde_json::Value {
+        fn strip(v: &mut serde_json::Value) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    m.remove("compute_time_us");
+                    m.values_mut().for_each(strip);
+                }
+                serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+                _ => {}
+            }
+        }
+        let mut v = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
+        strip(&mut v);
+        v
+    }
+}
+
 fn write(path: &Path, text: &str) -> Result<(), SimError> {
     std::fs::write(path, text).map_err(|e| SimError::io(path, e))
 }
@@ -608,7 +647,7 @@ fn opt(v: Option<f64>) -> String {
 /// `summary.csv`: one row per run.
 pub fn summary_csv(summary: &Summary) -> String {
     let mut s = String::from(
-        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason\n",
+        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,hand_over_sensed_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason\n",
     );
     for r in &summary.runs {
         let m = &r.metrics;
@@ -628,6 +667,7 @@ pub fn summary_csv(summary: &Summary) -> String {
             opt(m.waiting_time_t),
             format!("{:.4}", m.final_hand_tool_distance_m),
             opt(m.hand_over_distance_m),
+            opt(m.hand_over_sensed_distance_m),
             format!("{:.4}", m.min_body_distance_m),
             format!("{:.4}", m.min_ssm_margin_m),
             format!("{:.4}", m.tool_path_length_m),

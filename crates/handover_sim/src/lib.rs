@@ -40,7 +40,7 @@ pub use human::{
     recording_text, synthetic_motion, true_hand,
 };
 pub use metrics::{MetricsContext, RunMetrics, StageTimings, TimingStats, compute_metrics};
-pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
+pub use pipeline::{Clock, Pipeline, SensorRig, SensorViewsInWorld, SimClock};
 pub use prepare::prepare;
 pub use scenario::{
     Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,

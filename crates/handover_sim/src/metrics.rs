@@ -119,8 +119,10 @@ pub struct RunMetrics {
     pub no_hand_over_reason: String,
     /// Hand–tool distance at the end of the run (m).
     pub final_hand_tool_distance_m: f64,
-    /// Hand–tool distance at the hand-over tick (m).
+    /// True hand–tool distance at the hand-over tick (m).
     pub hand_over_distance_m: Option<f64>,
+    /// Hand–tool distance as the controller sensed it (fused hand) at the hand-over tick (m).
+    pub hand_over_sensed_distance_m: Option<f64>,
     /// Hand position at the hand-over tick (m).
     pub hand_over_hand_m: Option<[f64; 3]>,
     /// Tool position at the hand-over tick (m).
@@ -203,6 +205,8 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
         no_hand_over_reason: reason,
         final_hand_tool_distance_m: ticks.last().map(|t| t.distance_m).unwrap_or(f64::NAN),
         hand_over_distance_m: hand_over.map(|t| t.distance_m),
+        hand_over_sensed_distance_m: hand_over
+            .and_then(|t| t.hand_in_world.map(|h| (h - t.tool_in_world).norm())),
         hand_over_hand_m: hand_over.map(|t| t.hand_true_in_world.coords.into()),
         hand_over_tool_m: hand_over.map(|t| t.tool_in_world.coords.into()),
         min_body_distance_m: ticks

@@ -17,12 +17,15 @@ use handover_core::{
     messages::StageTimesNs,
 };
 use handover_perception::FusionConfig;
-use handover_perception::{DuplexFusion, VirtualKinect, hand_point};
+use handover_perception::{DuplexFusion, VirtualKinect, hand_point, view_in_world};
 use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics, update_capsules};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::SimError;
 use crate::scenario::Arm;
+
+/// What each sensor delivered in one tick, in the world frame (`None`: no frame).
+pub type SensorViewsInWorld = [Option<Skeleton>; 2];
 
 /// A source of time for the pipeline.
 pub trait Clock {
@@ -118,8 +121,15 @@ impl<'a> Pipeline<'a> {
         })
     }
 
-    /// One tick at the clock's time with the person in pose `truth_in_world`.
-    pub fn tick(&mut self, tick: u64, clock: &dyn Clock, truth_in_world: &Skeleton) -> TickRecord {
+    /// One tick at the clock's time with the person in pose `truth_in_world`. Returns the
+    /// tick's record and what each sensor delivered, mapped into the world frame with the
+    /// pose fusion uses (both `None` with ideal sensing or dropped frames).
+    pub fn tick(
+        &mut self,
+        tick: u64,
+        clock: &dyn Clock,
+        truth_in_world: &Skeleton,
+    ) -> (TickRecord, SensorViewsInWorld) {
         let now = clock.now();
         let dt_s = 1.0 / self.rate_hz;
         let mut times = StageTimesNs::default();
@@ -137,11 +147,13 @@ impl<'a> Pipeline<'a> {
 
         // 2. Fusion in the world frame.
         let t1 = Instant::now();
+        let mut views_in_world: SensorViewsInWorld = [None, None];
         let (fused, fusion_status) = match (views, self.sensors) {
             (Some([a, b]), Some(rig)) => {
-                let a = a.map(|s| s.transformed(&rig.world_from_sensor_used[0]));
-                let b = b.map(|s| s.transformed(&rig.world_from_sensor_used[1]));
+                let a = a.map(|s| view_in_world(&s, &rig.world_from_sensor_used[0]));
+                let b = b.map(|s| view_in_world(&s, &rig.world_from_sensor_used[1]));
                 let out = self.fusion.update(a.as_ref(), b.as_ref(), now);
+                views_in_world = [a, b];
                 (out.skeleton, out.status)
             }
             _ => (*truth_in_world, FusionStatus::Both),
@@ -203,7 +215,7 @@ impl<'a> Pipeline<'a> {
         link_origins.push(Point3::origin());
         link_origins.extend(self.data.origins_in_base.iter().copied());
         link_origins.push(tool);
-        TickRecord {
+        let record = TickRecord {
             tick,
             t_s: now.as_secs_f64(),
             hand_true_in_world: hand_true,
@@ -222,6 +234,7 @@ impl<'a> Pipeline<'a> {
             fused,
             fusion_status,
             stage_times: times,
-        }
+        };
+        (record, views_in_world)
     }
 }

@@ -1,0 +1,174 @@
+//! The whole default experiment (the paper's protocol): safety invariants on every tick,
+//! determinism, independence of the thread count, a golden summary, and the findings.
+//!
+//! The golden file `tests/golden/summary.json` is the deterministic part of `summary.json`
+//! (everything but the wall-clock compute times) for the embedded default scenario. A change
+//! of any algorithm or default changes it on purpose: inspect the diff, then refresh it with
+//! `UPDATE_GOLDEN=1 cargo test -p handover_sim --test experiment`.
+
+use std::sync::OnceLock;
+
+use handover_sim::{PreparedExperiment, RunResult, Scenario, Summary, prepare};
+
+fn prepared() -> &'static PreparedExperiment {
+    static PREP: OnceLock<PreparedExperiment> = OnceLock::new();
+    PREP.get_or_init(|| {
+        prepare(Scenario::paper_protocol(), None).expect("default scenario prepares")
+    })
+}
+
+fn runs_with_threads(threads: usize) -> Vec<RunResult> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| prepared().run_all(&|| {}))
+        .expect("default experiment runs")
+}
+
+fn default_runs() -> &'static Vec<RunResult> {
+    static RUNS: OnceLock<Vec<RunResult>> = OnceLock::new();
+    RUNS.get_or_init(|| runs_with_threads(2))
+}
+
+#[test]
+fn every_tick_of_every_run_respects_the_safety_invariants() {
+    let prep = prepared();
+    let runs = default_runs();
+    assert_eq!(runs.len(), 8 * 5);
+    let cap = prep.params.max_tcp_speed_m_s;
+    let mut ticks = 0;
+    for r in runs {
+        let mut v = handover_sim::Violations::default();
+        for t in &r.ticks {
+            handover_sim::check_tick(&prep.model, cap, t, &mut v);
+            // Independently of check_tick: limits and the cap, written out.
+            for (j, (q, qd)) in prep.model.joints.iter().zip(t.q.iter().zip(&t.qd)) {
+                assert!(
+                    *q >= j.limits.lower - 1e-9 && *q <= j.limits.upper + 1e-9,
+                    "{}: {} at {} s",
+                    r.name,
+                    j.name,
+                    t.t_s
+                );
+                assert!(
+                    qd.abs() <= j.limits.velocity.unwrap() * (1.0 + 1e-9),
+                    "{}: {} speed at {} s",
+                    r.name,
+                    j.name,
+                    t.t_s
+                );
+            }
+            assert!(
+                t.tcp_speed_m_s <= cap * 1.01,
+                "{}: TCP {} m/s at {} s",
+                r.name,
+                t.tcp_speed_m_s,
+                t.t_s
+            );
+            ticks += 1;
+        }
+        assert_eq!(v.total(), 0, "{}: {v:?}", r.name);
+        assert_eq!(r.violations.total(), 0);
+    }
+    assert!(ticks > 5_000, "only {ticks} ticks");
+}
+
+#[test]
+fn thread_count_changes_nothing() {
+    let one = Summary::new(prepared(), runs_with_threads(1)).deterministic_json();
+    let two = Summary::new(prepared(), default_runs().clone()).deterministic_json();
+    assert_eq!(one, two);
+}
+
+#[test]
+fn same_seed_same_summary_and_golden() {
+    // A second preparation and run from scratch gives the identical summary.
+    let again = prepare(Scenario::paper_protocol(), None).unwrap();
+    let runs = again.run_all(&|| {}).unwrap();
+    let a = serde_json::to_string_pretty(&Summary::new(&again, runs).deterministic_json()).unwrap();
+    let b = serde_json::to_string_pretty(
+        &Summary::new(prepared(), default_runs().clone()).deterministic_json(),
+    )
+    .unwrap();
+    assert_eq!(a, b, "same scenario and seed must give the same summary");
+    let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/summary.json");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        std::fs::write(&golden, &a).unwrap();
+    }
+    let expected = std::fs::read_to_string(&golden)
+        .expect("golden file exists (refresh with UPDATE_GOLDEN=1)");
+    assert!(
+        expected == a,
+        "summary differs from {}; refresh with UPDATE_GOLDEN=1 if the change is intended",
+        golden.display()
+    );
+    // A different seed changes the noisy sensing, hence the summary.
+    let mut other = Scenario::paper_protocol();
+    other.seed += 1;
+    other.tests.truncate(1);
+    other.speed_factors.truncate(1);
+    let p = prepare(other, None).unwrap();
+    let r = p.run_all(&|| {}).unwrap();
+    assert_ne!(r[0].metrics, default_runs()[0].metrics);
+}
+
+#[test]
+fn the_papers_findings_hold_with_numbers() {
+    let summary = Summary::new(prepared(), default_runs().clone());
+    for (set, findings) in &summary.findings {
+        for f in findings {
+            assert!(
+                f.reproduced,
+                "set {set}: '{}' not reproduced: {}",
+                f.claim, f.ours
+            );
+        }
+    }
+    // Every run ends with a hand-over near R_H and the human waiting longer (in T) when faster.
+    for r in default_runs() {
+        let d = r.metrics.hand_over_distance_m.unwrap_or_else(|| {
+            panic!(
+                "{}: no hand-over: {}",
+                r.name, r.metrics.no_hand_over_reason
+            )
+        });
+        assert!((d - 0.1).abs() < 0.03, "{}: hand-over at {d} m", r.name);
+    }
+}
+
+#[test]
+fn outputs_are_written_and_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let prep = prepared();
+    let summary = Summary::new(prep, default_runs().clone());
+    let files = handover_sim::write_outputs(dir.path(), prep, &summary).unwrap();
+    assert_eq!(files.len(), 3 + 40);
+    let toml_text = std::fs::read_to_string(dir.path().join("resolved_scenario.toml")).unwrap();
+    let back = Scenario::from_toml_str(&toml_text, "resolved").unwrap();
+    assert_eq!(&back, &prep.scenario);
+    let csv = std::fs::read_to_string(dir.path().join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 41);
+    let ticks = std::fs::read_to_string(dir.path().join("runs/test1_x1/ticks.csv")).unwrap();
+    let header = ticks.lines().next().unwrap();
+    for col in [
+        "t_s",
+        "hand_x_m",
+        "tool_z_m",
+        "distance_m",
+        "q1_rad",
+        "q7_rad",
+        "qd7_rad_s",
+        "tcp_speed_m_s",
+        "min_body_distance_m",
+        "ssm_margin_m",
+        "status",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "missing column {col}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 40);
+}
