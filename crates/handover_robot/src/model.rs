@@ -169,7 +169,11 @@ impl ArmData {
         }
     }
 
-    /// Pose of frame `frame` (0 = base, i = joint frame i) in the base.
+    /// Pose of frame `frame` (0 = base, i = joint frame i) in the base, as left by the last
+    /// [`crate::forward_kinematics`].
+    ///
+    /// # Panics
+    /// If `frame > dof`.
     pub fn base_from_frame(&self, frame: usize) -> Pose {
         if frame == 0 {
             Pose::identity()

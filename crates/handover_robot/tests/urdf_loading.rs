@@ -416,3 +416,34 @@ fn meshes_are_never_opened() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots/iiwa14_drake.urdf");
     assert!(ArmModel::from_urdf_file(p, None, Some("iiwa_link_ee")).is_ok());
 }
+
+/// Mutated files never panic the loader: 500 seeded random edits of the fixture (deleting,
+/// inserting or replacing short runs with XML-ish characters) give `Ok` or `Err`.
+#[test]
+fn mutated_urdf_never_panics() {
+    use rand::{Rng, SeedableRng};
+    let base = fixture_text();
+    let alphabet: Vec<char> = "<>/=\"' 0.-1enaif#!?x\u{e9}".chars().collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut errors = 0;
+    for _ in 0..500 {
+        let mut chars: Vec<char> = base.chars().collect();
+        for _ in 0..rng.random_range(1..4) {
+            let at = rng.random_range(0..chars.len());
+            let len = rng.random_range(0..4).min(chars.len() - at);
+            let insert: Vec<char> = (0..rng.random_range(0..4))
+                .map(|_| alphabet[rng.random_range(0..alphabet.len())])
+                .collect();
+            chars.splice(at..at + len, insert);
+        }
+        let text: String = chars.into_iter().collect();
+        let result = std::panic::catch_unwind(|| load_urdf_str(&text, &opts(None, Some("flange"))));
+        match result {
+            Ok(Ok(_)) => {}
+            Ok(Err(_)) => errors += 1,
+            Err(_) => panic!("loader panicked on:\n{text}"),
+        }
+    }
+    // Most edits break something; the test must have exercised the error paths.
+    assert!(errors > 50, "{errors}");
+}
