@@ -23,6 +23,31 @@
 //!
 //! # Units
 //! SI everywhere (m, s, m/s); times of validity in integer nanoseconds ([`TimeNs`]).
+//!
+//! # Examples
+//! One tick of the simulator's sensing: two virtual Kinects look at a synthetic reach and
+//! their views are fused in the world frame.
+//! ```
+//! use handover_perception::*;
+//! use rand::SeedableRng;
+//!
+//! let reach = SyntheticReach::new(&SyntheticReachConfig::default())?;
+//! let layout = SensorLayout::default();
+//! let [a, b] = layout.sensors()?;
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+//! let mut fusion = DuplexFusion::new(FusionConfig::default())?;
+//! for k in 0..40 {
+//!     let now = TimeNs::of_tick(k, KINECT_RATE_HZ);
+//!     let truth = reach.skeleton_at(now.as_secs_f64());
+//!     let va = a.observe(&truth, &[], &mut rng).map(|s| view_in_world(&s, &a.world_from_sensor));
+//!     let vb = b.observe(&truth, &[], &mut rng).map(|s| view_in_world(&s, &b.world_from_sensor));
+//!     let fused = fusion.update(va.as_ref(), vb.as_ref(), now);
+//!     if let Some((p_h, _joint)) = hand_point(&fused.skeleton, Side::Right) {
+//!         assert!((p_h - truth.position(handover_core::BodyJoint::HandRight)).norm() < 0.1);
+//!     }
+//! }
+//! # Ok::<(), PerceptionError>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod error;

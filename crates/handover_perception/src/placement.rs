@@ -329,4 +329,40 @@ mod tests {
         assert_relative_eq!(again.pose().unwrap() * p, pa, epsilon = 1e-12);
         assert!(Placement::from_toml_str(default_placement_toml()).is_ok());
     }
+
+    #[test]
+    fn person_rule_stands_the_person_up_facing_the_robot() {
+        use handover_core::{Skeleton, TimeNs, TrackingState};
+        // A person in a y-down optical frame (x right in the image) facing the camera: their
+        // right side is on the image's left (-x).
+        let mut s = Skeleton::empty(TimeNs(0));
+        let tr = TrackingState::Tracked;
+        s.set(BodyJoint::SpineShoulder, Point3::new(0.0, -0.4, 2.0), tr);
+        s.set(BodyJoint::SpineBase, Point3::new(0.0, 0.1, 2.0), tr);
+        s.set(BodyJoint::ShoulderLeft, Point3::new(0.18, -0.38, 2.0), tr);
+        s.set(BodyJoint::ShoulderRight, Point3::new(-0.18, -0.38, 2.0), tr);
+        s.set(BodyJoint::HandRight, Point3::new(-0.2, -0.3, 1.5), tr);
+        let track = SkeletonTrack {
+            name: "cam".into(),
+            metadata: vec![],
+            frames: vec![s],
+        };
+        let rule = PersonPlacement::default();
+        let placed = rule.placement_for(&track).unwrap().apply(&track).unwrap();
+        let f = &placed.frames[0];
+        assert_relative_eq!(
+            f.position(BodyJoint::SpineShoulder),
+            Point3::new(1.3, 0.0, 0.6),
+            epsilon = 1e-12
+        );
+        // Up is +z, the right shoulder is on +y, and the hand reaching toward the camera
+        // now reaches toward the robot (-x).
+        assert!(f.position(BodyJoint::SpineBase).z < 0.2);
+        assert!(f.position(BodyJoint::ShoulderRight).y > 0.15);
+        assert!(f.position(BodyJoint::HandRight).x < 0.9);
+        assert_eq!(
+            placed.meta("frame"),
+            Some("world (robot base frame F_R): z up, metres")
+        );
+    }
 }

@@ -17,7 +17,7 @@
 //!      `|y/z| > tan(v_fov/2)`) or the depth range (`z` outside `[min_range_m, max_range_m]`);
 //!    - **inferred** if the line of sight from the sensor to the joint (stopping
 //!      `occlusion_margin_m` short of it) passes through a body capsule
-//!      ([`handover_core::body_capsules`]) other than the joint's own parts (e.g. the wrist
+//!      ([`handover_core::body_capsules()`]) other than the joint's own parts (e.g. the wrist
 //!      ignores its forearm and hand, the hips the trunk) or through a robot-link capsule;
 //!      its position is the truth plus an isotropic Gaussian offset of
 //!      `inferred_offset_sigma_m` per axis (the SDK's body-model guess);
