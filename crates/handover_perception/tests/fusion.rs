@@ -230,3 +230,22 @@ fn weights_follow_tracking_states_and_swaps_are_undone() {
     let p = Point3::new(0.0, 0.0, 0.0);
     let _ = p;
 }
+
+#[test]
+fn a_sensor_behind_the_person_swaps_left_and_right_and_fusion_undoes_it() {
+    let mut layout = SensorLayout::default();
+    // Sensor B moves behind the person, looking at their back; every frame it sees from
+    // behind has left and right swapped.
+    layout.sensor_b = SensorPlacement { position_m: [3.3, 0.3, 0.9], look_at_m: [1.3, 0.0, 0.2] };
+    layout.kinect.lr_confusion_probability = 1.0;
+    let track = read("mocap_handover_kth/giver.csv");
+    let placed = layout.person.placement_for(&track).unwrap().apply(&track).unwrap();
+    let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), 11).unwrap();
+    let both = run.fused.iter().filter(|f| f.status == FusionStatus::Both).count();
+    let swapped_b = run.fused.iter().filter(|f| f.status == FusionStatus::Both && f.swapped == [false, true]).count();
+    assert!(swapped_b as f64 > 0.95 * both as f64, "{swapped_b} of {both}");
+    let e = run.evaluation;
+    // Raw B (labels swapped) is far off; the fusion is as good as the front sensor or better.
+    assert!(e.sensor_b.mean_m > 0.1, "{e:?}");
+    assert!(e.fused.mean_m < 0.02 && e.fused.p95_m < e.sensor_b.p95_m, "{e:?}");
+}
