@@ -86,6 +86,8 @@ pub struct SsmReport {
     pub human_speed_m_s: f64,
     /// True when v_h was measured from consecutive positions.
     pub human_speed_measured: bool,
+    /// Speed of the hand (m/s) from consecutive hand positions; `None` on the first sample.
+    pub hand_speed_m_s: Option<f64>,
     /// Robot speed toward the human v_r (m/s, ≥ 0) of the final command.
     pub robot_speed_m_s: f64,
     /// Factor applied to the command by the `scale_speed` mode (1 = none).
@@ -397,6 +399,13 @@ impl Controller {
         out.ssm.human_speed_m_s = v_h;
         out.ssm.human_speed_measured = measured;
 
+        // Hand speed from consecutive hand positions (logged).
+        if let (Some(h), Some((hp, tp))) = (hand, state.previous_hand) {
+            let dt = (input.time.0 - tp.0) as f64 * 1e-9;
+            if dt > 0.0 {
+                out.ssm.hand_speed_m_s = Some((h - hp).norm() / dt);
+            }
+        }
         // Memory for the next tick.
         if let Some(h) = hand {
             state.previous_hand = Some((h, input.time));
@@ -490,6 +499,7 @@ impl Controller {
             sc.z[i] = p.null_space_gain_per_s * (p.q0_rad[i] - input.q[i]);
         }
         out.terms.whole_arm_qd.fill(0.0);
+        let mut whole_arm_significant = false;
         if p.avoidance.mode == AvoidanceMode::WholeArm {
             // The most critical (closest) moving non-tool link is pushed. With 7 joints and a
             // 6-D task the null space is the 1-D self-motion (the elbow): summing pushes of
@@ -517,6 +527,7 @@ impl Controller {
                 let g2 = out.terms.whole_arm_qd.norm_squared();
                 out.terms.whole_arm_qd *= term.repulsion_m_s / (g2 + eps2);
                 out.terms.whole_arm_active_links = 1;
+                whole_arm_significant = term.repulsion_m_s > p.avoidance.status_threshold_m_s;
                 sc.z += &out.terms.whole_arm_qd;
             }
         }
@@ -716,7 +727,7 @@ impl Controller {
             ControlStatus::AtJointLimit
         } else if near_singular {
             ControlStatus::NearSingularity
-        } else if avoiding || out.terms.whole_arm_active_links > 0 {
+        } else if avoiding || whole_arm_significant {
             ControlStatus::Avoiding
         } else if out.speed_capped {
             ControlStatus::SpeedCapped

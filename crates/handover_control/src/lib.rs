@@ -8,6 +8,32 @@
 //! one Kinect sample and returns the command with every term kept apart ([`ControlTerms`]).
 //! Nothing allocates per step.
 //!
+//! # Examples
+//! ```
+//! use handover_control::{Controller, ControllerConfig, ControllerInput, ControllerParams};
+//! use handover_core::{BodyPart, ControlStatus, Point3, TimeNs};
+//! use handover_robot::{ArmModel, PAPER_Q0_RAD};
+//!
+//! let model = ArmModel::iiwa14();
+//! let mut data = model.new_data();
+//! let params = ControllerParams::try_from(ControllerConfig::default())?;
+//! let mut ctrl = Controller::new(&model, params)?;
+//! let body = [None; BodyPart::COUNT];
+//! let input = ControllerInput {
+//!     q: &PAPER_Q0_RAD,
+//!     qd: &[0.0; 7],
+//!     hand_in_world: Some(Point3::new(0.5, 0.0, 0.7)),
+//!     body_capsules_in_world: &body,
+//!     receiving_side_right: true,
+//!     time: TimeNs(0),
+//!     dt_s: 1.0 / 30.0,
+//! };
+//! let out = ctrl.step(&model, &mut data, &input);
+//! assert!(out.status.is_moving());
+//! assert!(out.qd_cmd.iter().all(|v| v.is_finite()));
+//! # Ok::<(), handover_control::ControlError>(())
+//! ```
+//!
 //! # Units and frames
 //! SI everywhere. World = the robot base = the paper's F_R. The tool is the model's tip
 //! (the flange for the built-in iiwa).
