@@ -104,15 +104,15 @@ fn load_model(args: &Args) -> anyhow::Result<ArmModel> {
             ("--tip", &args.tip, &model.tip_frame),
             ("--base", &args.base, &model.base_frame),
         ] {
-            if let Some(frame) = given {
-                if frame != ours {
-                    bail!(
-                        "{flag} {frame}: the built-in iiwa14 has only base `{}` and tip `{}`; \
-                         for other frames load data/robots/iiwa14_drake.urdf",
-                        model.base_frame,
-                        model.tip_frame
-                    );
-                }
+            if let Some(frame) = given
+                && frame != ours
+            {
+                bail!(
+                    "{flag} {frame}: the built-in iiwa14 has only base `{}` and tip `{}`; \
+                     for other frames load data/robots/iiwa14_drake.urdf",
+                    model.base_frame,
+                    model.tip_frame
+                );
             }
         }
         return Ok(model);
@@ -166,7 +166,7 @@ fn check_count(values: &[f64], n: usize) -> Result<(), String> {
     }
 }
 
-fn read_q_file(path: &PathBuf, n: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+fn read_q_file(path: &std::path::Path, n: usize) -> anyhow::Result<Vec<Vec<f64>>> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read q-file `{}`", path.display()))?;
     let mut out = Vec::new();
