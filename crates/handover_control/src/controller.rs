@@ -106,8 +106,10 @@ pub struct ControlTerms {
     /// Per link capsule: the repulsion (all modes report it; only `whole_arm` uses the
     /// non-tool links).
     pub links: Vec<LinkTerm>,
-    /// Number of non-tool links pushed in `whole_arm` mode (0 or 1: the closest one).
+    /// Number of non-tool links pushed in `whole_arm` mode.
     pub whole_arm_active_links: usize,
+    /// True when the pushes conflicted and only the closest link's push was kept.
+    pub whole_arm_critical_only: bool,
     /// Joint velocity of the null-space terms (centring + whole-arm push), rad/s.
     pub null_space_qd: DVector<f64>,
     /// Whole-arm part of `null_space_qd`, rad/s (zero in other modes).
@@ -171,6 +173,7 @@ struct Scratch {
     link_closest: Vec<Option<ClosestPair>>,
     q_pred: Vec<f64>,
     data_end: ArmData,
+    g_critical: DVector<f64>,
 }
 
 /// The hand-following controller (see the crate docs for the law and the rules).
@@ -224,6 +227,7 @@ impl Controller {
                 link_closest: vec![None; ncap],
                 q_pred: vec![0.0; n],
                 data_end: model.new_data(),
+                g_critical: zeros.clone(),
             },
             output: ControllerOutput {
                 qd_cmd: zeros.clone(),
@@ -235,6 +239,7 @@ impl Controller {
                     task_twist: Twist::default(),
                     links: vec![LinkTerm::default(); ncap],
                     whole_arm_active_links: 0,
+                    whole_arm_critical_only: false,
                     null_space_qd: zeros.clone(),
                     whole_arm_qd: zeros,
                     tcp_cap_scale: 1.0,
@@ -501,35 +506,57 @@ impl Controller {
         out.terms.whole_arm_qd.fill(0.0);
         let mut whole_arm_significant = false;
         if p.avoidance.mode == AvoidanceMode::WholeArm {
-            // The most critical (closest) moving non-tool link is pushed. With 7 joints and a
-            // 6-D task the null space is the 1-D self-motion (the elbow): summing pushes of
-            // several links would trade one link against another, whereas pushing the closest
-            // one alone provably never moves it toward the body (n̂ᵀ J_p N g = gᵀ N g ≥ 0).
-            let mut pick: Option<usize> = None;
+            // Every moving non-tool link within the influence distance is pushed along n̂ by
+            // the minimum-norm q̇ giving its closest point the speed v_rep along n̂:
+            // g v / (|g|² + ε²), g = J_pᵀ n̂. The sum z_wa goes into the null space of the hand
+            // task. With 7 joints and a 6-D task that null space is the 1-D self-motion (the
+            // elbow), so pushes of different links can conflict; if the projected sum would
+            // move the most critical (closest) link toward the body (g_cᵀ N z_wa < 0), only
+            // that link's push is kept, which provably never does (g_cᵀ N g_c ≥ 0, N ⪰ 0).
+            let eps2 = p.avoidance.whole_arm_damping_m * p.avoidance.whole_arm_damping_m;
+            let mut critical: Option<usize> = None;
             for (l, cap) in model.capsules.iter().enumerate() {
                 let term = out.terms.links[l];
                 if Some(l) == self.tool_capsule || cap.frame == 0 || term.repulsion_m_s <= 0.0 {
                     continue;
                 }
-                if pick.is_none_or(|b| term.distance_m < out.terms.links[b].distance_m) {
-                    pick = Some(l);
+                let Some(pair) = sc.link_closest[l] else {
+                    continue;
+                };
+                let jp = point_jacobian(model, data, cap.frame, &pair.on_link);
+                jp.tr_mul_to(&term.direction, &mut sc.tmp);
+                let k = term.repulsion_m_s / (sc.tmp.norm_squared() + eps2);
+                out.terms.whole_arm_qd.axpy(k, &sc.tmp, 1.0);
+                out.terms.whole_arm_active_links += 1;
+                whole_arm_significant |= term.repulsion_m_s > p.avoidance.status_threshold_m_s;
+                if critical.is_none_or(|b| term.distance_m < out.terms.links[b].distance_m) {
+                    critical = Some(l);
+                    sc.g_critical.copy_from(&sc.tmp);
+                    sc.g_critical *= k;
                 }
             }
-            if let Some(l) = pick
-                && let Some(pair) = sc.link_closest[l]
-            {
-                let eps2 = p.avoidance.whole_arm_damping_m * p.avoidance.whole_arm_damping_m;
-                let term = out.terms.links[l];
-                let jp = point_jacobian(model, data, model.capsules[l].frame, &pair.on_link);
-                // g = J_pᵀ n̂: the minimum-norm q̇ giving the point the speed v along n̂ is
-                // g v / |g|² (damped by ε²).
-                jp.tr_mul_to(&term.direction, &mut out.terms.whole_arm_qd);
-                let g2 = out.terms.whole_arm_qd.norm_squared();
-                out.terms.whole_arm_qd *= term.repulsion_m_s / (g2 + eps2);
-                out.terms.whole_arm_active_links = 1;
-                whole_arm_significant = term.repulsion_m_s > p.avoidance.status_threshold_m_s;
-                sc.z += &out.terms.whole_arm_qd;
+            if out.terms.whole_arm_active_links > 1 {
+                // N z_wa with the full Jacobian and this tick's damping.
+                let mut m: Matrix6<f64> = jjt(&sc.jm);
+                for d in 0..6 {
+                    m[(d, d)] += lambda2;
+                }
+                if let Some(chol) = m.cholesky() {
+                    let jz: Vector6<f64> = &sc.jm * &out.terms.whole_arm_qd;
+                    let y = chol.solve(&jz);
+                    sc.jm.tr_mul_to(&y, &mut sc.tmp);
+                    let mut effect = 0.0;
+                    for i in 0..n {
+                        effect += sc.g_critical[i] * (out.terms.whole_arm_qd[i] - sc.tmp[i]);
+                    }
+                    if effect < 0.0 {
+                        out.terms.whole_arm_qd.copy_from(&sc.g_critical);
+                        out.terms.whole_arm_active_links = 1;
+                        out.terms.whole_arm_critical_only = true;
+                    }
+                }
             }
+            sc.z += &out.terms.whole_arm_qd;
         }
 
         // Joint-limit braking bounds (rad/s): stop `margin` inside each limit with the joint's
@@ -753,6 +780,7 @@ impl Controller {
             };
         }
         t.whole_arm_active_links = 0;
+        t.whole_arm_critical_only = false;
         t.null_space_qd.fill(0.0);
         t.whole_arm_qd.fill(0.0);
         t.tcp_cap_scale = 1.0;

@@ -84,12 +84,14 @@
 //! receiving hand and forearm repel nothing and are left out of `min_body_distance_m`; the
 //! rest of the body still repels.
 //! - `paper`: the tool link's repulsion is added to the following velocity (line 8).
-//! - `whole_arm`: in addition, each other moving link is pushed along n̂ by the minimum-norm
-//!   joint velocity `g v_rep / (|g|² + ε²)`, `g = J_pᵀ n̂` (J_p: point Jacobian of the link's
-//!   closest point), **projected into the null space N of the hand task**: the hand task keeps
-//!   priority and, with 7 joints and a 6-D task, the push moves the elbow (the self-motion).
-//!   Because N is symmetric positive semi-definite, `n̂ᵀ J_p N g ≥ 0`: a single push never
-//!   increases the link's speed toward the body.
+//! - `whole_arm`: in addition, every other moving link within the influence distance is
+//!   pushed along n̂ by the minimum-norm joint velocity `g v_rep / (|g|² + ε²)`, `g = J_pᵀ n̂`
+//!   (J_p: point Jacobian of the link's closest point); the sum is **projected into the null
+//!   space N of the hand task**, so the hand task keeps priority and, with 7 joints and a
+//!   6-D task, the push moves the elbow (the self-motion). Because N is symmetric positive
+//!   semi-definite, one link's own push never increases its speed toward the body
+//!   (`gᵀ N g ≥ 0`); if the summed pushes would move the closest link toward the body, only
+//!   that link's push is kept (`whole_arm_critical_only`).
 //!
 //! # Status
 //! One [`handover_core::ControlStatus`] per tick, the first that applies in its priority
