@@ -263,7 +263,7 @@ impl Picture for DistanceVsNormalisedTime<'_, '_, '_> {
                     palette::REFERENCE.stroke_width(1),
                 ))
                 .map_err(fe)?;
-            for run in runs_of(self.runs, *test) {
+            for (rank, run) in runs_of(self.runs, *test).into_iter().enumerate() {
                 let c = palette::speed_shade(run.test_index, run.speed_factor);
                 let tt = run.reach_duration_s.max(1e-9);
                 let ev = run_events(self.scene, run);
@@ -284,11 +284,13 @@ impl Picture for DistanceVsNormalisedTime<'_, '_, '_> {
                 series += 1;
                 let (stop, ho) = event_points(run, &ev, tt);
                 if let (Some(s), Some(o)) = (stop, ho) {
-                    // The waiting interval, drawn along the curve's bottom: stop → hand-over.
+                    // The waiting interval, stop → hand-over, as a bar under the R_H line
+                    // (one lane per speed, fastest on top).
+                    let y = rh * (0.8 - 0.14 * rank as f64);
                     chart
                         .draw_series(std::iter::once(PathElement::new(
-                            vec![(s.0, o.1), (o.0, o.1)],
-                            c.mix(0.6).stroke_width(1),
+                            vec![(s.0, y), (o.0, y)],
+                            c.stroke_width(4),
                         )))
                         .map_err(fe)?;
                 }

@@ -104,97 +104,165 @@ pub fn render_all(
     let opt = &meta.render;
     let camera = Camera::default();
     let file = |name: &str| out_dir.join(name);
-    let mut figures = Vec::new();
-    let mut chart = |id: &str,
-                     caption: &str,
-                     kind: FigureKind,
-                     size: (u32, u32),
-                     f: &DrawFn<'_>|
-     -> Result<(), ReportError> {
-        let png = file(&format!("{id}.png"));
-        let svg = opt.write_svg.then(|| file(&format!("{id}.svg")));
-        let series = f(&png, svg.as_deref())?;
-        figures.push(FigureFile {
-            id: id.to_string(),
-            caption: caption.to_string(),
-            kind,
-            raster: png,
-            svg,
-            size_px: size,
-            series,
-            frames: 1,
-        });
-        Ok(())
-    };
     let (fw, fh) = opt.figure_px;
     let tests = charts::tests_in(runs);
+    let mcap_path = file("replay.mcap");
+    // The animations and the replay are independent of the charts: run them beside them
+    // (two cores).
+    std::thread::scope(|scope| -> Result<ReportFiles, ReportError> {
+        let replay_job = scope.spawn(|| write_replay(scene, runs, &mcap_path));
+        let gif_job = scope.spawn(|| animations(out_dir, scene, runs, &tests, camera, opt));
+        let mut figures = Vec::new();
+        let mut chart = |id: &str,
+                         caption: &str,
+                         kind: FigureKind,
+                         size: (u32, u32),
+                         f: &DrawFn<'_>|
+         -> Result<(), ReportError> {
+            let png = file(&format!("{id}.png"));
+            let svg = opt.write_svg.then(|| file(&format!("{id}.svg")));
+            let series = f(&png, svg.as_deref())?;
+            figures.push(FigureFile {
+                id: id.to_string(),
+                caption: caption.to_string(),
+                kind,
+                raster: png,
+                svg,
+                size_px: size,
+                series,
+                frames: 1,
+            });
+            Ok(())
+        };
 
-    if runs.iter().any(|r| r.is_original_speed()) {
-        chart(
-            "fig9b_distance_time",
-            "Fig. 9(b): distance between tool and hand against time at the original speed, one curve per test; ▲ hand stops, ● hand-over; dashed: R_H.",
-            FigureKind::Chart,
-            opt.figure_px,
-            &|p, s| fig9b_distance_vs_time(scene, runs, p, s, opt.figure_px),
-        )?;
-    }
-    let c_size = (fw, fh * 5 / 4);
-    chart(
-        "fig9c_distance_normalised",
-        "Fig. 9(c): distance against normalised time t/T for the five speeds, one panel per test; ▲ hand stops, ● hand-over; the thin line between them is the person's waiting time, given in T in the legend.",
-        FigureKind::Chart,
-        c_size,
-        &|p, s| fig9c_distance_vs_normalised_time(scene, runs, p, s, c_size),
-    )?;
-    chart(
-        "fig9d_paths",
-        "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles.",
-        FigureKind::Chart,
-        opt.figure_px,
-        &|p, s| fig9d_paths(scene, runs, p, s, opt.figure_px),
-    )?;
-    chart(
-        "fig9e_hand_over_positions",
-        "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up).",
-        FigureKind::Chart,
-        opt.figure_px,
-        &|p, s| fig9e_hand_over_positions(scene, runs, p, s, opt.figure_px),
-    )?;
-    let timing = meta.timing.clone().unwrap_or_else(|| timing_rows(runs));
-    chart(
-        "table2_timing",
-        "Processing time per tick and stage: ours (median bar, p99 line, max ×) beside the paper's Table 2 (duplex Kinect 5 ms, collision avoidance 10 ms, hand following < 1 ms).",
-        FigureKind::Chart,
-        opt.figure_px,
-        &|p, s| timing_figure(&timing, p, s, opt.figure_px),
-    )?;
-    if let Some(first) = showcase_run(runs, tests[0]) {
-        chart(
-            "fig4_scene",
-            "Fig. 4: the scene in the robot's initial pose: robot links (orange), the fused stick figure of the person, V_OS (grey sphere), the four V_MP, frames F_R and F_e (x red, y green, z blue).",
-            FigureKind::Scene,
-            opt.figure_px,
-            &|p, s| fig4_scene(scene, first, camera, p, s, opt.figure_px),
-        )?;
-    }
-    for &test in &tests {
-        if let Some(run) = showcase_run(runs, test) {
-            let size = (opt.scene_px.0 * 3, opt.scene_px.1);
+        if runs.iter().any(|r| r.is_original_speed()) {
             chart(
-                &format!("fig9a_test{test}"),
-                &format!(
-                    "Fig. 9(a): test {test} at {:.1} T: start, the hand enters V_OS, hand-over.",
-                    run.speed_factor
-                ),
-                FigureKind::Scene,
-                size,
-                &|p, s| scene_stills(scene, run, camera, p, s, opt.scene_px),
+                "fig9b_distance_time",
+                "Fig. 9(b): distance between tool and hand against time at the original speed, one curve per test; ▲ hand stops, ● hand-over; dashed: R_H.",
+                FigureKind::Chart,
+                opt.figure_px,
+                &|p, s| fig9b_distance_vs_time(scene, runs, p, s, opt.figure_px),
             )?;
         }
-    }
-    for &test in &tests {
+        let c_size = (fw, fh * 5 / 4);
+        chart(
+            "fig9c_distance_normalised",
+            "Fig. 9(c): distance against normalised time t/T for the five speeds, one panel per test; ▲ hand stops, ● hand-over; the bars under the R_H line span the waiting of the person (hand stop to hand-over), also given in T in the legend.",
+            FigureKind::Chart,
+            c_size,
+            &|p, s| fig9c_distance_vs_normalised_time(scene, runs, p, s, c_size),
+        )?;
+        chart(
+            "fig9d_paths",
+            "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles.",
+            FigureKind::Chart,
+            opt.figure_px,
+            &|p, s| fig9d_paths(scene, runs, p, s, opt.figure_px),
+        )?;
+        chart(
+            "fig9e_hand_over_positions",
+            "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up).",
+            FigureKind::Chart,
+            opt.figure_px,
+            &|p, s| fig9e_hand_over_positions(scene, runs, p, s, opt.figure_px),
+        )?;
+        let timing = meta.timing.clone().unwrap_or_else(|| timing_rows(runs));
+        chart(
+            "table2_timing",
+            "Processing time per tick and stage: ours (median bar, p99 line, max ×) beside the paper's Table 2 (duplex Kinect 5 ms, collision avoidance 10 ms, hand following < 1 ms).",
+            FigureKind::Chart,
+            opt.figure_px,
+            &|p, s| timing_figure(&timing, p, s, opt.figure_px),
+        )?;
+        if let Some(first) = showcase_run(runs, tests[0]) {
+            chart(
+                "fig4_scene",
+                "Fig. 4: the scene in the robot's initial pose: robot links (orange), the fused stick figure of the person, V_OS (grey sphere), the four V_MP, frames F_R and F_e (x red, y green, z blue).",
+                FigureKind::Scene,
+                opt.figure_px,
+                &|p, s| fig4_scene(scene, first, camera, p, s, opt.figure_px),
+            )?;
+        }
+        for &test in &tests {
+            if let Some(run) = showcase_run(runs, test) {
+                let size = (opt.scene_px.0 * 3, opt.scene_px.1);
+                chart(
+                    &format!("fig9a_test{test}"),
+                    &format!(
+                        "Fig. 9(a): test {test} at {:.1} T: start, the hand enters V_OS, hand-over.",
+                        run.speed_factor
+                    ),
+                    FigureKind::Scene,
+                    size,
+                    &|p, s| scene_stills(scene, run, camera, p, s, opt.scene_px),
+                )?;
+            }
+        }
+        let gifs = gif_job
+            .join()
+            .map_err(|_| ReportError::render(out_dir, "the GIF thread panicked"))??;
+        figures.extend(gifs);
+        let replay = replay_job
+            .join()
+            .map_err(|_| ReportError::render(&mcap_path, "the replay thread panicked"))??;
+
+        let metrics = meta
+            .metrics
+            .clone()
+            .unwrap_or_else(|| metrics_table(scene, runs));
+        let findings = meta
+            .findings
+            .clone()
+            .unwrap_or_else(|| default_findings(scene, runs));
+        let title = if meta.title.is_empty() {
+            "Hand-over report"
+        } else {
+            meta.title.as_str()
+        };
+        let html_path = file("report.html");
+        let html = report_html(
+            out_dir,
+            &HtmlInput {
+                title,
+                scenario_toml: &meta.scenario_toml,
+                metrics: &metrics,
+                findings: &findings,
+                timing: &timing,
+                figures: &figures,
+                replay_file: "replay.mcap",
+                embed_images: opt.embed_images,
+            },
+        )?;
+        std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;
+
+        let files = ReportFiles {
+            out_dir: out_dir.to_path_buf(),
+            figures,
+            html: html_path,
+            mcap: mcap_path.clone(),
+            replay,
+        };
+        let manifest: PathBuf = file("report_files.json");
+        let json = serde_json::to_string_pretty(&files)
+            .map_err(|e| ReportError::invalid(&manifest, e.to_string()))?;
+        std::fs::write(&manifest, json).map_err(|e| ReportError::io(&manifest, e))?;
+        Ok(files)
+    })
+}
+
+/// Writes the animated GIF of each test's showcase run.
+fn animations(
+    out_dir: &Path,
+    scene: &SceneGeometry,
+    runs: &[RunView<'_>],
+    tests: &[usize],
+    camera: Camera,
+    opt: &RenderOptions,
+) -> Result<Vec<FigureFile>, ReportError> {
+    let mut figures = Vec::new();
+    for &test in tests {
         if let Some(run) = showcase_run(runs, test) {
-            let gif = file(&format!("anim_test{test}.gif"));
+            let gif = out_dir.join(format!("anim_test{test}.gif"));
             let frames = scene_animation(scene, run, camera, &gif, opt.gif_px, opt.gif_max_frames)?;
             figures.push(FigureFile {
                 id: format!("anim_test{test}"),
@@ -211,49 +279,5 @@ pub fn render_all(
             });
         }
     }
-
-    let mcap_path = file("replay.mcap");
-    let replay = write_replay(scene, runs, &mcap_path)?;
-
-    let metrics = meta
-        .metrics
-        .clone()
-        .unwrap_or_else(|| metrics_table(scene, runs));
-    let findings = meta
-        .findings
-        .clone()
-        .unwrap_or_else(|| default_findings(scene, runs));
-    let title = if meta.title.is_empty() {
-        "Hand-over report"
-    } else {
-        meta.title.as_str()
-    };
-    let html_path = file("report.html");
-    let html = report_html(
-        out_dir,
-        &HtmlInput {
-            title,
-            scenario_toml: &meta.scenario_toml,
-            metrics: &metrics,
-            findings: &findings,
-            timing: &timing,
-            figures: &figures,
-            replay_file: "replay.mcap",
-            embed_images: opt.embed_images,
-        },
-    )?;
-    std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;
-
-    let files = ReportFiles {
-        out_dir: out_dir.to_path_buf(),
-        figures,
-        html: html_path,
-        mcap: mcap_path,
-        replay,
-    };
-    let manifest: PathBuf = file("report_files.json");
-    let json = serde_json::to_string_pretty(&files)
-        .map_err(|e| ReportError::invalid(&manifest, e.to_string()))?;
-    std::fs::write(&manifest, json).map_err(|e| ReportError::io(&manifest, e))?;
-    Ok(files)
+    Ok(figures)
 }
