@@ -32,7 +32,8 @@ use nalgebra::{DVector, Matrix6, Matrix6xX, Quaternion, Translation3, UnitQuater
 /// a shorter path, and no isometry is built for the joint motion itself.
 ///
 /// # Panics
-/// If `q.len() != model.dof()` (a programming error, not a user input).
+/// If `q.len() != model.dof()`, or `data` was made for a model with another number of
+/// joints (programming errors, not user input: the CLI checks the joint count first).
 pub fn forward_kinematics(model: &ArmModel, data: &mut ArmData, q: &[f64]) {
     assert_eq!(q.len(), model.dof(), "q has the wrong length for this arm");
     let n = model.dof();
