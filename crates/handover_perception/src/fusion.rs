@@ -12,13 +12,16 @@
 //!    (the last frame of each sensor is kept, so a dropped frame falls back to the previous
 //!    one only while it is that recent). Both fresh → [`FusionStatus::Both`]; one →
 //!    `OnlyA`/`OnlyB`; none → `Stale` (the last fused skeleton, confidence zero).
-//! 2. **Left/right swap** (§1.3, not in the port): for each view, the summed distance of its
-//!    lateral joints (shoulders, elbows, wrists, hands, hips, knees) to a reference — the
-//!    previous fused skeleton if recent, else the other view — straight and crosswise
-//!    (left ↔ right). The view's swap flag turns on when `cross < swap_ratio × straight`
-//!    and off when `straight < swap_ratio × cross`, and is kept in between (hysteresis).
-//!    Without a reference and with the two views crossed, the view with fewer tracked
-//!    joints is taken as the swapped one.
+//! 2. **Left/right swap** (§1.3, not in the port): with both views fresh, the summed
+//!    distance between their lateral joints (shoulders, elbows, wrists, hands, hips, knees),
+//!    matched straight and crosswise (left ↔ right); the test needs the two to differ by at
+//!    least `swap_min_gain_m` per pair. If `straight < swap_ratio × cross` the
+//!    views agree and neither is swapped; if `cross < swap_ratio × straight` one is: the one
+//!    farther (straight) from the previous fused skeleton when that is recent, else the one
+//!    with fewer tracked joints; in between, and with one view only, the flags are kept
+//!    (hysteresis). Deciding from the two views, not from the fused output alone, keeps one
+//!    wrong decision from feeding itself (and a left/right error of the source stream itself,
+//!    seen by both sensors, is left as it is).
 //! 3. **Weights** (port: `checking_estpoint_new`, `cam_prior_new`, `choosing_dis`): for a
 //!    joint usable in both views, find the nearest joint `c` that is not within two bones
 //!    of `j` (the port skips only direct neighbours; with Kinect v2 hand tips and thumbs the
@@ -94,6 +97,9 @@ pub struct FusionConfig {
     pub swap_ratio: f64,
     /// Largest age (s) of the previous fused skeleton used as the swap reference. Default 0.5.
     pub swap_reference_max_age_s: f64,
+    /// Smallest change (m per lateral pair) of the summed distance that counts as evidence
+    /// in the swap test. Default 0.05.
+    pub swap_min_gain_m: f64,
     /// Also constrain the hand-tip and thumb bones (Hand–HandTip, Wrist–Thumb). Default
     /// false: the Kinect v2 hand tip and thumb follow the opening of the hand and are its
     /// noisiest joints, so their "bone lengths" are not anatomical constants, and holding
@@ -111,6 +117,7 @@ impl Default for FusionConfig {
             confidence_prior: 0.4,
             swap_ratio: 0.6,
             swap_reference_max_age_s: 0.5,
+            swap_min_gain_m: 0.05,
             constrain_hand_tips: false,
         }
     }
@@ -126,6 +133,7 @@ impl FusionConfig {
             ("max_age_s", self.max_age_s),
             ("tolerance_m", self.tolerance_m),
             ("swap_reference_max_age_s", self.swap_reference_max_age_s),
+            ("swap_min_gain_m", self.swap_min_gain_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(config_err(format!(
@@ -423,43 +431,51 @@ impl DuplexFusion {
 
     fn update_swaps(&mut self, raw: &[Option<Skeleton>; 2], now: TimeNs) {
         let ratio = self.config.swap_ratio;
-        let ref_age_ns = (self.config.swap_reference_max_age_s * 1e9) as i64;
-        let reference = self
-            .prev
-            .filter(|p| {
-                p.status != FusionStatus::Stale && (now.0 - p.skeleton.time.0).abs() <= ref_age_ns
-            })
-            .map(|p| p.skeleton);
-        if let Some(r) = reference {
-            for m in 0..2 {
-                if let Some(v) = &raw[m] {
-                    let (straight, cross, n) = swap_costs(v, &r);
-                    if n >= 2 {
-                        if cross < ratio * straight {
-                            self.swapped[m] = true;
-                        } else if straight < ratio * cross {
-                            self.swapped[m] = false;
-                        }
-                    }
+        let (Some(a), Some(b)) = (&raw[0], &raw[1]) else {
+            // One view: no cross-view evidence; keep its flag.
+            return;
+        };
+        let (straight, cross, n) = swap_costs(b, a);
+        if n < 2 {
+            return;
+        }
+        // Evidence must be clear in absolute terms too: crossing has to save at least
+        // `swap_min_gain_m` per pair (noise alone can reorder nearly coincident pairs).
+        let clear = (straight - cross).abs() >= self.config.swap_min_gain_m * n as f64;
+        if !clear {
+            return;
+        }
+        if straight < ratio * cross {
+            // The views agree: both labelled as the SDK said.
+            self.swapped = [false, false];
+        } else if cross < ratio * straight {
+            // The views disagree: one of them is swapped. The previous fused skeleton, if
+            // recent, tells which; otherwise the view with fewer tracked joints.
+            let ref_age_ns = (self.config.swap_reference_max_age_s * 1e9) as i64;
+            let reference = self
+                .prev
+                .filter(|p| {
+                    p.status != FusionStatus::Stale
+                        && (now.0 - p.skeleton.time.0).abs() <= ref_age_ns
+                })
+                .map(|p| p.skeleton);
+            let b_is_swapped = match reference.map(|r| (swap_costs(a, &r), swap_costs(b, &r))) {
+                Some(((sa, _, na), (sb, _, nb))) if na >= 2 && nb >= 2 => sb > sa,
+                _ => {
+                    let tracked = |s: &Skeleton| {
+                        s.states
+                            .iter()
+                            .filter(|s| **s == TrackingState::Tracked)
+                            .count()
+                    };
+                    tracked(b) <= tracked(a)
                 }
-            }
-        } else if let (Some(a), Some(b)) = (&raw[0], &raw[1]) {
-            let (straight, cross, n) = swap_costs(b, a);
-            if n >= 2 && cross < ratio * straight {
-                let tracked = |s: &Skeleton| {
-                    s.states
-                        .iter()
-                        .filter(|s| **s == TrackingState::Tracked)
-                        .count()
-                };
-                if tracked(a) < tracked(b) {
-                    self.swapped = [true, false];
-                } else {
-                    self.swapped = [false, true];
-                }
-            } else if n >= 2 && straight < ratio * cross {
-                self.swapped = [false, false];
-            }
+            };
+            self.swapped = if b_is_swapped {
+                [false, true]
+            } else {
+                [true, false]
+            };
         }
     }
 

@@ -236,16 +236,82 @@ fn a_sensor_behind_the_person_swaps_left_and_right_and_fusion_undoes_it() {
     let mut layout = SensorLayout::default();
     // Sensor B moves behind the person, looking at their back; every frame it sees from
     // behind has left and right swapped.
-    layout.sensor_b = SensorPlacement { position_m: [3.3, 0.3, 0.9], look_at_m: [1.3, 0.0, 0.2] };
+    layout.sensor_b = SensorPlacement {
+        position_m: [3.3, 0.3, 0.9],
+        look_at_m: [1.3, 0.0, 0.2],
+    };
     layout.kinect.lr_confusion_probability = 1.0;
     let track = read("mocap_handover_kth/giver.csv");
-    let placed = layout.person.placement_for(&track).unwrap().apply(&track).unwrap();
+    let placed = layout
+        .person
+        .placement_for(&track)
+        .unwrap()
+        .apply(&track)
+        .unwrap();
     let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), 11).unwrap();
-    let both = run.fused.iter().filter(|f| f.status == FusionStatus::Both).count();
-    let swapped_b = run.fused.iter().filter(|f| f.status == FusionStatus::Both && f.swapped == [false, true]).count();
-    assert!(swapped_b as f64 > 0.95 * both as f64, "{swapped_b} of {both}");
+    let both = run
+        .fused
+        .iter()
+        .filter(|f| f.status == FusionStatus::Both)
+        .count();
+    let swapped_b = run
+        .fused
+        .iter()
+        .filter(|f| f.status == FusionStatus::Both && f.swapped == [false, true])
+        .count();
+    assert!(
+        swapped_b as f64 > 0.95 * both as f64,
+        "{swapped_b} of {both}"
+    );
     let e = run.evaluation;
     // Raw B (labels swapped) is far off; the fusion is as good as the front sensor or better.
     assert!(e.sensor_b.mean_m > 0.1, "{e:?}");
-    assert!(e.fused.mean_m < 0.02 && e.fused.p95_m < e.sensor_b.p95_m, "{e:?}");
+    assert!(
+        e.fused.mean_m < 0.02 && e.fused.p95_m < e.sensor_b.p95_m,
+        "{e:?}"
+    );
+}
+
+/// Regression: a wrong left/right decision used to feed itself through the fused skeleton
+/// (seed 9 on the 2018-09-07 IIT file ended mirrored for 1488 of 1535 frames). Over several
+/// seeds the fusion stays within 2 % of the better sensor's mean and beats both in p95 and
+/// bone spread on every recording.
+#[test]
+fn fusion_is_robust_over_seeds() {
+    let layout = SensorLayout::default();
+    for seed in 8..=12u64 {
+        for f in RECORDINGS {
+            let track = read(f);
+            let placed = layout
+                .person
+                .placement_for(&track)
+                .unwrap()
+                .apply(&track)
+                .unwrap();
+            let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), seed).unwrap();
+            let e = run.evaluation;
+            let best_mean = e.sensor_a.mean_m.min(e.sensor_b.mean_m);
+            assert!(e.fused.mean_m < 1.02 * best_mean, "seed {seed} {f}: {e:?}");
+            assert!(
+                e.fused.p95_m < e.sensor_a.p95_m.min(e.sensor_b.p95_m),
+                "seed {seed} {f}: {e:?}"
+            );
+            assert!(
+                e.bone_spread_m[2] < e.bone_spread_m[0].min(e.bone_spread_m[1]),
+                "seed {seed} {f}: {e:?}"
+            );
+            // Swaps happen only where the source stream's own torso flips (in the 2018-09-07
+            // IIT file OpenPose errors turn the torso away from sensor A in 90 of 1535
+            // frames, so that virtual sensor mislabels half of them and the fusion undoes it).
+            let swapped = run
+                .fused
+                .iter()
+                .filter(|x| x.swapped != [false, false])
+                .count();
+            assert!(
+                swapped * 20 < run.fused.len(),
+                "seed {seed} {f}: {swapped} swapped frames"
+            );
+        }
+    }
 }
