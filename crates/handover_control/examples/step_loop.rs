@@ -1,6 +1,7 @@
 //! A fixed number of controller steps (the `paper_body_near` bench case), for measuring
 //! CPU time on a loaded machine: `perf stat -e task-clock cargo run --release -p
-//! handover_control --example step_loop -- 200000 paper` (or `whole_arm`).
+//! handover_control --example step_loop -- 200000 paper` (or `whole_arm`; a third argument
+//! `scale_speed` selects the SSM scaling mode).
 
 use handover_control::{
     AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
@@ -42,6 +43,7 @@ fn main() {
         Some("whole_arm") => AvoidanceMode::WholeArm,
         _ => AvoidanceMode::Paper,
     };
+    let scale_speed = args.next().as_deref() == Some("scale_speed");
     let model = ArmModel::iiwa14();
     let mut data = model.new_data();
     let hand = Point3::new(0.45, 0.05, 0.75);
@@ -50,6 +52,9 @@ fn main() {
     let qd = [0.05, -0.1, 0.02, 0.1, -0.05, 0.08, 0.0];
     let mut cfg = ControllerConfig::default();
     cfg.avoidance.mode = mode;
+    if scale_speed {
+        cfg.ssm.mode = handover_control::SsmMode::ScaleSpeed;
+    }
     let Ok(params) = ControllerParams::try_from(cfg) else {
         return;
     };
