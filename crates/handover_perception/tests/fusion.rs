@@ -233,14 +233,20 @@ fn weights_follow_tracking_states_and_swaps_are_undone() {
 
 #[test]
 fn a_sensor_behind_the_person_swaps_left_and_right_and_fusion_undoes_it() {
-    let mut layout = SensorLayout::default();
     // Sensor B moves behind the person, looking at their back; every frame it sees from
     // behind has left and right swapped.
-    layout.sensor_b = SensorPlacement {
-        position_m: [3.3, 0.3, 0.9],
-        look_at_m: [1.3, 0.0, 0.2],
+    let base = SensorLayout::default();
+    let layout = SensorLayout {
+        sensor_b: SensorPlacement {
+            position_m: [3.3, 0.3, 0.9],
+            look_at_m: [1.3, 0.0, 0.2],
+        },
+        kinect: KinectModel {
+            lr_confusion_probability: 1.0,
+            ..base.kinect
+        },
+        ..base
     };
-    layout.kinect.lr_confusion_probability = 1.0;
     let track = read("mocap_handover_kth/giver.csv");
     let placed = layout
         .person
