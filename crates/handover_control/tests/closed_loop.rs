@@ -4,7 +4,7 @@ mod common;
 
 use common::{DT, Loop, NO_BODY, person_capsules};
 use handover_control::{
-    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
+    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams, SsmMode,
 };
 use handover_core::{ControlStatus, Point3, TimeNs};
 use handover_robot::{ArmModel, PAPER_Q0_RAD};
@@ -198,4 +198,82 @@ fn invalid_input_gives_zero_and_stale() {
         assert_eq!(out.status, ControlStatus::StaleInput);
         assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
     }
+}
+
+#[test]
+fn ssm_scale_speed_keeps_the_margin_non_negative() {
+    // A person close to the table, hand held out (outside every meeting sphere, so the hand
+    // itself counts for the separation): the robot approaches it.
+    let hand = Point3::new(0.6, 0.0, 0.75);
+    let body = person_capsules(0.85, hand);
+    let mut worst_monitor = f64::INFINITY;
+    for mode in [SsmMode::MonitorOnly, SsmMode::ScaleSpeed] {
+        let mut cfg = ControllerConfig::default();
+        cfg.ssm.mode = mode;
+        let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
+        let mut limited = 0;
+        for k in 0..200 {
+            let (out, _) = lp.tick(Some(hand), &body);
+            let margin = out.ssm.margin_m.unwrap();
+            if k > 0 && out.qd_cmd.norm() > 0.0 && out.ssm.robot_speed_m_s > 0.0 {
+                match mode {
+                    SsmMode::MonitorOnly => worst_monitor = worst_monitor.min(margin),
+                    SsmMode::ScaleSpeed => assert!(margin >= -1e-9, "tick {k}: margin {margin}"),
+                }
+            }
+            if out.status == ControlStatus::SeparationLimited {
+                limited += 1;
+                assert!(out.ssm.scale < 1.0);
+            }
+        }
+        assert_eq!(
+            limited > 0,
+            mode == SsmMode::ScaleSpeed,
+            "{mode:?}: {limited}"
+        );
+    }
+    // Monitor-only never scales; its margin is only logged.
+    assert!(worst_monitor.is_finite());
+}
+
+#[test]
+fn whole_arm_moves_the_elbow_away_while_the_hand_task_holds() {
+    use handover_core::{BodyPart, Capsule};
+    let hand = Point3::new(0.45, -0.1, 0.95);
+    let mut results = Vec::new();
+    for mode in [AvoidanceMode::Paper, AvoidanceMode::WholeArm] {
+        let mut cfg = ControllerConfig::default();
+        cfg.avoidance.mode = mode;
+        cfg.null_space_gain_per_s = 0.0;
+        let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
+        for _ in 0..150 {
+            lp.tick(Some(hand), &NO_BODY);
+        }
+        lp.tool();
+        let elbow = lp.data.origins_in_base[3];
+        // An obstacle (someone's other hand, a ball of 5 cm) 0.25 m from the elbow, on the
+        // side away from the tool.
+        let away = (elbow - lp.tool()).normalize();
+        let ball = elbow + away * 0.25;
+        let mut body = [None; BodyPart::COUNT];
+        body[BodyPart::HandLeft.index()] = Some(Capsule::new(ball, ball, 0.05));
+        let d0 = (lp.data.origins_in_base[3] - ball).norm();
+        for _ in 0..150 {
+            lp.tick(Some(hand), &body);
+        }
+        lp.tool();
+        let d1 = (lp.data.origins_in_base[3] - ball).norm();
+        let hand_dist = (hand - lp.tool()).norm();
+        results.push((mode, d1 - d0, hand_dist));
+    }
+    let (_, paper_gain, paper_hand) = results[0];
+    let (_, whole_gain, whole_hand) = results[1];
+    assert!(whole_gain > 0.02, "elbow moved away by {whole_gain} m");
+    assert!(
+        whole_gain > paper_gain + 0.02,
+        "{whole_gain} vs paper {paper_gain}"
+    );
+    // The hand task keeps priority in both.
+    assert!((whole_hand - 0.1).abs() < 0.01, "{whole_hand}");
+    assert!((paper_hand - 0.1).abs() < 0.01, "{paper_hand}");
 }
