@@ -450,6 +450,14 @@ mod tests {
         if let Some(s) = kf.observe(&truth, &[], &mut rng) {
             assert!(s.states.iter().all(|s| *s == TrackingState::NotTracked));
         }
+        // Field of view: a point 40 deg off the axis horizontally (> 35) is out, 30 deg is in;
+        // vertically 25 deg is in, 35 deg (> 30) out.
+        let at = |h: f64, v: f64| {
+            Point3::new(2.0 * h.to_radians().tan(), 2.0 * v.to_radians().tan(), 2.0)
+        };
+        assert!(k.in_view(&at(30.0, 0.0)) && !k.in_view(&at(40.0, 0.0)));
+        assert!(k.in_view(&at(0.0, 25.0)) && !k.in_view(&at(0.0, 35.0)));
+        assert!(!k.in_view(&Point3::new(0.0, 0.0, 0.4)) && !k.in_view(&Point3::new(0.0, 0.0, 4.6)));
         // Drop rate.
         let kd = VirtualKinect::new(
             "d",
