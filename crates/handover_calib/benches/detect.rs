@@ -28,10 +28,20 @@ fn bench_detect(c: &mut Criterion) {
     );
     let params = DetectionParams::default();
     let found = detect_marker_candidates(&cloud, layout.marker_radius_m, &params).expect("detects");
-    assert_eq!(found.candidates.len(), 3, "bench scene must show the three markers");
+    assert_eq!(
+        found.candidates.len(),
+        3,
+        "bench scene must show the three markers"
+    );
     eprintln!("cloud: {} points", cloud.len());
     c.bench_function("detect_marker_candidates (512x424, 2.2 m)", |b| {
-        b.iter(|| detect_marker_candidates(std::hint::black_box(&cloud), layout.marker_radius_m, &params))
+        b.iter(|| {
+            detect_marker_candidates(
+                std::hint::black_box(&cloud),
+                layout.marker_radius_m,
+                &params,
+            )
+        })
     });
     let calib_params = CalibParams::default();
     let clouds = [cloud.clone()];

@@ -160,7 +160,11 @@ struct FrameMarkers {
 
 /// Side lengths (d12, d13, d23) of three points.
 fn sides(p: [&Point3; 3]) -> [f64; 3] {
-    [(p[1] - p[0]).norm(), (p[2] - p[0]).norm(), (p[2] - p[1]).norm()]
+    [
+        (p[1] - p[0]).norm(),
+        (p[2] - p[0]).norm(),
+        (p[2] - p[1]).norm(),
+    ]
 }
 
 const PERMUTATIONS: [[usize; 3]; 6] = [
@@ -220,7 +224,8 @@ fn identify(
             let mut present: Vec<u8> = Vec::new();
             for i in 0..n {
                 for j in i + 1..n {
-                    let d = (candidates[i].centre_in_sensor - candidates[j].centre_in_sensor).norm();
+                    let d =
+                        (candidates[i].centre_in_sensor - candidates[j].centre_in_sensor).norm();
                     let pairs = [(1u8, 2u8), (1, 3), (2, 3)];
                     for (q, (a, b)) in pairs.iter().enumerate() {
                         if (d - layout_sides[q]).abs() <= limit {
@@ -322,17 +327,23 @@ fn average_marker(fits: &[&SphereFit], params: &CalibParams) -> (Point3, Matrix3
         median_of(fits.iter().map(|f| f.centre_in_sensor.y).collect()),
         median_of(fits.iter().map(|f| f.centre_in_sensor.z).collect()),
     );
-    let dist: Vec<f64> = fits.iter().map(|f| (f.centre_in_sensor - med).norm()).collect();
+    let dist: Vec<f64> = fits
+        .iter()
+        .map(|f| (f.centre_in_sensor - med).norm())
+        .collect();
     // For a 3-D Gaussian the distance has median ≈ 1.54 σ (per axis); σ_axis ≈ median / 1.54.
     let sigma = median_of(dist.clone()) / 1.54;
     let limit = (params.centre_outlier_sigma * sigma * 1.73).max(params.centre_outlier_floor_m);
     let kept: Vec<usize> = (0..fits.len()).filter(|&k| dist[k] <= limit).collect();
-    let kept = if kept.is_empty() { (0..fits.len()).collect() } else { kept };
+    let kept = if kept.is_empty() {
+        (0..fits.len()).collect()
+    } else {
+        kept
+    };
     let n = kept.len() as f64;
-    let mean = kept
-        .iter()
-        .fold(Vector3::zeros(), |s, &k| s + fits[k].centre_in_sensor.coords)
-        / n;
+    let mean = kept.iter().fold(Vector3::zeros(), |s, &k| {
+        s + fits[k].centre_in_sensor.coords
+    }) / n;
     let cov = if kept.len() >= 3 {
         let mut scatter = Matrix3::zeros();
         for &k in &kept {
@@ -350,7 +361,8 @@ fn average_marker(fits: &[&SphereFit], params: &CalibParams) -> (Point3, Matrix3
 
 fn workspace_points(centres_in_world: &[Point3; 3], radius: f64) -> Vec<Point3> {
     let centroid = Point3::from(
-        (centres_in_world[0].coords + centres_in_world[1].coords + centres_in_world[2].coords) / 3.0,
+        (centres_in_world[0].coords + centres_in_world[1].coords + centres_in_world[2].coords)
+            / 3.0,
     );
     let mut pts: Vec<Point3> = centres_in_world.to_vec();
     pts.push(centroid);
@@ -418,17 +430,19 @@ pub fn calibrate_sensor(
         } else {
             detect_marker_candidates(cloud, layout.marker_radius_m, &params.detection).and_then(
                 |d| {
-                    let candidates: Vec<SphereFit> = match (d.table_normal_in_sensor, d.table_offset_m) {
-                        (Some(n), Some(offset)) => d
-                            .candidates
-                            .into_iter()
-                            .filter(|c| {
-                                let height = n.dot(&c.centre_in_sensor.coords) + offset;
-                                (height - layout.cone.height_m).abs() <= params.max_height_error_m
-                            })
-                            .collect(),
-                        _ => d.candidates,
-                    };
+                    let candidates: Vec<SphereFit> =
+                        match (d.table_normal_in_sensor, d.table_offset_m) {
+                            (Some(n), Some(offset)) => d
+                                .candidates
+                                .into_iter()
+                                .filter(|c| {
+                                    let height = n.dot(&c.centre_in_sensor.coords) + offset;
+                                    (height - layout.cone.height_m).abs()
+                                        <= params.max_height_error_m
+                                })
+                                .collect(),
+                            _ => d.candidates,
+                        };
                     identify(k, &candidates, layout, params)
                 },
             )
@@ -536,7 +550,8 @@ pub fn calibrate_sensor(
         let Ok(sample_fit) = kabsch(&in_marker_frame, &drawn) else {
             continue;
         };
-        let sample_world_from_sensor = world_from_marker_frame * sample_fit.target_from_source.inverse();
+        let sample_world_from_sensor =
+            world_from_marker_frame * sample_fit.target_from_source.inverse();
         let delta = sample_world_from_sensor * sensor_from_world;
         rotation_sq += delta.rotation.angle().powi(2);
         centroid_sq += (delta * workspace[3] - workspace[3]).norm_squared();

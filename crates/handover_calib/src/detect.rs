@@ -12,10 +12,12 @@
 //!    `cluster_voxel_m`; occupied cubes that touch (26-neighbourhood) form one cluster, so points
 //!    closer than one voxel edge always share a cluster. Clusters outside
 //!    `[min_cluster_points, max_cluster_points]` are dropped.
-//! 4. **Cap selection**: a marker's sphere is the top of its cluster (the cone is below it), so
-//!    the points within `2 r + 2 τ` of the cluster's highest point along "up" are the candidate cap
-//!    (`r` the marker radius, `τ` the inlier threshold). The highest point must have at least
-//!    two neighbours within `2 r`, so that an isolated noisy point does not anchor the cap.
+//! 4. **Cap selection**: a marker's sphere is a local top of its cluster (the cone is below it):
+//!    every point that is the highest along "up" within `3 r` horizontally and has at least two
+//!    neighbours within `2 r` anchors a candidate cap, the points within `2 r + 2 τ` of it
+//!    (`r` the marker radius, `τ` the inlier threshold). Several anchors per cluster are needed
+//!    because table points seen at grazing angles have centimetre noise and can link a marker to
+//!    clutter in one cluster.
 //! 5. **RANSAC sphere** on the cap (seeded): hypotheses alternate between the exact sphere through
 //!    4 points (accepted only with a radius in `r ± radius_tolerance_m`, the radius window) and the
 //!    sphere of radius `r` through 3 points (the centre on the far side from the sensor); each is
@@ -26,14 +28,17 @@
 //! 6. **Fixed-radius refit**: Gauss–Newton on `Σ w_i (‖p_i − c‖ − r)²` with the radius fixed at the
 //!    known `r`, because only a cap is visible and the free-radius fit is biased for caps
 //!    (notes §7.2). Weights `w_i = 1/σ_i²`, `σ_i² = (σ_z(z_i, θ_i) cos θ_i)² + σ_0²` from the
-//!    Fankhauser model ([`crate::fankhauser_axial_sigma_m`]), θ_i the incidence angle on the current
-//!    sphere: points near the silhouette are noisier and count less.
+//!    Fankhauser model ([`crate::fankhauser_axial_sigma_m`]), θ_i the incidence angle on the sphere
+//!    the refit starts from (kept fixed during the iterations): points near the silhouette are
+//!    noisier and count less.
 //! 7. **Outlier rejection**: inliers are re-selected from the whole cluster, then residuals beyond
 //!    `max(3 σ_MAD, τ_min)` (σ_MAD = 1.4826 · median |residual|) are dropped, and the refit repeated.
 //! 8. **Isolation test**: a sphere on a thin cone has nothing beside it; a cap that fits a sphere on
 //!    a flat face (box or cylinder top) does. Candidates with more than
 //!    `max(3, isolation_max_fraction · inliers)` cluster points at horizontal distance
-//!    `(r + 2τ, 5r]` from the centre and not more than `2r` below it are rejected.
+//!    `(r + 2τ, 4r]` from the centre and height `[−r, 2r]` relative to it are rejected. The band is
+//!    narrow on purpose: table points seen at grazing angles have centimetre noise, float above
+//!    the table and can join a marker's cluster without being beside its sphere.
 //! 9. Duplicates are dropped: a candidate closer than `3 r` to a better one (more inliers), and,
 //!    when the table was found, a candidate that lies below another one within `3 r` horizontally
 //!    (a marker is the top of its cone; the part of a cone below the sphere, cut off into its own
@@ -80,7 +85,7 @@ pub struct DetectionParams {
     pub radius_tolerance_m: f64,
     /// Inlier threshold τ on `|‖p − c‖ − r|` (m). Default 0.005.
     pub sphere_inlier_threshold_m: f64,
-    /// Floor of the robust outlier threshold (m). Default 0.002.
+    /// Floor of the robust outlier threshold (m). Default 0.004 (about 2 σ_z at 2 m).
     pub min_outlier_threshold_m: f64,
     /// RANSAC iterations per cluster. Default 200.
     pub sphere_iterations: usize,
@@ -109,7 +114,7 @@ impl Default for DetectionParams {
             max_cluster_points: 50_000,
             radius_tolerance_m: 0.004,
             sphere_inlier_threshold_m: 0.005,
-            min_outlier_threshold_m: 0.002,
+            min_outlier_threshold_m: 0.004,
             sphere_iterations: 200,
             min_sphere_inliers: 3,
             isolation_max_fraction: 0.3,
@@ -144,13 +149,14 @@ impl DetectionParams {
         if !(self.min_range_m.is_finite() && self.max_range_m > self.min_range_m) {
             return bad("need finite min_range_m < max_range_m");
         }
-        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 3 {
+        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 3
+        {
             return bad("iterations must be > 0 and min_sphere_inliers >= 3");
         }
-        if !(0.0..=1.0).contains(&self.min_plane_fraction)
-            || !(0.0..=1.0).contains(&self.isolation_max_fraction)
-            || !(self.noise_floor_m.is_finite() && self.noise_floor_m >= 0.0)
-        {
+        let fractions_ok = (0.0..=1.0).contains(&self.min_plane_fraction)
+            && (0.0..=1.0).contains(&self.isolation_max_fraction);
+        let floor_ok = self.noise_floor_m.is_finite() && self.noise_floor_m >= 0.0;
+        if !(fractions_ok && floor_ok) {
             return bad("fractions must be in [0, 1] and noise_floor_m >= 0");
         }
         Ok(())
@@ -212,7 +218,10 @@ fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Option<Plane> {
         return None;
     }
     let n = idx.len() as f64;
-    let c = idx.iter().fold(Vector3::zeros(), |s, &i| s + points[i].coords) / n;
+    let c = idx
+        .iter()
+        .fold(Vector3::zeros(), |s, &i| s + points[i].coords)
+        / n;
     let mut cov = Matrix3::zeros();
     for &i in idx {
         let d = points[i].coords - c;
@@ -220,14 +229,22 @@ fn fit_plane_lsq(points: &[Point3], idx: &[usize]) -> Option<Plane> {
     }
     let eig = cov.symmetric_eigen();
     let k = eig.eigenvalues.imin();
-    let normal = eig.eigenvectors.column(k).into_owned().try_normalize(1e-12)?;
+    let normal = eig
+        .eigenvectors
+        .column(k)
+        .into_owned()
+        .try_normalize(1e-12)?;
     Some(Plane {
         normal,
         offset: -normal.dot(&c),
     })
 }
 
-fn ransac_plane(points: &[Point3], params: &DetectionParams, rng: &mut ChaCha8Rng) -> Option<Plane> {
+fn ransac_plane(
+    points: &[Point3],
+    params: &DetectionParams,
+    rng: &mut ChaCha8Rng,
+) -> Option<Plane> {
     let n = points.len();
     if n < 3 {
         return None;
@@ -235,7 +252,9 @@ fn ransac_plane(points: &[Point3], params: &DetectionParams, rng: &mut ChaCha8Rn
     let score_idx: Vec<usize> = if n <= params.plane_score_points {
         (0..n).collect()
     } else {
-        (0..params.plane_score_points).map(|_| rng.random_range(0..n)).collect()
+        (0..params.plane_score_points)
+            .map(|_| rng.random_range(0..n))
+            .collect()
     };
     let thr = params.plane_distance_threshold_m;
     let mut best: Option<(usize, Plane)> = None;
@@ -377,7 +396,11 @@ fn sphere_from_3_fixed(p: [&Point3; 3], r: f64) -> Option<Point3> {
     let n_unit = n / n2.sqrt();
     let c1 = cc + n_unit * h;
     let c2 = cc - n_unit * h;
-    Some(if c1.coords.norm() > c2.coords.norm() { c1 } else { c2 })
+    Some(if c1.coords.norm() > c2.coords.norm() {
+        c1
+    } else {
+        c2
+    })
 }
 
 fn residual(p: &Point3, c: &Point3, r: f64) -> f64 {
@@ -395,7 +418,11 @@ fn faces_sensor(p: &Point3, c: &Point3) -> bool {
 
 /// Residual of a point for inlier tests: back-facing points count as infinitely far.
 fn visible_residual(p: &Point3, c: &Point3, r: f64) -> f64 {
-    if faces_sensor(p, c) { residual(p, c, r) } else { f64::INFINITY }
+    if faces_sensor(p, c) {
+        residual(p, c, r)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Weight of a point for the fixed-radius fit: `1 / ((σ_z cos θ)² + σ_0²)`.
@@ -431,10 +458,16 @@ fn fixed_radius_fit(
     }
     let mut c = start;
     let mut normal_matrix = Matrix3::zeros();
+    // Weights from the starting centre, fixed during the iterations: weights that follow the
+    // moving centre reward moving so that disagreeing points look grazing, and the fit runs away.
+    let weights: Vec<f64> = idx
+        .iter()
+        .map(|&i| point_weight(&points[i], &start, sigma0))
+        .collect();
     for _ in 0..30 {
         let mut jtj = Matrix3::zeros();
         let mut jte = Vector3::zeros();
-        for &i in idx {
+        for (&i, &w) in idx.iter().zip(&weights) {
             let p = &points[i];
             let d = p - c;
             let dist = d.norm();
@@ -442,14 +475,19 @@ fn fixed_radius_fit(
                 continue;
             }
             let u = d / dist;
-            let w = point_weight(p, &c, sigma0);
             jtj += u * u.transpose() * w;
             jte += u * ((dist - r) * w);
         }
         let damping = 1e-9 * jtj.trace();
-        let step = (jtj + Matrix3::identity() * damping).cholesky()?.solve(&jte);
+        let step = (jtj + Matrix3::identity() * damping)
+            .cholesky()?
+            .solve(&jte);
         // Limit the step: a cap with few points can make the first steps large.
-        let step = if step.norm() > r { step * (r / step.norm()) } else { step };
+        let step = if step.norm() > r {
+            step * (r / step.norm())
+        } else {
+            step
+        };
         c += step;
         normal_matrix = jtj;
         if step.norm() < 1e-8 {
@@ -457,8 +495,8 @@ fn fixed_radius_fit(
         }
     }
     let mut chi2 = 0.0;
-    for &i in idx {
-        chi2 += point_weight(&points[i], &c, sigma0) * residual(&points[i], &c, r).powi(2);
+    for (&i, &w) in idx.iter().zip(&weights) {
+        chi2 += w * residual(&points[i], &c, r).powi(2);
     }
     let dof = (idx.len() as f64 - 3.0).max(1.0);
     let s2 = (chi2 / dof).max(1.0);
@@ -479,27 +517,78 @@ fn median(values: &mut [f64]) -> f64 {
     }
 }
 
+/// Cap anchors of a cluster: points that are the highest (along `up`) of all cluster points
+/// within `3 r` horizontally and have at least two neighbours within `2 r` (an isolated noisy
+/// point must not anchor a cap). A cluster can hold several markers' tops when grazing-angle
+/// table noise links them to each other or to clutter.
+fn cap_anchors(points: &[Point3], cluster: &[usize], up: &Vector3, r: f64) -> Vec<usize> {
+    let Some(e1) = up
+        .cross(&Vector3::x())
+        .try_normalize(1e-6)
+        .or_else(|| up.cross(&Vector3::y()).try_normalize(1e-6))
+    else {
+        return Vec::new();
+    };
+    let e2 = up.cross(&e1);
+    let cell = 3.0 * r;
+    #[allow(clippy::cast_possible_truncation)]
+    let key = |p: &Point3| {
+        (
+            (e1.dot(&p.coords) / cell).floor() as i64,
+            (e2.dot(&p.coords) / cell).floor() as i64,
+        )
+    };
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for &i in cluster {
+        grid.entry(key(&points[i])).or_default().push(i);
+    }
+    let mut anchors = Vec::new();
+    for &i in cluster {
+        let p = points[i];
+        let h = up.dot(&p.coords);
+        let (kx, ky) = key(&p);
+        let mut is_top = true;
+        let mut close = 0;
+        'cells: for dx in -1..=1 {
+            for dy in -1..=1 {
+                let Some(members) = grid.get(&(kx + dx, ky + dy)) else {
+                    continue;
+                };
+                for &j in members {
+                    if j == i {
+                        continue;
+                    }
+                    let d = points[j] - p;
+                    let dh = up.dot(&d);
+                    if d.norm() <= 2.0 * r {
+                        close += 1;
+                    }
+                    if (dh > 0.0 || (dh == 0.0 && j < i)) && (d - *up * dh).norm() <= cell {
+                        is_top = false;
+                        break 'cells;
+                    }
+                }
+            }
+        }
+        let _ = h;
+        if is_top && close >= 2 {
+            anchors.push(i);
+        }
+    }
+    anchors
+}
+
 fn fit_cluster(
     points: &[Point3],
     cluster: &[usize],
+    anchor: usize,
     up: &Vector3,
     r: f64,
     params: &DetectionParams,
     rng: &mut ChaCha8Rng,
 ) -> Option<SphereFit> {
     let tau = params.sphere_inlier_threshold_m;
-    // The highest point that has at least 2 neighbours within 2 r: isolated outliers (grazing
-    // silhouette pixels have centimetre noise) must not anchor the cap.
-    let mut by_height: Vec<usize> = cluster.to_vec();
-    by_height.sort_by(|&a, &b| up.dot(&points[b].coords).total_cmp(&up.dot(&points[a].coords)));
-    let &top = by_height.iter().find(|&&i| {
-        cluster
-            .iter()
-            .filter(|&&j| j != i && (points[j] - points[i]).norm() <= 2.0 * r)
-            .count()
-            >= 2
-    })?;
-    let top_p = points[top];
+    let top_p = points[anchor];
     let cap: Vec<usize> = cluster
         .iter()
         .copied()
@@ -576,7 +665,7 @@ fn fit_cluster(
             let d = points[i] - centre;
             let h = up_u.dot(&d);
             let horizontal = (d - up_u * h).norm();
-            h > -2.0 * r && horizontal > r + 2.0 * tau && horizontal <= 5.0 * r
+            (-r..=2.0 * r).contains(&h) && horizontal > r + 2.0 * tau && horizontal <= 4.0 * r
         })
         .count();
     let allowed = (params.isolation_max_fraction * inliers.len() as f64).max(3.0);
@@ -679,7 +768,9 @@ pub fn detect_marker_candidates(
         let up = match table_normal {
             Some(n) => n.into_inner(),
             None => {
-                let c = cluster.iter().fold(Vector3::zeros(), |s, &i| s + above[i].coords)
+                let c = cluster
+                    .iter()
+                    .fold(Vector3::zeros(), |s, &i| s + above[i].coords)
                     / cluster.len() as f64;
                 match (-c).try_normalize(1e-12) {
                     Some(u) => u,
@@ -687,8 +778,10 @@ pub fn detect_marker_candidates(
                 }
             }
         };
-        if let Some(fit) = fit_cluster(&above, cluster, &up, r, params, &mut rng) {
-            candidates.push(fit);
+        for anchor in cap_anchors(&above, cluster, &up, r) {
+            if let Some(fit) = fit_cluster(&above, cluster, anchor, &up, r, params, &mut rng) {
+                candidates.push(fit);
+            }
         }
     }
     candidates.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.rms_m.total_cmp(&b.rms_m)));
@@ -708,7 +801,8 @@ pub fn detect_marker_candidates(
         let duplicate = merged
             .iter()
             .any(|m| (m.centre_in_sensor - c.centre_in_sensor).norm() < 3.0 * r);
-        if !duplicate && !below_other(c, &candidates[..k]) && !below_other(c, &candidates[k + 1..]) {
+        if !duplicate && !below_other(c, &candidates[..k]) && !below_other(c, &candidates[k + 1..])
+        {
             merged.push(c.clone());
         }
     }
@@ -730,17 +824,25 @@ mod tests {
     fn sphere_primitives_are_exact() {
         let c = Point3::new(0.1, -0.2, 2.0);
         let r = 0.01;
-        let on = |a: f64, b: f64| {
-            c + Vector3::new(a.cos() * b.sin(), a.sin() * b.sin(), -b.cos()) * r
-        };
+        let on =
+            |a: f64, b: f64| c + Vector3::new(a.cos() * b.sin(), a.sin() * b.sin(), -b.cos()) * r;
         let p = [on(0.0, 0.3), on(1.0, 0.8), on(2.5, 0.5), on(4.0, 1.1)];
         let (c4, r4) = sphere_from_4([&p[0], &p[1], &p[2], &p[3]]).unwrap();
         assert!((c4 - c).norm() < 1e-9 && (r4 - r).abs() < 1e-9);
         let c3 = sphere_from_3_fixed([&p[0], &p[1], &p[2]], r).unwrap();
         assert!((c3 - c).norm() < 1e-9, "far-side solution");
-        let pts: Vec<Point3> = (0..20).map(|k| on(f64::from(k), 0.2 + 0.04 * f64::from(k))).collect();
+        let pts: Vec<Point3> = (0..20)
+            .map(|k| on(f64::from(k), 0.2 + 0.04 * f64::from(k)))
+            .collect();
         let idx: Vec<usize> = (0..pts.len()).collect();
-        let (cf, _) = fixed_radius_fit(&pts, &idx, c + Vector3::new(0.003, -0.002, 0.004), r, 0.0005).unwrap();
+        let (cf, _) = fixed_radius_fit(
+            &pts,
+            &idx,
+            c + Vector3::new(0.003, -0.002, 0.004),
+            r,
+            0.0005,
+        )
+        .unwrap();
         assert!((cf - c).norm() < 1e-9);
     }
 

@@ -238,7 +238,10 @@ mod tests {
             assert_relative_eq!(r.matrix().determinant(), 1.0, epsilon = 1e-9);
             assert!(fit.rms_m < 1e-9, "rms {}", fit.rms_m);
         }
-        assert!(naive_reflections > 0, "the input must exercise the reflection case");
+        assert!(
+            naive_reflections > 0,
+            "the input must exercise the reflection case"
+        );
     }
 
     /// A mirrored point set cannot be fitted by a rotation: the best proper fit leaves a residual.
@@ -264,8 +267,14 @@ mod tests {
             Point3::new(1.0, 0.0, 0.0),
             Point3::new(2.0, 0.0, 0.0),
         ];
-        assert!(matches!(kabsch(&line, &line), Err(CalibError::Degenerate { .. })));
-        assert!(matches!(kabsch(&line[..2], &line[..2]), Err(CalibError::Degenerate { .. })));
+        assert!(matches!(
+            kabsch(&line, &line),
+            Err(CalibError::Degenerate { .. })
+        ));
+        assert!(matches!(
+            kabsch(&line[..2], &line[..2]),
+            Err(CalibError::Degenerate { .. })
+        ));
     }
 
     #[test]

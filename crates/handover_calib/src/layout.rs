@@ -163,7 +163,11 @@ impl MarkerLayout {
                 )));
             }
         }
-        let pairs = [("d12_m", d12, "d13_m", d13), ("d12_m", d12, "d23_m", d23), ("d13_m", d13, "d23_m", d23)];
+        let pairs = [
+            ("d12_m", d12, "d13_m", d13),
+            ("d12_m", d12, "d23_m", d23),
+            ("d13_m", d13, "d23_m", d23),
+        ];
         for (na, a, nb, b) in pairs {
             if (a - b).abs() < MIN_SIDE_DIFFERENCE_M {
                 return Err(bad(format!(

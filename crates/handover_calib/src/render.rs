@@ -305,7 +305,11 @@ impl Shape {
         match *self {
             Shape::Sphere { centre, radius } => {
                 let oc = o - centre;
-                let roots = smallest_positive_root(1.0, 2.0 * oc.dot(d), oc.norm_squared() - radius * radius);
+                let roots = smallest_positive_root(
+                    1.0,
+                    2.0 * oc.dot(d),
+                    oc.norm_squared() - radius * radius,
+                );
                 let t = roots.into_iter().flatten().next()?;
                 Some((t, (o + d * t - centre) / radius))
             }
@@ -366,7 +370,11 @@ impl Shape {
                     }
                     let t1 = (-half[k] - ol[k]) / dl[k];
                     let t2 = (half[k] - ol[k]) / dl[k];
-                    let (lo, hi, sign) = if t1 < t2 { (t1, t2, -1.0) } else { (t2, t1, 1.0) };
+                    let (lo, hi, sign) = if t1 < t2 {
+                        (t1, t2, -1.0)
+                    } else {
+                        (t2, t1, 1.0)
+                    };
                     if lo > t_near {
                         t_near = lo;
                         near_axis = k;
@@ -455,8 +463,11 @@ fn build_scene(layout: &MarkerLayout, scene: &SceneParams) -> Vec<Prim> {
             shape: Shape::Obb {
                 centre,
                 half,
-                world_from_box: *Rotation3::from_axis_angle(&Vector3::z_axis(), b.yaw_deg.to_radians())
-                    .matrix(),
+                world_from_box: *Rotation3::from_axis_angle(
+                    &Vector3::z_axis(),
+                    b.yaw_deg.to_radians(),
+                )
+                .matrix(),
             },
             bound_centre: centre,
             bound_radius: half.norm(),
@@ -526,10 +537,10 @@ pub fn render_marker_cloud<R: Rng + ?Sized>(
                 if ray_misses_bound(&origin, &dir, &p.bound_centre, p.bound_radius) {
                     continue;
                 }
-                if let Some((t, n)) = p.shape.hit(&origin, &dir) {
-                    if best.is_none_or(|(tb, _)| t < tb) {
-                        best = Some((t, n));
-                    }
+                if let Some((t, n)) = p.shape.hit(&origin, &dir)
+                    && best.is_none_or(|(tb, _)| t < tb)
+                {
+                    best = Some((t, n));
                 }
             }
             let Some((t, normal)) = best else { continue };
@@ -543,7 +554,8 @@ pub fn render_marker_cloud<R: Rng + ?Sized>(
             }
             let mut z = depth;
             if noise.axial_scale > 0.0 {
-                let sigma = noise.axial_scale * defaults::fankhauser_axial_sigma_m(depth, cos_inc.acos());
+                let sigma =
+                    noise.axial_scale * defaults::fankhauser_axial_sigma_m(depth, cos_inc.acos());
                 let n: f64 = rng.sample(StandardNormal);
                 z += sigma * n;
             }
@@ -617,7 +629,12 @@ mod tests {
             ..RenderParams::default()
         };
         let world_from_sensor = sensor();
-        let cloud = render_marker_cloud(&layout, &world_from_sensor, &params, &mut ChaCha8Rng::seed_from_u64(1));
+        let cloud = render_marker_cloud(
+            &layout,
+            &world_from_sensor,
+            &params,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
         let centres = layout.centres_in_world();
         let mut on_spheres = [0usize; 3];
         for p in &cloud.points_in_sensor {
@@ -641,12 +658,27 @@ mod tests {
             pixel_stride: 3,
             ..RenderParams::default()
         };
-        let a = render_marker_cloud(&layout, &sensor(), &params, &mut ChaCha8Rng::seed_from_u64(5));
-        let b = render_marker_cloud(&layout, &sensor(), &params, &mut ChaCha8Rng::seed_from_u64(5));
+        let a = render_marker_cloud(
+            &layout,
+            &sensor(),
+            &params,
+            &mut ChaCha8Rng::seed_from_u64(5),
+        );
+        let b = render_marker_cloud(
+            &layout,
+            &sensor(),
+            &params,
+            &mut ChaCha8Rng::seed_from_u64(5),
+        );
         assert_eq!(a, b);
         params.scene.hidden_markers = vec![2];
         params.noise = NoiseParams::noiseless();
-        let c = render_marker_cloud(&layout, &sensor(), &params, &mut ChaCha8Rng::seed_from_u64(5));
+        let c = render_marker_cloud(
+            &layout,
+            &sensor(),
+            &params,
+            &mut ChaCha8Rng::seed_from_u64(5),
+        );
         let marker2 = layout.centres_in_world()[1];
         let near = c
             .points_in_sensor

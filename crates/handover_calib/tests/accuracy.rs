@@ -10,7 +10,9 @@
 
 use std::f64::consts::PI;
 
-use handover_calib::{CalibParams, MarkerLayout, RenderParams, calibrate_sensor, look_at, render_marker_cloud};
+use handover_calib::{
+    CalibParams, MarkerLayout, RenderParams, calibrate_sensor, look_at, render_marker_cloud,
+};
 use handover_core::{Point3, Pose, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -30,9 +32,16 @@ fn random_pose(layout: &MarkerLayout, distance_m: f64, rng: &mut ChaCha8Rng) -> 
         elevation.cos() * azimuth.sin(),
         elevation.sin(),
     ) * distance_m;
-    let target = c + Vector3::new(rng.random_range(-0.08..0.08), rng.random_range(-0.08..0.08), 0.0);
+    let target = c + Vector3::new(
+        rng.random_range(-0.08..0.08),
+        rng.random_range(-0.08..0.08),
+        0.0,
+    );
     let base = look_at(&eye, &target, &Vector3::z()).unwrap();
-    let roll = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-10f64..10.0).to_radians());
+    let roll = UnitQuaternion::from_axis_angle(
+        &Vector3::z_axis(),
+        rng.random_range(-10f64..10.0).to_radians(),
+    );
     Pose::from_parts(base.translation, base.rotation * roll)
 }
 
@@ -48,7 +57,10 @@ fn errors(layout: &MarkerLayout, truth: &Pose, estimate: &Pose) -> (f64, f64) {
     let delta = estimate * truth.inverse();
     let angle = delta.rotation.angle();
     let at_centroid = (delta * c - c).norm();
-    (at_centroid + 2.0 * (angle / 2.0).sin() * rho, angle.to_degrees())
+    (
+        at_centroid + 2.0 * (angle / 2.0).sin() * rho,
+        angle.to_degrees(),
+    )
 }
 
 fn try_run(distance_m: f64, frames: usize, seed: u64) -> Result<(f64, f64), String> {
@@ -80,7 +92,11 @@ fn one_frame_within_10_mm_and_1_deg_up_to_1_8_m() {
         match try_run(distance, 1, 100 + u64::from(seed)) {
             Ok((e, a)) => {
                 calibrated += 1;
-                assert!(e < 0.010 && a < 1.0, "seed {seed} at {distance:.2} m: {:.2} mm, {a:.3} deg", e * 1e3);
+                assert!(
+                    e < 0.010 && a < 1.0,
+                    "seed {seed} at {distance:.2} m: {:.2} mm, {a:.3} deg",
+                    e * 1e3
+                );
             }
             Err(e) => assert!(e.contains("markers found"), "{e}"),
         }
@@ -93,7 +109,11 @@ fn one_frame_within_10_mm_and_1_deg_up_to_1_8_m() {
 fn thirty_frames_within_3_mm_and_0_3_deg() {
     for (seed, distance) in [(200, 1.5), (201, 2.0)] {
         let (e, a) = run(distance, 30, seed);
-        assert!(e < 0.003 && a < 0.3, "seed {seed} at {distance} m: {:.2} mm, {a:.3} deg", e * 1e3);
+        assert!(
+            e < 0.003 && a < 0.3,
+            "seed {seed} at {distance} m: {:.2} mm, {a:.3} deg",
+            e * 1e3
+        );
     }
 }
 
@@ -110,7 +130,9 @@ fn thirty_frames_at_2_5_m_within_7_mm_and_0_4_deg() {
 #[test]
 #[ignore = "slow; prints the accuracy table for BENCHMARKS.md"]
 fn accuracy_table() {
-    println!("| distance (m) | frames | calibrated / poses | workspace error mean / max (mm) | rotation error mean / max (deg) | within 10 mm & 1° |");
+    println!(
+        "| distance (m) | frames | calibrated / poses | workspace error mean / max (mm) | rotation error mean / max (deg) | within 10 mm & 1° |"
+    );
     println!("|---|---|---|---|---|---|");
     for distance in [1.5, 2.0, 2.5] {
         for frames in [1usize, 5, 30] {
@@ -123,7 +145,11 @@ fn accuracy_table() {
                     a_all.push(a);
                 }
             }
-            let good = e_all.iter().zip(&a_all).filter(|(e, a)| **e < 10.0 && **a < 1.0).count();
+            let good = e_all
+                .iter()
+                .zip(&a_all)
+                .filter(|(e, a)| **e < 10.0 && **a < 1.0)
+                .count();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
             println!(
@@ -137,5 +163,3 @@ fn accuracy_table() {
         }
     }
 }
-
-
