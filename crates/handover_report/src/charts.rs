@@ -286,11 +286,11 @@ impl Picture for DistanceVsNormalisedTime<'_, '_, '_> {
                 if let (Some(s), Some(o)) = (stop, ho) {
                     // The waiting interval, stop → hand-over, as a bar under the R_H line
                     // (one lane per speed, fastest on top).
-                    let y = rh * (0.8 - 0.14 * rank as f64);
+                    let y = rh * (0.86 - 0.18 * rank as f64);
                     chart
                         .draw_series(std::iter::once(PathElement::new(
                             vec![(s.0, y), (o.0, y)],
-                            c.stroke_width(4),
+                            c.stroke_width(2),
                         )))
                         .map_err(fe)?;
                 }
@@ -405,6 +405,17 @@ fn draw_volumes<DB: DrawingBackend>(
             .draw_series(std::iter::once(PathElement::new(
                 pts,
                 c.mix(0.7).stroke_width(1),
+            )))
+            .map_err(fe)?;
+        // Number each circle on its rim, at a different angle per sphere, so that spheres
+        // that coincide in this view stay tellable apart.
+        let a = std::f64::consts::FRAC_PI_4 + i as f64 * std::f64::consts::FRAC_PI_2;
+        let r = scene.mp_radius_m * 1.1;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("{}", i + 1),
+                (mx + r * a.cos(), my + r * a.sin()),
+                font(13.0).color(&c),
             )))
             .map_err(fe)?;
     }
