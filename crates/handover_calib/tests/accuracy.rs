@@ -131,9 +131,9 @@ fn thirty_frames_at_2_5_m_within_7_mm_and_0_4_deg() {
 #[ignore = "slow; prints the accuracy table for BENCHMARKS.md"]
 fn accuracy_table() {
     println!(
-        "| distance (m) | frames | calibrated / poses | workspace error mean / max (mm) | rotation error mean / max (deg) | within 10 mm & 1° |"
+        "| distance (m) | frames | calibrated / poses | workspace error mean / max (mm) | rotation error mean / max (deg) | within 10 mm & 1° | within 3 mm & 0.3° |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     for distance in [1.5, 2.0, 2.5] {
         for frames in [1usize, 5, 30] {
             let poses = 10u64;
@@ -145,15 +145,18 @@ fn accuracy_table() {
                     a_all.push(a);
                 }
             }
-            let good = e_all
-                .iter()
-                .zip(&a_all)
-                .filter(|(e, a)| **e < 10.0 && **a < 1.0)
-                .count();
+            let within = |mm: f64, deg: f64| {
+                e_all
+                    .iter()
+                    .zip(&a_all)
+                    .filter(|(e, a)| **e < mm && **a < deg)
+                    .count()
+            };
+            let (good, tight) = (within(10.0, 1.0), within(3.0, 0.3));
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
             println!(
-                "| {distance} | {frames} | {} / {poses} | {:.2} / {:.2} | {:.3} / {:.3} | {good} |",
+                "| {distance} | {frames} | {} / {poses} | {:.2} / {:.2} | {:.3} / {:.3} | {good} | {tight} |",
                 e_all.len(),
                 mean(&e_all),
                 max(&e_all),
