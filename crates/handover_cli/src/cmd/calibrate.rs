@@ -28,7 +28,9 @@ struct RawArgs {
     /// frame). Repeat for several frames of a static scene.
     #[arg(long = "cloud", value_name = "FILE.ply", required = true, action = clap::ArgAction::Append)]
     clouds: Vec<PathBuf>,
-    /// Sensor name; the clouds around it belong to it (see the command's description).
+    /// Sensor name (repeatable). With one --sensor every --cloud is its; with several, each
+    /// sensor takes the clouds after it, or, if the first of these options is a --cloud, the
+    /// clouds before it.
     #[arg(long = "sensor", value_name = "NAME", required = true, action = clap::ArgAction::Append)]
     sensors: Vec<String>,
     /// Output calibration file.
@@ -61,7 +63,10 @@ fn group(
         }
     }
     if let [(_, only)] = sensors {
-        groups.insert(only.clone(), clouds.iter().map(|(_, c)| c.clone()).collect());
+        groups.insert(
+            only.clone(),
+            clouds.iter().map(|(_, c)| c.clone()).collect(),
+        );
         return Ok(groups);
     }
     let first_sensor = sensors.iter().map(|(i, _)| *i).min().unwrap_or(usize::MAX);
@@ -69,9 +74,15 @@ fn group(
     let clouds_before = first_cloud < first_sensor;
     for (ci, cloud) in clouds {
         let owner = if clouds_before {
-            sensors.iter().filter(|(si, _)| si > ci).min_by_key(|(si, _)| *si)
+            sensors
+                .iter()
+                .filter(|(si, _)| si > ci)
+                .min_by_key(|(si, _)| *si)
         } else {
-            sensors.iter().filter(|(si, _)| si < ci).max_by_key(|(si, _)| *si)
+            sensors
+                .iter()
+                .filter(|(si, _)| si < ci)
+                .max_by_key(|(si, _)| *si)
         };
         let Some((_, name)) = owner else {
             return Err(format!(
@@ -92,12 +103,18 @@ impl FromArgMatches for Args {
     fn from_arg_matches(matches: &ArgMatches) -> Result<Self, clap::Error> {
         let raw = RawArgs::from_arg_matches(matches)?;
         let positions = |id: &str| -> Vec<usize> {
-            matches.indices_of(id).map(|i| i.collect()).unwrap_or_default()
+            matches
+                .indices_of(id)
+                .map(|i| i.collect())
+                .unwrap_or_default()
         };
-        let sensors: Vec<(usize, String)> = positions("sensors").into_iter().zip(raw.sensors).collect();
-        let clouds: Vec<(usize, PathBuf)> = positions("clouds").into_iter().zip(raw.clouds).collect();
-        let groups = group(&sensors, &clouds)
-            .map_err(|e| clap::Error::raw(clap::error::ErrorKind::ArgumentConflict, format!("{e}\n")))?;
+        let sensors: Vec<(usize, String)> =
+            positions("sensors").into_iter().zip(raw.sensors).collect();
+        let clouds: Vec<(usize, PathBuf)> =
+            positions("clouds").into_iter().zip(raw.clouds).collect();
+        let groups = group(&sensors, &clouds).map_err(|e| {
+            clap::Error::raw(clap::error::ErrorKind::ArgumentConflict, format!("{e}\n"))
+        })?;
         Ok(Self {
             layout: raw.layout,
             groups,
@@ -136,8 +153,9 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .map(|p| read_ply(p))
             .collect::<Result<Vec<_>, _>>()
             .with_context(|| format!("sensor {sensor}"))?;
-        let calib = calibrate_sensor(&layout, &clouds, &params)
-            .with_context(|| format!("calibrating sensor {sensor} from {} cloud(s)", clouds.len()))?;
+        let calib = calibrate_sensor(&layout, &clouds, &params).with_context(|| {
+            format!("calibrating sensor {sensor} from {} cloud(s)", clouds.len())
+        })?;
         let t = calib.world_from_sensor.translation.vector;
         let r = &calib.report;
         println!(
@@ -178,7 +196,11 @@ mod tests {
         let g = group(&s(&[(5, "a")]), &c(&[(1, "A1"), (3, "A2")])).unwrap();
         assert_eq!(g["a"].len(), 2);
         // Sensor first: clouds after it.
-        let g = group(&s(&[(1, "a"), (7, "b")]), &c(&[(3, "A1"), (5, "A2"), (9, "B1")])).unwrap();
+        let g = group(
+            &s(&[(1, "a"), (7, "b")]),
+            &c(&[(3, "A1"), (5, "A2"), (9, "B1")]),
+        )
+        .unwrap();
         assert_eq!(g["a"], vec![PathBuf::from("A1"), PathBuf::from("A2")]);
         assert_eq!(g["b"], vec![PathBuf::from("B1")]);
         // Clouds first: clouds before their sensor.
