@@ -15,8 +15,12 @@
 //!    markers swapped in the layout file look like.
 //! 4. **Averaging** over the frames that passed: per marker, centres farther than
 //!    `max(centre_outlier_sigma · σ_MAD, centre_outlier_floor_m)` from the per-axis median are
-//!    dropped, the rest averaged. The centre covariance is the scatter covariance divided by the
-//!    number of frames (with ≥ 3 frames), else the mean fit covariance divided by it.
+//!    dropped. The kept frames' inlier points are then pooled (the scene is static) and refitted
+//!    once with the radius fixed ([`crate::detect::refit_fixed_radius`]), starting from the mean of
+//!    the per-frame centres: one fit over many points has much less small-sample bias than the
+//!    mean of few-point fits (at 2.5 m a cap has 3–8 points per frame). If the pooled fit fails or
+//!    moves more than 3 r, the mean is used. The centre covariance is the scatter covariance
+//!    divided by the number of frames (with ≥ 3 frames), else the fit covariance.
 //! 5. **Checks** (refusal): at least `min_frame_fraction` of the frames must pass; each marker's
 //!    mean fit RMS ≤ `max_fit_rms_m` and mean inliers ≥ `min_inliers`; the averaged triangle's
 //!    largest side error ≤ `max_average_side_error_m`.
@@ -36,7 +40,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::PointCloud;
-use crate::detect::{DetectionParams, SphereFit, detect_marker_candidates};
+use crate::detect::{DetectionParams, SphereFit, detect_marker_candidates, refit_fixed_radius};
 use crate::error::CalibError;
 use crate::geometry::kabsch;
 use crate::layout::MarkerLayout;
@@ -99,7 +103,7 @@ impl Default for CalibParams {
 pub struct MarkerReport {
     /// Marker label (1–3).
     pub marker: u8,
-    /// Averaged centre (m), sensor frame.
+    /// Centre (m), sensor frame: the pooled multi-frame refit (see the module docs).
     pub centre_in_sensor_m: [f64; 3],
     /// Frames in which the marker was identified.
     pub frames_detected: usize,
@@ -111,7 +115,7 @@ pub struct MarkerReport {
     pub inliers_mean: f64,
     /// Mean free-radius (algebraic) fit radius (m), for diagnosis of the cap bias.
     pub free_radius_mean_m: f64,
-    /// RMS distance of the per-frame centres from the average (m); 0 with one frame.
+    /// RMS distance of the per-frame centres from the final centre (m); 0 with one frame.
     pub centre_scatter_m: f64,
     /// Standard deviation of the averaged centre (m): sqrt(trace of its covariance).
     pub centre_sigma_m: f64,
@@ -469,7 +473,38 @@ pub fn calibrate_sensor(
     let mut markers = Vec::with_capacity(3);
     for m in 0..3 {
         let fits: Vec<&SphereFit> = frames.iter().map(|f| &f.fits[m]).collect();
-        let (centre, cov, kept) = average_marker(&fits, params);
+        let (mean_centre, mean_cov, kept) = average_marker(&fits, params);
+        // Pooled refit of the kept frames' inliers (static scene): one fit over all points has
+        // less small-sample bias than the mean of few-point fits. Fall back to the mean.
+        let (centre, cov) = if kept.len() > 1 {
+            let pooled: Vec<Point3> = kept
+                .iter()
+                .flat_map(|&k| fits[k].inlier_points_in_sensor.iter().copied())
+                .collect();
+            match refit_fixed_radius(
+                &pooled,
+                mean_centre,
+                layout.marker_radius_m,
+                &params.detection,
+            ) {
+                // Keep the scatter-based covariance: it includes frame-to-frame effects.
+                Some((c, pooled_cov))
+                    if (c - mean_centre).norm() < 3.0 * layout.marker_radius_m =>
+                {
+                    (
+                        c,
+                        if kept.len() >= 3 {
+                            mean_cov
+                        } else {
+                            pooled_cov
+                        },
+                    )
+                }
+                _ => (mean_centre, mean_cov),
+            }
+        } else {
+            (mean_centre, mean_cov)
+        };
         let kn = kept.len() as f64;
         let fit_rms_m = kept.iter().map(|&k| fits[k].rms_m).sum::<f64>() / kn;
         let inliers_mean = kept.iter().map(|&k| fits[k].inliers as f64).sum::<f64>() / kn;

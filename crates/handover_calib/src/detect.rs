@@ -180,6 +180,8 @@ pub struct SphereFit {
     /// Covariance of the centre (m²), first order: `s² (Σ w_i u_i u_iᵀ)⁻¹`, `s²` the reduced χ²
     /// (at least 1).
     pub centre_covariance_m2: Matrix3<f64>,
+    /// The inlier points (m), sensor frame; multi-frame calibration refits them pooled.
+    pub inlier_points_in_sensor: Vec<Point3>,
 }
 
 /// What [`detect_marker_candidates`] found.
@@ -686,7 +688,51 @@ fn fit_cluster(
         inliers: inliers.len(),
         free_radius_m,
         centre_covariance_m2: cov,
+        inlier_points_in_sensor: inliers.iter().map(|&i| points[i]).collect(),
     })
+}
+
+/// Fixed-radius refit of pooled points (for example one marker's inliers from many frames of a
+/// static scene), starting at `start`: Gauss–Newton as in step 6 of the module docs, then the
+/// robust rejection of step 7 and a final refit. Returns the centre and its covariance, or `None`
+/// if fewer than 3 points remain or the normal equations are singular.
+pub fn refit_fixed_radius(
+    points_in_sensor: &[Point3],
+    start: Point3,
+    radius_m: f64,
+    params: &DetectionParams,
+) -> Option<(Point3, Matrix3<f64>)> {
+    let all: Vec<usize> = (0..points_in_sensor.len()).collect();
+    let (mut centre, mut cov) = fixed_radius_fit(
+        points_in_sensor,
+        &all,
+        start,
+        radius_m,
+        params.noise_floor_m,
+    )?;
+    for _ in 0..2 {
+        let mut abs_res: Vec<f64> = all
+            .iter()
+            .map(|&i| residual(&points_in_sensor[i], &centre, radius_m).abs())
+            .collect();
+        let sigma = 1.4826 * median(&mut abs_res);
+        let limit = (3.0 * sigma).max(params.min_outlier_threshold_m);
+        let kept: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|&i| visible_residual(&points_in_sensor[i], &centre, radius_m).abs() <= limit)
+            .collect();
+        let (c, cv) = fixed_radius_fit(
+            points_in_sensor,
+            &kept,
+            centre,
+            radius_m,
+            params.noise_floor_m,
+        )?;
+        centre = c;
+        cov = cv;
+    }
+    Some((centre, cov))
 }
 
 /// Finds sphere candidates of radius `marker_radius_m` in one cloud (see the module docs).

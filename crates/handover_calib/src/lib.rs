@@ -53,7 +53,9 @@ pub use calib_file::{
 pub use calibrate::{CalibParams, CalibReport, MarkerReport, SensorCalibration, calibrate_sensor};
 pub use cloud::{PlyEncoding, PointCloud, read_ply, read_ply_from, write_ply, write_ply_to};
 pub use defaults::fankhauser_axial_sigma_m;
-pub use detect::{Detection, DetectionParams, SphereFit, detect_marker_candidates};
+pub use detect::{
+    Detection, DetectionParams, SphereFit, detect_marker_candidates, refit_fixed_radius,
+};
 pub use error::CalibError;
 pub use geometry::{RigidFit, frame_from_three_points, kabsch, look_at};
 pub use layout::{ConeGeometry, MarkerDistances, MarkerLayout, default_layout_toml};

@@ -104,10 +104,10 @@ fn one_frame_within_10_mm_and_1_deg_up_to_1_8_m() {
     assert!(calibrated >= 4, "only {calibrated} of 6 poses calibrated");
 }
 
-/// 30 frames averaged at 1.5 and 2.0 m: within 3 mm / 0.3°.
+/// 30 frames at 1.5, 2.0 and 2.5 m: within 3 mm / 0.3°.
 #[test]
 fn thirty_frames_within_3_mm_and_0_3_deg() {
-    for (seed, distance) in [(200, 1.5), (201, 2.0)] {
+    for (seed, distance) in [(200, 1.5), (201, 2.0), (202, 2.5)] {
         let (e, a) = run(distance, 30, seed);
         assert!(
             e < 0.003 && a < 0.3,
@@ -115,15 +115,6 @@ fn thirty_frames_within_3_mm_and_0_3_deg() {
             e * 1e3
         );
     }
-}
-
-/// 30 frames at 2.5 m: the 3 mm / 0.3° target is not met in every pose (a residual bias of the
-/// per-frame centres of 5–7-point caps survives averaging; see BENCHMARKS.md); this pins the
-/// accuracy actually reached, 7 mm / 0.4°.
-#[test]
-fn thirty_frames_at_2_5_m_within_7_mm_and_0_4_deg() {
-    let (e, a) = run(2.5, 30, 202);
-    assert!(e < 0.007 && a < 0.4, "2.5 m: {:.2} mm, {a:.3} deg", e * 1e3);
 }
 
 /// The table in BENCHMARKS.md: `cargo test -p handover_calib --release --test accuracy -- --ignored --nocapture`.
