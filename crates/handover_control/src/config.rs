@@ -41,6 +41,9 @@ pub enum ControlError {
     },
 }
 
+/// Largest `hand_over_confirm_ticks` (the size of the controller's distance history).
+pub const MAX_HAND_OVER_CONFIRM_TICKS: usize = 16;
+
 /// A sphere in the world frame (F_R = robot base).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -136,6 +139,13 @@ pub struct AvoidanceConfig {
     pub whole_arm_damping_m: f64,
     /// A repulsive speed above this (m/s) sets the status `Avoiding`. ≥ 0; default 0.005.
     pub status_threshold_m_s: f64,
+    /// Inside the hand-over zone, drop the part of the tool's repulsion that points against
+    /// the approach to the hand (`v_a ← v_a − min(0, v_a·ĥ) ĥ`), so the body behind the
+    /// receiving hand steers the tool but cannot hold it short of R_H. Default true: without
+    /// it, a body part within ρ of the tool at R_H (the upper arm or trunk of a person with a
+    /// bent arm) balances the following term `C (d − R_H)` a few millimetres to centimetres
+    /// short of R_H, and the hand-over is never reached. Outside the zone it has no effect.
+    pub approach_priority_in_hand_over_zone: bool,
 }
 
 impl Default for AvoidanceConfig {
@@ -145,6 +155,7 @@ impl Default for AvoidanceConfig {
             repulsion: RepulsionLaw::default(),
             whole_arm_damping_m: 0.05,
             status_threshold_m_s: 0.005,
+            approach_priority_in_hand_over_zone: true,
         }
     }
 }
@@ -266,6 +277,12 @@ pub struct ControllerConfig {
     pub hand_stop_distance_m: f64,
     /// Hand-over reached within `R_H + hand_over_tolerance_m` (m), ≥ 0. Default 0.003.
     pub hand_over_tolerance_m: f64,
+    /// Number of consecutive ticks (1–16) over which the hand–tool distance is averaged for
+    /// the stop-distance test of the hand-over rule; hand and tool must share the meeting
+    /// sphere in all of them. Default 5 (0.17 s at 30 Hz): a single-frame jump of the fused
+    /// hand (an occluded, inferred joint) then cannot end the approach early, while a hand
+    /// held still is confirmed within 5 ticks. 1 gives the instantaneous test.
+    pub hand_over_confirm_ticks: usize,
     /// How hand-over is decided; default `same_meeting_sphere_at_stop_distance`.
     pub hand_over_rule: HandOverRule,
     /// V_OS. Default centre (0, 0, 0.36) m = joint J2 (the shoulder), radius 0.82 m: the
@@ -311,6 +328,7 @@ impl Default for ControllerConfig {
             max_tcp_speed_m_s: 0.25,
             hand_stop_distance_m: 0.1,
             hand_over_tolerance_m: 0.003,
+            hand_over_confirm_ticks: 5,
             hand_over_rule: HandOverRule::default(),
             operational_sphere: SphereConfig {
                 center_m: [0.0, 0.0, 0.36],
@@ -357,6 +375,8 @@ pub struct ControllerParams {
     pub hand_stop_distance_m: f64,
     /// Hand-over tolerance (m).
     pub hand_over_tolerance_m: f64,
+    /// Ticks averaged by the hand-over distance test (1–16).
+    pub hand_over_confirm_ticks: usize,
     /// Hand-over rule.
     pub hand_over_rule: HandOverRule,
     /// V_OS.
@@ -418,6 +438,7 @@ impl ControllerParams {
             max_tcp_speed_m_s: c.max_tcp_speed_m_s,
             hand_stop_distance_m: c.hand_stop_distance_m,
             hand_over_tolerance_m: c.hand_over_tolerance_m,
+            hand_over_confirm_ticks: c.hand_over_confirm_ticks,
             hand_over_rule: c.hand_over_rule,
             operational_sphere: Sphere {
                 center: center(c.operational_sphere.center_m),
@@ -451,6 +472,13 @@ impl TryFrom<ControllerConfig> for ControllerParams {
         positive("max_tcp_speed_m_s", c.max_tcp_speed_m_s)?;
         non_negative("hand_stop_distance_m", c.hand_stop_distance_m)?;
         non_negative("hand_over_tolerance_m", c.hand_over_tolerance_m)?;
+        if !(1..=MAX_HAND_OVER_CONFIRM_TICKS).contains(&c.hand_over_confirm_ticks) {
+            return Err(ControlError::InvalidValue {
+                field: "hand_over_confirm_ticks".into(),
+                value: c.hand_over_confirm_ticks as f64,
+                requirement: "an integer from 1 to 16 (MAX_HAND_OVER_CONFIRM_TICKS)",
+            });
+        }
         for (i, x) in c.operational_sphere.center_m.iter().enumerate() {
             finite(&format!("operational_sphere.center_m[{i}]"), *x)?;
         }

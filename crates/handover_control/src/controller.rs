@@ -1,6 +1,9 @@
 //! The per-tick controller: explicit state, preallocated scratch, one `step` per sample.
 
-use crate::config::{AvoidanceMode, ControlError, ControllerParams, HandOverRule, SsmMode};
+use crate::config::{
+    AvoidanceMode, ControlError, ControllerParams, HandOverRule, MAX_HAND_OVER_CONFIRM_TICKS,
+    SsmMode,
+};
 use crate::terms::{
     cap_norm, protective_distance_m, quaternion_error, ssm_speed_scale, stop_offset_error,
 };
@@ -33,8 +36,22 @@ pub struct ControllerInput<'a> {
     pub dt_s: f64,
 }
 
+impl Default for ControllerState {
+    fn default() -> Self {
+        Self {
+            desired_orientation: None,
+            previous_hand: None,
+            previous_body: None,
+            hand_over_latched: None,
+            hand_over_distances_m: [f64::INFINITY; MAX_HAND_OVER_CONFIRM_TICKS],
+            hand_over_streak: 0,
+            hand_over_streak_sphere: None,
+        }
+    }
+}
+
 /// Memory carried from tick to tick (explicit, so a step can be replayed).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ControllerState {
     /// φ_h: the desired tool orientation, the tool's orientation at the first step after
     /// construction or [`Controller::reset`] (the paper: "equal to the initial value").
@@ -46,6 +63,14 @@ pub struct ControllerState {
     /// The meeting sphere (index) in which the hand-over was latched, and the hand position
     /// at the latch (m, world), if any.
     pub hand_over_latched: Option<(usize, Point3)>,
+    /// Recent hand–tool distances (m) while hand and tool shared meeting sphere
+    /// `hand_over_streak_sphere`, newest at `hand_over_streak % 16`, for the averaged
+    /// hand-over test.
+    pub hand_over_distances_m: [f64; MAX_HAND_OVER_CONFIRM_TICKS],
+    /// Number of consecutive ticks recorded in `hand_over_distances_m`.
+    pub hand_over_streak: usize,
+    /// The sphere of the current streak.
+    pub hand_over_streak_sphere: Option<usize>,
 }
 
 /// The closest robot-link / body-part pair.
@@ -435,14 +460,36 @@ impl Controller {
                 .meeting_spheres
                 .iter()
                 .position(|s| s.contains(&hand) && s.contains(&tool));
+            // Distance history of the current streak in one shared sphere.
+            if same.is_none() || same != state.hand_over_streak_sphere {
+                state.hand_over_streak = 0;
+            }
+            state.hand_over_streak_sphere = same;
+            if same.is_some() {
+                state.hand_over_distances_m[state.hand_over_streak % MAX_HAND_OVER_CONFIRM_TICKS] =
+                    dist;
+                state.hand_over_streak += 1;
+            }
+            let n = p.hand_over_confirm_ticks;
             let close_enough = match p.hand_over_rule {
                 HandOverRule::SameMeetingSphere => true,
                 HandOverRule::SameMeetingSphereAtStopDistance => {
-                    dist <= p.hand_stop_distance_m + p.hand_over_tolerance_m
+                    state.hand_over_streak >= n && {
+                        let newest = state.hand_over_streak - 1;
+                        let mean = (0..n)
+                            .map(|k| {
+                                state.hand_over_distances_m
+                                    [(newest - k) % MAX_HAND_OVER_CONFIRM_TICKS]
+                            })
+                            .sum::<f64>()
+                            / n as f64;
+                        mean <= p.hand_stop_distance_m + p.hand_over_tolerance_m
+                    }
                 }
             };
             if close_enough && let Some(i) = same {
                 state.hand_over_latched = Some((i, hand));
+                state.hand_over_streak = 0;
             }
         }
         if !p.operational_sphere.contains(&hand) {
@@ -472,6 +519,18 @@ impl Controller {
         {
             let term = out.terms.links[t];
             avoid = term.direction * term.repulsion_m_s;
+            // In the hand-over zone the repulsion may steer the tool but not stop its
+            // approach: remove the component against ĥ (see
+            // `AvoidanceConfig::approach_priority_in_hand_over_zone`).
+            if p.avoidance.approach_priority_in_hand_over_zone
+                && out.in_hand_over_zone
+                && let Some(h_hat) = nalgebra::Unit::try_new(target - tool, 1e-9)
+            {
+                let against = avoid.dot(&h_hat);
+                if against < 0.0 {
+                    avoid -= h_hat.into_inner() * against;
+                }
+            }
         }
         out.terms.avoidance_velocity_m_s = avoid;
         let (task_lin, task_scale) = cap_norm(&(follow_lin + avoid), p.max_tcp_speed_m_s);

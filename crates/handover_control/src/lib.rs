@@ -69,7 +69,8 @@
 //! the tool would stop on entering V_MP up to 0.4 m from the hand. So by default
 //! ([`HandOverRule::SameMeetingSphereAtStopDistance`]) the hand-over is **reached** when hand
 //! and tool are inside the **same** meeting sphere **and** `|p_h − p_e| ≤ R_H + tolerance`
-//! (3 mm). It is then **latched** (`HandOverReached`) until the hand leaves that sphere, or
+//! (3 mm), the distance averaged over the last `hand_over_confirm_ticks` (5) ticks in that
+//! sphere, so that one frame's jump of the sensed hand cannot end the approach. It is then **latched** (`HandOverReached`) until the hand leaves that sphere, or
 //! [`Controller::reset`]: the robot holds its hand-over pose, i.e. it keeps regulating to
 //! R_H from the hand position frozen at the latch (so the servo's residual motion after the
 //! latch is taken back, and the final distance is R_H, not R_H + drift). Inside V_MP but farther than
@@ -82,7 +83,9 @@
 //! paper's own law (Mauro et al. 2018) is not published; a Khatib-type law is the
 //! alternative. While the hand is inside any meeting sphere (the hand-over zone), the
 //! receiving hand and forearm repel nothing and are left out of `min_body_distance_m`; the
-//! rest of the body still repels.
+//! rest of the body still repels; by default (`approach_priority_in_hand_over_zone`) it may
+//! steer the tool sideways but not push it back along the approach direction ĥ, since a
+//! body part within ρ of the tool at R_H would otherwise hold it short of R_H.
 //! - `paper`: the tool link's repulsion is added to the following velocity (line 8).
 //! - `whole_arm`: in addition, every other moving link within the influence distance is
 //!   pushed along n̂ by the minimum-norm joint velocity `g v_rep / (|g|² + ε²)`, `g = J_pᵀ n̂`
@@ -109,8 +112,8 @@ mod terms;
 
 pub use config::{
     AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
-    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig, RepulsionLaw, Sphere,
-    SphereConfig, SsmConfig, SsmMode,
+    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig,
+    MAX_HAND_OVER_CONFIRM_TICKS, RepulsionLaw, Sphere, SphereConfig, SsmConfig, SsmMode,
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,

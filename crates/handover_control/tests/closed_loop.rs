@@ -277,3 +277,39 @@ fn whole_arm_moves_the_elbow_away_while_the_hand_task_holds() {
     assert!((whole_hand - 0.1).abs() < 0.01, "{whole_hand}");
     assert!((paper_hand - 0.1).abs() < 0.01, "{paper_hand}");
 }
+
+/// A person standing close, arm bent: the upper arm and trunk are within ρ of the tool at
+/// R_H. With the approach priority (default) the hand-over is reached at R_H; without it the
+/// repulsion balances the following term short of R_H and it never is (the failure the
+/// default scenario's recorded reaches showed).
+#[test]
+fn body_behind_a_bent_arm_does_not_hold_the_tool_short_of_r_h() {
+    let mp = ControllerConfig::default().meeting_points_m[0];
+    let hand = Point3::new(mp[0], mp[1], mp[2]);
+    let body = person_capsules(mp[0] + 0.30, hand);
+    for priority in [true, false] {
+        let mut cfg = ControllerConfig::default();
+        cfg.avoidance.approach_priority_in_hand_over_zone = priority;
+        let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
+        let mut reached = false;
+        let mut min_body = f64::INFINITY;
+        for _ in 0..360 {
+            let (out, _) = lp.tick(Some(hand), &body);
+            reached |= out.status == ControlStatus::HandOverReached;
+            min_body = min_body.min(out.min_body_distance_m.unwrap_or(f64::INFINITY));
+        }
+        let d = (hand - lp.tool()).norm();
+        if priority {
+            assert!(reached, "not reached, d = {d}");
+            assert!((d - 0.1).abs() <= R_H_TOL_M, "final distance {d}");
+            // The rest of the body still keeps its distance: the tool never touches it.
+            assert!(min_body > 0.0, "tool touched the body: {min_body}");
+        } else {
+            assert!(
+                !reached,
+                "reached without priority (d = {d}): the test set-up is not the hard case"
+            );
+            assert!(d > 0.1 + R_H_TOL_M, "d = {d}");
+        }
+    }
+}

@@ -90,4 +90,6 @@ pub use twin::{
     simulate_views, truth_at_sensor_rate,
 };
 pub use validate::{ValidationConfig, ValidationPolicy, ValidationReport, validate_track};
-pub use virtual_kinect::{KinectModel, VirtualKinect, look_at_pose, swap_left_right, torso_facing};
+pub use virtual_kinect::{
+    KinectModel, KinectNoiseState, VirtualKinect, look_at_pose, swap_left_right, torso_facing,
+};

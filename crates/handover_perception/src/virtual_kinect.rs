@@ -60,6 +60,12 @@ pub struct KinectModel {
     pub noise_scale: f64,
     /// Offset of inferred joints (m, per-axis standard deviation). Default 0.04.
     pub inferred_offset_sigma_m: f64,
+    /// Correlation time of the inferred-joint offsets (s), ≥ 0, used by
+    /// [`VirtualKinect::observe_with_state`]; 0 draws a fresh offset every frame. Default
+    /// 0.5 s: the SDK's body-model guess for an occluded joint drifts over a few frames
+    /// rather than jumping by centimetres at 30 Hz (a modelling choice, not a measurement).
+    #[serde(default = "default_inferred_offset_correlation_s")]
+    pub inferred_offset_correlation_s: f64,
     /// The line of sight stops this short of the joint (m), so that the flesh around the
     /// joint does not hide it. Default 0.03.
     pub occlusion_margin_m: f64,
@@ -80,11 +86,16 @@ impl Default for KinectModel {
             lateral_noise_px: 1.6,
             noise_scale: 1.0,
             inferred_offset_sigma_m: 0.04,
+            inferred_offset_correlation_s: default_inferred_offset_correlation_s(),
             occlusion_margin_m: 0.03,
             drop_probability: 0.02,
             lr_confusion_probability: 0.5,
         }
     }
+}
+
+fn default_inferred_offset_correlation_s() -> f64 {
+    0.5
 }
 
 impl KinectModel {
@@ -111,6 +122,10 @@ impl KinectModel {
             ("lateral_noise_px", self.lateral_noise_px),
             ("noise_scale", self.noise_scale),
             ("inferred_offset_sigma_m", self.inferred_offset_sigma_m),
+            (
+                "inferred_offset_correlation_s",
+                self.inferred_offset_correlation_s,
+            ),
             ("occlusion_margin_m", self.occlusion_margin_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -209,6 +224,18 @@ pub fn swap_left_right(s: &Skeleton) -> Skeleton {
     out
 }
 
+/// Per-sensor memory of [`VirtualKinect::observe_with_state`]: the current offset of each
+/// inferred joint (sensor frame, m) and the time of the last observation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct KinectNoiseState {
+    /// Offset of each joint while it is inferred (m, sensor frame).
+    pub offsets_m: [Vector3; BodyJoint::COUNT],
+    /// Whether each joint was inferred in the last observation.
+    pub inferred: [bool; BodyJoint::COUNT],
+    /// Time of the last observation.
+    pub last_time: Option<handover_core::TimeNs>,
+}
+
 /// One virtual Kinect v2 at a fixed pose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VirtualKinect {
@@ -295,7 +322,38 @@ impl VirtualKinect {
         robot_capsules_in_world: &[Capsule],
         rng: &mut ChaCha8Rng,
     ) -> Option<Skeleton> {
+        self.observe_with_state(
+            &mut KinectNoiseState::default(),
+            truth_in_world,
+            robot_capsules_in_world,
+            rng,
+        )
+    }
+
+    /// As [`VirtualKinect::observe`], with the offsets of inferred joints correlated in time
+    /// through `state` (one state per sensor and run): while a joint stays inferred its
+    /// offset follows a first-order autoregressive process
+    /// `o_k = a o_{k−1} + sqrt(1 − a²) σ n_k`, `a = exp(−Δt / τ)`, with
+    /// τ = `inferred_offset_correlation_s` and σ = `inferred_offset_sigma_m`, so it has the
+    /// same spread as `observe`'s but drifts instead of jumping every frame, as the SDK's
+    /// body-model guess does. A joint that becomes tracked or leaves the view starts a fresh
+    /// offset when it is inferred again. Same random draws as `observe`.
+    pub fn observe_with_state(
+        &self,
+        state: &mut KinectNoiseState,
+        truth_in_world: &Skeleton,
+        robot_capsules_in_world: &[Capsule],
+        rng: &mut ChaCha8Rng,
+    ) -> Option<Skeleton> {
         let m = &self.model;
+        let a = match state.last_time {
+            Some(t0) if m.inferred_offset_correlation_s > 0.0 && truth_in_world.time > t0 => {
+                (-(truth_in_world.time.0 - t0.0) as f64 * 1e-9 / m.inferred_offset_correlation_s)
+                    .exp()
+            }
+            _ => 0.0,
+        };
+        state.last_time = Some(truth_in_world.time);
         // Draw the frame-level events first, so that the per-joint draws do not shift them.
         let u_drop: f64 = rng.random();
         let u_swap: f64 = rng.random();
@@ -311,6 +369,8 @@ impl VirtualKinect {
                 rng.sample(StandardNormal),
                 rng.sample(StandardNormal),
             ];
+            let ji = j.index();
+            let was_inferred = std::mem::replace(&mut state.inferred[ji], false);
             let Some(p_w) = truth_in_world.usable(j) else {
                 continue;
             };
@@ -319,11 +379,15 @@ impl VirtualKinect {
                 continue;
             }
             let (q, st) = if self.is_occluded(j, &p_w, &body, robot_capsules_in_world) {
-                let s = m.inferred_offset_sigma_m;
-                (
-                    p_s + Vector3::new(n[0], n[1], n[2]) * s,
-                    TrackingState::Inferred,
-                )
+                let fresh = Vector3::new(n[0], n[1], n[2]) * m.inferred_offset_sigma_m;
+                let offset = if was_inferred {
+                    state.offsets_m[ji] * a + fresh * (1.0 - a * a).sqrt()
+                } else {
+                    fresh
+                };
+                state.offsets_m[ji] = offset;
+                state.inferred[ji] = true;
+                (p_s + offset, TrackingState::Inferred)
             } else {
                 let z = p_s.z;
                 let sigma_z = (1.5 - 0.5 * z + 0.3 * z * z) * 1e-3 * m.noise_scale;
@@ -472,5 +536,57 @@ mod tests {
             .filter(|_| kd.observe(&truth, &[], &mut rng).is_none())
             .count();
         assert!((500..700).contains(&drops), "{drops}");
+    }
+
+    #[test]
+    fn correlated_inferred_offsets_drift_with_the_same_spread() {
+        // A robot capsule between the sensor and the person hides every joint.
+        let k = sensor_facing_person();
+        let reach = SyntheticReach::new(&SyntheticReachConfig::default()).unwrap();
+        let wall = Capsule::new(Point3::new(0.2, -1.5, 0.4), Point3::new(0.2, 1.5, 0.4), 0.9);
+        let j = BodyJoint::SpineShoulder.index();
+        let mut state = KinectNoiseState::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (mut steps, mut offsets) = (Vec::new(), Vec::new());
+        let mut prev: Option<Point3> = None;
+        for f in 0..3000u64 {
+            let mut truth = reach.skeleton_at(0.0);
+            truth.time = handover_core::TimeNs::of_tick(f, 30.0);
+            let Some(v) = k.observe_with_state(&mut state, &truth, &[wall], &mut rng) else {
+                prev = None;
+                continue;
+            };
+            assert_eq!(v.states[j], TrackingState::Inferred);
+            let p = v.positions[j];
+            offsets.push((p - k.sensor_from_world * truth.positions[j]).x);
+            if let Some(q) = prev {
+                steps.push((p - q).norm());
+            }
+            prev = Some(p);
+        }
+        let n = offsets.len() as f64;
+        let mean = offsets.iter().sum::<f64>() / n;
+        let sd = (offsets.iter().map(|o| (o - mean).powi(2)).sum::<f64>() / n).sqrt();
+        // Stationary spread σ = 0.04 m (AR(1) with unit stationary variance).
+        assert!((sd - 0.04).abs() < 0.01, "spread {sd}");
+        // Frame-to-frame steps: sqrt(2(1 − a)) σ √3 ≈ 0.025 m for a = exp(−1/15), against
+        // √2 σ √3 ≈ 0.098 m for independent offsets.
+        let step = steps.iter().sum::<f64>() / steps.len() as f64;
+        assert!(step < 0.035, "mean step {step}");
+        // Without state the offsets are independent from frame to frame.
+        let mut white = Vec::new();
+        let mut prev: Option<Point3> = None;
+        for f in 0..300u64 {
+            let mut truth = reach.skeleton_at(0.0);
+            truth.time = handover_core::TimeNs::of_tick(f, 30.0);
+            if let Some(v) = k.observe(&truth, &[wall], &mut rng) {
+                if let Some(q) = prev {
+                    white.push((v.positions[j] - q).norm());
+                }
+                prev = Some(v.positions[j]);
+            }
+        }
+        let white_step = white.iter().sum::<f64>() / white.len() as f64;
+        assert!(white_step > 0.07, "white step {white_step}");
     }
 }

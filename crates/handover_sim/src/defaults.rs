@@ -15,13 +15,23 @@
 //! | 3 | left, shoulder (0.60, −0.22, 0.65) | IIT `reaching_left_2018_11_30`, left arm, outgoing reach 1 |
 //! | 4 | left, hip (0.60, −0.22, 0.25) | IIT `reaching_left_2019_06_17`, left arm, outgoing reach 2 |
 //!
+//! # Sensors
+//! Both virtual Kinects stand on the robot's side of the table (the paper's Figure 1),
+//! 0.3 m behind the robot base and 1.2 m to either side, 1.2 m above the table top, looking
+//! at the hand-over zone (0.9, 0, 0.4) m, about 1.9 m from the person. Wide apart so that
+//! the arm, reaching toward the hand, seldom hides it from both at once:
+//! `cargo run --release -p handover_sim --example occlusion` counts, over the last second
+//! before each hand-over of this experiment, the receiving hand tracked in about 87 % of
+//! the sensor frames (inferred in 12 %), against 61 % (inferred 38 %) with the
+//! `handover_perception` default layout (both 0.8 m to the side at 0.9 m height).
+//!
 //! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
 //! of 1.2 s that end exactly on the meeting points, from a standing body placed 0.40 m
 //! behind the point.
 
 use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
-use handover_perception::{FusionConfig, SensorLayout};
+use handover_perception::{FusionConfig, SensorLayout, SensorPlacement};
 
 use crate::scenario::{
     Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
@@ -115,7 +125,17 @@ impl Scenario {
                 table_size_m: [1.4, 1.6],
             },
             controller,
-            sensors: SensorLayout::default(),
+            sensors: SensorLayout {
+                sensor_a: SensorPlacement {
+                    position_m: [-0.3, 1.2, 1.2],
+                    look_at_m: [0.9, 0.0, 0.4],
+                },
+                sensor_b: SensorPlacement {
+                    position_m: [-0.3, -1.2, 1.2],
+                    look_at_m: [0.9, 0.0, 0.4],
+                },
+                ..SensorLayout::default()
+            },
             fusion: FusionConfig::default(),
             markers: MarkerLayout::default(),
             tests: vec![

@@ -25,6 +25,10 @@ use crate::scenario::{HumanSource, Scenario, Sensing};
 /// (issue 3: "allow at most 1 % overshoot").
 pub const TCP_CAP_TOLERANCE: f64 = 0.01;
 
+/// How far (m) from R_H the true hand–tool distance at hand-over may be for the paper's
+/// "hand-over at R_H" finding to count as reproduced: the size of the fused hand's error.
+pub const HAND_OVER_DISTANCE_TOLERANCE_M: f64 = 0.02;
+
 /// Everything prepared once for an experiment.
 #[derive(Debug)]
 pub struct PreparedExperiment {
@@ -376,20 +380,20 @@ pub fn findings(runs: &[RunResult], set: &str, hand_stop_distance_m: f64) -> Vec
             format!("no hand-over in any of {} runs", runs.len())
         } else {
             format!(
-                "{} of {} runs; distance to the sensed (fused) hand {:.3}–{:.3} m, to the true hand {:.3}–{:.3} m (the difference is the fusion's hand error)",
+                "{} of {} runs; true hand–tool distance at hand-over {:.3}–{:.3} m (to the sensed, fused hand at that tick {:.3}–{:.3} m)",
                 dists.len(),
                 runs.len(),
-                slo,
-                shi,
                 lo,
-                hi
+                hi,
+                slo,
+                shi
             )
         },
+        // Judged on the true distance, as the paper's simulation measures it; within 2 cm,
+        // the size of the fused hand's error (`BENCHMARKS.md`).
         reproduced: all
-            && (shi - hand_stop_distance_m).abs() < 0.01
-            && (slo - hand_stop_distance_m).abs() < 0.01
-            && (hi - hand_stop_distance_m).abs() < 0.03
-            && (lo - hand_stop_distance_m).abs() < 0.03,
+            && (hi - hand_stop_distance_m).abs() <= HAND_OVER_DISTANCE_TOLERANCE_M
+            && (lo - hand_stop_distance_m).abs() <= HAND_OVER_DISTANCE_TOLERANCE_M,
     });
     // 2. Normalised waiting time grows as the human speeds up (smaller factor).
     let mut monotone = true;

@@ -31,9 +31,9 @@ pub use defaults::{DEFAULT_MEETING_POINTS_M, SYNTHETIC_REACH_DURATION_S};
 pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
 pub use error::SimError;
 pub use experiment::{
-    CalibrationSummary, Finding, PreparedExperiment, RunPlan, RunResult, Summary,
-    TCP_CAP_TOLERANCE, Violations, check_tick, findings, path_deviation_m, pose_error, summary_csv,
-    ticks_csv, ticks_csv_header, write_outputs,
+    CalibrationSummary, Finding, HAND_OVER_DISTANCE_TOLERANCE_M, PreparedExperiment, RunPlan,
+    RunResult, Summary, TCP_CAP_TOLERANCE, Violations, check_tick, findings, path_deviation_m,
+    pose_error, summary_csv, ticks_csv, ticks_csv_header, write_outputs,
 };
 pub use human::{
     HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,

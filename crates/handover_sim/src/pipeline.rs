@@ -17,7 +17,9 @@ use handover_core::{
     messages::StageTimesNs,
 };
 use handover_perception::FusionConfig;
-use handover_perception::{DuplexFusion, VirtualKinect, hand_point, view_in_world};
+use handover_perception::{
+    DuplexFusion, KinectNoiseState, VirtualKinect, hand_point, view_in_world,
+};
 use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics, update_capsules};
 use rand_chacha::ChaCha8Rng;
 
@@ -68,6 +70,7 @@ pub struct Pipeline<'a> {
     controller: Controller,
     sensors: Option<&'a SensorRig>,
     fusion: DuplexFusion,
+    noise: [KinectNoiseState; 2],
     rng: ChaCha8Rng,
     arm: Arm,
     rate_hz: f64,
@@ -110,6 +113,7 @@ impl<'a> Pipeline<'a> {
             servo,
             sensors,
             fusion: DuplexFusion::new(*fusion).map_err(|e| SimError::Sensors(e.to_string()))?,
+            noise: [KinectNoiseState::default(); 2],
             rng,
             arm,
             rate_hz,
@@ -138,9 +142,10 @@ impl<'a> Pipeline<'a> {
         let t0 = Instant::now();
         let views: Option<[Option<Skeleton>; 2]> = self.sensors.map(|rig| {
             let caps = &self.data.capsules_in_base;
+            let [na, nb] = &mut self.noise;
             [
-                rig.kinects[0].observe(truth_in_world, caps, &mut self.rng),
-                rig.kinects[1].observe(truth_in_world, caps, &mut self.rng),
+                rig.kinects[0].observe_with_state(na, truth_in_world, caps, &mut self.rng),
+                rig.kinects[1].observe_with_state(nb, truth_in_world, caps, &mut self.rng),
             ]
         });
         times.sensors_ns = t0.elapsed().as_nanos() as u64;

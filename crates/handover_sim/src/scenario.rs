@@ -256,6 +256,15 @@ impl Scenario {
                 format!("must be > 0, got {}", self.servo.time_constant_s),
             ));
         }
+        if self.controller.servo_time_constant_s != self.servo.time_constant_s {
+            return Err(bad(
+                "controller.servo_time_constant_s",
+                format!(
+                    "is {} s but servo.time_constant_s is {} s; the controller's TCP-cap check predicts the servo and needs the same value",
+                    self.controller.servo_time_constant_s, self.servo.time_constant_s
+                ),
+            ));
+        }
         if self.servo.substeps == 0 {
             return Err(bad("servo.substeps", "must be ≥ 1".into()));
         }
