@@ -11,7 +11,9 @@
 
 use std::path::PathBuf;
 
-use handover_calib::{MarkerLayout, PlyEncoding, RenderParams, read_sensor_poses, render_frames, write_ply};
+use handover_calib::{
+    MarkerLayout, PlyEncoding, RenderParams, read_sensor_poses, render_frames, write_ply,
+};
 
 /// Arguments of `handover render-markers`.
 #[derive(Debug, clap::Args)]
@@ -45,10 +47,21 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", args.out.display()))?;
     let params = RenderParams::default();
-    let encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
+    let encoding = if args.ascii {
+        PlyEncoding::Ascii
+    } else {
+        PlyEncoding::BinaryLittleEndian
+    };
     // One noise stream per sensor (in name order), so adding a sensor leaves the others' clouds unchanged.
     for (stream, (name, world_from_sensor)) in (0u64..).zip(&poses) {
-        let clouds = render_frames(&layout, world_from_sensor, &params, args.frames, args.seed, stream);
+        let clouds = render_frames(
+            &layout,
+            world_from_sensor,
+            &params,
+            args.frames,
+            args.seed,
+            stream,
+        );
         for (frame, cloud) in clouds.iter().enumerate() {
             let path = args.out.join(format!("{name}_{frame:03}.ply"));
             write_ply(&path, cloud, encoding)?;
