@@ -620,3 +620,91 @@ pub fn calibrate_sensor(
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fit_at(p: Point3) -> SphereFit {
+        SphereFit {
+            centre_in_sensor: p,
+            radius_m: 0.01,
+            rms_m: 0.001,
+            inliers: 10,
+            free_radius_m: 0.01,
+            centre_covariance_m2: Matrix3::identity() * 1e-6,
+            inlier_points_in_sensor: Vec::new(),
+        }
+    }
+
+    /// The layout triangle seen from a sensor 2 m above it (normal towards the sensor).
+    fn seen(layout: &MarkerLayout, offset: Vector3) -> Vec<SphereFit> {
+        let sensor_from_marker_frame = Pose::new(
+            Vector3::new(0.0, 0.0, 2.0) + offset,
+            Vector3::new(std::f64::consts::PI, 0.0, 0.0),
+        );
+        layout
+            .centres_in_marker_frame()
+            .iter()
+            .map(|p| fit_at(sensor_from_marker_frame * p))
+            .collect()
+    }
+
+    #[test]
+    fn identification_orders_shuffled_candidates() {
+        let layout = MarkerLayout::default();
+        let mut c = seen(&layout, Vector3::zeros());
+        let truth: Vec<Point3> = c.iter().map(|f| f.centre_in_sensor).collect();
+        c.swap(0, 2);
+        c.swap(1, 2);
+        let id = identify(0, &c, &layout, &CalibParams::default()).unwrap();
+        for (fit, expected) in id.fits.iter().zip(&truth) {
+            assert_eq!(fit.centre_in_sensor, *expected);
+        }
+    }
+
+    #[test]
+    fn two_matching_triangles_are_ambiguous() {
+        let layout = MarkerLayout::default();
+        let mut c = seen(&layout, Vector3::zeros());
+        c.extend(seen(&layout, Vector3::new(1.5, 0.0, 0.0)));
+        let err = identify(3, &c, &layout, &CalibParams::default()).unwrap_err();
+        assert!(
+            matches!(err, CalibError::AmbiguousMarkers { frame: 3, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn wrong_triangles_and_pairs_are_reported() {
+        let layout = MarkerLayout::default();
+        // A triangle 20 % too large: three candidates, no side within 12 mm.
+        let big: Vec<SphereFit> = seen(&layout, Vector3::zeros())
+            .into_iter()
+            .map(|f| fit_at(Point3::from(f.centre_in_sensor.coords * 1.2)))
+            .collect();
+        let err = identify(0, &big, &layout, &CalibParams::default()).unwrap_err();
+        assert!(matches!(err, CalibError::TriangleMismatch { .. }), "{err}");
+        // Marker 2 displaced by 3 cm: sides 1-3 still match, so marker 2 is reported missing.
+        let mut c = seen(&layout, Vector3::zeros());
+        c[1].centre_in_sensor.x += 0.03;
+        let err = identify(0, &c, &layout, &CalibParams::default()).unwrap_err();
+        match err {
+            CalibError::MarkerMissing {
+                missing_markers, ..
+            } => assert_eq!(missing_markers, vec![2]),
+            other => panic!("{other}"),
+        }
+        // Two candidates 0.45 m apart: markers 2 and 3, so marker 1 is missing.
+        let c = seen(&layout, Vector3::zeros());
+        let err = identify(0, &c[1..], &layout, &CalibParams::default()).unwrap_err();
+        match err {
+            CalibError::MarkerMissing {
+                missing_markers,
+                found: 2,
+                ..
+            } => assert_eq!(missing_markers, vec![1]),
+            other => panic!("{other}"),
+        }
+    }
+}

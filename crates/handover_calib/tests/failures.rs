@@ -231,3 +231,19 @@ fn calib_toml_round_trip_and_shape() {
     let typo = "[sensors.a.world_from_sensor]\ntranslation = [0.0, 0.0, 0.0]\nquaternion_wxyz = [1.0, 0.0, 0.0, 0.0]\n";
     assert!(parse_sensor_poses(typo, Path::new("x")).is_err());
 }
+
+#[test]
+fn a_poor_fit_is_refused() {
+    let layout = MarkerLayout::default();
+    let cloud = render(&layout, &RenderParams::default(), 1);
+    let params = CalibParams {
+        max_fit_rms_m: 1e-5,
+        ..CalibParams::default()
+    };
+    let err = calibrate_sensor(&layout, &[cloud], &params).unwrap_err();
+    assert!(
+        matches!(err, CalibError::PoorFit { marker: 1, .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("RMS"));
+}
