@@ -76,12 +76,11 @@ fn sensors_then_fuse_on_a_real_recording() {
         };
         if let (Some(f), Some(va), Some(pt)) =
             (near(&fused.frames), near(&a.frames), t.usable(joint))
+            && let (Some(pf), Some(pa)) = (f.usable(joint), va.usable(joint))
         {
-            if let (Some(pf), Some(pa)) = (f.usable(joint), va.usable(joint)) {
-                ef += (pf - pt).norm();
-                ea += (world_from_a * pa - pt).norm();
-                n += 1;
-            }
+            ef += (pf - pt).norm();
+            ea += (world_from_a * pa - pt).norm();
+            n += 1;
         }
     }
     assert!(n > 100, "{n}");

@@ -185,7 +185,17 @@ pub const KINECT_V2_BONES: [(BodyJoint, BodyJoint); 24] = {
 
 /// How a sensor saw a joint (Kinect v2 SDK `TrackingState`).
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, serde::Serialize, serde::Deserialize,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
 )]
 #[repr(u8)]
 pub enum TrackingState {

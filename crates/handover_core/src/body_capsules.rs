@@ -97,10 +97,18 @@ pub fn body_capsules(skeleton: &Skeleton) -> [Option<Capsule>; BodyPart::COUNT] 
         seg(J::SpineShoulder, J::SpineBase, BodyPart::Trunk),
         seg(J::ShoulderLeft, J::ElbowLeft, BodyPart::UpperArmLeft),
         seg(J::ElbowLeft, J::WristLeft, BodyPart::ForearmLeft),
-        first(J::WristLeft, &[J::HandTipLeft, J::HandLeft], BodyPart::HandLeft),
+        first(
+            J::WristLeft,
+            &[J::HandTipLeft, J::HandLeft],
+            BodyPart::HandLeft,
+        ),
         seg(J::ShoulderRight, J::ElbowRight, BodyPart::UpperArmRight),
         seg(J::ElbowRight, J::WristRight, BodyPart::ForearmRight),
-        first(J::WristRight, &[J::HandTipRight, J::HandRight], BodyPart::HandRight),
+        first(
+            J::WristRight,
+            &[J::HandTipRight, J::HandRight],
+            BodyPart::HandRight,
+        ),
     ]
 }
 
@@ -114,8 +122,16 @@ mod tests {
     fn missing_joints_give_missing_parts() {
         let mut s = Skeleton::empty(crate::TimeNs(0));
         assert!(body_capsules(&s).iter().all(|c| c.is_none()));
-        s.set(J::WristRight, Point3::new(1.0, 0.0, 1.0), TrackingState::Tracked);
-        s.set(J::ElbowRight, Point3::new(0.8, 0.0, 1.0), TrackingState::Inferred);
+        s.set(
+            J::WristRight,
+            Point3::new(1.0, 0.0, 1.0),
+            TrackingState::Tracked,
+        );
+        s.set(
+            J::ElbowRight,
+            Point3::new(0.8, 0.0, 1.0),
+            TrackingState::Inferred,
+        );
         let caps = body_capsules(&s);
         let fore = caps[BodyPart::ForearmRight.index()].unwrap();
         assert_eq!(fore.segment.length(), 0.19999999999999996);

@@ -256,10 +256,19 @@ mod tests {
             };
             let cp = closest_points_segment_segment(&p, &q);
             let reference = brute_force(&p, &q);
-            assert!(cp.distance_m <= reference + 1e-9, "case {i}: exact {} > brute {}", cp.distance_m, reference);
+            assert!(
+                cp.distance_m <= reference + 1e-9,
+                "case {i}: exact {} > brute {}",
+                cp.distance_m,
+                reference
+            );
             assert!((cp.distance_m - reference).abs() < 1e-6, "case {i}");
             // The reported points lie on the segments and realise the distance.
-            assert_relative_eq!((cp.on_first - cp.on_second).norm(), cp.distance_m, epsilon = 1e-12);
+            assert_relative_eq!(
+                (cp.on_first - cp.on_second).norm(),
+                cp.distance_m,
+                epsilon = 1e-12
+            );
             assert!((0.0..=1.0).contains(&cp.s) && (0.0..=1.0).contains(&cp.t));
         }
     }

@@ -23,8 +23,8 @@ pub mod math;
 pub mod messages;
 pub mod time;
 
+pub use body::{BodyJoint, KINECT_V2_BONES, Skeleton, SkeletonTrack, TrackingState};
 pub use body_capsules::{BodyPart, body_capsules};
-pub use body::{BodyJoint, Skeleton, SkeletonTrack, TrackingState, KINECT_V2_BONES};
 pub use geometry::{Capsule, ClosestPoints, Segment};
 pub use math::{Point3, Pose, Twist, UnitQuaternion, Vector3};
 pub use messages::{ControlStatus, FusionStatus, TickRecord};

@@ -6,7 +6,17 @@ pub const TICK_RATE_HZ: u32 = 30;
 /// A time of validity in integer nanoseconds, on the clock of whoever produced the data
 /// (the simulation clock starts at 0).
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, serde::Serialize, serde::Deserialize,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
 )]
 pub struct TimeNs(pub i64);
 

@@ -251,7 +251,7 @@ mod tests {
             min_body_distance_m: 0.3 - k as f64 * 0.001,
             ssm_margin_m: 0.1,
             status,
-            speed_capped: k % 2 == 0,
+            speed_capped: k.is_multiple_of(2),
             fused: Skeleton::empty(TimeNs(0)),
             fusion_status: Default::default(),
             stage_times: Default::default(),

@@ -88,7 +88,7 @@ pub enum RecordingFormat {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "rule", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlacementRule {
-    /// The documented rule (see [`crate::experiment`]): the person upright and facing the
+    /// The documented rule (see [`crate::prepare_recording`]): the person upright and facing the
     /// robot (rotation from the torso, `handover_perception::PersonPlacement`), then
     /// translated so that the hand's rest point at the end of the chosen reach lies on the
     /// test's meeting point. Only a rigid transform: the motion is never edited.
@@ -292,13 +292,13 @@ impl Scenario {
                     ),
                 ));
             }
-            if let HumanSource::MinimumJerk { duration_s, .. } = &t.human {
-                if !(duration_s.is_finite() && *duration_s > 0.0) {
-                    return Err(bad(
-                        &format!("tests[{i}].human.duration_s"),
-                        format!("must be > 0, got {duration_s}"),
-                    ));
-                }
+            if let HumanSource::MinimumJerk { duration_s, .. } = &t.human
+                && !(duration_s.is_finite() && *duration_s > 0.0)
+            {
+                return Err(bad(
+                    &format!("tests[{i}].human.duration_s"),
+                    format!("must be > 0, got {duration_s}"),
+                ));
             }
         }
         Ok(())

@@ -143,8 +143,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         Some(path) => MarkerLayout::from_path(path)?,
         None => MarkerLayout::default(),
     };
-    let mut params = CalibParams::default();
-    params.seed = args.seed;
+    let mut params = CalibParams {
+        seed: args.seed,
+        ..CalibParams::default()
+    };
     params.detection.seed = args.seed;
     let mut results = BTreeMap::new();
     for (sensor, paths) in &args.groups {
