@@ -128,7 +128,7 @@ pub enum AvoidanceMode {
 
 /// Potential-field collision avoidance (paper §3.2).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct AvoidanceConfig {
     /// `off`, `paper` (default) or `whole_arm`.
     pub mode: AvoidanceMode,
@@ -183,7 +183,7 @@ pub enum SsmMode {
 /// simulated robot) are not safety-rated, and the defaults are assumptions, not measured
 /// stopping data.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SsmConfig {
     /// `monitor_only` (default) or `scale_speed`.
     pub mode: SsmMode,
@@ -224,7 +224,7 @@ impl Default for SsmConfig {
 
 /// Joint position limits: braking before them.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct JointLimitConfig {
     /// Braking starts so as to stop this far (rad) inside each position limit, ≥ 0.
     /// Default 0.05 rad (2.9°), which also absorbs the servo lag (about `v τ`).
@@ -245,7 +245,7 @@ impl Default for JointLimitConfig {
 /// Damped least squares with adaptive damping (Nakamura & Hanafusa 1986; Maciejewski & Klein
 /// 1988): `λ² = λ_max² (1 − (σ_min/ε)²)` when `σ_min < ε`, else `λ² = λ_min²`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct DampingConfig {
     /// λ_max (dimensionless, mixed m/rad rows), > 0. Default 0.05 (`handover_robot::DEFAULT_DAMPING`).
     pub max_damping: f64,
@@ -267,7 +267,7 @@ impl Default for DampingConfig {
 
 /// The whole controller configuration (TOML `controller.toml`). `Default` = Table 2.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// C (1/s) of eqs. 3–4, > 0. Table 2: 10.
     pub gain_c_per_s: f64,
@@ -288,9 +288,9 @@ pub struct ControllerConfig {
     /// V_OS. Default centre (0, 0, 0.36) m = joint J2 (the shoulder), radius 0.82 m: the
     /// paper gives only the radius, and 0.82 m = 0.42 + 0.40 m is the J2-to-wrist reach.
     pub operational_sphere: SphereConfig,
-    /// Centres of the meeting spheres V_MP (m, world). Default: x = 0.55 m toward the person,
-    /// y = ±0.30 m, z = 0.25 m (hip) and 0.60 m (shoulder) above the base plane. The paper
-    /// gives no coordinates; the simulator overrides them per scenario.
+    /// Centres of the meeting spheres V_MP (m, world). Default [`DEFAULT_MEETING_POINTS_M`]:
+    /// x = 0.60 m toward the person, y = ±0.22 m, z = 0.65 m (shoulder) and 0.25 m (hip)
+    /// above the base plane. The paper gives no coordinates.
     pub meeting_points_m: Vec<[f64; 3]>,
     /// R_MP (m), > 0. Table 2: 0.2.
     pub meeting_sphere_radius_m: f64,
@@ -314,11 +314,16 @@ pub struct ControllerConfig {
 }
 
 /// The default meeting points (m); see [`ControllerConfig::meeting_points_m`].
+///
+/// x = 0.60 m toward the person, y = ±0.22 m (right/left of the table as the operator sees
+/// it), z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level); in this order: right
+/// shoulder, right hip, left shoulder, left hip. All inside V_OS (0.66–0.70 m from its
+/// centre); the 0.2 m spheres touch but do not overlap.
 pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
-    [0.55, 0.30, 0.25],
-    [0.55, -0.30, 0.25],
-    [0.55, 0.30, 0.60],
-    [0.55, -0.30, 0.60],
+    [0.60, 0.22, 0.65],
+    [0.60, 0.22, 0.25],
+    [0.60, -0.22, 0.65],
+    [0.60, -0.22, 0.25],
 ];
 
 impl Default for ControllerConfig {
@@ -570,10 +575,14 @@ mod tests {
         assert!(p.meeting_spheres.iter().all(|s| s.radius_m == 0.2));
         assert_eq!(p.hand_stop_distance_m, 0.1);
         assert_eq!(p.q0_rad, PAPER_Q0_RAD.to_vec());
-        // Every default meeting point lies inside V_OS (0.64–0.67 m from J2).
-        for s in &p.meeting_spheres {
+        // Every default meeting point lies inside V_OS (0.65–0.71 m from J2), and the
+        // spheres do not overlap (centres at least 2 R_MP apart).
+        for (i, s) in p.meeting_spheres.iter().enumerate() {
             assert!(p.operational_sphere.contains(&s.center));
-            assert!((s.center - p.operational_sphere.center).norm() < 0.68);
+            assert!((s.center - p.operational_sphere.center).norm() < 0.71);
+            for t in &p.meeting_spheres[i + 1..] {
+                assert!((s.center - t.center).norm() >= 0.4 - 1e-12);
+            }
         }
     }
 

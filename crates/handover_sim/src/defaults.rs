@@ -38,13 +38,8 @@ use crate::scenario::{
     TestConfig, WorkspaceConfig,
 };
 
-/// The default meeting points (m); see the module docs.
-pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
-    [0.60, 0.22, 0.65],
-    [0.60, 0.22, 0.25],
-    [0.60, -0.22, 0.65],
-    [0.60, -0.22, 0.25],
-];
+/// The default meeting points (m), the controller's own defaults; see the module docs.
+pub use handover_control::DEFAULT_MEETING_POINTS_M;
 
 /// Reach duration of the synthetic minimum-jerk tests at speed factor 1 (s), within the
 /// 1.0–1.6 s of the recorded reaches.
@@ -97,10 +92,7 @@ impl Scenario {
     /// The paper's protocol (see the module docs): four tests on real recordings and the
     /// same four on minimum-jerk reaches, each at the five speed factors.
     pub fn paper_protocol() -> Self {
-        let controller = ControllerConfig {
-            meeting_points_m: DEFAULT_MEETING_POINTS_M.to_vec(),
-            ..ControllerConfig::default()
-        };
+        let controller = ControllerConfig::default();
         Scenario {
             name: "paper_protocol".into(),
             seed: 2018,

@@ -148,9 +148,12 @@ pub struct TestConfig {
     pub human: HumanSource,
 }
 
-/// A whole experiment.
+/// A whole experiment. Every top-level key and every `[controller]` key may be left out of
+/// a file: what is missing takes the value of the embedded default
+/// ([`Scenario::paper_protocol`]), so a file can say only what it changes. The `[sensors]`,
+/// `[markers]` and `[[tests]]` tables, when given, are given whole.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Scenario {
     /// Name of the scenario.
     pub name: String,
@@ -187,6 +190,12 @@ pub struct Scenario {
     pub markers: MarkerLayout,
     /// The tests.
     pub tests: Vec<TestConfig>,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self::paper_protocol()
+    }
 }
 
 impl Scenario {
