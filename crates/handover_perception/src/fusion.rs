@@ -44,12 +44,25 @@
 //!    of `E` (Hessian `2I`) under the linearised constraint:
 //!    `Λ = ∇C` (bone b adds `g = 2(1 − L_b/|x_s − x_e|)(x_s − x_e)` to `Λ_s` and `−g` to
 //!    `Λ_e`), `B = −∇E = 2 Σ_m w_{m,j}(p_{m,j} − x_j)`,
-//!    `λ = (½ Λ·B + C)/(½ Λ·Λ)`, `Δx = (B − λ Λ)/2`. The first step is taken in full; later
-//!    ones (with `iterations` > 1) go through the Numerical-Recipes `lnsrch` backtracking on `C` (ALF = 1e-4,
+//!    `λ = (½ Λ·B + C)/(½ Λ·Λ)`, `Δx = (B − λ Λ)/2`. Of each step the fraction
+//!    `α = constraint_step_fraction` (default 0.8) is taken, a damped real-time
+//!    iteration: the first step is `x ← x̄ + α Δx`; later ones (with `iterations` > 1) go
+//!    through the Numerical-Recipes `lnsrch` backtracking on `C` along `α Δx` (ALF = 1e-4,
 //!    STPMX = 100, step ≥ 0.1 × previous). Along `Δx`, `∇C·Δx = −C < 0`, so it is always a
 //!    descent direction for `C`. Stops after `iterations` or when `√C < tolerance_m`.
 //!    A joint seen by neither sensor keeps its previous fused position as the start and is
 //!    moved only by the bone constraint.
+//!
+//!    Why damped: at `x̄` the data term is stationary (`B = 0`), so the first step is the
+//!    Gauss–Newton step `Δx = −C Λ/(Λ·Λ)` and `α` is the fraction of `C(x̄)` that the
+//!    linearised constraint removes. Real skeleton streams (Kinect v2, OpenPose lifted to
+//!    3-D) do not have constant bone lengths, so bone-length correction also pulls the hand
+//!    away from where the recorded hand is: the full step (α = 1) only ties the better
+//!    single sensor's mean hand error on one shared recording, α = 0.8 beats both sensors
+//!    in mean, p95 and bone spread on all of them and keeps most of the full step's spread
+//!    reduction. Measured alternatives (a per-bone confidence from the spread of the
+//!    initialisation samples, a tracking-confidence metric for the step, starting from the
+//!    previous fused skeleton) did worse (`BENCHMARKS.md`).
 //! 6. **Output**: the state of a joint is the best over the fresh views (tracked >
 //!    inferred > not tracked); its confidence `1 − Π_m (1 − c_m)` with `c = 0.9` for a
 //!    tracked and `0.4` for an inferred observation, 0 when unseen.
@@ -84,8 +97,9 @@ pub struct FusionConfig {
     pub max_age_s: f64,
     /// Frames with both views used to learn bone lengths (1..=120). Default 30 (1 s).
     pub init_frames: usize,
-    /// SQP iterations per frame. Default 1: one full SQP step from the weighted mean, a
-    /// "real-time iteration" (the port runs 50). More iterations enforce the learnt bone
+    /// SQP iterations per frame. Default 1: one SQP step from the weighted mean (of which
+    /// the fraction `constraint_step_fraction` is taken), a "real-time iteration" (the port
+    /// runs 50). More iterations enforce the learnt bone
     /// lengths more tightly, which on real recordings, whose own bone lengths vary by 1–4 cm,
     /// moves the hand away from the recorded stream (measured in `BENCHMARKS.md`).
     pub iterations: usize,
@@ -105,6 +119,15 @@ pub struct FusionConfig {
     /// noisiest joints, so their "bone lengths" are not anatomical constants, and holding
     /// them fixed drags the hand and wrist.
     pub constrain_hand_tips: bool,
+    /// Fraction `α ∈ (0, 1]` of each SQP step `Δx` that is taken (a damped real-time
+    /// iteration). Default 0.8. From the weighted mean the step is the Gauss–Newton step
+    /// `Δx = −C Λ/(Λ·Λ)` on `C`, so `α Δx` asks the linearised constraint to remove the
+    /// fraction `α` of `C(x̄)`: 1 is Yeung's full step, α → 0 the weighted mean alone
+    /// (no bone-length constraint). On the shared recordings 0.8
+    /// keeps most of the bone-spread reduction of the full step (0.63 vs 0.59 of the better
+    /// sensor) and beats both sensors in mean and p95 on all 11, where the full step ties
+    /// on one (measured in `BENCHMARKS.md`).
+    pub constraint_step_fraction: f64,
 }
 
 impl Default for FusionConfig {
@@ -119,6 +142,7 @@ impl Default for FusionConfig {
             swap_reference_max_age_s: 0.5,
             swap_min_gain_m: 0.05,
             constrain_hand_tips: false,
+            constraint_step_fraction: 0.8,
         }
     }
 }
@@ -151,6 +175,12 @@ impl FusionConfig {
             return Err(config_err(format!(
                 "fusion.swap_ratio must be in (0, 1), got {}",
                 self.swap_ratio
+            )));
+        }
+        let a = self.constraint_step_fraction;
+        if !(a > 0.0 && a <= 1.0) {
+            return Err(config_err(format!(
+                "fusion.constraint_step_fraction must be in (0, 1], got {a}"
             )));
         }
         if !self.confidence_prior.is_finite() {
@@ -611,6 +641,8 @@ impl DuplexFusion {
         let mut x_old = [Vector3::zeros(); NJ];
         let mut c = self.constraint(x, &active);
         let tol2 = self.config.tolerance_m * self.config.tolerance_m;
+        // Δx/2 of the SQP step, scaled by the step fraction α.
+        let half_step = 0.5 * self.config.constraint_step_fraction;
         for it in 0..self.config.iterations {
             if c < tol2 && it > 0 {
                 break;
@@ -653,7 +685,7 @@ impl DuplexFusion {
                 0.0
             };
             for j in 0..NJ {
-                dx[j] = (bx[j] - grad[j] * lambda) * 0.5;
+                dx[j] = (bx[j] - grad[j] * lambda) * half_step;
             }
             if it == 0 {
                 for j in 0..NJ {

@@ -64,15 +64,10 @@ fn fused_hand_error_and_bone_spread_beat_each_sensor_on_every_recording() {
             e.sensor_a.count > 100 && e.sensor_b.count > 100 && e.fused.count >= e.sensor_a.count,
             "{f}"
         );
-        let best_single_mean = e.sensor_a.mean_m.min(e.sensor_b.mean_m);
-        if f.contains("reaching_left_2019") {
-            // Known shortfall: this OpenPose-lifted stream's own forearm and upper-arm
-            // lengths vary by about 2 cm, which the bone-length step cannot follow; the
-            // fused mean ties the better sensor (10.8 mm each) while p95 and spread win.
-            assert!(e.fused.mean_m < 1.01 * best_single_mean, "{f}: mean {e:?}");
-        } else {
-            assert!(e.fused.mean_m < best_single_mean, "{f}: mean {e:?}");
-        }
+        assert!(
+            e.fused.mean_m < e.sensor_a.mean_m && e.fused.mean_m < e.sensor_b.mean_m,
+            "{f}: mean {e:?}"
+        );
         assert!(
             e.fused.p95_m < e.sensor_a.p95_m && e.fused.p95_m < e.sensor_b.p95_m,
             "{f}: p95 {e:?}"
@@ -280,8 +275,7 @@ fn a_sensor_behind_the_person_swaps_left_and_right_and_fusion_undoes_it() {
 
 /// Regression: a wrong left/right decision used to feed itself through the fused skeleton
 /// (seed 9 on the 2018-09-07 IIT file ended mirrored for 1488 of 1535 frames). Over several
-/// seeds the fusion stays within 2 % of the better sensor's mean and beats both in p95 and
-/// bone spread on every recording.
+/// seeds the fusion beats both sensors in mean, p95 and bone spread on every recording.
 #[test]
 fn fusion_is_robust_over_seeds() {
     let layout = SensorLayout::default();
@@ -297,7 +291,7 @@ fn fusion_is_robust_over_seeds() {
             let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), seed).unwrap();
             let e = run.evaluation;
             let best_mean = e.sensor_a.mean_m.min(e.sensor_b.mean_m);
-            assert!(e.fused.mean_m < 1.02 * best_mean, "seed {seed} {f}: {e:?}");
+            assert!(e.fused.mean_m < best_mean, "seed {seed} {f}: {e:?}");
             assert!(
                 e.fused.p95_m < e.sensor_a.p95_m.min(e.sensor_b.p95_m),
                 "seed {seed} {f}: {e:?}"
@@ -320,4 +314,45 @@ fn fusion_is_robust_over_seeds() {
             );
         }
     }
+}
+
+#[test]
+fn constraint_step_fraction_is_validated_and_scales_the_bone_correction() {
+    for bad in [0.0, -0.1, 1.5, f64::NAN] {
+        let c = FusionConfig {
+            constraint_step_fraction: bad,
+            ..Default::default()
+        };
+        assert!(DuplexFusion::new(c).is_err(), "{bad}");
+    }
+    let c: FusionConfig = toml::from_str("iterations = 1").unwrap();
+    assert_eq!(
+        c.constraint_step_fraction,
+        FusionConfig::default().constraint_step_fraction
+    );
+    // One step from the weighted mean: the remaining bone violation falls as α grows, and
+    // α = 1 is the full SQP step.
+    let truth = synthetic(0.5);
+    let lengths = {
+        let mut l = [None; 24];
+        for (b, (s, e)) in KINECT_V2_BONES.iter().enumerate() {
+            l[b] = Some((truth.position(*s) - truth.position(*e)).norm());
+        }
+        l
+    };
+    let a = noisy(&truth, 3, 0.01);
+    let b = noisy(&truth, 5, 0.01);
+    let residual = |alpha: f64| {
+        let cfg = FusionConfig {
+            constraint_step_fraction: alpha,
+            ..Default::default()
+        };
+        let mut f = DuplexFusion::with_bone_lengths(cfg, &lengths).unwrap();
+        f.update(Some(&a), Some(&b), truth.time).bone_residual_m
+    };
+    let (r_small, r_default, r_full) = (residual(0.1), residual(0.8), residual(1.0));
+    assert!(
+        r_small > r_default && r_default > r_full,
+        "{r_small} {r_default} {r_full}"
+    );
 }
