@@ -43,6 +43,23 @@ fn bench_detect(c: &mut Criterion) {
             )
         })
     });
+    // As `calibrate_sensor` runs it: with the cone height as the centre-height prior.
+    let with_prior = DetectionParams {
+        centre_height_m: Some(layout.cone.height_m),
+        ..DetectionParams::default()
+    };
+    c.bench_function(
+        "detect_marker_candidates with height prior (512x424, 2.2 m)",
+        |b| {
+            b.iter(|| {
+                detect_marker_candidates(
+                    std::hint::black_box(&cloud),
+                    layout.marker_radius_m,
+                    &with_prior,
+                )
+            })
+        },
+    );
     let calib_params = CalibParams::default();
     let clouds = [cloud.clone()];
     c.bench_function("calibrate_sensor (1 frame, 200 MC draws)", |b| {

@@ -2,7 +2,8 @@
 //! registration, residual report and uncertainty.
 //!
 //! # Procedure
-//! 1. Each cloud (frame) goes through [`crate::detect_marker_candidates`]. When the table was
+//! 1. Each cloud (frame) goes through [`crate::detect_marker_candidates`], with the height prior
+//!    set to the layout's `cone.height_m` unless the caller set one. When the table was
 //!    found, candidates whose height above it differs from the layout's `cone.height_m` by more
 //!    than `max_height_error_m` are dropped (the jig stands on the table).
 //! 2. **Identification** by pairwise distances: every triple of candidates in every order is
@@ -25,10 +26,16 @@
 //!    mean fit RMS ≤ `max_fit_rms_m` and mean inliers ≥ `min_inliers`; the averaged triangle's
 //!    largest side error ≤ `max_average_side_error_m`.
 //! 6. **Registration**: Kabsch ([`crate::kabsch`]) of the layout centres in the jig frame F_M onto
-//!    the averaged centres gives `sensor_from_marker_frame`; then
+//!    the averaged centres gives a first `sensor_from_marker_frame`, then a **joint refit** on all
+//!    three markers' inlier points at once (Gauss–Newton over the 6 pose parameters with the
+//!    jig's exact triangle, the per-point Fankhauser weights and the height priors of the
+//!    detection) refines it: a marker seen with two or three points leans on the other two instead
+//!    of tilting the frame alone (it is kept unless singular or moving a centre by more than
+//!    3 r); then
 //!    `world_from_sensor = world_from_marker_frame · sensor_from_marker_frameᐨ¹`. For an exactly
 //!    congruent triangle this equals the three-point frame of notes §7.3
 //!    ([`crate::frame_from_three_points`]); with noise it spreads the error over all markers.
+//!    The Monte-Carlo uncertainty below and `registration_rms_m` describe the Kabsch step.
 //! 7. **Uncertainty** by Monte Carlo (seeded): centres are redrawn from their covariances, the
 //!    registration repeated, and the spread of the rotation and of the mapped position of
 //!    workspace points (the markers, their centroid and 14 points 0.5 m from it) reported.
@@ -40,7 +47,10 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::PointCloud;
-use crate::detect::{DetectionParams, SphereFit, detect_marker_candidates, refit_fixed_radius};
+use crate::detect::{
+    DetectionParams, HeightPrior, SphereFit, detect_marker_candidates, point_weight,
+    refit_fixed_radius,
+};
 use crate::error::CalibError;
 use crate::geometry::kabsch;
 use crate::layout::MarkerLayout;
@@ -52,13 +62,15 @@ use handover_core::{Point3, Pose, Vector3};
 pub struct CalibParams {
     /// Detection settings.
     pub detection: DetectionParams,
-    /// Identification limit on the largest side error of one frame's triangle (m). Default 0.012.
+    /// Identification limit on the largest side error of one frame's triangle (m). Default 0.020
+    /// (half of [`crate::layout::MIN_SIDE_DIFFERENCE_M`], so a wrong order cannot match).
     pub max_side_error_m: f64,
-    /// Refusal limit on the largest side error of the averaged triangle (m). Default 0.012.
+    /// Refusal limit on the largest side error of the averaged triangle (m). Default 0.020.
     pub max_average_side_error_m: f64,
-    /// Refusal limit on a marker's mean fit RMS (m). Default 0.004.
+    /// Refusal limit on a marker's mean fit RMS (m). Default 0.005 (σ_z is 3 mm at 2.5 m).
     pub max_fit_rms_m: f64,
-    /// Refusal limit on a marker's mean inlier count. Default 3.
+    /// Refusal limit on a marker's mean inlier count. Default 2 (with the table found, the
+    /// height prior makes two points enough; see [`DetectionParams::min_sphere_inliers_with_height`]).
     pub min_inliers: usize,
     /// Candidates whose centre height above the detected table differs from the layout's
     /// `cone.height_m` by more than this (m) are not markers (for example a fit on the part of a
@@ -82,10 +94,10 @@ impl Default for CalibParams {
     fn default() -> Self {
         Self {
             detection: DetectionParams::default(),
-            max_side_error_m: 0.012,
-            max_average_side_error_m: 0.012,
-            max_fit_rms_m: 0.004,
-            min_inliers: 3,
+            max_side_error_m: 0.020,
+            max_average_side_error_m: 0.020,
+            max_fit_rms_m: 0.005,
+            min_inliers: 2,
             max_height_error_m: 0.015,
             min_frame_fraction: 0.5,
             centre_outlier_sigma: 3.0,
@@ -363,6 +375,97 @@ fn average_marker(fits: &[&SphereFit], params: &CalibParams) -> (Point3, Matrix3
     (Point3::from(mean), cov, kept)
 }
 
+/// Step 6 of the module docs: refines `sensor_from_marker_frame` on all markers' inlier points at
+/// once, with the jig's known triangle and each marker's height prior: Gauss–Newton over the 6
+/// pose parameters on `Σ_m Σ_i w_i (‖p_i − (R P_m + t)‖ − r)² + Σ_m ((n · (R P_m + t) + d − h)/σ_h)²`
+/// (weights `w_i` as in the per-marker fit, from the Kabsch start). A marker seen with two
+/// points then leans on the other two instead of moving the pose on its own. Returns `None` if
+/// the normal equations are singular or a centre moves more than 3 r from the start.
+fn joint_refine(
+    start: &Pose,
+    in_marker_frame: &[Point3; 3],
+    points: &[Vec<Point3>],
+    priors: &[Option<HeightPrior>],
+    r: f64,
+    detection: &DetectionParams,
+) -> Option<Pose> {
+    use nalgebra::{Matrix6, Translation3, UnitQuaternion, Vector6};
+    let weights: Vec<Vec<f64>> = points
+        .iter()
+        .zip(in_marker_frame)
+        .map(|(pts, pm)| {
+            let c = start * pm;
+            pts.iter()
+                .map(|p| point_weight(p, &c, detection.noise_floor_m))
+                .collect()
+        })
+        .collect();
+    let mut rotation = start.rotation;
+    let mut t = start.translation.vector;
+    for _ in 0..20 {
+        let mut jtj = Matrix6::zeros();
+        let mut jte = Vector6::zeros();
+        for (m, pm) in in_marker_frame.iter().enumerate() {
+            let q = rotation * pm.coords;
+            let c = q + t;
+            for (p, &w) in points[m].iter().zip(&weights[m]) {
+                let d = p.coords - c;
+                let dist = d.norm();
+                if dist < 1e-9 {
+                    continue;
+                }
+                let u = d / dist;
+                // e = ‖p − c‖ − r, ∂e/∂t = −u, ∂e/∂ω = −(q × u).
+                let qu = q.cross(&u);
+                let j = Vector6::new(-u.x, -u.y, -u.z, -qu.x, -qu.y, -qu.z);
+                jtj += j * j.transpose() * w;
+                jte += j * ((dist - r) * w);
+            }
+            if let Some(h) = priors.get(m).copied().flatten() {
+                let wh = 1.0 / (h.sigma_m * h.sigma_m);
+                let e = h.normal.dot(&c) + h.offset_m - h.height_m;
+                let qn = q.cross(&h.normal);
+                let j = Vector6::new(h.normal.x, h.normal.y, h.normal.z, qn.x, qn.y, qn.z);
+                jtj += j * j.transpose() * wh;
+                jte += j * (e * wh);
+            }
+        }
+        let damping = 1e-9 * jtj.trace();
+        let step = -(jtj + Matrix6::identity() * damping)
+            .cholesky()?
+            .solve(&jte);
+        let dt = Vector3::new(step[0], step[1], step[2]);
+        let omega = Vector3::new(step[3], step[4], step[5]);
+        rotation = UnitQuaternion::from_scaled_axis(omega) * rotation;
+        t += dt;
+        if step.norm() < 1e-10 {
+            break;
+        }
+    }
+    let refined = Pose::from_parts(Translation3::from(t), rotation);
+    let moved = in_marker_frame
+        .iter()
+        .map(|pm| (refined * pm - start * pm).norm())
+        .fold(0.0, f64::max);
+    (moved.is_finite() && moved <= 3.0 * r).then_some(refined)
+}
+
+/// The mean of the frames' height priors (table planes of a static scene): mean normal
+/// (renormalised), mean offset.
+fn mean_prior(priors: impl Iterator<Item = HeightPrior>) -> Option<HeightPrior> {
+    let priors: Vec<HeightPrior> = priors.collect();
+    let first = *priors.first()?;
+    let n = priors.len() as f64;
+    let normal = priors.iter().fold(Vector3::zeros(), |s, p| s + p.normal) / n;
+    let normal = normal.try_normalize(1e-12)?;
+    let offset_m = priors.iter().map(|p| p.offset_m).sum::<f64>() / n;
+    Some(HeightPrior {
+        normal,
+        offset_m,
+        ..first
+    })
+}
+
 fn workspace_points(centres_in_world: &[Point3; 3], radius: f64) -> Vec<Point3> {
     let centroid = Point3::from(
         (centres_in_world[0].coords + centres_in_world[1].coords + centres_in_world[2].coords)
@@ -418,6 +521,15 @@ pub fn calibrate_sensor(
 ) -> Result<SensorCalibration, CalibError> {
     layout.validate()?;
     params.detection.validate()?;
+    // The jig's known geometry: sphere centres at the cone height above the table.
+    let mut detection = params.detection.clone();
+    if detection.centre_height_m.is_none() {
+        detection.centre_height_m = Some(layout.cone.height_m);
+    }
+    let params = &CalibParams {
+        detection,
+        ..params.clone()
+    };
     if clouds.is_empty() {
         return Err(CalibError::NoData {
             reason: "no point cloud was given".to_owned(),
@@ -471,6 +583,8 @@ pub fn calibrate_sensor(
     let mut centres = [Point3::origin(); 3];
     let mut covariances = [Matrix3::zeros(); 3];
     let mut markers = Vec::with_capacity(3);
+    let mut marker_points: Vec<Vec<Point3>> = Vec::with_capacity(3);
+    let mut marker_priors: Vec<Option<HeightPrior>> = Vec::with_capacity(3);
     for m in 0..3 {
         let fits: Vec<&SphereFit> = frames.iter().map(|f| &f.fits[m]).collect();
         let (mean_centre, mean_cov, kept) = average_marker(&fits, params);
@@ -481,10 +595,12 @@ pub fn calibrate_sensor(
                 .iter()
                 .flat_map(|&k| fits[k].inlier_points_in_sensor.iter().copied())
                 .collect();
+            let prior = mean_prior(kept.iter().filter_map(|&k| fits[k].height_prior));
             match refit_fixed_radius(
                 &pooled,
                 mean_centre,
                 layout.marker_radius_m,
+                prior.as_ref(),
                 &params.detection,
             ) {
                 // Keep the scatter-based covariance: it includes frame-to-frame effects.
@@ -528,6 +644,14 @@ pub fn calibrate_sensor(
             });
         }
         centres[m] = centre;
+        marker_points.push(
+            kept.iter()
+                .flat_map(|&k| fits[k].inlier_points_in_sensor.iter().copied())
+                .collect(),
+        );
+        marker_priors.push(mean_prior(
+            kept.iter().filter_map(|&k| fits[k].height_prior),
+        ));
         covariances[m] = cov;
         markers.push(MarkerReport {
             marker: label,
@@ -557,8 +681,17 @@ pub fn calibrate_sensor(
     }
     let in_marker_frame = layout.centres_in_marker_frame();
     let fit = kabsch(&in_marker_frame, &centres)?;
+    let sensor_from_marker_frame = joint_refine(
+        &fit.target_from_source,
+        &in_marker_frame,
+        &marker_points,
+        &marker_priors,
+        layout.marker_radius_m,
+        &params.detection,
+    )
+    .unwrap_or(fit.target_from_source);
     let world_from_marker_frame = layout.world_from_marker_frame();
-    let world_from_sensor = world_from_marker_frame * fit.target_from_source.inverse();
+    let world_from_sensor = world_from_marker_frame * sensor_from_marker_frame.inverse();
 
     // Monte-Carlo uncertainty.
     let mut rotation_sq = 0.0;
@@ -634,6 +767,7 @@ mod tests {
             free_radius_m: 0.01,
             centre_covariance_m2: Matrix3::identity() * 1e-6,
             inlier_points_in_sensor: Vec::new(),
+            height_prior: None,
         }
     }
 
@@ -678,16 +812,16 @@ mod tests {
     #[test]
     fn wrong_triangles_and_pairs_are_reported() {
         let layout = MarkerLayout::default();
-        // A triangle 20 % too large: three candidates, no side within 12 mm.
+        // A triangle 20 % too large: three candidates, no side within 20 mm.
         let big: Vec<SphereFit> = seen(&layout, Vector3::zeros())
             .into_iter()
             .map(|f| fit_at(Point3::from(f.centre_in_sensor.coords * 1.2)))
             .collect();
         let err = identify(0, &big, &layout, &CalibParams::default()).unwrap_err();
         assert!(matches!(err, CalibError::TriangleMismatch { .. }), "{err}");
-        // Marker 2 displaced by 3 cm: sides 1-3 still match, so marker 2 is reported missing.
+        // Marker 2 displaced by 5 cm: sides 1-3 still match, so marker 2 is reported missing.
         let mut c = seen(&layout, Vector3::zeros());
-        c[1].centre_in_sensor.x += 0.03;
+        c[1].centre_in_sensor.x += 0.05;
         let err = identify(0, &c, &layout, &CalibParams::default()).unwrap_err();
         match err {
             CalibError::MarkerMissing {
@@ -695,7 +829,7 @@ mod tests {
             } => assert_eq!(missing_markers, vec![2]),
             other => panic!("{other}"),
         }
-        // Two candidates 0.45 m apart: markers 2 and 3, so marker 1 is missing.
+        // Two candidates d23 apart: markers 2 and 3, so marker 1 is missing.
         let c = seen(&layout, Vector3::zeros());
         let err = identify(0, &c[1..], &layout, &CalibParams::default()).unwrap_err();
         match err {

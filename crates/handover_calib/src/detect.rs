@@ -13,14 +13,18 @@
 //!    closer than one voxel edge always share a cluster. Clusters outside
 //!    `[min_cluster_points, max_cluster_points]` are dropped.
 //! 4. **Cap selection**: a marker's sphere is a local top of its cluster (the cone is below it):
-//!    every point that is the highest along "up" within `3 r` horizontally and has at least two
-//!    neighbours within `2 r` anchors a candidate cap, the points within `2 r + 2 τ` of it
+//!    a point with at least two neighbours within `2 r` (one when the height prior of step 6 is
+//!    available: then two points suffice) is *supported*; every supported point that is the
+//!    highest supported point along "up" within `3 r` horizontally anchors a candidate cap (an
+//!    unsupported noisy point floating above a sphere neither anchors nor hides its top), the points within `2 r + 2 τ` of it
 //!    (`r` the marker radius, `τ` the inlier threshold). Several anchors per cluster are needed
 //!    because table points seen at grazing angles have centimetre noise and can link a marker to
 //!    clutter in one cluster.
 //! 5. **RANSAC sphere** on the cap (seeded): hypotheses alternate between the exact sphere through
 //!    4 points (accepted only with a radius in `r ± radius_tolerance_m`, the radius window) and the
-//!    sphere of radius `r` through 3 points (the centre on the far side from the sensor); each is
+//!    sphere of radius `r` through 3 points (the centre on the far side from the sensor), and, with
+//!    the height prior, every third one is the sphere of radius `r` through 2 points with its
+//!    centre at the known height (the far-side solution); each is
 //!    scored by the MSAC cost `Σ min((‖p − c‖ − r)², τ²)` over the cap (Torr & Zisserman 2000),
 //!    which prefers tight fits where plain inlier counting ties. A point counts only if its
 //!    outward normal on the hypothesised sphere faces the sensor: otherwise a centre in front of
@@ -30,7 +34,15 @@
 //!    (notes §7.2). Weights `w_i = 1/σ_i²`, `σ_i² = (σ_z(z_i, θ_i) cos θ_i)² + σ_0²` from the
 //!    Fankhauser model ([`crate::fankhauser_axial_sigma_m`]), θ_i the incidence angle on the sphere
 //!    the refit starts from (kept fixed during the iterations): points near the silhouette are
-//!    noisier and count less.
+//!    noisier and count less. **Height prior** (the jig's known geometry): when the table plane
+//!    was found and `centre_height_m` is set (calibration sets it to the layout's cone height),
+//!    the residual `(n · c + d − h) / σ_h` joins the sum, `n · p + d` the height above the table,
+//!    σ_h = `centre_height_sigma_m`. It removes the worst-determined direction of a few-point
+//!    cap (mostly along the ray) and makes two points enough. It is used only if the RANSAC
+//!    centre is within `2 · centre_height_gate_m` of the height, every inlier lies in the
+//!    sphere's height band `h ± (r + τ)`, and (with 4 or more inliers) the free-height refit of
+//!    the same points is within `centre_height_gate_m`; otherwise the fit runs without it, so the
+//!    prior never pulls a fit on clutter or on a cone's lower part up to the markers' height.
 //! 7. **Outlier rejection**: inliers are re-selected from the whole cluster, then residuals beyond
 //!    `max(3 σ_MAD, τ_min)` (σ_MAD = 1.4826 · median |residual|) are dropped, and the refit repeated.
 //! 8. **Isolation test**: a sphere on a thin cone has nothing beside it; a cap that fits a sphere on
@@ -92,12 +104,61 @@ pub struct DetectionParams {
     /// Fewest inliers for a sphere candidate (at least 3: the centre of a sphere of known radius
     /// through 3 points is determined). Default 3: at 2.5 m a marker shows only 3–7 points.
     pub min_sphere_inliers: usize,
+    /// Fewest inliers for a sphere candidate when the height prior is in use (at least 2: with
+    /// the known height two points determine the centre). Default 2.
+    #[serde(default = "default_min_sphere_inliers_with_height")]
+    pub min_sphere_inliers_with_height: usize,
     /// Largest fraction of "neighbour" points an isolated sphere may have (step 8). Default 0.3.
     pub isolation_max_fraction: f64,
     /// Noise floor σ_0 added to the model noise in the weights (m). Default 0.0005.
     pub noise_floor_m: f64,
     /// Seed of the RANSAC random numbers. Default 0.
     pub seed: u64,
+    /// Known height of the sphere centres above the table plane (m), the cone height of the jig;
+    /// `None` disables the height prior (step 6). [`crate::calibrate_sensor`] fills it from the
+    /// layout's `cone.height_m` when it is `None`. Default `None`.
+    #[serde(default)]
+    pub centre_height_m: Option<f64>,
+    /// Standard deviation of that height (m): cone manufacturing and placement tolerance plus
+    /// the table plane's own error. Default 0.001.
+    #[serde(default = "default_centre_height_sigma_m")]
+    pub centre_height_sigma_m: f64,
+    /// Gate of the height prior (m): it is used only if the points alone put the centre within
+    /// this distance of the known height. Default 0.015.
+    #[serde(default = "default_centre_height_gate_m")]
+    pub centre_height_gate_m: f64,
+}
+
+fn default_min_sphere_inliers_with_height() -> usize {
+    2
+}
+
+fn default_centre_height_gate_m() -> f64 {
+    0.015
+}
+
+fn default_centre_height_sigma_m() -> f64 {
+    0.001
+}
+
+/// The known height of a sphere centre above the detected table plane, used as a Gaussian
+/// prior in the fixed-radius fit: residual `(n · c + d − h) / σ_h`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HeightPrior {
+    /// Table normal (unit, towards the sensor), sensor frame.
+    pub normal: Vector3,
+    /// Plane offset `d`: the height of a point `p` above the table is `n · p + d` (m).
+    pub offset_m: f64,
+    /// Expected height of the centre above the table (m).
+    pub height_m: f64,
+    /// Standard deviation of that height (m), > 0.
+    pub sigma_m: f64,
+}
+
+impl HeightPrior {
+    fn residual(&self, c: &Point3) -> f64 {
+        self.normal.dot(&c.coords) + self.offset_m - self.height_m
+    }
 }
 
 impl Default for DetectionParams {
@@ -117,9 +178,13 @@ impl Default for DetectionParams {
             min_outlier_threshold_m: 0.004,
             sphere_iterations: 200,
             min_sphere_inliers: 3,
+            min_sphere_inliers_with_height: default_min_sphere_inliers_with_height(),
             isolation_max_fraction: 0.3,
             noise_floor_m: 0.0005,
             seed: 0,
+            centre_height_m: None,
+            centre_height_sigma_m: default_centre_height_sigma_m(),
+            centre_height_gate_m: default_centre_height_gate_m(),
         }
     }
 }
@@ -149,15 +214,30 @@ impl DetectionParams {
         if !(self.min_range_m.is_finite() && self.max_range_m > self.min_range_m) {
             return bad("need finite min_range_m < max_range_m");
         }
-        if self.plane_iterations == 0 || self.sphere_iterations == 0 || self.min_sphere_inliers < 3
+        if self.plane_iterations == 0
+            || self.sphere_iterations == 0
+            || self.min_sphere_inliers < 3
+            || self.min_sphere_inliers_with_height < 2
         {
-            return bad("iterations must be > 0 and min_sphere_inliers >= 3");
+            return bad(
+                "iterations must be > 0, min_sphere_inliers >= 3 and min_sphere_inliers_with_height >= 2",
+            );
         }
         let fractions_ok = (0.0..=1.0).contains(&self.min_plane_fraction)
             && (0.0..=1.0).contains(&self.isolation_max_fraction);
         let floor_ok = self.noise_floor_m.is_finite() && self.noise_floor_m >= 0.0;
         if !(fractions_ok && floor_ok) {
             return bad("fractions must be in [0, 1] and noise_floor_m >= 0");
+        }
+        let height_ok = self
+            .centre_height_m
+            .is_none_or(|h| h.is_finite() && h > 0.0)
+            && self.centre_height_sigma_m.is_finite()
+            && self.centre_height_sigma_m > 0.0
+            && self.centre_height_gate_m.is_finite()
+            && self.centre_height_gate_m > 0.0;
+        if !height_ok {
+            return bad("centre_height_m must be finite and > 0, centre_height_sigma_m > 0");
         }
         Ok(())
     }
@@ -182,6 +262,10 @@ pub struct SphereFit {
     pub centre_covariance_m2: Matrix3<f64>,
     /// The inlier points (m), sensor frame; multi-frame calibration refits them pooled.
     pub inlier_points_in_sensor: Vec<Point3>,
+    /// The height prior available in this frame (table plane and centre height), whether or not
+    /// the gate let the fit use it; the pooled multi-frame refit uses it again.
+    #[serde(skip)]
+    pub height_prior: Option<HeightPrior>,
 }
 
 /// What [`detect_marker_candidates`] found.
@@ -428,7 +512,7 @@ fn visible_residual(p: &Point3, c: &Point3, r: f64) -> f64 {
 }
 
 /// Weight of a point for the fixed-radius fit: `1 / ((σ_z cos θ)² + σ_0²)`.
-fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
+pub(crate) fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
     let depth = p.z.max(1e-3);
     let Some(normal) = (p - c).try_normalize(1e-12) else {
         return 0.0;
@@ -454,8 +538,9 @@ fn fixed_radius_fit(
     start: Point3,
     r: f64,
     sigma0: f64,
+    prior: Option<&HeightPrior>,
 ) -> Option<(Point3, Matrix3<f64>)> {
-    if idx.len() < 3 {
+    if idx.len() < if prior.is_some() { 2 } else { 3 } {
         return None;
     }
     let mut c = start;
@@ -480,6 +565,11 @@ fn fixed_radius_fit(
             jtj += u * u.transpose() * w;
             jte += u * ((dist - r) * w);
         }
+        if let Some(h) = prior {
+            let wh = 1.0 / (h.sigma_m * h.sigma_m);
+            jtj += h.normal * h.normal.transpose() * wh;
+            jte -= h.normal * (h.residual(&c) * wh);
+        }
         let damping = 1e-9 * jtj.trace();
         let step = (jtj + Matrix3::identity() * damping)
             .cholesky()?
@@ -500,7 +590,12 @@ fn fixed_radius_fit(
     for (&i, &w) in idx.iter().zip(&weights) {
         chi2 += w * residual(&points[i], &c, r).powi(2);
     }
-    let dof = (idx.len() as f64 - 3.0).max(1.0);
+    let mut observations = idx.len() as f64;
+    if let Some(h) = prior {
+        chi2 += (h.residual(&c) / h.sigma_m).powi(2);
+        observations += 1.0;
+    }
+    let dof = (observations - 3.0).max(1.0);
     let s2 = (chi2 / dof).max(1.0);
     let cov = normal_matrix.try_inverse()? * s2;
     c.coords.iter().all(|v| v.is_finite()).then_some((c, cov))
@@ -523,7 +618,13 @@ fn median(values: &mut [f64]) -> f64 {
 /// within `3 r` horizontally and have at least two neighbours within `2 r` (an isolated noisy
 /// point must not anchor a cap). A cluster can hold several markers' tops when grazing-angle
 /// table noise links them to each other or to clutter.
-fn cap_anchors(points: &[Point3], cluster: &[usize], up: &Vector3, r: f64) -> Vec<usize> {
+fn cap_anchors(
+    points: &[Point3],
+    cluster: &[usize],
+    up: &Vector3,
+    r: f64,
+    min_support: usize,
+) -> Vec<usize> {
     let Some(e1) = up
         .cross(&Vector3::x())
         .try_normalize(1e-6)
@@ -544,48 +645,67 @@ fn cap_anchors(points: &[Point3], cluster: &[usize], up: &Vector3, r: f64) -> Ve
     for &i in cluster {
         grid.entry(key(&points[i])).or_default().push(i);
     }
-    let mut anchors = Vec::new();
-    for &i in cluster {
+    // Pass 1: a point is supported if it has at least two neighbours within 2 r. An isolated
+    // point (a silhouette pixel with centimetre noise) must neither anchor a cap nor, by
+    // floating above it, hide the true top of a sphere.
+    let neighbours_of = |i: usize, f: &mut dyn FnMut(usize, &Vector3)| {
         let p = points[i];
-        let h = up.dot(&p.coords);
         let (kx, ky) = key(&p);
-        let mut is_top = true;
-        let mut close = 0;
-        'cells: for dx in -1..=1 {
+        for dx in -1..=1 {
             for dy in -1..=1 {
-                let Some(members) = grid.get(&(kx + dx, ky + dy)) else {
-                    continue;
-                };
-                for &j in members {
-                    if j == i {
-                        continue;
-                    }
-                    let d = points[j] - p;
-                    let dh = up.dot(&d);
-                    if d.norm() <= 2.0 * r {
-                        close += 1;
-                    }
-                    if (dh > 0.0 || (dh == 0.0 && j < i)) && (d - *up * dh).norm() <= cell {
-                        is_top = false;
-                        break 'cells;
+                if let Some(members) = grid.get(&(kx + dx, ky + dy)) {
+                    for &j in members {
+                        if j != i {
+                            f(j, &(points[j] - p));
+                        }
                     }
                 }
             }
         }
-        let _ = h;
-        if is_top && close >= 2 {
+    };
+    let mut supported: HashMap<usize, bool> = HashMap::with_capacity(cluster.len());
+    for &i in cluster {
+        let mut close = 0;
+        neighbours_of(i, &mut |_, d| {
+            if d.norm() <= 2.0 * r {
+                close += 1;
+            }
+        });
+        supported.insert(i, close >= min_support);
+    }
+    // Pass 2: anchors are the supported points with no higher supported point within 3 r
+    // horizontally.
+    let mut anchors = Vec::new();
+    for &i in cluster {
+        if !supported.get(&i).copied().unwrap_or(false) {
+            continue;
+        }
+        let mut is_top = true;
+        neighbours_of(i, &mut |j, d| {
+            let dh = up.dot(d);
+            if is_top
+                && (dh > 0.0 || (dh == 0.0 && j < i))
+                && (d - *up * dh).norm() <= cell
+                && supported.get(&j).copied().unwrap_or(false)
+            {
+                is_top = false;
+            }
+        });
+        if is_top {
             anchors.push(i);
         }
     }
     anchors
 }
 
+#[allow(clippy::too_many_arguments)]
 fn fit_cluster(
     points: &[Point3],
     cluster: &[usize],
     anchor: usize,
     up: &Vector3,
     r: f64,
+    prior: Option<HeightPrior>,
     params: &DetectionParams,
     rng: &mut ChaCha8Rng,
 ) -> Option<SphereFit> {
@@ -596,7 +716,14 @@ fn fit_cluster(
         .copied()
         .filter(|&i| (points[i] - top_p).norm() <= 2.0 * r + 2.0 * tau)
         .collect();
-    if cap.len() < params.min_sphere_inliers {
+    // With the height prior two points determine the centre (two spheres of radius r through
+    // them meet the plane at the known height in at most two points).
+    let min_inliers = if prior.is_some() {
+        params.min_sphere_inliers_with_height
+    } else {
+        params.min_sphere_inliers
+    };
+    if cap.len() < min_inliers {
         return None;
     }
     // MSAC cost (Torr & Zisserman 2000): truncated squared residuals, lower is better.
@@ -609,7 +736,20 @@ fn fit_cluster(
     let n = cap.len();
     for it in 0..params.sphere_iterations {
         let mut pick = || cap[rng.random_range(0..n)];
-        let hypothesis = if it % 2 == 0 {
+        let hypothesis = if let Some(h) = prior.as_ref().filter(|_| it % 3 == 2) {
+            let (a, b) = (pick(), pick());
+            if a == b {
+                continue;
+            }
+            // Start behind the pair (away from the sensor), on the plane of the known height.
+            let mid = Point3::from((points[a].coords + points[b].coords) * 0.5);
+            let behind = mid + mid.coords.normalize() * (0.5 * r);
+            let start = behind - h.normal * h.residual(&behind);
+            match fixed_radius_fit(points, &[a, b], start, r, params.noise_floor_m, Some(h)) {
+                Some((centre, _)) if (centre - mid).norm() <= 1.5 * r => centre,
+                _ => continue,
+            }
+        } else if it % 2 == 0 {
             let (a, b, c, d) = (pick(), pick(), pick(), pick());
             if a == b || a == c || a == d || b == c || b == d || c == d {
                 continue;
@@ -633,32 +773,72 @@ fn fit_cluster(
             best = Some((s, hypothesis));
         }
     }
-    let (_, mut centre) = best?;
-    let mut cov = Matrix3::zeros();
-    let mut inliers: Vec<usize> = Vec::new();
-    for round in 0..3 {
-        inliers = cluster
-            .iter()
-            .copied()
-            .filter(|&i| visible_residual(&points[i], &centre, r).abs() < tau)
-            .collect();
-        if round > 0 {
-            // Robust outlier rejection on the current residuals.
-            let mut abs_res: Vec<f64> = inliers
+    let (_, ransac_centre) = best?;
+    // Steps 6–7: fixed-radius refits with robust inlier re-selection, optionally with the
+    // height prior.
+    let rounds = |prior: Option<&HeightPrior>| -> Option<(Point3, Matrix3<f64>, Vec<usize>)> {
+        let mut centre = ransac_centre;
+        let mut cov = Matrix3::zeros();
+        let mut inliers: Vec<usize> = Vec::new();
+        for round in 0..3 {
+            inliers = cluster
                 .iter()
-                .map(|&i| residual(&points[i], &centre, r).abs())
+                .copied()
+                .filter(|&i| visible_residual(&points[i], &centre, r).abs() < tau)
                 .collect();
-            let sigma = 1.4826 * median(&mut abs_res);
-            let limit = (3.0 * sigma).max(params.min_outlier_threshold_m);
-            inliers.retain(|&i| residual(&points[i], &centre, r).abs() <= limit);
+            if round > 0 {
+                // Robust outlier rejection on the current residuals.
+                let mut abs_res: Vec<f64> = inliers
+                    .iter()
+                    .map(|&i| residual(&points[i], &centre, r).abs())
+                    .collect();
+                let sigma = 1.4826 * median(&mut abs_res);
+                let limit = (3.0 * sigma).max(params.min_outlier_threshold_m);
+                inliers.retain(|&i| residual(&points[i], &centre, r).abs() <= limit);
+            }
+            let needed = if prior.is_some() {
+                min_inliers
+            } else {
+                params.min_sphere_inliers
+            };
+            if inliers.len() < needed {
+                return None;
+            }
+            let (c, cv) =
+                fixed_radius_fit(points, &inliers, centre, r, params.noise_floor_m, prior)?;
+            centre = c;
+            cov = cv;
         }
-        if inliers.len() < params.min_sphere_inliers {
+        Some((centre, cov, inliers))
+    };
+    let gate = params.centre_height_gate_m;
+    let gated = prior.filter(|h| h.residual(&ransac_centre).abs() <= 2.0 * gate);
+    // With the prior, the points alone (a free-height refit of the same inliers) must still put
+    // the centre within the gate: the prior must not pull a fit on clutter or on the part of a
+    // cone below its sphere up to the markers' height.
+    // With fewer than 4 points the free-height fit is undetermined; then (and always) every
+    // inlier must lie within the sphere's height band [h − r − τ, h + r + τ] above the table.
+    let with_prior = gated.as_ref().and_then(|h| {
+        let (c, cv, inl) = rounds(Some(h))?;
+        let in_band = inl.iter().all(|&i| {
+            let above = h.normal.dot(&points[i].coords) + h.offset_m;
+            (above - h.height_m).abs() <= r + tau
+        });
+        if !in_band {
             return None;
         }
-        let (c, cv) = fixed_radius_fit(points, &inliers, centre, r, params.noise_floor_m)?;
-        centre = c;
-        cov = cv;
-    }
+        if inl.len() >= 4 {
+            let (free, _) = fixed_radius_fit(points, &inl, c, r, params.noise_floor_m, None)?;
+            if h.residual(&free).abs() > gate {
+                return None;
+            }
+        }
+        Some((c, cv, inl))
+    });
+    let (centre, cov, inliers) = match with_prior {
+        Some(fit) => fit,
+        None => rounds(None)?,
+    };
     // Isolation test (step 8 of the module docs).
     let up_u = *up;
     let neighbours = cluster
@@ -689,26 +869,31 @@ fn fit_cluster(
         free_radius_m,
         centre_covariance_m2: cov,
         inlier_points_in_sensor: inliers.iter().map(|&i| points[i]).collect(),
+        height_prior: prior,
     })
 }
 
 /// Fixed-radius refit of pooled points (for example one marker's inliers from many frames of a
-/// static scene), starting at `start`: Gauss–Newton as in step 6 of the module docs, then the
-/// robust rejection of step 7 and a final refit. Returns the centre and its covariance, or `None`
+/// static scene), starting at `start`: Gauss–Newton as in step 6 of the module docs (with the
+/// height `prior` if given and `start` is within `centre_height_gate_m` of it), then the robust
+/// rejection of step 7 and a final refit. Returns the centre and its covariance, or `None`
 /// if fewer than 3 points remain or the normal equations are singular.
 pub fn refit_fixed_radius(
     points_in_sensor: &[Point3],
     start: Point3,
     radius_m: f64,
+    prior: Option<&HeightPrior>,
     params: &DetectionParams,
 ) -> Option<(Point3, Matrix3<f64>)> {
     let all: Vec<usize> = (0..points_in_sensor.len()).collect();
+    let prior = prior.filter(|h| h.residual(&start).abs() <= params.centre_height_gate_m);
     let (mut centre, mut cov) = fixed_radius_fit(
         points_in_sensor,
         &all,
         start,
         radius_m,
         params.noise_floor_m,
+        prior,
     )?;
     for _ in 0..2 {
         let mut abs_res: Vec<f64> = all
@@ -728,6 +913,7 @@ pub fn refit_fixed_radius(
             centre,
             radius_m,
             params.noise_floor_m,
+            prior,
         )?;
         centre = c;
         cov = cv;
@@ -804,6 +990,15 @@ pub fn detect_marker_candidates(
         None => above.clone_from(&cropped),
     }
     let clusters = voxel_clusters(&above, params.cluster_voxel_m);
+    let prior = match (table_normal, table_offset_m, params.centre_height_m) {
+        (Some(n), Some(offset_m), Some(height_m)) => Some(HeightPrior {
+            normal: n.into_inner(),
+            offset_m,
+            height_m,
+            sigma_m: params.centre_height_sigma_m,
+        }),
+        _ => None,
+    };
     let mut candidates = Vec::new();
     let mut examined = 0;
     for cluster in &clusters {
@@ -824,8 +1019,10 @@ pub fn detect_marker_candidates(
                 }
             }
         };
-        for anchor in cap_anchors(&above, cluster, &up, r) {
-            if let Some(fit) = fit_cluster(&above, cluster, anchor, &up, r, params, &mut rng) {
+        let min_support = if prior.is_some() { 1 } else { 2 };
+        for anchor in cap_anchors(&above, cluster, &up, r, min_support) {
+            if let Some(fit) = fit_cluster(&above, cluster, anchor, &up, r, prior, params, &mut rng)
+            {
                 candidates.push(fit);
             }
         }
@@ -887,6 +1084,7 @@ mod tests {
             c + Vector3::new(0.003, -0.002, 0.004),
             r,
             0.0005,
+            None,
         )
         .unwrap();
         assert!((cf - c).norm() < 1e-9);

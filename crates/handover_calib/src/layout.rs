@@ -27,8 +27,10 @@ use crate::pose_toml::PoseToml;
 use handover_core::{Point3, Pose};
 
 /// Smallest accepted difference between any two side lengths (m): identification by distances
-/// needs a clearly scalene triangle (per-frame centre errors are a few millimetres).
-pub const MIN_SIDE_DIFFERENCE_M: f64 = 0.020;
+/// needs a clearly scalene triangle: per-frame centre errors are a few millimetres and a frame's
+/// triangle is accepted with side errors up to 20 mm (`CalibParams::max_side_error_m`), so two
+/// sides must differ by at least twice that.
+pub const MIN_SIDE_DIFFERENCE_M: f64 = 0.040;
 /// Smallest accepted distance of `P3` from the line `P1 P2` (m): a flat triangle gives a poorly
 /// conditioned rotation about that line.
 pub const MIN_TRIANGLE_HEIGHT_M: f64 = 0.10;
@@ -48,11 +50,11 @@ pub fn default_layout_toml() -> &'static str {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MarkerDistances {
-    /// ‖P2 − P1‖ (m). Typical: 0.50.
+    /// ‖P2 − P1‖ (m). Default jig: 0.80.
     pub d12_m: f64,
-    /// ‖P3 − P1‖ (m). Typical: 0.40.
+    /// ‖P3 − P1‖ (m). Default jig: 0.64.
     pub d13_m: f64,
-    /// ‖P3 − P2‖ (m). Typical: 0.45.
+    /// ‖P3 − P2‖ (m). Default jig: 0.72.
     pub d23_m: f64,
 }
 
@@ -93,16 +95,16 @@ impl Default for MarkerLayout {
         Self {
             marker_radius_m: crate::defaults::MARKER_RADIUS_M,
             distances: MarkerDistances {
-                d12_m: 0.50,
-                d13_m: 0.40,
-                d23_m: 0.45,
+                d12_m: 0.80,
+                d13_m: 0.64,
+                d23_m: 0.72,
             },
             cone: ConeGeometry {
                 height_m: 0.10,
                 base_radius_m: 0.010,
             },
             world_from_marker_frame: PoseToml {
-                translation_m: [0.25, -0.20, 0.10],
+                translation_m: [0.22, -0.36, 0.10],
                 roll_pitch_yaw_deg: Some([0.0, 0.0, 0.0]),
                 ..PoseToml::default()
             },
@@ -246,11 +248,20 @@ mod tests {
         assert!(((c[2] - c[0]).norm() - d.d13_m).abs() < 1e-12);
         assert!(((c[2] - c[1]).norm() - d.d23_m).abs() < 1e-12);
         assert!(c[2].y > 0.0, "counter-clockwise convention");
-        // On the table in front of the robot, within ~0.8 m of the base, 0.10 m above the top.
+        // On the default table (x −0.15…1.25 m, y ±0.8 m) in front of the robot base, at least
+        // 0.1 m from its edges, 0.10 m above the top, and at least 0.15 m from the clutter of
+        // the default scene (box at (0.60, 0.45), tray at (0.05, 0.40), mug at (0.95, −0.50)).
         for p in parsed.centres_in_world() {
-            assert!(p.x > 0.2 && p.coords.xy().norm() < 0.8, "{p}");
+            assert!(p.x > 0.2 && p.x < 1.15 && p.y.abs() < 0.7, "{p}");
             assert!((p.z - 0.10).abs() < 1e-12);
+            for clutter in [[0.60, 0.45], [0.05, 0.40], [0.95, -0.50]] {
+                let d = ((p.x - clutter[0]).powi(2) + (p.y - clutter[1]).powi(2)).sqrt();
+                assert!(d > 0.15, "{p} is {d:.3} m from clutter at {clutter:?}");
+            }
         }
+        // Sides of 0.64–0.80 m: the rotation error falls roughly as 1/side (see the file).
+        let [d12, d13, d23] = d.as_array();
+        assert!(d12.min(d13).min(d23) >= 0.6);
     }
 
     #[test]
@@ -260,8 +271,8 @@ mod tests {
             edit(&mut l);
             l.validate()
         };
-        assert!(with(&|l| l.distances.d13_m = 0.49).is_err()); // not scalene enough
-        assert!(with(&|l| l.distances.d23_m = 0.95).is_err()); // no triangle
+        assert!(with(&|l| l.distances.d13_m = 0.77).is_err()); // not scalene enough
+        assert!(with(&|l| l.distances.d23_m = 1.5).is_err()); // no triangle
         assert!(with(&|l| l.marker_radius_m = -0.01).is_err());
         assert!(with(&|l| l.cone.height_m = f64::NAN).is_err());
         let unknown = format!("{}\nextra_key = 1\n", default_layout_toml());

@@ -9,10 +9,20 @@
 //!   [`layout`]) and sits at the layout's `world_from_marker_frame`. Calibration estimates
 //!   `world_from_sensor = world_from_marker_frame · (sensor_from_marker_frame)⁻¹`.
 //! - **Pipeline.** [`read_ply`] → [`detect_marker_candidates`] (crop, RANSAC table plane, voxel
-//!   clustering, RANSAC sphere with a radius window, fixed-radius Gauss–Newton refit, outlier
+//!   clustering, RANSAC sphere with a radius window, fixed-radius Gauss–Newton refit weighted by
+//!   the Fankhauser σ per point with the centre height above the table as a prior, outlier
 //!   rejection) → identification by the scalene triangle's side lengths → averaging over frames →
-//!   [`kabsch`] → [`SensorCalibration`] with a [`CalibReport`] (fit RMS, inliers, side errors,
-//!   Monte-Carlo pose uncertainty). [`calibrate_sensor`] does all of it.
+//!   [`kabsch`] and a joint refit of the jig pose on all markers' points → [`SensorCalibration`]
+//!   with a [`CalibReport`] (fit RMS, inliers, side errors, Monte-Carlo pose uncertainty).
+//!   [`calibrate_sensor`] does all of it.
+//! - **Accuracy from one frame** (issue 5; table in `BENCHMARKS.md`). From 1.5–2.5 m a 10 mm
+//!   sphere shows only 2–10 points, so three choices carry the one-frame accuracy: the default
+//!   jig is large (sides 0.80 / 0.64 / 0.72 m: the rotation error falls roughly as 1 / side,
+//!   see `default_layout.toml` for the measured comparison); the known cone height pins each
+//!   centre's height above the (well measured) table plane, which removes a cap's weakest
+//!   direction and lets two points locate a sphere; and the joint refit uses the exact triangle,
+//!   so one poorly seen marker does not tilt the frame. A frame in which a marker shows fewer
+//!   than two usable points is refused (`MarkerMissing`), not guessed.
 //! - **Synthetic data.** [`render_marker_cloud`] ray-casts the table, the cones with their spheres
 //!   and clutter with Kinect v2 intrinsics and the Fankhauser noise model ([`render`]).
 //! - **Files.** PLY clouds ([`cloud`]), the layout TOML ([`default_layout_toml`]), `calib.toml`
@@ -54,7 +64,8 @@ pub use calibrate::{CalibParams, CalibReport, MarkerReport, SensorCalibration, c
 pub use cloud::{PlyEncoding, PointCloud, read_ply, read_ply_from, write_ply, write_ply_to};
 pub use defaults::fankhauser_axial_sigma_m;
 pub use detect::{
-    Detection, DetectionParams, SphereFit, detect_marker_candidates, refit_fixed_radius,
+    Detection, DetectionParams, HeightPrior, SphereFit, detect_marker_candidates,
+    refit_fixed_radius,
 };
 pub use error::CalibError;
 pub use geometry::{RigidFit, frame_from_three_points, kabsch, look_at};

@@ -80,28 +80,28 @@ fn run(distance_m: f64, frames: usize, seed: u64) -> (f64, f64) {
     try_run(distance_m, frames, seed).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// One frame, 1.5–1.8 m: every pose that calibrates is within 10 mm / 1°. A single frame can
-/// also show too few points on one sphere (3–8 points per marker at these distances, some lost
-/// to grazing-angle noise); that frame is refused with `MarkerMissing`, which is the intended
-/// behaviour, and at least 4 of the 6 poses must calibrate.
+/// One frame, 1.5–2.5 m (10 seeded poses, 0.11 m apart): every pose that calibrates is within
+/// 10 mm / 1°. A single frame can show too few points on one sphere (2–10 points per marker at
+/// these distances, some lost to grazing-angle noise); that frame is refused with
+/// `MarkerMissing`, which is the intended behaviour, and at most 1 of the 10 poses may be.
 #[test]
-fn one_frame_within_10_mm_and_1_deg_up_to_1_8_m() {
-    let mut calibrated = 0;
-    for seed in 0..6u32 {
-        let distance = 1.5 + 0.06 * f64::from(seed);
-        match try_run(distance, 1, 100 + u64::from(seed)) {
-            Ok((e, a)) => {
-                calibrated += 1;
-                assert!(
-                    e < 0.010 && a < 1.0,
-                    "seed {seed} at {distance:.2} m: {:.2} mm, {a:.3} deg",
-                    e * 1e3
-                );
+fn one_frame_within_10_mm_and_1_deg_from_1_5_to_2_5_m() {
+    let mut refused = Vec::new();
+    for k in 0..10u32 {
+        let distance = 1.5 + f64::from(k) / 9.0;
+        match try_run(distance, 1, 100 + u64::from(k)) {
+            Ok((e, a)) => assert!(
+                e < 0.010 && a < 1.0,
+                "pose {k} at {distance:.2} m: {:.2} mm, {a:.3} deg",
+                e * 1e3
+            ),
+            Err(e) => {
+                assert!(e.contains("markers found"), "{e}");
+                refused.push(e);
             }
-            Err(e) => assert!(e.contains("markers found"), "{e}"),
         }
     }
-    assert!(calibrated >= 4, "only {calibrated} of 6 poses calibrated");
+    assert!(refused.len() <= 1, "refused: {refused:?}");
 }
 
 /// 30 frames at 1.5, 2.0 and 2.5 m: within 3 mm / 0.3°.
@@ -127,14 +127,21 @@ fn accuracy_table() {
     println!("|---|---|---|---|---|---|---|");
     for distance in [1.5, 2.0, 2.5] {
         for frames in [1usize, 5, 30] {
-            let poses = 10u64;
+            let poses = 30u64;
             let mut e_all = Vec::new();
             let mut a_all = Vec::new();
+            let mut refused = Vec::new();
             for k in 0..poses {
-                if let Ok((e, a)) = try_run(distance, frames, 1000 + k) {
-                    e_all.push(e * 1e3);
-                    a_all.push(a);
+                match try_run(distance, frames, 1000 + k) {
+                    Ok((e, a)) => {
+                        e_all.push(e * 1e3);
+                        a_all.push(a);
+                    }
+                    Err(e) => refused.push(e),
                 }
+            }
+            for e in &refused {
+                eprintln!("refused: {e}");
             }
             let within = |mm: f64, deg: f64| {
                 e_all

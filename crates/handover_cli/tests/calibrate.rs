@@ -23,7 +23,7 @@ fn render_then_calibrate_round_trip() {
         &poses,
         "[sensors.kinect_a.world_from_sensor]\n\
          translation_m = [-0.55, 0.75, 1.05]\n\
-         look_at_m = [0.45, -0.02, 0.10]\n\n\
+         look_at_m = [0.60, -0.18, 0.10]\n\n\
          [sensors.kinect_b.world_from_sensor]\n\
          translation_m = [-0.50, -0.95, 0.95]\n\
          roll_pitch_yaw_deg = [-126.0, 0.0, -40.0]\n",
