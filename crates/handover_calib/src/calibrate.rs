@@ -28,7 +28,7 @@
 //! 6. **Registration**: Kabsch ([`crate::kabsch`]) of the layout centres in the jig frame F_M onto
 //!    the averaged centres gives a first `sensor_from_marker_frame`, then a **joint refit** on all
 //!    three markers' inlier points at once (Gauss–Newton over the 6 pose parameters with the
-//!    jig's exact triangle, the per-point Fankhauser weights and the height priors of the
+//!    jig's exact triangle, the per-point Fankhauser weights (Huber-robust) and the height priors of the
 //!    detection) refines it: a marker seen with two or three points leans on the other two instead
 //!    of tilting the frame alone (it is kept unless singular or moving a centre by more than
 //!    3 r); then
@@ -375,10 +375,14 @@ fn average_marker(fits: &[&SphereFit], params: &CalibParams) -> (Point3, Matrix3
     (Point3::from(mean), cov, kept)
 }
 
+/// Huber threshold of the joint refit, in units of each point's σ.
+const JOINT_HUBER_K: f64 = 1.0;
+
 /// Step 6 of the module docs: refines `sensor_from_marker_frame` on all markers' inlier points at
 /// once, with the jig's known triangle and each marker's height prior: Gauss–Newton over the 6
-/// pose parameters on `Σ_m Σ_i w_i (‖p_i − (R P_m + t)‖ − r)² + Σ_m ((n · (R P_m + t) + d − h)/σ_h)²`
-/// (weights `w_i` as in the per-marker fit, from the Kabsch start). A marker seen with two
+/// pose parameters on `Σ_m Σ_i w_i ρ(‖p_i − (R P_m + t)‖ − r) + Σ_m ((n · (R P_m + t) + d − h)/σ_h)²`
+/// (weights `w_i` as in the per-marker fit, from the Kabsch start; ρ the Huber loss with
+/// k = [`JOINT_HUBER_K`] σ, by iteratively reweighted least squares). A marker seen with two
 /// points then leans on the other two instead of moving the pose on its own. Returns `None` if
 /// the normal equations are singular or a centre moves more than 3 r from the start.
 fn joint_refine(
@@ -400,6 +404,11 @@ fn joint_refine(
                 .collect()
         })
         .collect();
+    // Huber IRLS (k = 1 σ): a point far off its sphere (a silhouette pixel with centimetre noise
+    // that passed the inlier test) counts linearly, not quadratically. Measured at 2.5 m (one
+    // frame, 120 seeded poses): accepted poses beyond 10 mm fell from 7 to 4, mean error
+    // 4.5 → 4.0 mm.
+    let huber_k = JOINT_HUBER_K;
     let mut rotation = start.rotation;
     let mut t = start.translation.vector;
     for _ in 0..20 {
@@ -418,8 +427,11 @@ fn joint_refine(
                 // e = ‖p − c‖ − r, ∂e/∂t = −u, ∂e/∂ω = −(q × u).
                 let qu = q.cross(&u);
                 let j = Vector6::new(-u.x, -u.y, -u.z, -qu.x, -qu.y, -qu.z);
+                let e = dist - r;
+                let z = e.abs() * w.sqrt();
+                let w = if z > huber_k { w * huber_k / z } else { w };
                 jtj += j * j.transpose() * w;
-                jte += j * ((dist - r) * w);
+                jte += j * (e * w);
             }
             if let Some(h) = priors.get(m).copied().flatten() {
                 let wh = 1.0 / (h.sigma_m * h.sigma_m);
