@@ -9,12 +9,13 @@
 //! table can pass behind the robot's links from one sensor but rarely from both.
 //!
 //! # Sensor-pose file
+//! The layout of `calib.toml` written by `handover calibrate`, so either file can be given to
+//! `handover fuse --calib` (the residual tables of a `calib.toml` are kept and ignored):
 //! ```toml
-//! [sensor_a]
-//! rotation_matrix = [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]  # row-major, informative
-//! [sensor_a.world_from_sensor]
+//! [sensors.sensor_a.world_from_sensor]
 //! translation_m = [x, y, z]
 //! quaternion_wxyz = [w, x, y, z]
+//! rotation_rowmajor = [r00, r01, r02, r10, r11, r12, r20, r21, r22]  # informative
 //! ```
 
 use std::collections::BTreeMap;
@@ -135,21 +136,47 @@ impl SensorLayout {
     }
 }
 
-/// One entry of a sensor-pose (calibration) file.
+/// The `world_from_sensor` table of a sensor-pose file, the same shape `handover calibrate`
+/// writes into `calib.toml`: a translation and a rotation (quaternion w, x, y, z, or
+/// roll/pitch/yaw in degrees), plus the informative row-major rotation matrix.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SensorPoseEntry {
-    /// Row-major rotation matrix of `world_from_sensor` (informative; the quaternion is
-    /// authoritative when reading).
+pub struct SensorPoseSpec {
+    /// Translation (m): the sensor origin in the world.
+    pub translation_m: [f64; 3],
+    /// Rotation as a quaternion `[w, x, y, z]` (authoritative when present).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rotation_matrix: Option<[[f64; 3]; 3]>,
-    /// The pose of the sensor (Kinect camera space) in the world.
-    pub world_from_sensor: TransformSpec,
+    pub quaternion_wxyz: Option<[f64; 4]>,
+    /// Rotation as roll, pitch, yaw (deg), `R = Rz(yaw) Ry(pitch) Rx(roll)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roll_pitch_yaw_deg: Option<[f64; 3]>,
+    /// Row-major rotation matrix (informative: written for people, ignored when reading).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation_rowmajor: Option<[f64; 9]>,
 }
 
-/// Poses of named sensors (`sensors.toml`, or a `calib.toml` of the same layout).
+/// One sensor of a sensor-pose file: `[sensors.<name>.world_from_sensor]`, and the
+/// calibration residuals when the file is a `calib.toml` (kept, not interpreted here).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorPoseEntry {
+    /// The pose of the sensor (Kinect camera space) in the world.
+    pub world_from_sensor: SensorPoseSpec,
+    /// Residuals written by `handover calibrate` (absent in `sensors.toml`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residuals: Option<toml::Table>,
+}
+
+/// Poses of named sensors: `sensors.toml` written by `handover sensors`, or a `calib.toml`
+/// written by `handover calibrate` (the same layout):
+/// ```toml
+/// [sensors.sensor_a.world_from_sensor]
+/// translation_m = [-0.5, 0.8, 0.9]
+/// quaternion_wxyz = [0.48, 0.69, 0.45, 0.31]
+/// rotation_rowmajor = [0.41, 0.31, 0.86, 0.91, -0.14, -0.38, 0.0, 0.94, -0.33]
+/// ```
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(transparent)]
+#[serde(deny_unknown_fields)]
 pub struct SensorPoses {
     /// Sensor name → pose, in name order.
     pub sensors: BTreeMap<String, SensorPoseEntry>,
@@ -160,16 +187,28 @@ impl SensorPoses {
     pub fn insert(&mut self, name: &str, world_from_sensor: &Pose) {
         let r = world_from_sensor.rotation.to_rotation_matrix();
         let m = r.matrix();
-        let rows = [
-            [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
-            [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
-            [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
-        ];
+        let q = world_from_sensor.rotation;
+        let t = world_from_sensor.translation.vector;
         self.sensors.insert(
             name.to_string(),
             SensorPoseEntry {
-                rotation_matrix: Some(rows),
-                world_from_sensor: TransformSpec::from_pose(world_from_sensor),
+                world_from_sensor: SensorPoseSpec {
+                    translation_m: [t.x, t.y, t.z],
+                    quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+                    roll_pitch_yaw_deg: None,
+                    rotation_rowmajor: Some([
+                        m[(0, 0)],
+                        m[(0, 1)],
+                        m[(0, 2)],
+                        m[(1, 0)],
+                        m[(1, 1)],
+                        m[(1, 2)],
+                        m[(2, 0)],
+                        m[(2, 1)],
+                        m[(2, 2)],
+                    ]),
+                },
+                residuals: None,
             },
         );
     }
@@ -181,9 +220,17 @@ impl SensorPoses {
     pub fn pose(&self, name: &str) -> Result<Pose> {
         self.sensors
             .get(name)
-            .ok_or_else(|| config_err(format!("no sensor '{name}' in the sensor-pose file")))?
-            .world_from_sensor
-            .to_pose()
+            .ok_or_else(|| config_err(format!("no sensor '{name}' in the sensor-pose file")))
+            .and_then(|e| {
+                let w = &e.world_from_sensor;
+                TransformSpec {
+                    translation_m: w.translation_m,
+                    roll_pitch_yaw_deg: w.roll_pitch_yaw_deg,
+                    quaternion_wxyz: w.quaternion_wxyz,
+                }
+                .to_pose()
+                .map_err(|err| config_err(format!("sensor '{name}': {err}")))
+            })
     }
 
     /// Parses a sensor-pose file.
