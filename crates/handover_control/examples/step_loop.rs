@@ -6,35 +6,13 @@
 use handover_control::{
     AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
 };
-use handover_core::{
-    BodyJoint as J, Point3, Skeleton, TimeNs, TrackingState, Vector3, body_capsules,
-};
+use handover_core::{Point3, TimeNs, body_capsules};
 use handover_robot::{ArmModel, PAPER_Q0_RAD};
 use std::hint::black_box;
 
-/// A person at `x_m` facing the robot, right arm reaching toward `hand` (as in the tests).
-fn skeleton(x_m: f64, hand: Point3) -> Skeleton {
-    let mut s = Skeleton::empty(TimeNs(0));
-    let mut set = |j: J, p: Point3| s.set(j, p, TrackingState::Tracked);
-    set(J::SpineBase, Point3::new(x_m, 0.0, 0.25));
-    set(J::SpineMid, Point3::new(x_m, 0.0, 0.45));
-    set(J::SpineShoulder, Point3::new(x_m, 0.0, 0.65));
-    set(J::Neck, Point3::new(x_m, 0.0, 0.72));
-    set(J::Head, Point3::new(x_m, 0.0, 0.85));
-    let sl = Point3::new(x_m, -0.2, 0.6);
-    set(J::ShoulderLeft, sl);
-    set(J::ElbowLeft, sl + Vector3::new(0.0, -0.03, -0.28));
-    set(J::WristLeft, sl + Vector3::new(-0.05, -0.03, -0.53));
-    set(J::HandLeft, sl + Vector3::new(-0.06, -0.03, -0.6));
-    let sr = Point3::new(x_m, 0.2, 0.6);
-    let dir = (hand - sr).normalize();
-    set(J::ShoulderRight, sr);
-    set(J::ElbowRight, sr + dir * 0.28);
-    set(J::WristRight, hand - dir * 0.08);
-    set(J::HandRight, hand);
-    set(J::HandTipRight, hand + dir * 0.06);
-    s
-}
+#[path = "../benches/support/person.rs"]
+mod person;
+use person::skeleton;
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -12,6 +12,8 @@
 //!   simulator counts ticks at [`TICK_RATE_HZ`] and derives time as `tick × dt`.
 //! - **Body.** The 25-joint Kinect v2 skeleton ([`BodyJoint`], [`Skeleton`], [`SkeletonTrack`]).
 //! - **Geometry.** Exact segment–segment closest points and capsule distances ([`geometry`]).
+//! - **Pose files.** [`PoseToml`], the TOML shape of a pose (translation plus one rotation)
+//!   used by every configuration and calibration file.
 //! - **Messages.** What one tick produces ([`messages`]): controller status and the tick record
 //!   that reports, plots and replays read.
 #![warn(missing_docs)]
@@ -21,6 +23,7 @@ pub mod body_capsules;
 pub mod geometry;
 pub mod math;
 pub mod messages;
+pub mod pose_toml;
 pub mod time;
 
 pub use body::{BodyJoint, KINECT_V2_BONES, Skeleton, SkeletonTrack, TrackingState};
@@ -28,4 +31,5 @@ pub use body_capsules::{BodyPart, body_capsules};
 pub use geometry::{Capsule, ClosestPoints, Segment};
 pub use math::{Point3, Pose, Twist, UnitQuaternion, Vector3};
 pub use messages::{ControlStatus, FusionStatus, TickRecord};
+pub use pose_toml::PoseToml;
 pub use time::{TICK_RATE_HZ, TimeNs};

@@ -42,3 +42,38 @@ impl Twist {
         }
     }
 }
+
+/// `world_from_sensor` of a depth camera at `eye_in_world` looking at `target_in_world`, with the
+/// Kinect camera-space axes (x left, y up, z forward) and the image "up" as close to `up_in_world`
+/// as possible. Returns `None` if the eye and target coincide or the view is parallel to `up`.
+///
+/// ```text
+/// z = normalise(target − eye),  x = normalise(up × z),  y = z × x,  R = [x y z]
+/// ```
+///
+/// # Examples
+/// ```
+/// use handover_core::math::look_at;
+/// use handover_core::{Point3, Vector3};
+/// let world_from_sensor = look_at(&Point3::new(0.0, 0.0, 1.0), &Point3::new(2.0, 0.0, 1.0), &Vector3::z()).unwrap();
+/// let ahead = world_from_sensor * Point3::new(0.0, 0.0, 1.0); // 1 m along the optical axis
+/// assert!((ahead - Point3::new(1.0, 0.0, 1.0)).norm() < 1e-12);
+/// ```
+pub fn look_at(
+    eye_in_world: &Point3,
+    target_in_world: &Point3,
+    up_in_world: &Vector3,
+) -> Option<Pose> {
+    let z = nalgebra::Unit::try_new(target_in_world - eye_in_world, 1e-9)?;
+    let x = nalgebra::Unit::try_new(up_in_world.cross(&z), 1e-9)?;
+    let y = z.cross(&x);
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+        x.into_inner(),
+        y,
+        z.into_inner(),
+    ]));
+    Some(Pose::from_parts(
+        nalgebra::Translation3::from(eye_in_world.coords),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    ))
+}

@@ -20,10 +20,10 @@
 
 use std::collections::BTreeMap;
 
-use handover_core::{Point3, Pose};
+use handover_core::{Point3, Pose, PoseToml};
 
 use crate::error::{Result, config_err};
-use crate::placement::{PersonPlacement, TransformSpec};
+use crate::placement::PersonPlacement;
 use crate::virtual_kinect::{KinectModel, VirtualKinect, look_at_pose};
 
 /// The embedded default layout (TOML), also printed by `handover config print-default`.
@@ -136,32 +136,13 @@ impl SensorLayout {
     }
 }
 
-/// The `world_from_sensor` table of a sensor-pose file, the same shape `handover calibrate`
-/// writes into `calib.toml`: a translation and a rotation (quaternion w, x, y, z, or
-/// roll/pitch/yaw in degrees), plus the informative row-major rotation matrix.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorPoseSpec {
-    /// Translation (m): the sensor origin in the world.
-    pub translation_m: [f64; 3],
-    /// Rotation as a quaternion `[w, x, y, z]` (authoritative when present).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub quaternion_wxyz: Option<[f64; 4]>,
-    /// Rotation as roll, pitch, yaw (deg), `R = Rz(yaw) Ry(pitch) Rx(roll)`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub roll_pitch_yaw_deg: Option<[f64; 3]>,
-    /// Row-major rotation matrix (informative: written for people, ignored when reading).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rotation_rowmajor: Option<[f64; 9]>,
-}
-
 /// One sensor of a sensor-pose file: `[sensors.<name>.world_from_sensor]`, and the
 /// calibration residuals when the file is a `calib.toml` (kept, not interpreted here).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorPoseEntry {
     /// The pose of the sensor (Kinect camera space) in the world.
-    pub world_from_sensor: SensorPoseSpec,
+    pub world_from_sensor: PoseToml,
     /// Residuals written by `handover calibrate` (absent in `sensors.toml`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub residuals: Option<toml::Table>,
@@ -185,29 +166,10 @@ pub struct SensorPoses {
 impl SensorPoses {
     /// Adds `name` with `world_from_sensor`, including the rotation matrix.
     pub fn insert(&mut self, name: &str, world_from_sensor: &Pose) {
-        let r = world_from_sensor.rotation.to_rotation_matrix();
-        let m = r.matrix();
-        let q = world_from_sensor.rotation;
-        let t = world_from_sensor.translation.vector;
         self.sensors.insert(
             name.to_string(),
             SensorPoseEntry {
-                world_from_sensor: SensorPoseSpec {
-                    translation_m: [t.x, t.y, t.z],
-                    quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
-                    roll_pitch_yaw_deg: None,
-                    rotation_rowmajor: Some([
-                        m[(0, 0)],
-                        m[(0, 1)],
-                        m[(0, 2)],
-                        m[(1, 0)],
-                        m[(1, 1)],
-                        m[(1, 2)],
-                        m[(2, 0)],
-                        m[(2, 1)],
-                        m[(2, 2)],
-                    ]),
-                },
+                world_from_sensor: PoseToml::from_pose(world_from_sensor),
                 residuals: None,
             },
         );
@@ -222,14 +184,9 @@ impl SensorPoses {
             .get(name)
             .ok_or_else(|| config_err(format!("no sensor '{name}' in the sensor-pose file")))
             .and_then(|e| {
-                let w = &e.world_from_sensor;
-                TransformSpec {
-                    translation_m: w.translation_m,
-                    roll_pitch_yaw_deg: w.roll_pitch_yaw_deg,
-                    quaternion_wxyz: w.quaternion_wxyz,
-                }
-                .to_pose()
-                .map_err(|err| config_err(format!("sensor '{name}': {err}")))
+                e.world_from_sensor
+                    .to_pose()
+                    .map_err(|err| config_err(format!("sensor '{name}': {err}")))
             })
     }
 

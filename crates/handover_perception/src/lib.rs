@@ -72,8 +72,7 @@ pub use io::{
     read_skeleton_track_csv_with, read_track, write_kinect_reader_csv, write_skeleton_track_csv,
 };
 pub use layout::{
-    SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoseSpec, SensorPoses,
-    default_layout_toml,
+    SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml,
 };
 pub use minjerk::{MinimumJerk, SyntheticReach, SyntheticReachConfig, two_link_elbow};
 pub use placement::{

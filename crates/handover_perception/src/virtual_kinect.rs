@@ -33,7 +33,6 @@ use handover_core::{
     BodyJoint, BodyPart, Capsule, Point3, Pose, Segment, Skeleton, TrackingState, Vector3,
     body_capsules, geometry::closest_points_segment_segment,
 };
-use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -158,15 +157,11 @@ impl KinectModel {
 /// # Errors
 /// [`crate::PerceptionError::Config`] if the points coincide or the view is vertical.
 pub fn look_at_pose(position: &Point3, look_at: &Point3) -> Result<Pose> {
-    let z = nalgebra::Unit::try_new(look_at - position, 1e-9)
-        .ok_or_else(|| config_err("sensor position and look_at coincide"))?;
-    let up = Vector3::z();
-    let y = nalgebra::Unit::try_new(up - z.into_inner() * up.dot(&z), 1e-6)
-        .ok_or_else(|| config_err("sensor looks straight up or down; the up axis is undefined"))?;
-    let x = y.cross(&z);
-    let m = Matrix3::from_columns(&[x, y.into_inner(), z.into_inner()]);
-    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
-    Ok(Pose::from_parts(Translation3::from(position.coords), q))
+    if (look_at - position).norm() <= 1e-9 {
+        return Err(config_err("sensor position and look_at coincide"));
+    }
+    handover_core::math::look_at(position, look_at, &Vector3::z())
+        .ok_or_else(|| config_err("sensor looks straight up or down; the up axis is undefined"))
 }
 
 /// Body parts that do not hide joint `j` (its own limb parts), as a bit mask over
