@@ -43,7 +43,7 @@ fn bench_detect(c: &mut Criterion) {
             )
         })
     });
-    // As `calibrate_sensor` runs it: with the cone height as the centre-height prior.
+    // With the cone height as the centre-height prior only.
     let with_prior = DetectionParams {
         centre_height_m: Some(layout.cone.height_m),
         ..DetectionParams::default()
@@ -56,6 +56,25 @@ fn bench_detect(c: &mut Criterion) {
                     std::hint::black_box(&cloud),
                     layout.marker_radius_m,
                     &with_prior,
+                )
+            })
+        },
+    );
+    // As `calibrate_sensor` runs it: the height prior and the cone geometry (cone points and the
+    // whole-marker refit of every candidate).
+    let with_cone = DetectionParams {
+        centre_height_m: Some(layout.cone.height_m),
+        cone_base_radius_m: Some(layout.cone.base_radius_m),
+        ..DetectionParams::default()
+    };
+    c.bench_function(
+        "detect_marker_candidates with height prior and cone (512x424, 2.2 m)",
+        |b| {
+            b.iter(|| {
+                detect_marker_candidates(
+                    std::hint::black_box(&cloud),
+                    layout.marker_radius_m,
+                    &with_cone,
                 )
             })
         },

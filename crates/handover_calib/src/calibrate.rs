@@ -3,14 +3,23 @@
 //!
 //! # Procedure
 //! 1. Each cloud (frame) goes through [`crate::detect_marker_candidates`], with the height prior
-//!    set to the layout's `cone.height_m` unless the caller set one. When the table was
-//!    found, candidates whose height above it differs from the layout's `cone.height_m` by more
-//!    than `max_height_error_m` are dropped (the jig stands on the table).
+//!    set to the layout's `cone.height_m` and the cone geometry to the layout's
+//!    `cone.base_radius_m` unless the caller set them. When the table was found, candidates whose
+//!    height above it differs from the layout's `cone.height_m` by more than `max_height_error_m`
+//!    are dropped (the jig stands on the table).
 //! 2. **Identification** by pairwise distances: every triple of candidates in every order is
 //!    compared with the layout's sides `(d12, d13, d23)`; the triple with the smallest largest side
 //!    error wins if that error is below `max_side_error_m`. A second, different candidate set also
 //!    within the limit makes the frame ambiguous. With fewer than three candidates, a pair whose
 //!    distance matches one side names the missing marker.
+//!
+//!    **2b. Guided search.** When exactly one marker is missing, every candidate pair that matches
+//!    a side predicts, for both of its orders, where the third centre must be (the layout turned
+//!    about the table normal); the sphere and its cone are fitted there
+//!    ([`crate::detect`] `fit_marker_near`, within `guided_search_radius_m`, at least
+//!    `guided_min_points` points). Exactly one distinct success completes the triple, which then
+//!    passes the same checks; otherwise the marker is reported missing. At 2.5 m a sphere can
+//!    show one or two points while its cone shows ten or more.
 //! 3. **Orientation check**: the jig normal `(P2 − P1) × (P3 − P1)` must point towards the sensor
 //!    (the sensor looks down on the table); otherwise the layout is mirrored, which is what two
 //!    markers swapped in the layout file look like.
@@ -23,24 +32,34 @@
 //!    moves more than 3 r, the mean is used. The centre covariance is the scatter covariance
 //!    divided by the number of frames (with ≥ 3 frames), else the fit covariance.
 //! 5. **Checks** (refusal): at least `min_frame_fraction` of the frames must pass; each marker's
-//!    mean fit RMS ≤ `max_fit_rms_m` and mean inliers ≥ `min_inliers`; the averaged triangle's
-//!    largest side error ≤ `max_average_side_error_m`.
+//!    mean fit RMS ≤ `max_fit_rms_m` and mean point count (sphere inliers plus cone points)
+//!    ≥ `min_inliers`; the averaged triangle's largest side error ≤ `max_average_side_error_m`.
 //! 6. **Registration**: Kabsch ([`crate::kabsch`]) of the layout centres in the jig frame F_M onto
 //!    the averaged centres gives a first `sensor_from_marker_frame`, then a **joint refit** on all
-//!    three markers' inlier points at once (Gauss–Newton over the 6 pose parameters with the
-//!    jig's exact triangle, the per-point Fankhauser weights (Huber-robust) and the height priors of the
-//!    detection) refines it: a marker seen with two or three points leans on the other two instead
-//!    of tilting the frame alone (it is kept unless singular or moving a centre by more than
-//!    3 r); then
+//!    three markers' points at once refines it: Gauss–Newton over the 6 pose parameters
+//!    `(δt, ω)` (`R ← exp(ω) R`, `t ← t + δt`) with the jig's exact triangle, minimising
+//!    `Σ w_i e_i² + Σ_m ((n · c_m + d − h)/σ_h)²` with Huber weights (k = 1 σ), where `e_i` is a
+//!    sphere point's `‖p − c_m‖ − r` or a cone point's distance to its marker's cone
+//!    ([`crate::detect`] `Cone::residual`), `w_i` the Fankhauser weight of the point and the last
+//!    sum the height priors. A marker seen with two or three sphere points leans on its cone and
+//!    on the other two markers instead of tilting the frame alone. The refit is kept unless
+//!    singular or moving a centre by more than 3 r; then
 //!    `world_from_sensor = world_from_marker_frame · sensor_from_marker_frameᐨ¹`. For an exactly
 //!    congruent triangle this equals the three-point frame of notes §7.3
 //!    ([`crate::frame_from_three_points`]); with noise it spreads the error over all markers.
-//!    The Monte-Carlo uncertainty below and `registration_rms_m` describe the Kabsch step.
-//! 7. **Uncertainty** by Monte Carlo (seeded): centres are redrawn from their covariances, the
-//!    registration repeated, and the spread of the rotation and of the mapped position of
-//!    workspace points (the markers, their centroid and 14 points 0.5 m from it) reported.
+//!    `registration_rms_m` describes the Kabsch step.
+//! 7. **Uncertainty** by Monte Carlo (seeded, `uncertainty_samples` draws) of the estimate that
+//!    was used: with the joint refit, `(δt, ω) ~ N(0, s² (JᵀWJ)⁻¹)` (`s²` its reduced χ², at
+//!    least 1); otherwise the centres are redrawn from their covariances and Kabsch repeated.
+//!    Each draw then adds independent offsets of `systematic_centre_sigma_m` per axis to the
+//!    three centres (as the Kabsch correction they cause): errors no number of frames removes.
+//!    Reported: the RMS rotation, the RMS displacement of the markers' centroid, and the 95th
+//!    percentile of the exact largest displacement of any point within `workspace_radius_m` of
+//!    a marker ([`crate::max_displacement_near`]). Measured over 180 seeded one-frame poses at
+//!    1.5–2.5 m, the true workspace error exceeded this p95 in 2 (BENCHMARKS.md). A p95 above
+//!    `max_workspace_error_p95_m` is refused ([`CalibError::UncertaintyTooLarge`]).
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Matrix6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -48,11 +67,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::cloud::PointCloud;
 use crate::detect::{
-    DetectionParams, HeightPrior, SphereFit, detect_marker_candidates, point_weight,
-    refit_fixed_radius,
+    Cone, DetectionParams, HeightPrior, SphereFit, detect_marker_candidates, fit_marker_near,
+    marker_cone, point_weight, refit_fixed_radius, surface_point_weight,
 };
 use crate::error::CalibError;
-use crate::geometry::kabsch;
+use crate::geometry::{kabsch, max_displacement_near};
 use crate::layout::MarkerLayout;
 use handover_core::{Point3, Pose, Vector3};
 
@@ -69,7 +88,7 @@ pub struct CalibParams {
     pub max_average_side_error_m: f64,
     /// Refusal limit on a marker's mean fit RMS (m). Default 0.005 (σ_z is 3 mm at 2.5 m).
     pub max_fit_rms_m: f64,
-    /// Refusal limit on a marker's mean inlier count. Default 2 (with the table found, the
+    /// Refusal limit on a marker's mean point count (sphere inliers plus cone points). Default 2 (with the table found, the
     /// height prior makes two points enough; see [`DetectionParams::min_sphere_inliers_with_height`]).
     pub min_inliers: usize,
     /// Candidates whose centre height above the detected table differs from the layout's
@@ -84,10 +103,48 @@ pub struct CalibParams {
     pub centre_outlier_floor_m: f64,
     /// Monte-Carlo draws for the uncertainty estimate (0 disables it). Default 200.
     pub uncertainty_samples: usize,
-    /// Radius of the workspace around the markers' centroid used in the report (m). Default 0.5.
+    /// The workspace of the report: every point within this distance (m) of a marker centre.
+    /// Default 0.5.
     pub workspace_radius_m: f64,
     /// Seed of the Monte-Carlo draws. Default 0.
     pub seed: u64,
+    /// Radius (m) around the predicted centre within which the guided search (step 2b) looks for
+    /// a marker the free detection missed. Default 0.012; 0 disables the search.
+    #[serde(default = "default_guided_search_radius_m")]
+    pub guided_search_radius_m: f64,
+    /// Fewest points (sphere and cone together) within τ of the marker for the guided search
+    /// to accept it. Default 6.
+    #[serde(default = "default_guided_min_points")]
+    pub guided_min_points: usize,
+    /// Refusal limit on the Monte-Carlo 95th percentile of the workspace error (m), see
+    /// [`CalibReport::workspace_error_p95_m`]; `None` accepts any. Default 0.010, the issue's
+    /// one-frame accuracy target (at 1.5–2.7 m one frame gives 2–8 mm).
+    #[serde(default = "default_max_workspace_error_p95_m")]
+    pub max_workspace_error_p95_m: Option<f64>,
+    /// Systematic error of each marker centre (m, σ per axis) that averaging frames cannot
+    /// remove: the jig's manufacturing and placement tolerance and sensor effects the noise model
+    /// leaves out. It enters only the uncertainty of step 7. Default 0.0005: on the synthetic
+    /// benchmark (BENCHMARKS.md) the 30-frame errors, 0.5–1.2 mm in the mean, exceeded a purely
+    /// statistical p95 in 40 of 90 poses. For a real jig use its tolerance.
+    #[serde(default = "default_systematic_centre_sigma_m")]
+    pub systematic_centre_sigma_m: f64,
+}
+
+fn default_systematic_centre_sigma_m() -> f64 {
+    0.0005
+}
+
+#[allow(clippy::unnecessary_wraps)]
+fn default_max_workspace_error_p95_m() -> Option<f64> {
+    Some(0.010)
+}
+
+fn default_guided_search_radius_m() -> f64 {
+    0.012
+}
+
+fn default_guided_min_points() -> usize {
+    6
 }
 
 impl Default for CalibParams {
@@ -105,6 +162,10 @@ impl Default for CalibParams {
             uncertainty_samples: 200,
             workspace_radius_m: 0.5,
             seed: 0,
+            guided_search_radius_m: default_guided_search_radius_m(),
+            guided_min_points: default_guided_min_points(),
+            max_workspace_error_p95_m: default_max_workspace_error_p95_m(),
+            systematic_centre_sigma_m: default_systematic_centre_sigma_m(),
         }
     }
 }
@@ -125,6 +186,10 @@ pub struct MarkerReport {
     pub fit_rms_m: f64,
     /// Mean inlier count per used frame.
     pub inliers_mean: f64,
+    /// Mean number of points per frame on the visible face of the marker's cone (used by the
+    /// joint refit; see [`crate::detect::SphereFit::cone_points_in_sensor`]).
+    #[serde(default)]
+    pub cone_points_mean: f64,
     /// Mean free-radius (algebraic) fit radius (m), for diagnosis of the cap bias.
     pub free_radius_mean_m: f64,
     /// RMS distance of the per-frame centres from the final centre (m); 0 with one frame.
@@ -149,13 +214,19 @@ pub struct CalibReport {
     pub side_errors_m: [f64; 3],
     /// RMS of the registration of layout centres onto measured centres (m).
     pub registration_rms_m: f64,
+    /// Whether the joint refit (step 6) gave the pose; otherwise the Kabsch fit of the centres
+    /// did, and the uncertainty describes that.
+    #[serde(default)]
+    pub joint_refit_used: bool,
     /// Monte-Carlo RMS rotation error (deg).
     pub rotation_sigma_deg: f64,
     /// Monte-Carlo RMS position error at the markers' centroid (m).
     pub translation_sigma_m: f64,
-    /// Monte-Carlo 95th percentile of the largest position error over the workspace points (m).
+    /// Monte-Carlo 95th percentile of the largest position error over the workspace, all
+    /// points within `workspace_radius_m` of a marker (m), computed exactly for each draw by
+    /// [`crate::max_displacement_near`].
     pub workspace_error_p95_m: f64,
-    /// The workspace radius those points lie at (m).
+    /// The workspace radius around each marker (m).
     pub workspace_radius_m: f64,
 }
 
@@ -324,6 +395,103 @@ fn identify(
     }
 }
 
+/// Step 2b, the guided search: one marker is missing, and a pair of candidates matches one side
+/// of the layout. For each such pair and both orders, the layout (turned about the table
+/// normal, which is the jig's) predicts the missing centre; [`fit_marker_near`] fits the sphere
+/// and its cone there within `guided_search_radius_m`. Exactly one distinct success is kept and the
+/// triple goes through the normal identification (side errors, orientation); none or several
+/// give `None`, and the caller reports the marker as missing.
+fn guided_search(
+    frame: usize,
+    cloud: &PointCloud,
+    candidates: &[SphereFit],
+    table: Option<(nalgebra::Unit<Vector3>, f64)>,
+    layout: &MarkerLayout,
+    params: &CalibParams,
+) -> Option<FrameMarkers> {
+    if params.guided_search_radius_m <= 0.0 {
+        return None;
+    }
+    let (n, offset) = table?;
+    let n = n.into_inner();
+    let prior = HeightPrior {
+        normal: n,
+        offset_m: offset,
+        height_m: layout.cone.height_m,
+        sigma_m: params.detection.centre_height_sigma_m,
+    };
+    let above: Vec<Point3> = cloud
+        .points_in_sensor
+        .iter()
+        .copied()
+        .filter(|p| {
+            p.coords.iter().all(|v| v.is_finite())
+                && n.dot(&p.coords) + offset >= params.detection.plane_distance_threshold_m
+        })
+        .collect();
+    let in_marker_frame = layout.centres_in_marker_frame();
+    let layout_sides = layout.distances.as_array();
+    let pairs = [(0usize, 1usize), (0, 2), (1, 2)];
+    let horizontal = |v: Vector3, up: &Vector3| (v - up * up.dot(&v)).try_normalize(1e-9);
+    let mut found: Vec<(FrameMarkers, Point3)> = Vec::new();
+    for i in 0..candidates.len() {
+        for j in 0..candidates.len() {
+            if i == j {
+                continue;
+            }
+            let (ci, cj) = (
+                candidates[i].centre_in_sensor,
+                candidates[j].centre_in_sensor,
+            );
+            for (q, &(a, b)) in pairs.iter().enumerate() {
+                if ((cj - ci).norm() - layout_sides[q]).abs() > params.max_side_error_m {
+                    continue;
+                }
+                // i is marker a, j is marker b; k the third.
+                let k = 3 - a - b;
+                let (Some(xs), Some(xm)) = (
+                    horizontal(cj - ci, &n),
+                    horizontal(in_marker_frame[b] - in_marker_frame[a], &Vector3::z()),
+                ) else {
+                    continue;
+                };
+                let sensor_axes = Matrix3::from_columns(&[xs, n.cross(&xs), n]);
+                let marker_axes =
+                    Matrix3::from_columns(&[xm, Vector3::z().cross(&xm), Vector3::z()]);
+                let rotation = sensor_axes * marker_axes.transpose();
+                let predicted = ci + rotation * (in_marker_frame[k] - in_marker_frame[a]);
+                let Some(fit) = fit_marker_near(
+                    &above,
+                    &predicted,
+                    layout.marker_radius_m,
+                    &prior,
+                    &params.detection,
+                    params.guided_search_radius_m,
+                    params.guided_min_points,
+                ) else {
+                    continue;
+                };
+                let centre = fit.centre_in_sensor;
+                // Not one of the candidates already used.
+                if (centre - ci).norm() < 3.0 * layout.marker_radius_m
+                    || (centre - cj).norm() < 3.0 * layout.marker_radius_m
+                {
+                    continue;
+                }
+                let triple = [candidates[i].clone(), candidates[j].clone(), fit];
+                if let Ok(markers) = identify(frame, &triple, layout, params)
+                    && !found
+                        .iter()
+                        .any(|(_, c)| (c - centre).norm() < 3.0 * layout.marker_radius_m)
+                {
+                    found.push((markers, centre));
+                }
+            }
+        }
+    }
+    (found.len() == 1).then(|| found.swap_remove(0).0)
+}
+
 fn median_of(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -389,11 +557,12 @@ fn joint_refine(
     start: &Pose,
     in_marker_frame: &[Point3; 3],
     points: &[Vec<Point3>],
+    cone_points: &[Vec<Point3>],
     priors: &[Option<HeightPrior>],
     r: f64,
     detection: &DetectionParams,
-) -> Option<Pose> {
-    use nalgebra::{Matrix6, Translation3, UnitQuaternion, Vector6};
+) -> Option<(Pose, Matrix6<f64>)> {
+    use nalgebra::{Translation3, UnitQuaternion, Vector6};
     let weights: Vec<Vec<f64>> = points
         .iter()
         .zip(in_marker_frame)
@@ -404,6 +573,25 @@ fn joint_refine(
                 .collect()
         })
         .collect();
+    let cones: Vec<Option<Cone>> = priors
+        .iter()
+        .map(|h| marker_cone(h.as_ref(), detection))
+        .collect();
+    let cone_weights: Vec<Vec<f64>> = cone_points
+        .iter()
+        .zip(in_marker_frame)
+        .zip(&cones)
+        .map(|((pts, pm), cone)| {
+            let c = start * pm;
+            pts.iter()
+                .map(|p| {
+                    cone.and_then(|k| k.residual(p, &c)).map_or(0.0, |(_, g)| {
+                        surface_point_weight(p, &g, detection.noise_floor_m)
+                    })
+                })
+                .collect()
+        })
+        .collect();
     // Huber IRLS (k = 1 σ): a point far off its sphere (a silhouette pixel with centimetre noise
     // that passed the inlier test) counts linearly, not quadratically. Measured at 2.5 m (one
     // frame, 120 seeded poses): accepted poses beyond 10 mm fell from 7 to 4, mean error
@@ -411,9 +599,28 @@ fn joint_refine(
     let huber_k = JOINT_HUBER_K;
     let mut rotation = start.rotation;
     let mut t = start.translation.vector;
+    let mut information = Matrix6::zeros();
+    let mut chi2 = 0.0;
+    let mut observations = 0usize;
     for _ in 0..20 {
         let mut jtj = Matrix6::zeros();
         let mut jte = Vector6::zeros();
+        chi2 = 0.0;
+        observations = 0;
+        // One residual e of a centre c = R p_m + t with gradient ∂e/∂c: the row
+        // J = (∂e/∂c, q × ∂e/∂c) over (δt, ω), since δc = δt + ω × q.
+        let mut add = |e: f64, grad_c: &Vector3, q: &Vector3, w: f64| {
+            let qg = q.cross(grad_c);
+            let j = Vector6::new(grad_c.x, grad_c.y, grad_c.z, qg.x, qg.y, qg.z);
+            jtj += j * j.transpose() * w;
+            jte += j * (e * w);
+            chi2 += w * e * e;
+            observations += 1;
+        };
+        let huber = |e: f64, w: f64| {
+            let z = e.abs() * w.sqrt();
+            if z > huber_k { w * huber_k / z } else { w }
+        };
         for (m, pm) in in_marker_frame.iter().enumerate() {
             let q = rotation * pm.coords;
             let c = q + t;
@@ -423,25 +630,25 @@ fn joint_refine(
                 if dist < 1e-9 {
                     continue;
                 }
-                let u = d / dist;
-                // e = ‖p − c‖ − r, ∂e/∂t = −u, ∂e/∂ω = −(q × u).
-                let qu = q.cross(&u);
-                let j = Vector6::new(-u.x, -u.y, -u.z, -qu.x, -qu.y, -qu.z);
+                // e = ‖p − c‖ − r, ∂e/∂c = −u.
                 let e = dist - r;
-                let z = e.abs() * w.sqrt();
-                let w = if z > huber_k { w * huber_k / z } else { w };
-                jtj += j * j.transpose() * w;
-                jte += j * (e * w);
+                add(e, &(-d / dist), &q, huber(e, w));
+            }
+            if let Some(cone) = cones.get(m).copied().flatten() {
+                for (p, &w) in cone_points[m].iter().zip(&cone_weights[m]) {
+                    // ∂e/∂c = −g (the axis direction is the table's, fixed).
+                    if let Some((e, g)) = cone.residual(p, &Point3::from(c)) {
+                        add(e, &(-g), &q, huber(e, w));
+                    }
+                }
             }
             if let Some(h) = priors.get(m).copied().flatten() {
-                let wh = 1.0 / (h.sigma_m * h.sigma_m);
+                // e = n · c + d − h, ∂e/∂c = n.
                 let e = h.normal.dot(&c) + h.offset_m - h.height_m;
-                let qn = q.cross(&h.normal);
-                let j = Vector6::new(h.normal.x, h.normal.y, h.normal.z, qn.x, qn.y, qn.z);
-                jtj += j * j.transpose() * wh;
-                jte += j * (e * wh);
+                add(e, &h.normal, &q, 1.0 / (h.sigma_m * h.sigma_m));
             }
         }
+        information = jtj;
         let damping = 1e-9 * jtj.trace();
         let step = -(jtj + Matrix6::identity() * damping)
             .cholesky()?
@@ -459,7 +666,23 @@ fn joint_refine(
         .iter()
         .map(|pm| (refined * pm - start * pm).norm())
         .fold(0.0, f64::max);
-    (moved.is_finite() && moved <= 3.0 * r).then_some(refined)
+    if !(moved.is_finite() && moved <= 3.0 * r) {
+        return None;
+    }
+    // First-order covariance of (δt, ω), scaled by the reduced χ² (at least 1).
+    #[allow(clippy::cast_precision_loss)]
+    let dof = (observations as f64 - 6.0).max(1.0);
+    let covariance = information.try_inverse()? * (chi2 / dof).max(1.0);
+    Some((refined, covariance))
+}
+
+/// Lower Cholesky factor of a covariance, or the square roots of its diagonal if it is not
+/// positive definite.
+fn cholesky_or_diagonal(c: &Matrix3<f64>) -> Matrix3<f64> {
+    c.cholesky().map_or_else(
+        || Matrix3::from_diagonal(&c.diagonal().map(|v| v.max(0.0).sqrt())),
+        |ch| ch.l(),
+    )
 }
 
 /// The mean of the frames' height priors (table planes of a static scene): mean normal
@@ -478,31 +701,6 @@ fn mean_prior(priors: impl Iterator<Item = HeightPrior>) -> Option<HeightPrior> 
     })
 }
 
-fn workspace_points(centres_in_world: &[Point3; 3], radius: f64) -> Vec<Point3> {
-    let centroid = Point3::from(
-        (centres_in_world[0].coords + centres_in_world[1].coords + centres_in_world[2].coords)
-            / 3.0,
-    );
-    let mut pts: Vec<Point3> = centres_in_world.to_vec();
-    pts.push(centroid);
-    for k in 0..3 {
-        for s in [-1.0, 1.0] {
-            let mut d = Vector3::zeros();
-            d[k] = s * radius;
-            pts.push(centroid + d);
-        }
-    }
-    let c = radius / 3f64.sqrt();
-    for sx in [-1.0, 1.0] {
-        for sy in [-1.0, 1.0] {
-            for sz in [-1.0, 1.0] {
-                pts.push(centroid + Vector3::new(sx * c, sy * c, sz * c));
-            }
-        }
-    }
-    pts
-}
-
 /// Calibrates one sensor from one or more clouds of a static scene (see the module docs).
 ///
 /// # Errors
@@ -511,6 +709,7 @@ fn workspace_points(centres_in_world: &[Point3; 3], radius: f64) -> Vec<Point3> 
 /// [`CalibError::TriangleMismatch`], [`CalibError::MirroredLayout`]) when fewer than
 /// `min_frame_fraction` of the frames pass; [`CalibError::PoorFit`] or
 /// [`CalibError::ResidualTooLarge`] when the averaged result fails a check;
+/// [`CalibError::UncertaintyTooLarge`] when its uncertainty exceeds `max_workspace_error_p95_m`;
 /// [`CalibError::InvalidConfig`] for invalid inputs.
 ///
 /// # Examples
@@ -533,10 +732,31 @@ pub fn calibrate_sensor(
 ) -> Result<SensorCalibration, CalibError> {
     layout.validate()?;
     params.detection.validate()?;
+    for (name, value) in [
+        ("guided_search_radius_m", params.guided_search_radius_m),
+        (
+            "systematic_centre_sigma_m",
+            params.systematic_centre_sigma_m,
+        ),
+        (
+            "max_workspace_error_p95_m",
+            params.max_workspace_error_p95_m.unwrap_or(0.0),
+        ),
+    ] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(CalibError::InvalidConfig {
+                what: format!("calibration parameter {name}"),
+                reason: format!("{value} must be finite and >= 0"),
+            });
+        }
+    }
     // The jig's known geometry: sphere centres at the cone height above the table.
     let mut detection = params.detection.clone();
     if detection.centre_height_m.is_none() {
         detection.centre_height_m = Some(layout.cone.height_m);
+    }
+    if detection.cone_base_radius_m.is_none() {
+        detection.cone_base_radius_m = Some(layout.cone.base_radius_m);
     }
     let params = &CalibParams {
         detection,
@@ -558,6 +778,7 @@ pub fn calibrate_sensor(
         } else {
             detect_marker_candidates(cloud, layout.marker_radius_m, &params.detection).and_then(
                 |d| {
+                    let table = d.table_normal_in_sensor.zip(d.table_offset_m);
                     let candidates: Vec<SphereFit> =
                         match (d.table_normal_in_sensor, d.table_offset_m) {
                             (Some(n), Some(offset)) => d
@@ -571,7 +792,22 @@ pub fn calibrate_sensor(
                                 .collect(),
                             _ => d.candidates,
                         };
-                    identify(k, &candidates, layout, params)
+                    match identify(k, &candidates, layout, params) {
+                        Err(CalibError::MarkerMissing {
+                            missing_markers, ..
+                        }) if missing_markers.len() == 1 => {
+                            guided_search(k, cloud, &candidates, table, layout, params).ok_or_else(
+                                || {
+                                    identify(k, &candidates, layout, params)
+                                        .err()
+                                        .unwrap_or_else(|| CalibError::NoData {
+                                            reason: format!("frame {k}: no markers"),
+                                        })
+                                },
+                            )
+                        }
+                        other => other,
+                    }
                 },
             )
         };
@@ -596,6 +832,7 @@ pub fn calibrate_sensor(
     let mut covariances = [Matrix3::zeros(); 3];
     let mut markers = Vec::with_capacity(3);
     let mut marker_points: Vec<Vec<Point3>> = Vec::with_capacity(3);
+    let mut marker_cone_points: Vec<Vec<Point3>> = Vec::with_capacity(3);
     let mut marker_priors: Vec<Option<HeightPrior>> = Vec::with_capacity(3);
     for m in 0..3 {
         let fits: Vec<&SphereFit> = frames.iter().map(|f| &f.fits[m]).collect();
@@ -636,6 +873,11 @@ pub fn calibrate_sensor(
         let kn = kept.len() as f64;
         let fit_rms_m = kept.iter().map(|&k| fits[k].rms_m).sum::<f64>() / kn;
         let inliers_mean = kept.iter().map(|&k| fits[k].inliers as f64).sum::<f64>() / kn;
+        let cone_points_mean = kept
+            .iter()
+            .map(|&k| fits[k].cone_points_in_sensor.len() as f64)
+            .sum::<f64>()
+            / kn;
         let free_radius_mean_m = kept.iter().map(|&k| fits[k].free_radius_m).sum::<f64>() / kn;
         let centre_scatter_m = (kept
             .iter()
@@ -645,7 +887,7 @@ pub fn calibrate_sensor(
             .sqrt();
         let label = [1u8, 2, 3][m];
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let inliers_rounded = inliers_mean.round() as usize;
+        let inliers_rounded = (inliers_mean + cone_points_mean).round() as usize;
         if fit_rms_m > params.max_fit_rms_m || inliers_rounded < params.min_inliers {
             return Err(CalibError::PoorFit {
                 marker: label,
@@ -661,6 +903,11 @@ pub fn calibrate_sensor(
                 .flat_map(|&k| fits[k].inlier_points_in_sensor.iter().copied())
                 .collect(),
         );
+        marker_cone_points.push(
+            kept.iter()
+                .flat_map(|&k| fits[k].cone_points_in_sensor.iter().copied())
+                .collect(),
+        );
         marker_priors.push(mean_prior(
             kept.iter().filter_map(|&k| fits[k].height_prior),
         ));
@@ -672,6 +919,7 @@ pub fn calibrate_sensor(
             frames_used: kept.len(),
             fit_rms_m,
             inliers_mean,
+            cone_points_mean,
             free_radius_mean_m,
             centre_scatter_m,
             centre_sigma_m: cov.trace().max(0.0).sqrt(),
@@ -693,53 +941,91 @@ pub fn calibrate_sensor(
     }
     let in_marker_frame = layout.centres_in_marker_frame();
     let fit = kabsch(&in_marker_frame, &centres)?;
-    let sensor_from_marker_frame = joint_refine(
+    let joint = joint_refine(
         &fit.target_from_source,
         &in_marker_frame,
         &marker_points,
+        &marker_cone_points,
         &marker_priors,
         layout.marker_radius_m,
         &params.detection,
-    )
-    .unwrap_or(fit.target_from_source);
+    );
+    let sensor_from_marker_frame = joint.as_ref().map_or(fit.target_from_source, |(p, _)| *p);
     let world_from_marker_frame = layout.world_from_marker_frame();
     let world_from_sensor = world_from_marker_frame * sensor_from_marker_frame.inverse();
 
-    // Monte-Carlo uncertainty.
+    // Monte-Carlo uncertainty (step 7): draws of the estimate that was used.
     let mut rotation_sq = 0.0;
     let mut centroid_sq = 0.0;
     let mut worst_errors = Vec::with_capacity(params.uncertainty_samples);
-    let workspace = workspace_points(&layout.centres_in_world(), params.workspace_radius_m);
-    let factors: Vec<Matrix3<f64>> = covariances
-        .iter()
-        .map(|c| {
-            c.cholesky().map_or_else(
-                || Matrix3::from_diagonal(&c.diagonal().map(|v| v.max(0.0).sqrt())),
-                |ch| ch.l(),
-            )
-        })
-        .collect();
+    let markers_in_world = layout.centres_in_world();
+    let centroid_in_world = Point3::from(
+        (markers_in_world[0].coords + markers_in_world[1].coords + markers_in_world[2].coords)
+            / 3.0,
+    );
+    let factors: Vec<Matrix3<f64>> = covariances.iter().map(cholesky_or_diagonal).collect();
+    let pose_factor = joint.as_ref().map(|(_, cov)| {
+        cov.cholesky().map_or_else(
+            || Matrix6::from_diagonal(&cov.diagonal().map(|v| v.max(0.0).sqrt())),
+            |ch| ch.l(),
+        )
+    });
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let sensor_from_world = world_from_sensor.inverse();
     for _ in 0..params.uncertainty_samples {
-        let mut drawn = centres;
-        for m in 0..3 {
-            let xi = Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
-            drawn[m] = centres[m] + factors[m] * xi;
-        }
-        let Ok(sample_fit) = kabsch(&in_marker_frame, &drawn) else {
-            continue;
+        let sample_sensor_from_marker = if let Some(l) = &pose_factor {
+            // (δt, ω) ~ N(0, Σ): R ← exp(ω) R, t ← t + δt, as in the refit's steps.
+            let xi = l * nalgebra::Vector6::from_fn(|_, _| StandardNormal.sample(&mut rng));
+            let dt = Vector3::new(xi[0], xi[1], xi[2]);
+            let omega = Vector3::new(xi[3], xi[4], xi[5]);
+            Pose::from_parts(
+                nalgebra::Translation3::from(sensor_from_marker_frame.translation.vector + dt),
+                nalgebra::UnitQuaternion::from_scaled_axis(omega)
+                    * sensor_from_marker_frame.rotation,
+            )
+        } else {
+            let mut drawn = centres;
+            for m in 0..3 {
+                let xi = Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
+                drawn[m] = centres[m] + factors[m] * xi;
+            }
+            let Ok(sample_fit) = kabsch(&in_marker_frame, &drawn) else {
+                continue;
+            };
+            sample_fit.target_from_source
+        };
+        // Systematic centre errors (jig tolerance, unmodelled sensor effects) that no number of
+        // frames averages away: independent offsets of σ_sys per axis on the three centres,
+        // applied as the Kabsch correction they cause.
+        let sample_sensor_from_marker = if params.systematic_centre_sigma_m > 0.0 {
+            let nominal: Vec<Point3> = in_marker_frame
+                .iter()
+                .map(|p| sample_sensor_from_marker * p)
+                .collect();
+            let offset: Vec<Point3> = nominal
+                .iter()
+                .map(|c| {
+                    c + Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng))
+                        * params.systematic_centre_sigma_m
+                })
+                .collect();
+            match kabsch(&nominal, &offset) {
+                Ok(correction) => correction.target_from_source * sample_sensor_from_marker,
+                Err(_) => sample_sensor_from_marker,
+            }
+        } else {
+            sample_sensor_from_marker
         };
         let sample_world_from_sensor =
-            world_from_marker_frame * sample_fit.target_from_source.inverse();
+            world_from_marker_frame * sample_sensor_from_marker.inverse();
         let delta = sample_world_from_sensor * sensor_from_world;
         rotation_sq += delta.rotation.angle().powi(2);
-        centroid_sq += (delta * workspace[3] - workspace[3]).norm_squared();
-        let worst_here = workspace
-            .iter()
-            .map(|p| (delta * p - p).norm())
-            .fold(0.0, f64::max);
-        worst_errors.push(worst_here);
+        centroid_sq += (delta * centroid_in_world - centroid_in_world).norm_squared();
+        worst_errors.push(max_displacement_near(
+            &delta,
+            &markers_in_world,
+            params.workspace_radius_m,
+        ));
     }
     let draws = worst_errors.len().max(1) as f64;
     worst_errors.sort_by(f64::total_cmp);
@@ -749,6 +1035,16 @@ pub fn calibrate_sensor(
         .or(worst_errors.last())
         .copied()
         .unwrap_or(0.0);
+    if let Some(limit_m) = params.max_workspace_error_p95_m
+        && params.uncertainty_samples > 0
+        && p95 > limit_m
+    {
+        return Err(CalibError::UncertaintyTooLarge {
+            p95_m: p95,
+            limit_m,
+            workspace_radius_m: params.workspace_radius_m,
+        });
+    }
     Ok(SensorCalibration {
         world_from_sensor,
         report: CalibReport {
@@ -758,6 +1054,7 @@ pub fn calibrate_sensor(
             markers,
             side_errors_m,
             registration_rms_m: fit.rms_m,
+            joint_refit_used: joint.is_some(),
             rotation_sigma_deg: (rotation_sq / draws).sqrt().to_degrees(),
             translation_sigma_m: (centroid_sq / draws).sqrt(),
             workspace_error_p95_m: p95,
@@ -780,6 +1077,7 @@ mod tests {
             centre_covariance_m2: Matrix3::identity() * 1e-6,
             inlier_points_in_sensor: Vec::new(),
             height_prior: None,
+            cone_points_in_sensor: Vec::new(),
         }
     }
 
@@ -852,5 +1150,72 @@ mod tests {
             } => assert_eq!(missing_markers, vec![1]),
             other => panic!("{other}"),
         }
+    }
+
+    /// The guided search finds a marker the candidates lack, from the other two and the
+    /// table, and finds nothing where the marker's points are gone.
+    #[test]
+    fn guided_search_finds_the_missing_marker() {
+        use crate::render::{RenderParams, render_marker_cloud};
+        let layout = MarkerLayout::default();
+        let world_from_sensor = crate::look_at(
+            &Point3::new(-0.6, 0.7, 1.1),
+            &Point3::new(0.45, -0.1, 0.1),
+            &Vector3::z(),
+        )
+        .unwrap();
+        let cloud = render_marker_cloud(
+            &layout,
+            &world_from_sensor,
+            &RenderParams::default(),
+            &mut ChaCha8Rng::seed_from_u64(8),
+        );
+        let detection = DetectionParams {
+            centre_height_m: Some(layout.cone.height_m),
+            cone_base_radius_m: Some(layout.cone.base_radius_m),
+            ..DetectionParams::default()
+        };
+        detection.validate().unwrap();
+        let params = CalibParams {
+            detection: detection.clone(),
+            ..CalibParams::default()
+        };
+        let found = detect_marker_candidates(&cloud, layout.marker_radius_m, &detection).unwrap();
+        let table = found.table_normal_in_sensor.zip(found.table_offset_m);
+        let truth: Vec<Point3> = layout
+            .centres_in_world()
+            .iter()
+            .map(|c| world_from_sensor.inverse() * c)
+            .collect();
+        let others: Vec<SphereFit> = found
+            .candidates
+            .iter()
+            .filter(|c| (c.centre_in_sensor - truth[1]).norm() > 0.03)
+            .cloned()
+            .collect();
+        assert!(identify(0, &others, &layout, &params).is_err());
+        let markers = guided_search(0, &cloud, &others, table, &layout, &params).unwrap();
+        for (fit, t) in markers.fits.iter().zip(&truth) {
+            assert!((fit.centre_in_sensor - t).norm() < 0.005);
+        }
+        // Remove marker 2 and its cone from the cloud: nothing to find.
+        let up = world_from_sensor.inverse().rotation * Vector3::z();
+        let stripped = PointCloud::new(
+            cloud
+                .points_in_sensor
+                .iter()
+                .copied()
+                .filter(|p| {
+                    let d = p - truth[1];
+                    (d - up * up.dot(&d)).norm() > 0.03
+                })
+                .collect(),
+        );
+        assert!(guided_search(0, &stripped, &others, table, &layout, &params).is_none());
+        let disabled = CalibParams {
+            guided_search_radius_m: 0.0,
+            ..params
+        };
+        assert!(guided_search(0, &cloud, &others, table, &layout, &disabled).is_none());
     }
 }

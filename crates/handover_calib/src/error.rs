@@ -133,6 +133,20 @@ pub enum CalibError {
         /// Limit (m).
         limit_m: f64,
     },
+    /// The calibration's own uncertainty estimate exceeds the accepted workspace error.
+    #[error(
+        "calibration too uncertain: 95 % of the Monte-Carlo draws keep the workspace (points \
+         within {workspace_radius_m:.2} m of a marker) within {p95_m:.4} m, more than the \
+         accepted {limit_m:.4} m; add frames or place the sensor nearer the markers"
+    )]
+    UncertaintyTooLarge {
+        /// 95th percentile of the workspace error (m).
+        p95_m: f64,
+        /// Accepted value (m).
+        limit_m: f64,
+        /// Workspace radius around each marker (m).
+        workspace_radius_m: f64,
+    },
     /// A geometric computation had degenerate input (collinear points, too few points …).
     #[error("degenerate geometry: {reason}")]
     Degenerate {

@@ -145,6 +145,42 @@ pub fn kabsch(source: &[Point3], target: &[Point3]) -> Result<RigidFit, CalibErr
 }
 pub use handover_core::math::look_at;
 
+/// The largest displacement `‖δ p − p‖` a rigid transform `δ` gives any point within
+/// `radius_m` of one of `centres` (m): the exact maximum, not a sample.
+///
+/// With `δ p = R p + t`, rotation angle θ about the unit axis `a`, and `d = δ c − c` at a centre
+/// `c`, a point `p = c + u`, `‖u‖ ≤ ρ`, moves by `d + (R − I) u`. `(R − I) u` fills the disk of
+/// radius `2 sin(θ/2) ρ` perpendicular to `a`, so the maximum over the ball is
+/// `sqrt((a · d)² + (‖d − (a · d) a‖ + 2 sin(θ/2) ρ)²)`, and the result is the largest of these
+/// over the centres.
+///
+/// # Examples
+/// ```
+/// use handover_calib::max_displacement_near;
+/// use handover_core::{Point3, Pose, Vector3};
+/// // A pure translation moves every point by its length.
+/// let delta = Pose::new(Vector3::new(0.003, 0.0, 0.004), Vector3::zeros());
+/// let m = max_displacement_near(&delta, &[Point3::new(1.0, 2.0, 0.0)], 0.5);
+/// assert!((m - 0.005).abs() < 1e-12);
+/// ```
+pub fn max_displacement_near(delta: &Pose, centres: &[Point3], radius_m: f64) -> f64 {
+    let angle = delta.rotation.angle();
+    let axis = delta
+        .rotation
+        .axis()
+        .map_or_else(Vector3::z, |a| a.into_inner());
+    let disk = 2.0 * (angle / 2.0).sin() * radius_m.max(0.0);
+    centres
+        .iter()
+        .map(|c| {
+            let d = delta * c - c;
+            let along = d.dot(&axis);
+            let across = (d - axis * along).norm();
+            along.hypot(across + disk)
+        })
+        .fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,5 +296,46 @@ mod tests {
             epsilon = 1e-9
         );
         assert!(frame_from_three_points(&seen[0], &seen[0], &seen[2]).is_err());
+    }
+
+    /// The closed form bounds every sampled point of the balls and is reached by one of them
+    /// (within 0.5 %), over seeded random transforms.
+    #[test]
+    fn max_displacement_is_the_maximum_over_the_balls() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let centres = [
+            Point3::new(0.2, -0.4, 0.1),
+            Point3::new(1.0, -0.3, 0.1),
+            Point3::new(0.5, 0.2, 0.1),
+        ];
+        for _ in 0..50 {
+            let delta = Pose::new(
+                Vector3::from_fn(|_, _| rng.random_range(-0.01..0.01)),
+                Vector3::from_fn(|_, _| rng.random_range(-0.02..0.02)),
+            );
+            let exact = max_displacement_near(&delta, &centres, 0.5);
+            let mut sampled: f64 = 0.0;
+            for c in &centres {
+                for _ in 0..4000 {
+                    let u = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                    let Some(dir) = u.try_normalize(1e-9) else {
+                        continue;
+                    };
+                    let p = c + dir * 0.5 * rng.random_range(0.0f64..1.0).cbrt();
+                    sampled = sampled.max((delta * p - p).norm());
+                }
+                // The maximiser lies on the sphere: try the surface too.
+                for _ in 0..4000 {
+                    let u = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                    if let Some(dir) = u.try_normalize(1e-9) {
+                        let p = c + dir * 0.5;
+                        sampled = sampled.max((delta * p - p).norm());
+                    }
+                }
+            }
+            assert!(sampled <= exact * (1.0 + 1e-12), "{sampled} > {exact}");
+            assert!(sampled >= exact * 0.995, "{sampled} << {exact}");
+        }
     }
 }

@@ -11,18 +11,23 @@
 //! - **Pipeline.** [`read_ply`] → [`detect_marker_candidates`] (crop, RANSAC table plane, voxel
 //!   clustering, RANSAC sphere with a radius window, fixed-radius Gauss–Newton refit weighted by
 //!   the Fankhauser σ per point with the centre height above the table as a prior, outlier
-//!   rejection) → identification by the scalene triangle's side lengths → averaging over frames →
-//!   [`kabsch`] and a joint refit of the jig pose on all markers' points → [`SensorCalibration`]
-//!   with a [`CalibReport`] (fit RMS, inliers, side errors, Monte-Carlo pose uncertainty).
+//!   rejection, then a refit of each candidate as the whole marker, sphere and cone) →
+//!   identification by the scalene triangle's side lengths, with a guided search for one missed
+//!   marker → averaging over frames → [`kabsch`] and a joint refit of the jig pose on all
+//!   markers' sphere and cone points → [`SensorCalibration`] with a [`CalibReport`] (fit RMS,
+//!   points, side errors, Monte-Carlo pose uncertainty of the joint refit).
 //!   [`calibrate_sensor`] does all of it.
 //! - **Accuracy from one frame** (issue 5; table in `BENCHMARKS.md`). From 1.5–2.5 m a 10 mm
-//!   sphere shows only 2–10 points, so three choices carry the one-frame accuracy: the default
+//!   sphere shows only 1–10 points, so four choices carry the one-frame accuracy: the default
 //!   jig is large (sides 0.80 / 0.64 / 0.72 m: the rotation error falls roughly as 1 / side,
 //!   see `default_layout.toml` for the measured comparison); the known cone height pins each
 //!   centre's height above the (well measured) table plane, which removes a cap's weakest
-//!   direction and lets two points locate a sphere; and the joint refit uses the exact triangle,
-//!   so one poorly seen marker does not tilt the frame. A frame in which a marker shows fewer
-//!   than two usable points is refused (`MarkerMissing`), not guessed.
+//!   direction and lets two points locate a sphere; the cone under each sphere (10–40 points)
+//!   pins the centre sideways, where a small cap is weakest, and finds a marker whose sphere
+//!   shows one point; and the joint refit uses the exact triangle, so one poorly seen marker
+//!   does not tilt the frame. A frame in which a marker cannot be found is refused
+//!   (`MarkerMissing`), and so is a result whose own 95 % workspace error exceeds 10 mm
+//!   (`UncertaintyTooLarge`): neither is guessed.
 //! - **Synthetic data.** [`render_marker_cloud`] ray-casts the table, the cones with their spheres
 //!   and clutter with Kinect v2 intrinsics and the Fankhauser noise model ([`render`]).
 //! - **Files.** PLY clouds ([`cloud`]), the layout TOML ([`default_layout_toml`]), `calib.toml`
@@ -68,7 +73,7 @@ pub use detect::{
     refit_fixed_radius,
 };
 pub use error::CalibError;
-pub use geometry::{RigidFit, frame_from_three_points, kabsch, look_at};
+pub use geometry::{RigidFit, frame_from_three_points, kabsch, look_at, max_displacement_near};
 pub use layout::{ConeGeometry, MarkerDistances, MarkerLayout, default_layout_toml};
 pub use pose_toml::PoseToml;
 pub use render::{

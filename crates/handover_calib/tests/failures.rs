@@ -69,6 +69,84 @@ fn an_occluded_marker_is_reported_missing() {
     }
 }
 
+/// The cloud of the reference view with every point within `radius_m` of marker 2's sphere
+/// centre removed (`below_m`: also that far below it, to take the cone too).
+fn without_marker_2(layout: &MarkerLayout, seed: u64, radius_m: f64, below_m: f64) -> PointCloud {
+    let cloud = render(layout, &RenderParams::default(), seed);
+    let sensor_from_world = sensor().inverse();
+    let c = sensor_from_world * layout.centres_in_world()[1];
+    let up = sensor_from_world.rotation * Vector3::z();
+    PointCloud::new(
+        cloud
+            .points_in_sensor
+            .into_iter()
+            .filter(|p| {
+                let d = p - c;
+                let h = up.dot(&d);
+                let horizontal = (d - up * h).norm();
+                let in_sphere = d.norm() < radius_m;
+                let in_column = horizontal < radius_m && h < 0.0 && h > -below_m;
+                !(in_sphere || in_column)
+            })
+            .collect(),
+    )
+}
+
+/// A sphere hidden (its points removed) while its cone stays visible: the whole-marker fit
+/// (sphere and cone) still places marker 2 from the cone, and the pose is within 10 mm / 1°.
+#[test]
+fn a_hidden_sphere_on_a_visible_cone_is_found_from_the_cone() {
+    let layout = MarkerLayout::default();
+    let cloud = without_marker_2(&layout, 6, 0.0125, 0.0);
+    let calib = calibrate_sensor(&layout, &[cloud], &CalibParams::default()).unwrap();
+    let m2 = &calib.report.markers[1];
+    assert!(
+        m2.inliers_mean < 1.0,
+        "sphere points left: {}",
+        m2.inliers_mean
+    );
+    assert!(m2.cone_points_mean >= 6.0, "{}", m2.cone_points_mean);
+    let delta = calib.world_from_sensor * sensor().inverse();
+    let error = handover_calib::max_displacement_near(&delta, &layout.centres_in_world(), 0.5);
+    assert!(
+        error < 0.010 && delta.rotation.angle().to_degrees() < 1.0,
+        "{error}"
+    );
+    // With the cone gone as well nothing is left to find: refused, naming marker 2.
+    let cloud = without_marker_2(&layout, 6, 0.02, 0.2);
+    match calibrate_sensor(&layout, &[cloud], &CalibParams::default()) {
+        Err(CalibError::MarkerMissing {
+            missing_markers, ..
+        }) => assert_eq!(missing_markers, vec![2]),
+        other => panic!("expected MarkerMissing, got {other:?}"),
+    }
+}
+
+/// A calibration whose own 95 % workspace error exceeds the accepted limit is refused with a
+/// message that names both numbers.
+#[test]
+fn a_too_uncertain_calibration_is_refused() {
+    let layout = MarkerLayout::default();
+    let cloud = render(&layout, &RenderParams::default(), 1);
+    let strict = CalibParams {
+        max_workspace_error_p95_m: Some(1e-4),
+        ..CalibParams::default()
+    };
+    let err = calibrate_sensor(&layout, std::slice::from_ref(&cloud), &strict).unwrap_err();
+    match &err {
+        CalibError::UncertaintyTooLarge { p95_m, limit_m, .. } => {
+            assert!(*p95_m > 1e-4 && (*limit_m - 1e-4).abs() < 1e-15);
+        }
+        other => panic!("expected UncertaintyTooLarge, got {other:?}"),
+    }
+    assert!(err.to_string().contains("0.0001 m"), "{err}");
+    let relaxed = CalibParams {
+        max_workspace_error_p95_m: None,
+        ..strict
+    };
+    assert!(calibrate_sensor(&layout, &[cloud], &relaxed).is_ok());
+}
+
 #[test]
 fn two_markers_swapped_in_the_layout_are_refused_as_mirrored() {
     let truth = MarkerLayout::default();

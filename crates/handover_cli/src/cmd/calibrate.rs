@@ -162,7 +162,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         let r = &calib.report;
         println!(
             "{sensor}: {}/{} frames, translation_m = [{:.4}, {:.4}, {:.4}], side errors (mm) = [{:.1}, {:.1}, {:.1}], \
-             sigma rotation {:.3} deg, workspace error p95 {:.1} mm",
+             sigma rotation {:.3} deg, workspace error p95 {:.1} mm, points per frame (sphere + cone) = [{}]",
             r.frames_used,
             r.frames_total,
             t.x,
@@ -172,7 +172,12 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             r.side_errors_m[1] * 1e3,
             r.side_errors_m[2] * 1e3,
             r.rotation_sigma_deg,
-            r.workspace_error_p95_m * 1e3
+            r.workspace_error_p95_m * 1e3,
+            r.markers
+                .iter()
+                .map(|m| format!("{:.0} + {:.0}", m.inliers_mean, m.cone_points_mean))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         results.insert(sensor.clone(), calib);
     }
