@@ -105,10 +105,10 @@ pub enum CalibError {
         /// Cosine between the jig's z axis and the direction from marker 1 to the sensor.
         normal_dot_view: f64,
     },
-    /// A marker was found, but its sphere fit is too poor to be trusted.
+    /// A marker was found, but its fit is too poor to be trusted.
     #[error(
-        "marker {marker}: sphere fit too poor (RMS {rms_m:.4} m, limit {limit_m:.4} m; \
-         {inliers} inliers, at least {min_inliers} needed)"
+        "marker {marker}: fit too poor (RMS {rms_m:.4} m, limit {limit_m:.4} m; \
+         {inliers} points on its sphere and cone per frame, at least {min_inliers} needed)"
     )]
     PoorFit {
         /// Marker label (1-based).
@@ -117,9 +117,9 @@ pub enum CalibError {
         rms_m: f64,
         /// Accepted RMS (m).
         limit_m: f64,
-        /// Inlier points (mean per frame).
+        /// Points on the sphere and its cone (mean per frame, rounded).
         inliers: usize,
-        /// Required inlier points.
+        /// Required points.
         min_inliers: usize,
     },
     /// The averaged marker triangle disagrees with the layout.
