@@ -548,19 +548,9 @@ fn visible_residual(p: &Point3, c: &Point3, r: f64) -> f64 {
 
 /// Weight of a point for the fixed-radius fit: `1 / ((σ_z cos θ)² + σ_0²)`.
 pub(crate) fn point_weight(p: &Point3, c: &Point3, sigma0: f64) -> f64 {
-    let depth = p.z.max(1e-3);
-    let Some(normal) = (p - c).try_normalize(1e-12) else {
-        return 0.0;
-    };
-    let Some(to_sensor) = (-p.coords).try_normalize(1e-12) else {
-        return 0.0;
-    };
-    // Points facing away from the sensor (for the current centre) get the grazing-angle noise,
-    // not the floor: cos θ is kept at or above cos 88°.
-    let cos_t = normal.dot(&to_sensor).clamp(88f64.to_radians().cos(), 1.0);
-    let sigma_z = defaults::fankhauser_axial_sigma_m(depth, cos_t.acos());
-    let s2 = (sigma_z * cos_t).powi(2) + sigma0 * sigma0;
-    1.0 / s2
+    (p - c)
+        .try_normalize(1e-12)
+        .map_or(0.0, |normal| surface_point_weight(p, &normal, sigma0))
 }
 
 /// Gauss–Newton on `Σ w_i (‖p_i − c‖ − r)²` with `r` fixed; returns the centre and its covariance.
@@ -963,6 +953,8 @@ pub(crate) fn surface_point_weight(p: &Point3, normal: &Vector3, sigma0: f64) ->
     let Some(to_sensor) = (-p.coords).try_normalize(1e-12) else {
         return 0.0;
     };
+    // Points facing away from the sensor (for the current centre) get the grazing-angle noise,
+    // not the floor: cos θ is kept at or above cos 88°.
     let cos_t = normal.dot(&to_sensor).clamp(88f64.to_radians().cos(), 1.0);
     let sigma_z = defaults::fankhauser_axial_sigma_m(depth, cos_t.acos());
     1.0 / ((sigma_z * cos_t).powi(2) + sigma0 * sigma0)
