@@ -17,9 +17,11 @@
 //!    a side predicts, for both of its orders, where the third centre must be (the layout turned
 //!    about the table normal); the sphere and its cone are fitted there
 //!    ([`crate::detect`] `fit_marker_near`, within `guided_search_radius_m`, at least
-//!    `guided_min_points` points). Exactly one distinct success completes the triple, which then
-//!    passes the same checks; otherwise the marker is reported missing. At 2.5 m a sphere can
-//!    show one or two points while its cone shows ten or more.
+//!    `guided_min_points` points, isolated, nothing standing on it). Exactly one distinct
+//!    success completes the triple, which then passes the same checks; otherwise the marker is
+//!    reported missing. At 2.5 m a sphere can show one or two points while its cone shows ten
+//!    or more. The two orders predict mirror images through the pair's midpoint, so a marker
+//!    look-alike at the wrong one turns the pose by 180° (see the crate docs).
 //! 3. **Orientation check**: the jig normal `(P2 − P1) × (P3 − P1)` must point towards the sensor
 //!    (the sensor looks down on the table); otherwise the layout is mirrored, which is what two
 //!    markers swapped in the layout file look like.
@@ -32,8 +34,9 @@
 //!    moves more than 3 r, the mean is used. The centre covariance is the scatter covariance
 //!    divided by the number of frames (with ≥ 3 frames), else the fit covariance.
 //! 5. **Checks** (refusal): at least `min_frame_fraction` of the frames must pass; each marker's
-//!    mean fit RMS ≤ `max_fit_rms_m` and mean point count (sphere inliers plus cone points)
-//!    ≥ `min_inliers`; the averaged triangle's largest side error ≤ `max_average_side_error_m`.
+//!    mean fit RMS ≤ `max_fit_rms_m` and mean sphere inliers ≥ `min_inliers` (or at least one
+//!    sphere inlier and `min_cone_points` cone points); the averaged triangle's largest side
+//!    error ≤ `max_average_side_error_m`.
 //! 6. **Registration**: Kabsch ([`crate::kabsch`]) of the layout centres in the jig frame F_M onto
 //!    the averaged centres gives a first `sensor_from_marker_frame`, then a **joint refit** on all
 //!    three markers' points at once refines it: Gauss–Newton over the 6 pose parameters
@@ -55,9 +58,10 @@
 //!    three centres (as the Kabsch correction they cause): errors no number of frames removes.
 //!    Reported: the RMS rotation, the RMS displacement of the markers' centroid, and the 95th
 //!    percentile of the exact largest displacement of any point within `workspace_radius_m` of
-//!    a marker ([`crate::max_displacement_near`]). Measured over 180 seeded one-frame poses at
-//!    1.5–2.5 m, the true workspace error exceeded this p95 in 2 (BENCHMARKS.md). A p95 above
-//!    `max_workspace_error_p95_m` is refused ([`CalibError::UncertaintyTooLarge`]).
+//!    a marker ([`crate::max_displacement_near`]). Over the 630 seeded one-frame poses at
+//!    1.5–2.5 m of BENCHMARKS.md the true workspace error exceeded this p95 once; over the 180
+//!    5- and 30-frame poses of its table, never. A p95 above `max_workspace_error_p95_m` is
+//!    refused ([`CalibError::UncertaintyTooLarge`]).
 
 use nalgebra::{Matrix3, Matrix6};
 use rand::SeedableRng;
@@ -88,9 +92,15 @@ pub struct CalibParams {
     pub max_average_side_error_m: f64,
     /// Refusal limit on a marker's mean fit RMS (m). Default 0.005 (σ_z is 3 mm at 2.5 m).
     pub max_fit_rms_m: f64,
-    /// Refusal limit on a marker's mean point count (sphere inliers plus cone points). Default 2 (with the table found, the
-    /// height prior makes two points enough; see [`DetectionParams::min_sphere_inliers_with_height`]).
+    /// Refusal limit on a marker's mean number of sphere inliers per frame. Default 2 (with the
+    /// table found, the height prior makes two points enough; see
+    /// [`DetectionParams::min_sphere_inliers_with_height`]). A marker with fewer passes only with
+    /// at least one sphere point and `min_cone_points` on its cone.
     pub min_inliers: usize,
+    /// Cone points per frame (mean) that let a marker with fewer than `min_inliers` (but at least
+    /// one) sphere inliers pass. Default 4.
+    #[serde(default = "default_min_cone_points")]
+    pub min_cone_points: usize,
     /// Candidates whose centre height above the detected table differs from the layout's
     /// `cone.height_m` by more than this (m) are not markers (for example a fit on the part of a
     /// cone below its sphere). Default 0.015. Skipped when no table plane was found.
@@ -109,7 +119,8 @@ pub struct CalibParams {
     /// Seed of the Monte-Carlo draws. Default 0.
     pub seed: u64,
     /// Radius (m) around the predicted centre within which the guided search (step 2b) looks for
-    /// a marker the free detection missed. Default 0.012; 0 disables the search.
+    /// a marker the free detection missed. Default 0.012; 0 disables the search; at most
+    /// [`MAX_GUIDED_SEARCH_RADIUS_M`].
     #[serde(default = "default_guided_search_radius_m")]
     pub guided_search_radius_m: f64,
     /// Fewest points (sphere and cone together) within τ of the marker for the guided search
@@ -117,10 +128,11 @@ pub struct CalibParams {
     #[serde(default = "default_guided_min_points")]
     pub guided_min_points: usize,
     /// Refusal limit on the Monte-Carlo 95th percentile of the workspace error (m), see
-    /// [`CalibReport::workspace_error_p95_m`]; `None` accepts any. Default 0.010, the issue's
-    /// one-frame accuracy target (at 1.5–2.7 m one frame gives 2–8 mm).
+    /// [`CalibReport::workspace_error_p95_m`]; `inf` (TOML `inf`) accepts any. Default 0.010, the
+    /// issue's one-frame accuracy target (at 1.5–2.5 m one frame reports 2–5 mm). Not applied
+    /// when `uncertainty_samples` is 0 (no estimate).
     #[serde(default = "default_max_workspace_error_p95_m")]
-    pub max_workspace_error_p95_m: Option<f64>,
+    pub max_workspace_error_p95_m: f64,
     /// Systematic error of each marker centre (m, σ per axis) that averaging frames cannot
     /// remove: the jig's manufacturing and placement tolerance and sensor effects the noise model
     /// leaves out. It enters only the uncertainty of step 7. Default 0.0005: on the synthetic
@@ -134,9 +146,16 @@ fn default_systematic_centre_sigma_m() -> f64 {
     0.0005
 }
 
-#[allow(clippy::unnecessary_wraps)]
-fn default_max_workspace_error_p95_m() -> Option<f64> {
-    Some(0.010)
+fn default_max_workspace_error_p95_m() -> f64 {
+    0.010
+}
+
+/// Largest accepted `guided_search_radius_m` (m): the search grid grows as its square, and a
+/// wider search only finds clutter.
+pub const MAX_GUIDED_SEARCH_RADIUS_M: f64 = 0.05;
+
+fn default_min_cone_points() -> usize {
+    4
 }
 
 fn default_guided_search_radius_m() -> f64 {
@@ -155,6 +174,7 @@ impl Default for CalibParams {
             max_average_side_error_m: 0.020,
             max_fit_rms_m: 0.005,
             min_inliers: 2,
+            min_cone_points: default_min_cone_points(),
             max_height_error_m: 0.015,
             min_frame_fraction: 0.5,
             centre_outlier_sigma: 3.0,
@@ -414,21 +434,37 @@ fn guided_search(
     }
     let (n, offset) = table?;
     let n = n.into_inner();
+    let det = &params.detection;
     let prior = HeightPrior {
         normal: n,
         offset_m: offset,
-        height_m: layout.cone.height_m,
-        sigma_m: params.detection.centre_height_sigma_m,
+        height_m: det.centre_height_m.unwrap_or(layout.cone.height_m),
+        sigma_m: det.centre_height_sigma_m,
     };
+    // The detection's crop, then the points above the table cut.
     let above: Vec<Point3> = cloud
         .points_in_sensor
         .iter()
         .copied()
         .filter(|p| {
             p.coords.iter().all(|v| v.is_finite())
-                && n.dot(&p.coords) + offset >= params.detection.plane_distance_threshold_m
+                && p.z >= det.min_range_m
+                && p.z <= det.max_range_m
+                && n.dot(&p.coords) + offset >= det.plane_distance_threshold_m
         })
         .collect();
+    let r = layout.marker_radius_m;
+    let tau = det.sphere_inlier_threshold_m;
+    // Nothing stands on a marker: no point within r + τ of the axis from r + 2 τ to 0.1 m above
+    // the centre (a post or an edge taller than the spheres fails).
+    let uncovered = |fit: &SphereFit| {
+        let c = fit.centre_in_sensor;
+        !above.iter().any(|p| {
+            let d = p - c;
+            let h = n.dot(&d);
+            h > r + 2.0 * tau && h < 0.1 && (d - n * h).norm() < r + tau
+        })
+    };
     let in_marker_frame = layout.centres_in_marker_frame();
     let layout_sides = layout.distances.as_array();
     let pairs = [(0usize, 1usize), (0, 2), (1, 2)];
@@ -463,12 +499,13 @@ fn guided_search(
                 let Some(fit) = fit_marker_near(
                     &above,
                     &predicted,
-                    layout.marker_radius_m,
+                    r,
                     &prior,
-                    &params.detection,
+                    det,
                     params.guided_search_radius_m,
                     params.guided_min_points,
-                ) else {
+                )
+                .filter(|f| uncovered(f)) else {
                     continue;
                 };
                 let centre = fit.centre_in_sensor;
@@ -710,6 +747,7 @@ fn mean_prior(priors: impl Iterator<Item = HeightPrior>) -> Option<HeightPrior> 
 /// `min_frame_fraction` of the frames pass; [`CalibError::PoorFit`] or
 /// [`CalibError::ResidualTooLarge`] when the averaged result fails a check;
 /// [`CalibError::UncertaintyTooLarge`] when its uncertainty exceeds `max_workspace_error_p95_m`;
+/// [`CalibError::InvalidConfig`] for parameters out of range;
 /// [`CalibError::InvalidConfig`] for invalid inputs.
 ///
 /// # Examples
@@ -732,21 +770,36 @@ pub fn calibrate_sensor(
 ) -> Result<SensorCalibration, CalibError> {
     layout.validate()?;
     params.detection.validate()?;
-    for (name, value) in [
-        ("guided_search_radius_m", params.guided_search_radius_m),
+    for (name, value, low, high) in [
+        (
+            "guided_search_radius_m",
+            params.guided_search_radius_m,
+            0.0,
+            MAX_GUIDED_SEARCH_RADIUS_M,
+        ),
         (
             "systematic_centre_sigma_m",
             params.systematic_centre_sigma_m,
+            0.0,
+            f64::MAX,
         ),
         (
             "max_workspace_error_p95_m",
-            params.max_workspace_error_p95_m.unwrap_or(0.0),
+            params.max_workspace_error_p95_m,
+            0.0,
+            f64::INFINITY,
+        ),
+        (
+            "workspace_radius_m",
+            params.workspace_radius_m,
+            0.0,
+            f64::MAX,
         ),
     ] {
-        if !(value.is_finite() && value >= 0.0) {
+        if !(value >= low && value <= high) {
             return Err(CalibError::InvalidConfig {
                 what: format!("calibration parameter {name}"),
-                reason: format!("{value} must be finite and >= 0"),
+                reason: format!("{value} must be in [{low}, {high}]"),
             });
         }
     }
@@ -887,14 +940,21 @@ pub fn calibrate_sensor(
             .sqrt();
         let label = [1u8, 2, 3][m];
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let inliers_rounded = (inliers_mean + cone_points_mean).round() as usize;
-        if fit_rms_m > params.max_fit_rms_m || inliers_rounded < params.min_inliers {
+        let (inliers_rounded, cone_rounded) = (
+            inliers_mean.round() as usize,
+            cone_points_mean.round() as usize,
+        );
+        let enough_points = inliers_rounded >= params.min_inliers
+            || (inliers_rounded >= 1 && cone_rounded >= params.min_cone_points);
+        if fit_rms_m > params.max_fit_rms_m || !enough_points {
             return Err(CalibError::PoorFit {
                 marker: label,
                 rms_m: fit_rms_m,
                 limit_m: params.max_fit_rms_m,
                 inliers: inliers_rounded,
                 min_inliers: params.min_inliers,
+                cone_points: cone_rounded,
+                min_cone_points: params.min_cone_points,
             });
         }
         centres[m] = centre;
@@ -1035,10 +1095,8 @@ pub fn calibrate_sensor(
         .or(worst_errors.last())
         .copied()
         .unwrap_or(0.0);
-    if let Some(limit_m) = params.max_workspace_error_p95_m
-        && params.uncertainty_samples > 0
-        && p95 > limit_m
-    {
+    let limit_m = params.max_workspace_error_p95_m;
+    if params.uncertainty_samples > 0 && p95 > limit_m {
         return Err(CalibError::UncertaintyTooLarge {
             p95_m: p95,
             limit_m,
@@ -1217,5 +1275,31 @@ mod tests {
             ..params
         };
         assert!(guided_search(0, &cloud, &others, table, &layout, &disabled).is_none());
+    }
+
+    /// The parameters survive a TOML round trip, including `inf` for "accept any uncertainty",
+    /// and a file may name only what it changes.
+    #[test]
+    fn params_round_trip_through_toml() {
+        let params = CalibParams {
+            max_workspace_error_p95_m: f64::INFINITY,
+            ..CalibParams::default()
+        };
+        let text = toml::to_string(&params).unwrap();
+        assert!(text.contains("max_workspace_error_p95_m = inf"), "{text}");
+        let back: CalibParams = toml::from_str(&text).unwrap();
+        assert_eq!(back, params);
+        let default_text = toml::to_string(&CalibParams::default()).unwrap();
+        let minimal: String = default_text
+            .lines()
+            .filter(|l| {
+                !["guided_", "max_workspace", "systematic", "min_cone"]
+                    .iter()
+                    .any(|k| l.starts_with(k))
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let filled: CalibParams = toml::from_str(&minimal).unwrap();
+        assert_eq!(filled, CalibParams::default());
     }
 }

@@ -64,15 +64,18 @@
 //!     sphere hides the top of its cone, so cap and cone usually form separate clusters. The
 //!     residual of a cone point is `e = (ρ − s tan α) cos α` (`s` the depth below the apex, `ρ`
 //!     the distance from the axis, α the half angle) with gradient `g = cos α ρ̂ + sin α n`.
-//! 11. **Whole-marker refit** (same condition): every candidate is refitted as sphere and cone
-//!     together around its centre (`fit_marker_near`, 1.5 r): a grid over horizontal offsets at
-//!     the known height (1 mm steps, MSAC cost) and then Levenberg–Marquardt on the Huber cost of
-//!     the points within τ plus the height prior. A cap of four to six points leaves the centre
+//! 11. **Whole-marker refit** (same condition): every candidate within `centre_height_gate_m`
+//!     of the known height (others stay as they are, so clutter is not lifted to the markers'
+//!     height) is refitted as sphere and cone together around its centre (`fit_marker_near`,
+//!     1.5 r): a grid over horizontal offsets at the known height (1 mm steps, MSAC cost) and
+//!     then Levenberg–Marquardt on the Huber cost of the points within τ plus the height prior;
+//!     the fit must be isolated like step 8, over sphere and cone. A cap of four to six points leaves the centre
 //!     free sideways by up to a radius; the ten to forty points of the cone pin the axis.
 //!     Measured at 2.5 m (120 seeded one-frame poses, seeds 5000–5119; workspace error as the
 //!     bound `‖e(centroid)‖ + 2 sin(θ/2) · 0.96 m`): the largest error fell from 17.8 mm to
 //!     6.4 mm, the mean from 3.2 mm to 2.5 mm. The refit replaces the candidate if it explains
-//!     at least the cap's inliers.
+//!     at least as many points as the cap had inliers; duplicates (within 3 r) are then dropped
+//!     again, keeping the candidate with more points.
 //!
 //! All quantities SI (metres).
 
@@ -146,8 +149,9 @@ pub struct DetectionParams {
     pub centre_height_gate_m: f64,
     /// Radius of the cone at the table (m) when each sphere sits on a cone whose apex is the
     /// sphere centre and whose base is on the table `centre_height_m` below it (the jig of the
-    /// paper). With it and the height prior, the cluster points on the visible face of the cone
-    /// are collected (step 10) for the joint refit of [`crate::calibrate_sensor`]. `None`
+    /// paper). With it and the height prior, the points above the table on the visible face of
+    /// the cone are collected (step 10) and every candidate is refitted as the whole marker
+    /// (step 11); the joint refit of [`crate::calibrate_sensor`] uses them. `None`
     /// disables that; [`crate::calibrate_sensor`] fills it from the layout's `cone.base_radius_m`
     /// when it is `None`. Default `None`.
     #[serde(default)]
@@ -264,10 +268,10 @@ impl DetectionParams {
             && self.centre_height_gate_m > 0.0;
         let cone_ok = self
             .cone_base_radius_m
-            .is_none_or(|b| b.is_finite() && b >= 0.0);
+            .is_none_or(|b| b.is_finite() && b > 0.0);
         if !(height_ok && cone_ok) {
             return bad(
-                "centre_height_m must be finite and > 0, centre_height_sigma_m > 0, cone_base_radius_m >= 0",
+                "centre_height_m must be finite and > 0, centre_height_sigma_m > 0, cone_base_radius_m > 0",
             );
         }
         Ok(())
@@ -297,8 +301,8 @@ pub struct SphereFit {
     /// the gate let the fit use it; the pooled multi-frame refit uses it again.
     #[serde(skip)]
     pub height_prior: Option<HeightPrior>,
-    /// Points of the cluster on the visible face of the marker's cone (m), sensor frame (step 10
-    /// of the module docs); empty without a cone geometry or a height prior.
+    /// Points above the table on the visible face of the marker's cone (m), sensor frame (step 10
+    /// of the module docs; any cluster); empty without a cone geometry or a height prior.
     #[serde(default)]
     pub cone_points_in_sensor: Vec<Point3>,
 }
@@ -1024,19 +1028,28 @@ fn marker_residual(
 /// Search radius of the whole-marker refit of step 11, in marker radii.
 const MARKER_REFIT_SEARCH_RADII: f64 = 1.5;
 
+/// Height above the table (m) below which the isolation test of [`fit_marker_near`] ignores
+/// points: table points seen at grazing angles have centimetre noise and float above the cut.
+const ISOLATION_TABLE_CLEARANCE_M: f64 = 0.03;
+
 /// Fits one marker (sphere and cone together, centre at the known height) near a predicted
-/// centre: the guided search of [`crate::calibrate_sensor`] for a marker the free detection
-/// missed (at 2.5 m a sphere can show one or two points while its cone shows ten or more).
+/// centre: the whole-marker refit of step 11 and the guided search of
+/// [`crate::calibrate_sensor`] for a marker the free detection missed (at 2.5 m a sphere can
+/// show one or two points while its cone shows ten or more).
 ///
-/// `points_above_table` are the cloud's points above the table cut (sensor frame). Points within
-/// `search_radius_m + base radius + τ` of the predicted axis and in the marker's height band are
-/// examined. A grid over horizontal offsets (1 mm steps within `search_radius_m`) at the known
-/// height picks the start with the lowest MSAC cost `Σ min(e², τ²)`; Gauss–Newton on
-/// `Σ w_i e_i² + ((n · c + d − h)/σ_h)²`, `e_i` the residual to the nearer marker surface and
-/// `w_i` the Fankhauser weight of the point (Huber, k = 1 σ), then refines the centre. The
-/// result is `None` unless at least `min_points` points lie within τ of the marker, at least one
-/// of them on the sphere or three on the cone, and the centre stays within `search_radius_m` of the
-/// prediction. Requires the cone geometry (`cone_base_radius_m`) and the height prior.
+/// `points_above_table` are the cloud's points above the table cut (sensor frame). The start is
+/// `predicted` moved along the table normal to the known height (callers gate how far that may
+/// be). Points within `search_radius_m + base radius + τ` of its axis and in the marker's height
+/// band are examined. A grid over horizontal offsets (1 mm steps within `search_radius_m`) at
+/// the known height picks the start with the lowest MSAC cost `Σ min(e², τ²)`, `e` the residual
+/// to the nearer marker surface ([`Cone::residual`] or the sphere's); Levenberg–Marquardt on the
+/// Huber cost (k = 1 σ) of the points within τ there, with their Fankhauser weights fixed at that
+/// start, plus `((n · c + d − h)/σ_h)²`, then refines the centre. The result is `None` unless at
+/// least `min_points` points lie within τ of the marker, at least one of them on the sphere or
+/// three on the cone; the centre stays within `search_radius_m` of the start; and the marker is
+/// isolated: at most `max(3, isolation_max_fraction · points)` points lie in a band `2 τ` to
+/// `2 τ + 2 r` outside its sphere and cone (from 2 r above the centre down to 3 cm above the
+/// table). Requires the cone geometry (`cone_base_radius_m`) and the height prior.
 pub(crate) fn fit_marker_near(
     points_above_table: &[Point3],
     predicted: &Point3,
@@ -1193,6 +1206,27 @@ pub(crate) fn fit_marker_near(
     }
     let total = sphere_points.len() + cone_pts.len();
     if total < min_points || (sphere_points.is_empty() && cone_pts.len() < 3) {
+        return None;
+    }
+    // Isolation (as step 8, over the whole marker): a sphere on a thin cone has nothing beside
+    // it; a box corner, an edge or a wall that fits the model within τ does.
+    let beside = points_above_table
+        .iter()
+        .filter(|p| {
+            let d = *p - c;
+            let h = up.dot(&d);
+            if h > 2.0 * r || h < -(cone.height_m - ISOLATION_TABLE_CLEARANCE_M) {
+                return false;
+            }
+            let horizontal = (d - up * h).norm();
+            let local = r.max(-h * cone.tan_half_angle);
+            horizontal > local + 2.0 * tau && horizontal <= local + 2.0 * tau + 2.0 * r
+        })
+        .count();
+    #[allow(clippy::cast_precision_loss)]
+    let allowed = (params.isolation_max_fraction * total as f64).max(3.0);
+    #[allow(clippy::cast_precision_loss)]
+    if beside as f64 > allowed {
         return None;
     }
     #[allow(clippy::cast_precision_loss)]
@@ -1397,7 +1431,12 @@ pub fn detect_marker_candidates(
         .filter(|_| params.cone_base_radius_m.is_some())
     {
         for c in &mut merged {
-            // The whole-marker fit must explain at least the cap's inliers.
+            // Only candidates already near the markers' height: the refit starts at that height,
+            // and must not lift clutter (a mug's rim) up to it.
+            if h.residual(&c.centre_in_sensor).abs() > params.centre_height_gate_m {
+                continue;
+            }
+            // The whole-marker fit must explain at least as many points as the cap's inliers.
             let min_points = c.inliers.max(params.min_sphere_inliers_with_height);
             if let Some(m) = fit_marker_near(
                 &above,
@@ -1414,6 +1453,22 @@ pub fn detect_marker_candidates(
                 };
             }
         }
+        // Two refits can converge on one marker: keep the one with more points.
+        merged.sort_by(|a, b| {
+            (b.inliers + b.cone_points_in_sensor.len())
+                .cmp(&(a.inliers + a.cone_points_in_sensor.len()))
+                .then(a.rms_m.total_cmp(&b.rms_m))
+        });
+        let mut kept: Vec<SphereFit> = Vec::with_capacity(merged.len());
+        for c in merged {
+            if kept
+                .iter()
+                .all(|k| (k.centre_in_sensor - c.centre_in_sensor).norm() >= 3.0 * r)
+            {
+                kept.push(c);
+            }
+        }
+        merged = kept;
     }
     Ok(Detection {
         candidates: merged,

@@ -107,8 +107,9 @@ pub enum CalibError {
     },
     /// A marker was found, but its fit is too poor to be trusted.
     #[error(
-        "marker {marker}: fit too poor (RMS {rms_m:.4} m, limit {limit_m:.4} m; \
-         {inliers} points on its sphere and cone per frame, at least {min_inliers} needed)"
+        "marker {marker}: sphere fit too poor (RMS {rms_m:.4} m, limit {limit_m:.4} m; \
+         {inliers} sphere inliers per frame, at least {min_inliers} needed, or at least 1 with \
+         {min_cone_points} cone points; it has {cone_points})"
     )]
     PoorFit {
         /// Marker label (1-based).
@@ -117,10 +118,14 @@ pub enum CalibError {
         rms_m: f64,
         /// Accepted RMS (m).
         limit_m: f64,
-        /// Points on the sphere and its cone (mean per frame, rounded).
+        /// Sphere inliers (mean per frame, rounded).
         inliers: usize,
-        /// Required points.
+        /// Required sphere inliers.
         min_inliers: usize,
+        /// Points on the marker's cone (mean per frame, rounded).
+        cone_points: usize,
+        /// Cone points that make one sphere inlier enough.
+        min_cone_points: usize,
     },
     /// The averaged marker triangle disagrees with the layout.
     #[error(

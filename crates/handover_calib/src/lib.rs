@@ -27,7 +27,14 @@
 //!   shows one point; and the joint refit uses the exact triangle, so one poorly seen marker
 //!   does not tilt the frame. A frame in which a marker cannot be found is refused
 //!   (`MarkerMissing`), and so is a result whose own 95 % workspace error exceeds 10 mm
-//!   (`UncertaintyTooLarge`): neither is guessed.
+//!   (`UncertaintyTooLarge`).
+//! - **What cannot be told apart.** The three spheres are alike and known only by their
+//!   distances. With one marker absent, an object that looks like a marker (isolated, as thin as
+//!   the cone, its top within the height gate, 15 mm, of the sphere centres) where the missing
+//!   marker, or its mirror image through the midpoint of the other two, would stand is taken
+//!   for it; at the mirror image that turns the pose by 180°. Box corners, edges and walls are
+//!   rejected (isolation), and so are posts whose top is clearly above or below the spheres
+//!   (`tests/false_markers.rs`). Keep the jig's three spheres on it and the spots around it clear.
 //! - **Synthetic data.** [`render_marker_cloud`] ray-casts the table, the cones with their spheres
 //!   and clutter with Kinect v2 intrinsics and the Fankhauser noise model ([`render`]).
 //! - **Files.** PLY clouds ([`cloud`]), the layout TOML ([`default_layout_toml`]), `calib.toml`
@@ -65,7 +72,10 @@ pub mod render;
 pub use calib_file::{
     calibration_to_toml, parse_sensor_poses, read_calibration, read_sensor_poses, write_calibration,
 };
-pub use calibrate::{CalibParams, CalibReport, MarkerReport, SensorCalibration, calibrate_sensor};
+pub use calibrate::{
+    CalibParams, CalibReport, MAX_GUIDED_SEARCH_RADIUS_M, MarkerReport, SensorCalibration,
+    calibrate_sensor,
+};
 pub use cloud::{PlyEncoding, PointCloud, read_ply, read_ply_from, write_ply, write_ply_to};
 pub use defaults::fankhauser_axial_sigma_m;
 pub use detect::{

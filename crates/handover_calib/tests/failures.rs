@@ -69,40 +69,54 @@ fn an_occluded_marker_is_reported_missing() {
     }
 }
 
-/// The cloud of the reference view with every point within `radius_m` of marker 2's sphere
-/// centre removed (`below_m`: also that far below it, to take the cone too).
-fn without_marker_2(layout: &MarkerLayout, seed: u64, radius_m: f64, below_m: f64) -> PointCloud {
+/// The cloud of the reference view with marker 2's sphere points removed except the `keep`
+/// highest ones (points within 12.5 mm of its centre), and with `cone_too` also everything
+/// within 20 mm of its axis down to the table.
+fn without_marker_2_sphere(
+    layout: &MarkerLayout,
+    seed: u64,
+    keep: usize,
+    cone_too: bool,
+) -> PointCloud {
     let cloud = render(layout, &RenderParams::default(), seed);
     let sensor_from_world = sensor().inverse();
     let c = sensor_from_world * layout.centres_in_world()[1];
     let up = sensor_from_world.rotation * Vector3::z();
-    PointCloud::new(
-        cloud
-            .points_in_sensor
-            .into_iter()
-            .filter(|p| {
-                let d = p - c;
-                let h = up.dot(&d);
-                let horizontal = (d - up * h).norm();
-                let in_sphere = d.norm() < radius_m;
-                let in_column = horizontal < radius_m && h < 0.0 && h > -below_m;
-                !(in_sphere || in_column)
-            })
-            .collect(),
-    )
+    let height = |p: &Point3| up.dot(&(p - c));
+    let mut on_sphere: Vec<Point3> = cloud
+        .points_in_sensor
+        .iter()
+        .copied()
+        .filter(|p| (p - c).norm() < 0.0125)
+        .collect();
+    on_sphere.sort_by(|a, b| height(b).total_cmp(&height(a)));
+    on_sphere.truncate(keep);
+    let mut points: Vec<Point3> = cloud
+        .points_in_sensor
+        .into_iter()
+        .filter(|p| {
+            let d = p - c;
+            let h = up.dot(&d);
+            let in_column = cone_too && (d - up * h).norm() < 0.02 && h < 0.0 && h > -0.2;
+            d.norm() >= 0.0125 && !in_column
+        })
+        .collect();
+    points.extend(on_sphere);
+    PointCloud::new(points)
 }
 
-/// A sphere hidden (its points removed) while its cone stays visible: the whole-marker fit
-/// (sphere and cone) still places marker 2 from the cone, and the pose is within 10 mm / 1°.
+/// A sphere that shows one point on a visible cone: the whole-marker fit (sphere and cone)
+/// places marker 2 from its cone, within 10 mm / 1°. With no sphere point left, or with the
+/// cone gone too, the frame is refused naming marker 2.
 #[test]
-fn a_hidden_sphere_on_a_visible_cone_is_found_from_the_cone() {
+fn a_sphere_with_one_point_on_a_visible_cone_is_found_from_the_cone() {
     let layout = MarkerLayout::default();
-    let cloud = without_marker_2(&layout, 6, 0.0125, 0.0);
+    let cloud = without_marker_2_sphere(&layout, 6, 1, false);
     let calib = calibrate_sensor(&layout, &[cloud], &CalibParams::default()).unwrap();
     let m2 = &calib.report.markers[1];
     assert!(
-        m2.inliers_mean < 1.0,
-        "sphere points left: {}",
+        (m2.inliers_mean - 1.0).abs() < 1e-9,
+        "sphere points: {}",
         m2.inliers_mean
     );
     assert!(m2.cone_points_mean >= 6.0, "{}", m2.cone_points_mean);
@@ -112,13 +126,15 @@ fn a_hidden_sphere_on_a_visible_cone_is_found_from_the_cone() {
         error < 0.010 && delta.rotation.angle().to_degrees() < 1.0,
         "{error}"
     );
-    // With the cone gone as well nothing is left to find: refused, naming marker 2.
-    let cloud = without_marker_2(&layout, 6, 0.02, 0.2);
-    match calibrate_sensor(&layout, &[cloud], &CalibParams::default()) {
-        Err(CalibError::MarkerMissing {
-            missing_markers, ..
-        }) => assert_eq!(missing_markers, vec![2]),
-        other => panic!("expected MarkerMissing, got {other:?}"),
+    for (keep, cone_too) in [(0, false), (1, true)] {
+        let cloud = without_marker_2_sphere(&layout, 6, keep, cone_too);
+        match calibrate_sensor(&layout, &[cloud], &CalibParams::default()) {
+            Err(CalibError::MarkerMissing {
+                missing_markers, ..
+            }) => assert_eq!(missing_markers, vec![2]),
+            Err(CalibError::PoorFit { marker, .. }) => assert_eq!(marker, 2),
+            other => panic!("keep {keep}, cone gone {cone_too}: expected a refusal, got {other:?}"),
+        }
     }
 }
 
@@ -129,7 +145,7 @@ fn a_too_uncertain_calibration_is_refused() {
     let layout = MarkerLayout::default();
     let cloud = render(&layout, &RenderParams::default(), 1);
     let strict = CalibParams {
-        max_workspace_error_p95_m: Some(1e-4),
+        max_workspace_error_p95_m: 1e-4,
         ..CalibParams::default()
     };
     let err = calibrate_sensor(&layout, std::slice::from_ref(&cloud), &strict).unwrap_err();
@@ -141,7 +157,7 @@ fn a_too_uncertain_calibration_is_refused() {
     }
     assert!(err.to_string().contains("0.0001 m"), "{err}");
     let relaxed = CalibParams {
-        max_workspace_error_p95_m: None,
+        max_workspace_error_p95_m: f64::INFINITY,
         ..strict
     };
     assert!(calibrate_sensor(&layout, &[cloud], &relaxed).is_ok());
@@ -324,4 +340,80 @@ fn a_poor_fit_is_refused() {
         "{err}"
     );
     assert!(err.to_string().contains("RMS"));
+    // Too few points: more sphere inliers demanded than a 10 mm cap shows, and more cone
+    // points than the cone shows, so neither rule passes.
+    let cloud = render(&layout, &RenderParams::default(), 1);
+    let params = CalibParams {
+        min_inliers: 500,
+        min_cone_points: 500,
+        ..CalibParams::default()
+    };
+    match calibrate_sensor(&layout, std::slice::from_ref(&cloud), &params) {
+        Err(CalibError::PoorFit {
+            inliers,
+            min_inliers: 500,
+            cone_points,
+            min_cone_points: 500,
+            ..
+        }) => assert!(inliers < 500 && cone_points < 500),
+        other => panic!("expected PoorFit on the point counts, got {other:?}"),
+    }
+    // One sphere inlier and enough cone points pass: with min_inliers out of reach, the markers
+    // pass on their cones.
+    let params = CalibParams {
+        min_inliers: 500,
+        ..CalibParams::default()
+    };
+    assert!(calibrate_sensor(&layout, &[cloud], &params).is_ok());
+}
+
+/// New calibration parameters out of range are refused naming the field.
+#[test]
+fn invalid_calibration_parameters_are_refused() {
+    let layout = MarkerLayout::default();
+    let cloud = render(&layout, &RenderParams::default(), 1);
+    let bad = [
+        (
+            "guided_search_radius_m",
+            CalibParams {
+                guided_search_radius_m: -0.01,
+                ..CalibParams::default()
+            },
+        ),
+        (
+            "guided_search_radius_m",
+            CalibParams {
+                guided_search_radius_m: 1.0,
+                ..CalibParams::default()
+            },
+        ),
+        (
+            "systematic_centre_sigma_m",
+            CalibParams {
+                systematic_centre_sigma_m: f64::NAN,
+                ..CalibParams::default()
+            },
+        ),
+        (
+            "max_workspace_error_p95_m",
+            CalibParams {
+                max_workspace_error_p95_m: -1.0,
+                ..CalibParams::default()
+            },
+        ),
+        (
+            "workspace_radius_m",
+            CalibParams {
+                workspace_radius_m: f64::NAN,
+                ..CalibParams::default()
+            },
+        ),
+    ];
+    for (field, params) in bad {
+        let err = calibrate_sensor(&layout, std::slice::from_ref(&cloud), &params).unwrap_err();
+        assert!(
+            matches!(err, CalibError::InvalidConfig { .. }) && err.to_string().contains(field),
+            "{field}: {err}"
+        );
+    }
 }
