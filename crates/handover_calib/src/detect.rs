@@ -1605,6 +1605,34 @@ mod tests {
         assert_eq!(fit.inliers, 0);
         assert!(fit.cone_points_in_sensor.len() >= 50);
         assert!(fit_marker_near(&[], &start, r, &prior, &params, 0.012, 6).is_none());
+        // The same marker 0.2 m away along the table is not found from here.
+        let far = start + e1 * 0.2;
+        assert!(fit_marker_near(&points, &far, r, &prior, &params, 0.012, 6).is_none());
+        // A wall of points beside the cone (a box face 25 mm from the axis) breaks isolation.
+        let mut walled = points.clone();
+        for i in 0..12 {
+            for j in 0..8 {
+                walled.push(
+                    centre + e1 * 0.025 + e2 * (-0.02 + 0.005 * f64::from(j))
+                        - cone.up * (0.005 + 0.007 * f64::from(i)),
+                );
+            }
+        }
+        assert!(fit_marker_near(&walled, &start, r, &prior, &params, 0.012, 6).is_none());
+        // The same wall 70 mm from the axis, outside the isolation band, does not.
+        let wall_offset = e1 * 0.045;
+        let far_wall: Vec<Point3> = walled
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                if k >= points.len() {
+                    p + wall_offset
+                } else {
+                    *p
+                }
+            })
+            .collect();
+        assert!(fit_marker_near(&far_wall, &start, r, &prior, &params, 0.012, 6).is_some());
         // Without the cone geometry there is no marker model.
         let no_cone = DetectionParams::default();
         assert!(fit_marker_near(&points, &start, r, &prior, &no_cone, 0.012, 6).is_none());
