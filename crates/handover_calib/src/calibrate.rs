@@ -446,12 +446,7 @@ fn guided_search(
         .points_in_sensor
         .iter()
         .copied()
-        .filter(|p| {
-            p.coords.iter().all(|v| v.is_finite())
-                && p.z >= det.min_range_m
-                && p.z <= det.max_range_m
-                && n.dot(&p.coords) + offset >= det.plane_distance_threshold_m
-        })
+        .filter(|p| det.in_range(p) && n.dot(&p.coords) + offset >= det.plane_distance_threshold_m)
         .collect();
     let r = layout.marker_radius_m;
     let tau = det.sphere_inlier_threshold_m;
@@ -715,9 +710,11 @@ fn joint_refine(
 
 /// Lower Cholesky factor of a covariance, or the square roots of its diagonal if it is not
 /// positive definite.
-fn cholesky_or_diagonal(c: &Matrix3<f64>) -> Matrix3<f64> {
+fn cholesky_or_diagonal<const D: usize>(
+    c: &nalgebra::SMatrix<f64, D, D>,
+) -> nalgebra::SMatrix<f64, D, D> {
     c.cholesky().map_or_else(
-        || Matrix3::from_diagonal(&c.diagonal().map(|v| v.max(0.0).sqrt())),
+        || nalgebra::SMatrix::from_diagonal(&c.diagonal().map(|v| v.max(0.0).sqrt())),
         |ch| ch.l(),
     )
 }
@@ -1024,12 +1021,7 @@ pub fn calibrate_sensor(
             / 3.0,
     );
     let factors: Vec<Matrix3<f64>> = covariances.iter().map(cholesky_or_diagonal).collect();
-    let pose_factor = joint.as_ref().map(|(_, cov)| {
-        cov.cholesky().map_or_else(
-            || Matrix6::from_diagonal(&cov.diagonal().map(|v| v.max(0.0).sqrt())),
-            |ch| ch.l(),
-        )
-    });
+    let pose_factor = joint.as_ref().map(|(_, cov)| cholesky_or_diagonal(cov));
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let sensor_from_world = world_from_sensor.inverse();
     for _ in 0..params.uncertainty_samples {

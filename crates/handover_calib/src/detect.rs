@@ -220,6 +220,11 @@ impl Default for DetectionParams {
 }
 
 impl DetectionParams {
+    /// The crop of step 1: a finite point with depth in `[min_range_m, max_range_m]`.
+    pub(crate) fn in_range(&self, p: &Point3) -> bool {
+        p.coords.iter().all(|v| v.is_finite()) && p.z >= self.min_range_m && p.z <= self.max_range_m
+    }
+
     /// Checks that all values are finite and in range.
     ///
     /// # Errors
@@ -1330,11 +1335,7 @@ pub fn detect_marker_candidates(
         .points_in_sensor
         .iter()
         .copied()
-        .filter(|p| {
-            p.coords.iter().all(|v| v.is_finite())
-                && p.z >= params.min_range_m
-                && p.z <= params.max_range_m
-        })
+        .filter(|p| params.in_range(p))
         .collect();
     let plane = ransac_plane(&cropped, params, &mut rng);
     let mut above = Vec::with_capacity(cropped.len() / 4);
