@@ -43,9 +43,9 @@ fn bench_detect(c: &mut Criterion) {
             )
         })
     });
-    // With the cone height as the centre-height prior only.
+    // With the cone height as the center-height prior only.
     let with_prior = DetectionParams {
-        centre_height_m: Some(layout.cone.height_m),
+        center_height_m: Some(layout.cone.height_m),
         ..DetectionParams::default()
     };
     c.bench_function(
@@ -63,7 +63,7 @@ fn bench_detect(c: &mut Criterion) {
     // As `calibrate_sensor` runs it: the height prior and the cone geometry (cone points and the
     // whole-marker refit of every candidate).
     let with_cone = DetectionParams {
-        centre_height_m: Some(layout.cone.height_m),
+        center_height_m: Some(layout.cone.height_m),
         cone_base_radius_m: Some(layout.cone.base_radius_m),
         ..DetectionParams::default()
     };

@@ -2,8 +2,8 @@
 //!
 //! Reading accepts PLY 1.0 in `ascii` or `binary_little_endian` encoding with a `vertex`
 //! element whose `x`, `y`, `z` properties are `float` or `double` (other properties and other
-//! elements are read and ignored), through the maintained `ply-rs-bw` crate
-//! (`shared/notes/crates.md`). Everything else is refused with [`CalibError::Ply`] naming the
+//! elements are read and ignored), through the `ply-rs-bw` crate (a maintained fork of
+//! `ply-rs`). Everything else is refused with [`CalibError::Ply`] naming the
 //! file and the reason: an empty file, a malformed header, big-endian payloads, missing or
 //! integer coordinates, a truncated payload, or no vertex at all. Non-finite points (NaN is how
 //! many depth cameras mark "no return") are dropped.

@@ -1,4 +1,4 @@
-//! Rigid-frame geometry: the marker frame from three centres, least-squares rigid registration
+//! Rigid-frame geometry: the marker frame from three centers, least-squares rigid registration
 //! (Kabsch with the reflection fix), and a look-at helper for sensor poses.
 //!
 //! All quantities SI (metres, radians).
@@ -11,7 +11,7 @@ use handover_core::{Point3, Pose, UnitQuaternion, Vector3};
 /// Smallest accepted side length and triangle height (m) for a frame from three points.
 const MIN_FRAME_EXTENT_M: f64 = 1e-6;
 
-/// The frame defined by three points, `shared/notes/algorithms.md` §7.3:
+/// The frame defined by three points (the jig frame F_M of [`crate::layout`]):
 ///
 /// ```text
 /// origin O = P1,   x = (P2 − P1)/‖P2 − P1‖,   z = x × (P3 − P1) normalised,   y = z × x
@@ -61,8 +61,8 @@ pub struct RigidFit {
     pub rms_m: f64,
 }
 
-/// Least-squares rigid registration (Kabsch 1976 / Arun et al. 1987), with the reflection fix,
-/// `shared/notes/algorithms.md` §7.4 (nghiaho12/rigid_transform_3D):
+/// Least-squares rigid registration (Kabsch 1976; Arun, Huang & Blostein 1987), with the
+/// reflection fix of Umeyama (1991):
 ///
 /// ```text
 /// c_a, c_b = centroids;   H = Σ (a_i − c_a)(b_i − c_b)ᵀ = U S Vᵀ
@@ -71,8 +71,9 @@ pub struct RigidFit {
 /// ```
 ///
 /// Minimises Σ ‖R a_i + t − b_i‖² over proper rotations. With three points (always coplanar)
-/// the naive `V Uᵀ` is a reflection about half the time; the fix recomputes `R` (the bug the notes
-/// warn about is flipping a row of `Vᵀ` without recomputing).
+/// the naive `V Uᵀ` is a reflection about half the time; the fix recomputes `R` with the
+/// diagonal sign matrix (a common bug is to flip a row of `Vᵀ` after `R` was formed and not
+/// recompute it).
 ///
 /// # Errors
 /// [`CalibError::Degenerate`] with fewer than three pairs, different lengths, or collinear points.
@@ -146,13 +147,13 @@ pub fn kabsch(source: &[Point3], target: &[Point3]) -> Result<RigidFit, CalibErr
 pub use handover_core::math::look_at;
 
 /// The largest displacement `‖δ p − p‖` a rigid transform `δ` gives any point within
-/// `radius_m` of one of `centres` (m): the exact maximum, not a sample.
+/// `radius_m` of one of `centers` (m): the exact maximum, not a sample.
 ///
-/// With `δ p = R p + t`, rotation angle θ about the unit axis `a`, and `d = δ c − c` at a centre
+/// With `δ p = R p + t`, rotation angle θ about the unit axis `a`, and `d = δ c − c` at a center
 /// `c`, a point `p = c + u`, `‖u‖ ≤ ρ`, moves by `d + (R − I) u`. `(R − I) u` fills the disk of
 /// radius `2 sin(θ/2) ρ` perpendicular to `a`, so the maximum over the ball is
 /// `sqrt((a · d)² + (‖d − (a · d) a‖ + 2 sin(θ/2) ρ)²)`, and the result is the largest of these
-/// over the centres.
+/// over the centers.
 ///
 /// # Examples
 /// ```
@@ -163,14 +164,14 @@ pub use handover_core::math::look_at;
 /// let m = max_displacement_near(&delta, &[Point3::new(1.0, 2.0, 0.0)], 0.5);
 /// assert!((m - 0.005).abs() < 1e-12);
 /// ```
-pub fn max_displacement_near(delta: &Pose, centres: &[Point3], radius_m: f64) -> f64 {
+pub fn max_displacement_near(delta: &Pose, centers: &[Point3], radius_m: f64) -> f64 {
     let angle = delta.rotation.angle();
     let axis = delta
         .rotation
         .axis()
         .map_or_else(Vector3::z, |a| a.into_inner());
     let disk = 2.0 * (angle / 2.0).sin() * radius_m.max(0.0);
-    centres
+    centers
         .iter()
         .map(|c| {
             let d = delta * c - c;
@@ -304,7 +305,7 @@ mod tests {
     fn max_displacement_is_the_maximum_over_the_balls() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let centres = [
+        let centers = [
             Point3::new(0.2, -0.4, 0.1),
             Point3::new(1.0, -0.3, 0.1),
             Point3::new(0.5, 0.2, 0.1),
@@ -314,9 +315,9 @@ mod tests {
                 Vector3::from_fn(|_, _| rng.random_range(-0.01..0.01)),
                 Vector3::from_fn(|_, _| rng.random_range(-0.02..0.02)),
             );
-            let exact = max_displacement_near(&delta, &centres, 0.5);
+            let exact = max_displacement_near(&delta, &centers, 0.5);
             let mut sampled: f64 = 0.0;
-            for c in &centres {
+            for c in &centers {
                 for _ in 0..4000 {
                     let u = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0));
                     let Some(dir) = u.try_normalize(1e-9) else {

@@ -1,8 +1,8 @@
 //! The marker layout (the physical calibration jig) and its TOML file.
 //!
-//! # Convention (the frame F_M of the jig, `shared/notes/algorithms.md` §7.3)
-//! The three sphere centres `P1, P2, P3` define the jig frame F_M: origin at `P1`, `x` towards
-//! `P2`, `z = normalise(x × (P3 − P1))`, `y = z × x`. In F_M the centres are
+//! # Convention (the frame F_M of the jig)
+//! The three sphere centers `P1, P2, P3` define the jig frame F_M: origin at `P1`, `x` towards
+//! `P2`, `z = normalise(x × (P3 − P1))`, `y = z × x`. In F_M the centers are
 //!
 //! ```text
 //! P1 = (0, 0, 0),  P2 = (d12, 0, 0),  P3 = (x3, y3, 0)
@@ -27,7 +27,7 @@ use crate::pose_toml::PoseToml;
 use handover_core::{Point3, Pose};
 
 /// Smallest accepted difference between any two side lengths (m): identification by distances
-/// needs a clearly scalene triangle: per-frame centre errors are a few millimetres and a frame's
+/// needs a clearly scalene triangle: per-frame center errors are a few millimetres and a frame's
 /// triangle is accepted with side errors up to 20 mm (`CalibParams::max_side_error_m`), so two
 /// sides must differ by at least twice that.
 pub const MIN_SIDE_DIFFERENCE_M: f64 = 0.040;
@@ -46,7 +46,7 @@ pub fn default_layout_toml() -> &'static str {
     include_str!("default_layout.toml")
 }
 
-/// Centre-to-centre distances of the three markers (m).
+/// Center-to-center distances of the three markers (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MarkerDistances {
@@ -69,7 +69,7 @@ impl MarkerDistances {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConeGeometry {
-    /// Distance from the table (cone base) to the sphere centre (cone apex), m. Typical: 0.10.
+    /// Distance from the table (cone base) to the sphere center (cone apex), m. Typical: 0.10.
     pub height_m: f64,
     /// Cone radius at the table (m). Typical: 0.010.
     pub base_radius_m: f64,
@@ -81,7 +81,7 @@ pub struct ConeGeometry {
 pub struct MarkerLayout {
     /// Radius of each sphere (m). Paper: 0.010.
     pub marker_radius_m: f64,
-    /// Centre-to-centre distances (m).
+    /// Center-to-center distances (m).
     pub distances: MarkerDistances,
     /// Cone geometry (renderer only).
     pub cone: ConeGeometry,
@@ -206,8 +206,8 @@ impl MarkerLayout {
         Ok(())
     }
 
-    /// The sphere centres in the jig frame F_M (see the module docs), index 0 = marker 1.
-    pub fn centres_in_marker_frame(&self) -> [Point3; 3] {
+    /// The sphere centers in the jig frame F_M (see the module docs), index 0 = marker 1.
+    pub fn centers_in_marker_frame(&self) -> [Point3; 3] {
         let [d12, d13, d23] = self.distances.as_array();
         let x3 = (d12 * d12 + d13 * d13 - d23 * d23) / (2.0 * d12);
         let y3 = (d13 * d13 - x3 * x3).max(0.0).sqrt();
@@ -226,10 +226,10 @@ impl MarkerLayout {
             .unwrap_or_else(|_| Pose::identity())
     }
 
-    /// The sphere centres in the world frame, index 0 = marker 1.
-    pub fn centres_in_world(&self) -> [Point3; 3] {
+    /// The sphere centers in the world frame, index 0 = marker 1.
+    pub fn centers_in_world(&self) -> [Point3; 3] {
         let world_from_marker_frame = self.world_from_marker_frame();
-        self.centres_in_marker_frame()
+        self.centers_in_marker_frame()
             .map(|p| world_from_marker_frame * p)
     }
 }
@@ -242,7 +242,7 @@ mod tests {
     fn default_toml_matches_default_and_geometry() {
         let parsed = MarkerLayout::from_toml_str(default_layout_toml()).unwrap();
         assert_eq!(parsed, MarkerLayout::default());
-        let c = parsed.centres_in_marker_frame();
+        let c = parsed.centers_in_marker_frame();
         let d = parsed.distances;
         assert!(((c[1] - c[0]).norm() - d.d12_m).abs() < 1e-12);
         assert!(((c[2] - c[0]).norm() - d.d13_m).abs() < 1e-12);
@@ -251,7 +251,7 @@ mod tests {
         // On the default table (x −0.15…1.25 m, y ±0.8 m) in front of the robot base, at least
         // 0.1 m from its edges, 0.10 m above the top, and at least 0.15 m from the clutter of
         // the default scene (box at (0.60, 0.45), tray at (0.05, 0.40), mug at (0.95, −0.50)).
-        for p in parsed.centres_in_world() {
+        for p in parsed.centers_in_world() {
             assert!(p.x > 0.2 && p.x < 1.15 && p.y.abs() < 0.7, "{p}");
             assert!((p.z - 0.10).abs() < 1e-12);
             for clutter in [[0.60, 0.45], [0.05, 0.40], [0.95, -0.50]] {

@@ -4,33 +4,33 @@
 //! # Concepts
 //! - **Frames.** `world` is F_R, the robot base frame (z up, right-handed); the table top is the
 //!   plane z = 0 in the default scene. Each depth sensor measures in its own frame, Kinect camera
-//!   space (x left, y up, z forward). The jig frame F_M is built from the three sphere centres
+//!   space (x left, y up, z forward). The jig frame F_M is built from the three sphere centers
 //!   (origin at marker 1, x towards marker 2, z up for a counter-clockwise layout; see
 //!   [`layout`]) and sits at the layout's `world_from_marker_frame`. Calibration estimates
 //!   `world_from_sensor = world_from_marker_frame · (sensor_from_marker_frame)⁻¹`.
 //! - **Pipeline.** [`read_ply`] → [`detect_marker_candidates`] (crop, RANSAC table plane, voxel
 //!   clustering, RANSAC sphere with a radius window, fixed-radius Gauss–Newton refit weighted by
-//!   the Fankhauser σ per point with the centre height above the table as a prior, outlier
+//!   the Fankhauser σ per point with the center height above the table as a prior, outlier
 //!   rejection, then a refit of each candidate as the whole marker, sphere and cone) →
 //!   identification by the scalene triangle's side lengths, with a guided search for one missed
 //!   marker → averaging over frames → [`kabsch`] and a joint refit of the jig pose on all
 //!   markers' sphere and cone points → [`SensorCalibration`] with a [`CalibReport`] (fit RMS,
 //!   points, side errors, Monte-Carlo pose uncertainty of the joint refit).
 //!   [`calibrate_sensor`] does all of it.
-//! - **Accuracy from one frame** (issue 5; table in `BENCHMARKS.md`). From 1.5–2.5 m a 10 mm
-//!   sphere shows only 1–10 points, so four choices carry the one-frame accuracy: the default
+//! - **Accuracy from one frame** (issue 5; table in `BENCHMARKS.md`). At 1.5–2.5 m a 10 mm
+//!   sphere shows only a few points (counts in `BENCHMARKS.md`), so four choices carry the one-frame accuracy: the default
 //!   jig is large (sides 0.80 / 0.64 / 0.72 m: the rotation error falls roughly as 1 / side,
 //!   see `default_layout.toml` for the measured comparison); the known cone height pins each
-//!   centre's height above the (well measured) table plane, which removes a cap's weakest
-//!   direction and lets two points locate a sphere; the cone under each sphere (10–40 points)
-//!   pins the centre sideways, where a small cap is weakest, and finds a marker whose sphere
+//!   center's height above the (well measured) table plane, which removes a cap's weakest
+//!   direction and lets two points locate a sphere; the cone under each sphere (several times the
+//!   sphere's points) pins the center sideways, where a small cap is weakest, and finds a marker whose sphere
 //!   shows one point; and the joint refit uses the exact triangle, so one poorly seen marker
 //!   does not tilt the frame. A frame in which a marker cannot be found is refused
 //!   (`MarkerMissing`), and so is a result whose own 95 % workspace error exceeds 10 mm
 //!   (`UncertaintyTooLarge`).
 //! - **What cannot be told apart.** The three spheres are alike and known only by their
 //!   distances. With one marker absent, an object that looks like a marker (isolated, as thin as
-//!   the cone, its top within the height gate, 15 mm, of the sphere centres) where the missing
+//!   the cone, its top within the height gate, 15 mm, of the sphere centers) where the missing
 //!   marker, or its mirror image through the midpoint of the other two, would stand is taken
 //!   for it; at the mirror image that turns the pose by 180°. Box corners, edges and walls are
 //!   rejected (isolation), and so are posts whose top is clearly above or below the spheres
@@ -68,6 +68,7 @@ pub mod geometry;
 pub mod layout;
 pub mod pose_toml;
 pub mod render;
+mod stats;
 
 pub use calib_file::{
     calibration_to_toml, parse_sensor_poses, read_calibration, read_sensor_poses, write_calibration,

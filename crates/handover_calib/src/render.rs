@@ -2,7 +2,7 @@
 //!
 //! # Camera model and axes
 //! Pinhole with the Kinect v2 depth intrinsics (512 × 424, fx = fy = 365.456 px,
-//! cx = 254.878 px, cy = 205.395 px, range 0.5–4.5 m; `shared/notes/algorithms.md` §6.1).
+//! cx = 254.878 px, cy = 205.395 px, range 0.5–4.5 m; sources in [`crate::defaults`]).
 //! The sensor frame is Kinect **camera space**: x left, y up, z forward (right-handed, metres),
 //! the frame the skeleton data of this project use. Pixel `u` grows to the image's right, which is
 //! the camera's −x; `v` grows downwards, the camera's −y:
@@ -11,7 +11,7 @@
 //! ray(u, v) = ( −(u − cx)/fx,  −(v − cy)/fy,  1 )     point = z · ray(u, v)   (z = depth along +z)
 //! ```
 //!
-//! # Noise (Fankhauser et al., ICAR 2015; notes §6.3)
+//! # Noise (Fankhauser et al., ICAR 2015, see [`crate::fankhauser_axial_sigma_m`])
 //! - **Axial**: the depth `z` gets Gaussian noise of σ_z(z, θ) from
 //!   [`crate::fankhauser_axial_sigma_m`], with θ the incidence angle between ray and surface
 //!   normal, times [`NoiseParams::axial_scale`]. Surfaces seen beyond
@@ -154,8 +154,9 @@ pub struct TableParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxParams {
-    /// Centre of the box in the world frame (m).
-    pub centre_m: [f64; 3],
+    /// Center of the box in the world frame (m).
+    #[serde(alias = "centre_m")]
+    pub center_m: [f64; 3],
     /// Edge lengths along the box's own x, y, z (m).
     pub size_m: [f64; 3],
     /// Rotation about world z (deg).
@@ -166,8 +167,9 @@ pub struct BoxParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderParams {
-    /// Centre of the bottom face in the world frame (m).
-    pub base_centre_m: [f64; 3],
+    /// Center of the bottom face in the world frame (m).
+    #[serde(alias = "base_centre_m")]
+    pub base_center_m: [f64; 3],
     /// Radius (m).
     pub radius_m: f64,
     /// Height (m).
@@ -203,18 +205,18 @@ impl Default for SceneParams {
             },
             boxes: vec![
                 BoxParams {
-                    centre_m: [0.60, 0.45, 0.04],
+                    center_m: [0.60, 0.45, 0.04],
                     size_m: [0.15, 0.10, 0.08],
                     yaw_deg: 20.0,
                 },
                 BoxParams {
-                    centre_m: [0.05, 0.40, 0.01],
+                    center_m: [0.05, 0.40, 0.01],
                     size_m: [0.30, 0.20, 0.02],
                     yaw_deg: 0.0,
                 },
             ],
             cylinders: vec![CylinderParams {
-                base_centre_m: [0.95, -0.50, 0.0],
+                base_center_m: [0.95, -0.50, 0.0],
                 radius_m: 0.04,
                 height_m: 0.12,
             }],
@@ -244,7 +246,7 @@ const RAY_T_MIN_M: f64 = 1e-6;
 #[derive(Debug, Clone, Copy)]
 enum Shape {
     Sphere {
-        centre: Point3,
+        center: Point3,
         radius: f64,
     },
     /// A finite cone: apex, unit axis from apex to base, height, cos² of the half-angle.
@@ -256,7 +258,7 @@ enum Shape {
     },
     Table(TableParams),
     Obb {
-        centre: Point3,
+        center: Point3,
         half: Vector3,
         world_from_box: Matrix3<f64>,
     },
@@ -271,7 +273,7 @@ enum Shape {
 #[derive(Debug, Clone, Copy)]
 struct Prim {
     shape: Shape,
-    bound_centre: Point3,
+    bound_center: Point3,
     bound_radius: f64,
 }
 
@@ -303,15 +305,15 @@ impl Shape {
     /// Nearest hit of the ray `o + t d` (`d` unit): `(t, outward unit normal)`.
     fn hit(&self, o: &Point3, d: &Vector3) -> Option<(f64, Vector3)> {
         match *self {
-            Shape::Sphere { centre, radius } => {
-                let oc = o - centre;
+            Shape::Sphere { center, radius } => {
+                let oc = o - center;
                 let roots = smallest_positive_root(
                     1.0,
                     2.0 * oc.dot(d),
                     oc.norm_squared() - radius * radius,
                 );
                 let t = roots.into_iter().flatten().next()?;
-                Some((t, (o + d * t - centre) / radius))
+                Some((t, (o + d * t - center) / radius))
             }
             Shape::Cone {
                 apex,
@@ -352,11 +354,11 @@ impl Shape {
                 inside.then(|| (t, Vector3::z()))
             }
             Shape::Obb {
-                centre,
+                center,
                 half,
                 world_from_box,
             } => {
-                let ol = world_from_box.transpose() * (o - centre);
+                let ol = world_from_box.transpose() * (o - center);
                 let dl = world_from_box.transpose() * d;
                 let (mut t_near, mut t_far) = (f64::NEG_INFINITY, f64::INFINITY);
                 let mut near_axis = 0;
@@ -426,42 +428,42 @@ fn build_scene(layout: &MarkerLayout, scene: &SceneParams) -> Vec<Prim> {
     let mut prims = Vec::new();
     prims.push(Prim {
         shape: Shape::Table(scene.table),
-        bound_centre: Point3::origin(),
+        bound_center: Point3::origin(),
         bound_radius: f64::INFINITY,
     });
     let world_from_marker_frame = layout.world_from_marker_frame();
     let down = world_from_marker_frame.rotation * -Vector3::z();
     let r = layout.marker_radius_m;
     let cone = layout.cone;
-    for (k, centre) in layout.centres_in_world().into_iter().enumerate() {
+    for (k, center) in layout.centers_in_world().into_iter().enumerate() {
         let label = u8::try_from(k + 1).unwrap_or(u8::MAX);
         if scene.hidden_markers.contains(&label) {
             continue;
         }
         prims.push(Prim {
-            shape: Shape::Sphere { centre, radius: r },
-            bound_centre: centre,
+            shape: Shape::Sphere { center, radius: r },
+            bound_center: center,
             bound_radius: r,
         });
         let half_angle_tan = cone.base_radius_m / cone.height_m;
         let cos2 = 1.0 / (1.0 + half_angle_tan * half_angle_tan);
         prims.push(Prim {
             shape: Shape::Cone {
-                apex: centre,
+                apex: center,
                 axis: down,
                 height: cone.height_m,
                 cos2,
             },
-            bound_centre: centre + down * (0.5 * cone.height_m),
+            bound_center: center + down * (0.5 * cone.height_m),
             bound_radius: 0.5 * cone.height_m + cone.base_radius_m,
         });
     }
     for b in &scene.boxes {
         let half = Vector3::from(b.size_m) * 0.5;
-        let centre = Point3::from(b.centre_m);
+        let center = Point3::from(b.center_m);
         prims.push(Prim {
             shape: Shape::Obb {
-                centre,
+                center,
                 half,
                 world_from_box: *Rotation3::from_axis_angle(
                     &Vector3::z_axis(),
@@ -469,19 +471,19 @@ fn build_scene(layout: &MarkerLayout, scene: &SceneParams) -> Vec<Prim> {
                 )
                 .matrix(),
             },
-            bound_centre: centre,
+            bound_center: center,
             bound_radius: half.norm(),
         });
     }
     for c in &scene.cylinders {
-        let base = Point3::from(c.base_centre_m);
+        let base = Point3::from(c.base_center_m);
         prims.push(Prim {
             shape: Shape::Cylinder {
                 base,
                 radius: c.radius_m,
                 height: c.height_m,
             },
-            bound_centre: base + Vector3::z() * (0.5 * c.height_m),
+            bound_center: base + Vector3::z() * (0.5 * c.height_m),
             bound_radius: (c.radius_m.powi(2) + 0.25 * c.height_m.powi(2)).sqrt(),
         });
     }
@@ -534,7 +536,7 @@ pub fn render_marker_cloud<R: Rng + ?Sized>(
             let dir = rot * (ray / ray_norm);
             let mut best: Option<(f64, Vector3)> = None;
             for p in &prims {
-                if ray_misses_bound(&origin, &dir, &p.bound_centre, p.bound_radius) {
+                if ray_misses_bound(&origin, &dir, &p.bound_center, p.bound_radius) {
                     continue;
                 }
                 if let Some((t, n)) = p.shape.hit(&origin, &dir)
@@ -599,6 +601,20 @@ mod tests {
     use super::*;
     use rand_chacha::ChaCha8Rng;
 
+    /// Clutter written with the earlier British key spellings still reads.
+    #[test]
+    fn british_spelled_clutter_keys_still_parse() {
+        let b: BoxParams = toml::from_str(
+            "centre_m = [0.6, 0.45, 0.04]\nsize_m = [0.1, 0.1, 0.08]\nyaw_deg = 0.0",
+        )
+        .unwrap();
+        assert_eq!(b.center_m, [0.6, 0.45, 0.04]);
+        let c: CylinderParams =
+            toml::from_str("base_centre_m = [0.95, -0.5, 0.0]\nradius_m = 0.04\nheight_m = 0.12")
+                .unwrap();
+        assert_eq!(c.base_center_m, [0.95, -0.5, 0.0]);
+    }
+
     fn sensor() -> Pose {
         crate::geometry::look_at(
             &Point3::new(-1.0, 0.5, 1.3),
@@ -614,7 +630,7 @@ mod tests {
         let p = Point3::from(intr.ray_in_sensor(100.0, 300.0) * 2.0);
         let (u, v) = intr.project(&p).unwrap();
         assert!((u - 100.0).abs() < 1e-9 && (v - 300.0).abs() < 1e-9);
-        // x left: a point to the camera's left (x > 0) appears left of the centre (u < cx).
+        // x left: a point to the camera's left (x > 0) appears left of the center (u < cx).
         assert!(intr.project(&Point3::new(0.2, 0.0, 2.0)).unwrap().0 < intr.cx_px);
         // y up: a point above the axis appears in the upper half (v < cy).
         assert!(intr.project(&Point3::new(0.0, 0.2, 2.0)).unwrap().1 < intr.cy_px);
@@ -635,11 +651,11 @@ mod tests {
             &params,
             &mut ChaCha8Rng::seed_from_u64(1),
         );
-        let centres = layout.centres_in_world();
+        let centers = layout.centers_in_world();
         let mut on_spheres = [0usize; 3];
         for p in &cloud.points_in_sensor {
             let w = world_from_sensor * p;
-            for (k, c) in centres.iter().enumerate() {
+            for (k, c) in centers.iter().enumerate() {
                 let d = (w - c).norm();
                 if d < 0.02 && w.z > c.z - 0.002 {
                     assert!((d - layout.marker_radius_m).abs() < 1e-6, "{d}");
@@ -679,7 +695,7 @@ mod tests {
             &params,
             &mut ChaCha8Rng::seed_from_u64(5),
         );
-        let marker2 = layout.centres_in_world()[1];
+        let marker2 = layout.centers_in_world()[1];
         let near = c
             .points_in_sensor
             .iter()

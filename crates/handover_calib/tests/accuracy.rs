@@ -18,7 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn centroid(layout: &MarkerLayout) -> Point3 {
-    let c = layout.centres_in_world();
+    let c = layout.centers_in_world();
     Point3::from((c[0].coords + c[1].coords + c[2].coords) / 3.0)
 }
 
@@ -49,7 +49,7 @@ fn random_pose(layout: &MarkerLayout, distance_m: f64, rng: &mut ChaCha8Rng) -> 
 fn errors(layout: &MarkerLayout, truth: &Pose, estimate: &Pose) -> (f64, f64) {
     let delta = estimate * truth.inverse();
     (
-        max_displacement_near(&delta, &layout.centres_in_world(), 0.5),
+        max_displacement_near(&delta, &layout.centers_in_world(), 0.5),
         delta.rotation.angle().to_degrees(),
     )
 }

@@ -53,10 +53,10 @@ fn an_occluded_marker_is_reported_missing() {
     let layout = MarkerLayout::default();
     let mut params = RenderParams::default();
     // A box (a hand, say) floating between the sensor and marker 2.
-    let m2 = layout.centres_in_world()[1];
+    let m2 = layout.centers_in_world()[1];
     let mid = m2 + (eye() - m2) * 0.3;
     params.scene.boxes.push(BoxParams {
-        centre_m: [mid.x, mid.y, mid.z],
+        center_m: [mid.x, mid.y, mid.z],
         size_m: [0.12, 0.12, 0.12],
         yaw_deg: 0.0,
     });
@@ -70,7 +70,7 @@ fn an_occluded_marker_is_reported_missing() {
 }
 
 /// The cloud of the reference view with marker 2's sphere points removed except the `keep`
-/// highest ones (points within 12.5 mm of its centre), and with `cone_too` also everything
+/// highest ones (points within 12.5 mm of its center), and with `cone_too` also everything
 /// within 20 mm of its axis down to the table.
 fn without_marker_2_sphere(
     layout: &MarkerLayout,
@@ -80,7 +80,7 @@ fn without_marker_2_sphere(
 ) -> PointCloud {
     let cloud = render(layout, &RenderParams::default(), seed);
     let sensor_from_world = sensor().inverse();
-    let c = sensor_from_world * layout.centres_in_world()[1];
+    let c = sensor_from_world * layout.centers_in_world()[1];
     let up = sensor_from_world.rotation * Vector3::z();
     let height = |p: &Point3| up.dot(&(p - c));
     let mut on_sphere: Vec<Point3> = cloud
@@ -121,7 +121,7 @@ fn a_sphere_with_one_point_on_a_visible_cone_is_found_from_the_cone() {
     );
     assert!(m2.cone_points_mean >= 6.0, "{}", m2.cone_points_mean);
     let delta = calib.world_from_sensor * sensor().inverse();
-    let error = handover_calib::max_displacement_near(&delta, &layout.centres_in_world(), 0.5);
+    let error = handover_calib::max_displacement_near(&delta, &layout.centers_in_world(), 0.5);
     assert!(
         error < 0.010 && delta.rotation.angle().to_degrees() < 1.0,
         "{error}"
@@ -205,7 +205,7 @@ fn multi_frame_averaging_tightens_the_uncertainty() {
     let ten = calibrate_sensor(&layout, &clouds, &CalibParams::default()).unwrap();
     assert_eq!(ten.report.frames_used, 10);
     assert!(ten.report.rotation_sigma_deg < one.report.rotation_sigma_deg);
-    assert!(ten.report.markers.iter().all(|m| m.centre_scatter_m > 0.0));
+    assert!(ten.report.markers.iter().all(|m| m.center_scatter_m > 0.0));
 }
 
 fn ply_err(bytes: &[u8]) -> String {
@@ -388,9 +388,9 @@ fn invalid_calibration_parameters_are_refused() {
             },
         ),
         (
-            "systematic_centre_sigma_m",
+            "systematic_center_sigma_m",
             CalibParams {
-                systematic_centre_sigma_m: f64::NAN,
+                systematic_center_sigma_m: f64::NAN,
                 ..CalibParams::default()
             },
         ),

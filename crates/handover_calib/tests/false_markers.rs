@@ -30,14 +30,14 @@ fn calibrate(params: &RenderParams, seed: u64) -> Result<f64, CalibError> {
     );
     calibrate_sensor(&layout, &[cloud], &CalibParams::default()).map(|c| {
         let delta = c.world_from_sensor * sensor().inverse();
-        max_displacement_near(&delta, &layout.centres_in_world(), 0.5)
+        max_displacement_near(&delta, &layout.centers_in_world(), 0.5)
     })
 }
 
 /// Where marker `k` stands, and where the other order of the two remaining markers would put
 /// it (its mirror image through their midpoint).
 fn spots(k: usize) -> [Point3; 2] {
-    let w = MarkerLayout::default().centres_in_world();
+    let w = MarkerLayout::default().centers_in_world();
     let (a, b) = match k {
         0 => (1, 2),
         1 => (0, 2),
@@ -62,7 +62,7 @@ fn box_corners_are_not_taken_for_a_hidden_marker() {
                         let mut params = RenderParams::default();
                         params.scene.hidden_markers = vec![hide];
                         params.scene.boxes.push(BoxParams {
-                            centre_m: [c.x, c.y, height / 2.0],
+                            center_m: [c.x, c.y, height / 2.0],
                             size_m: [2.0 * half, 2.0 * half, height],
                             yaw_deg: yaw,
                         });
@@ -82,11 +82,11 @@ fn box_corners_are_not_taken_for_a_hidden_marker() {
     }
 }
 
-/// Thin rods (4 and 6 mm radius) 70 mm tall (top 30 mm below the sphere centres) or 0.2 m tall
+/// Thin rods (4 and 6 mm radius) 70 mm tall (top 30 mm below the sphere centers) or 0.2 m tall
 /// (through the markers' height) where the other order of the two remaining markers would put a
 /// hidden marker: never accepted (it would turn the pose by 180°). Not covered, and not
 /// possible from distances alone: a post as thin as the cone whose top lies within the height
-/// gate (15 mm) of the sphere centres is a marker look-alike (see the crate docs).
+/// gate (15 mm) of the sphere centers is a marker look-alike (see the crate docs).
 #[test]
 fn rods_at_the_mirrored_spot_are_not_taken_for_a_hidden_marker() {
     for seed in [6u64, 7] {
@@ -97,7 +97,7 @@ fn rods_at_the_mirrored_spot_are_not_taken_for_a_hidden_marker() {
                     let mut params = RenderParams::default();
                     params.scene.hidden_markers = vec![hide];
                     params.scene.cylinders.push(CylinderParams {
-                        base_centre_m: [mirrored.x, mirrored.y, 0.0],
+                        base_center_m: [mirrored.x, mirrored.y, 0.0],
                         radius_m,
                         height_m,
                     });

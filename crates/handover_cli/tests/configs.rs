@@ -42,7 +42,7 @@ fn partial_scenarios_keep_the_defaults_they_do_not_name() {
         s.controller.avoidance.repulsion,
         d.controller.avoidance.repulsion
     );
-    assert_eq!(s.controller.meeting_points_m, d.controller.meeting_points_m);
+    assert_eq!(s.workspace, d.workspace);
     assert_eq!(s.tests, d.tests);
     assert_eq!(s.speed_factors, vec![0.6, 1.0, 1.6]);
 }

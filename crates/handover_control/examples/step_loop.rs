@@ -3,16 +3,11 @@
 //! handover_control --example step_loop -- 200000 paper` (or `whole_arm`; a third argument
 //! `scale_speed` selects the SSM scaling mode).
 
-use handover_control::{
-    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams,
-};
-use handover_core::{Point3, TimeNs, body_capsules};
+use handover_control::test_support::{input_at, person_capsules};
+use handover_control::{AvoidanceMode, Controller, ControllerConfig, ControllerParams};
+use handover_core::{Point3, TimeNs, Workspace};
 use handover_robot::{ArmModel, PAPER_Q0_RAD};
 use std::hint::black_box;
-
-#[path = "../benches/support/person.rs"]
-mod person;
-use person::skeleton;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -25,7 +20,7 @@ fn main() {
     let model = ArmModel::iiwa14();
     let mut data = model.new_data();
     let hand = Point3::new(0.45, 0.05, 0.75);
-    let body = body_capsules(&skeleton(0.95, hand));
+    let body = person_capsules(0.95, hand);
     let q = PAPER_Q0_RAD;
     let qd = [0.05, -0.1, 0.02, 0.1, -0.05, 0.08, 0.0];
     let mut cfg = ControllerConfig::default();
@@ -36,21 +31,13 @@ fn main() {
     let Ok(params) = ControllerParams::try_from(cfg) else {
         return;
     };
-    let Ok(mut ctrl) = Controller::new(&model, params) else {
+    let Ok(mut ctrl) = Controller::new(&model, params, Workspace::default()) else {
         return;
     };
     let mut acc = 0.0;
     let start = std::time::Instant::now();
     for k in 0..n {
-        let input = ControllerInput {
-            q: &q,
-            qd: &qd,
-            hand_in_world: Some(hand),
-            body_capsules_in_world: &body,
-            receiving_side_right: true,
-            time: TimeNs(k as i64 * 33_333_333),
-            dt_s: 1.0 / 30.0,
-        };
+        let input = input_at(&q, &qd, Some(hand), &body, TimeNs(k as i64 * 33_333_333));
         acc += ctrl.step(&model, &mut data, black_box(&input)).qd_cmd[0];
     }
     let wall = start.elapsed().as_secs_f64();

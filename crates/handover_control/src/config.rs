@@ -1,12 +1,14 @@
 //! Controller configuration (`*Config`, as written by people, serde) and its validated form
-//! (`*Params`, what the algorithm reads), following `shared/DESIGN.md` §4.5.
+//! (`*Params`, what the algorithm reads): a config is checked once, by
+//! `ControllerParams::try_from`, and the algorithm never sees an unchecked value.
 //!
 //! Every key carries its SI unit in its name. [`ControllerConfig::default`] is the paper's
-//! Table 2 (Melchiorre et al. 2018): C = 10 s⁻¹, 0.25 m/s, R_OS = 0.82 m, R_MP = 0.2 m,
-//! R_H = 0.1 m, q0 = [π/4, −π/6, 0, −π/3, 0, π/3, 0]; everything else is documented where it
-//! is defined.
+//! Table 2 (Melchiorre et al. 2018): C = 10 s⁻¹, 0.25 m/s, q0 = [π/4, −π/6, 0, −π/3, 0, π/3,
+//! 0]; the workspace values of Table 2 (R_OS = 0.82 m, R_MP = 0.2 m, R_H = 0.1 m) are
+//! [`handover_core::Workspace`]'s, given to [`Controller::new`](crate::Controller::new).
+//! Everything else is documented where it is defined.
 
-use handover_core::Point3;
+use handover_core::WorkspaceError;
 use handover_robot::{DEFAULT_DAMPING, DEFAULT_SERVO_TIME_CONSTANT_S, PAPER_Q0_RAD};
 
 /// Errors of this crate: an invalid configuration or a model the controller cannot drive.
@@ -39,20 +41,13 @@ pub enum ControlError {
         /// The joint name.
         joint: String,
     },
+    /// The workspace (V_OS, V_MP, R_H) is invalid; the source names the key and the value.
+    #[error("invalid workspace")]
+    Workspace(#[from] WorkspaceError),
 }
 
 /// Largest `hand_over_confirm_ticks` (the size of the controller's distance history).
 pub const MAX_HAND_OVER_CONFIRM_TICKS: usize = 16;
-
-/// A sphere in the world frame (F_R = robot base).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SphereConfig {
-    /// Centre (m), world frame.
-    pub center_m: [f64; 3],
-    /// Radius (m), > 0.
-    pub radius_m: f64,
-}
 
 /// How "hand-over reached" is decided (see the crate docs, *Hand-over rule*).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -69,8 +64,9 @@ pub enum HandOverRule {
 }
 
 /// Magnitude law of the repulsive velocity as a function of the surface distance `d` (m)
-/// between a robot capsule and a body capsule. The paper's own law (Mauro et al. 2018) is
-/// not published (`shared/notes/algorithms.md` §2.1–2.2), so the default is Flacco's.
+/// between a robot capsule and a body capsule. The paper takes its law from Mauro et al.
+/// 2018 without stating its formula or constants, so the default is Flacco et al.'s (ICRA
+/// 2012), a published law of the same kind (a repulsive speed that falls off with distance).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RepulsionLaw {
@@ -172,8 +168,10 @@ pub enum SsmMode {
     ScaleSpeed,
 }
 
-/// ISO/TS 15066:2016 §5.5.4.2.3 speed and separation monitoring, constant-speed form
-/// (`shared/notes/algorithms.md` §4.1):
+/// ISO/TS 15066:2016 §5.5.4.2.3 speed and separation monitoring: the protective separation
+/// distance `S_p = S_h + S_r + S_s + C + Z_d + Z_r`, here with both speeds constant over the
+/// reaction time T_r and the stopping time T_s and a uniform deceleration while stopping
+/// (`S_h = v_h (T_r + T_s)`, `S_r = v_r T_r`, `S_s = v_r T_s / 2`):
 ///
 /// ```text
 /// S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s / 2 + C + Z_d + Z_r,   T_r = reaction + sensor latency
@@ -273,8 +271,6 @@ pub struct ControllerConfig {
     pub gain_c_per_s: f64,
     /// Cap on the tool's linear speed (m/s), > 0. Table 2: 0.25 (ISO 10218-1 reduced speed).
     pub max_tcp_speed_m_s: f64,
-    /// R_H (m), ≥ 0: the tool stops this far from the hand. Table 2: 0.1.
-    pub hand_stop_distance_m: f64,
     /// Hand-over reached within `R_H + hand_over_tolerance_m` (m), ≥ 0. Default 0.003.
     pub hand_over_tolerance_m: f64,
     /// Number of consecutive ticks (1–16) over which the hand–tool distance is averaged for
@@ -285,15 +281,6 @@ pub struct ControllerConfig {
     pub hand_over_confirm_ticks: usize,
     /// How hand-over is decided; default `same_meeting_sphere_at_stop_distance`.
     pub hand_over_rule: HandOverRule,
-    /// V_OS. Default centre (0, 0, 0.36) m = joint J2 (the shoulder), radius 0.82 m: the
-    /// paper gives only the radius, and 0.82 m = 0.42 + 0.40 m is the J2-to-wrist reach.
-    pub operational_sphere: SphereConfig,
-    /// Centres of the meeting spheres V_MP (m, world). Default [`DEFAULT_MEETING_POINTS_M`]:
-    /// x = 0.60 m toward the person, y = ±0.22 m, z = 0.65 m (shoulder) and 0.25 m (hip)
-    /// above the base plane. The paper gives no coordinates.
-    pub meeting_points_m: Vec<[f64; 3]>,
-    /// R_MP (m), > 0. Table 2: 0.2.
-    pub meeting_sphere_radius_m: f64,
     /// Joint-centring posture for the null-space task (rad). Default the paper's q0.
     pub q0_rad: Vec<f64>,
     /// Null-space joint-centring gain k (1/s), ≥ 0: `(I − J⁺J) k (q0 − q)`. Default 0.5.
@@ -313,34 +300,14 @@ pub struct ControllerConfig {
     pub joint_limits: JointLimitConfig,
 }
 
-/// The default meeting points (m); see [`ControllerConfig::meeting_points_m`].
-///
-/// x = 0.60 m toward the person, y = ±0.22 m (right/left of the table as the operator sees
-/// it), z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level); in this order: right
-/// shoulder, right hip, left shoulder, left hip. All inside V_OS (0.66–0.70 m from its
-/// centre); the 0.2 m spheres touch but do not overlap.
-pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
-    [0.60, 0.22, 0.65],
-    [0.60, 0.22, 0.25],
-    [0.60, -0.22, 0.65],
-    [0.60, -0.22, 0.25],
-];
-
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
             gain_c_per_s: 10.0,
             max_tcp_speed_m_s: 0.25,
-            hand_stop_distance_m: 0.1,
             hand_over_tolerance_m: 0.003,
             hand_over_confirm_ticks: 5,
             hand_over_rule: HandOverRule::default(),
-            operational_sphere: SphereConfig {
-                center_m: [0.0, 0.0, 0.36],
-                radius_m: 0.82,
-            },
-            meeting_points_m: DEFAULT_MEETING_POINTS_M.to_vec(),
-            meeting_sphere_radius_m: 0.2,
             q0_rad: PAPER_Q0_RAD.to_vec(),
             null_space_gain_per_s: 0.5,
             servo_time_constant_s: DEFAULT_SERVO_TIME_CONSTANT_S,
@@ -352,22 +319,6 @@ impl Default for ControllerConfig {
     }
 }
 
-/// A validated sphere.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sphere {
-    /// Centre (m), world.
-    pub center: Point3,
-    /// Radius (m), > 0.
-    pub radius_m: f64,
-}
-
-impl Sphere {
-    /// True if `p` lies inside or on the sphere: `|p − c| ≤ r`.
-    pub fn contains(&self, p: &Point3) -> bool {
-        (p - self.center).norm_squared() <= self.radius_m * self.radius_m
-    }
-}
-
 /// Validated controller parameters (built by `TryFrom<ControllerConfig>`); the algorithm
 /// reads only these. Field meanings and units are those of [`ControllerConfig`].
 #[derive(Debug, Clone, PartialEq)]
@@ -376,18 +327,12 @@ pub struct ControllerParams {
     pub gain_c_per_s: f64,
     /// TCP linear speed cap (m/s).
     pub max_tcp_speed_m_s: f64,
-    /// R_H (m).
-    pub hand_stop_distance_m: f64,
     /// Hand-over tolerance (m).
     pub hand_over_tolerance_m: f64,
     /// Ticks averaged by the hand-over distance test (1–16).
     pub hand_over_confirm_ticks: usize,
     /// Hand-over rule.
     pub hand_over_rule: HandOverRule,
-    /// V_OS.
-    pub operational_sphere: Sphere,
-    /// V_MP spheres (all with radius R_MP).
-    pub meeting_spheres: Vec<Sphere>,
     /// q0 (rad).
     pub q0_rad: Vec<f64>,
     /// k (1/s).
@@ -437,26 +382,12 @@ fn finite(field: &str, v: f64) -> Result<(), ControlError> {
 
 impl ControllerParams {
     fn from_valid(c: ControllerConfig) -> Self {
-        let center = |p: [f64; 3]| Point3::new(p[0], p[1], p[2]);
         Self {
             gain_c_per_s: c.gain_c_per_s,
             max_tcp_speed_m_s: c.max_tcp_speed_m_s,
-            hand_stop_distance_m: c.hand_stop_distance_m,
             hand_over_tolerance_m: c.hand_over_tolerance_m,
             hand_over_confirm_ticks: c.hand_over_confirm_ticks,
             hand_over_rule: c.hand_over_rule,
-            operational_sphere: Sphere {
-                center: center(c.operational_sphere.center_m),
-                radius_m: c.operational_sphere.radius_m,
-            },
-            meeting_spheres: c
-                .meeting_points_m
-                .iter()
-                .map(|p| Sphere {
-                    center: center(*p),
-                    radius_m: c.meeting_sphere_radius_m,
-                })
-                .collect(),
             q0_rad: c.q0_rad,
             null_space_gain_per_s: c.null_space_gain_per_s,
             servo_time_constant_s: c.servo_time_constant_s,
@@ -475,7 +406,6 @@ impl TryFrom<ControllerConfig> for ControllerParams {
     fn try_from(c: ControllerConfig) -> Result<Self, ControlError> {
         positive("gain_c_per_s", c.gain_c_per_s)?;
         positive("max_tcp_speed_m_s", c.max_tcp_speed_m_s)?;
-        non_negative("hand_stop_distance_m", c.hand_stop_distance_m)?;
         non_negative("hand_over_tolerance_m", c.hand_over_tolerance_m)?;
         if !(1..=MAX_HAND_OVER_CONFIRM_TICKS).contains(&c.hand_over_confirm_ticks) {
             return Err(ControlError::InvalidValue {
@@ -484,16 +414,6 @@ impl TryFrom<ControllerConfig> for ControllerParams {
                 requirement: "an integer from 1 to 16 (MAX_HAND_OVER_CONFIRM_TICKS)",
             });
         }
-        for (i, x) in c.operational_sphere.center_m.iter().enumerate() {
-            finite(&format!("operational_sphere.center_m[{i}]"), *x)?;
-        }
-        positive("operational_sphere.radius_m", c.operational_sphere.radius_m)?;
-        for (k, p) in c.meeting_points_m.iter().enumerate() {
-            for (i, x) in p.iter().enumerate() {
-                finite(&format!("meeting_points_m[{k}][{i}]"), *x)?;
-            }
-        }
-        positive("meeting_sphere_radius_m", c.meeting_sphere_radius_m)?;
         for (i, x) in c.q0_rad.iter().enumerate() {
             finite(&format!("q0_rad[{i}]"), *x)?;
         }
@@ -570,20 +490,9 @@ mod tests {
         assert_eq!(p, ControllerParams::default());
         assert_eq!(p.gain_c_per_s, 10.0);
         assert_eq!(p.max_tcp_speed_m_s, 0.25);
-        assert_eq!(p.operational_sphere.radius_m, 0.82);
-        assert_eq!(p.meeting_spheres.len(), 4);
-        assert!(p.meeting_spheres.iter().all(|s| s.radius_m == 0.2));
-        assert_eq!(p.hand_stop_distance_m, 0.1);
         assert_eq!(p.q0_rad, PAPER_Q0_RAD.to_vec());
-        // Every default meeting point lies inside V_OS (0.65–0.71 m from J2), and the
-        // spheres do not overlap (centres at least 2 R_MP apart).
-        for (i, s) in p.meeting_spheres.iter().enumerate() {
-            assert!(p.operational_sphere.contains(&s.center));
-            assert!((s.center - p.operational_sphere.center).norm() < 0.71);
-            for t in &p.meeting_spheres[i + 1..] {
-                assert!((s.center - t.center).norm() >= 0.4 - 1e-12);
-            }
-        }
+        assert_eq!(p.null_space_gain_per_s, 0.5);
+        assert_eq!(p.hand_over_confirm_ticks, 5);
     }
 
     #[test]
@@ -628,9 +537,9 @@ mod tests {
         let e = ControllerParams::try_from(c).unwrap_err();
         assert!(e.to_string().starts_with("max_tcp_speed_m_s = NaN"));
         let mut c = ControllerConfig::default();
-        c.meeting_points_m[2][1] = f64::INFINITY;
+        c.q0_rad[2] = f64::INFINITY;
         let e = ControllerParams::try_from(c).unwrap_err();
-        assert!(e.to_string().starts_with("meeting_points_m[2][1]"));
+        assert_eq!(e.to_string(), "q0_rad[2] = inf, must be finite");
         let mut c = ControllerConfig::default();
         c.damping.min_damping = 1.0;
         assert!(ControllerParams::try_from(c).is_err());

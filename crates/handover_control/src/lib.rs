@@ -2,29 +2,32 @@
 //! potential-field avoidance, joint limits and ISO/TS 15066 speed-and-separation monitoring.
 //!
 //! # Concepts
-//! [`Controller`] holds validated [`ControllerParams`], preallocated scratch and the last
-//! [`ControllerOutput`]; its memory between ticks is the explicit [`ControllerState`].
+//! [`Controller`] holds validated [`ControllerParams`], the validated
+//! [`handover_core::Workspace`] (V_OS, the meeting spheres V_MP, R_H), preallocated scratch
+//! and the last [`ControllerOutput`]; its memory between ticks is the explicit
+//! [`ControllerState`].
 //! [`Controller::step`] (or [`Controller::step_with_state`] with a state of your own) runs
 //! one Kinect sample and returns the command with every term kept apart ([`ControlTerms`]).
-//! Nothing allocates per step.
+//! Nothing allocates per step. The step is a recipe of named stages in the order of Table 1
+//! below (one source file each, under `src/controller/`).
 //!
 //! # Examples
 //! ```
 //! use handover_control::{Controller, ControllerConfig, ControllerInput, ControllerParams};
-//! use handover_core::{BodyPart, ControlStatus, Point3, TimeNs};
+//! use handover_core::{BodyPart, Point3, Side, TimeNs, Workspace};
 //! use handover_robot::{ArmModel, PAPER_Q0_RAD};
 //!
 //! let model = ArmModel::iiwa14();
 //! let mut data = model.new_data();
 //! let params = ControllerParams::try_from(ControllerConfig::default())?;
-//! let mut ctrl = Controller::new(&model, params)?;
+//! let mut ctrl = Controller::new(&model, params, Workspace::default())?;
 //! let body = [None; BodyPart::COUNT];
 //! let input = ControllerInput {
 //!     q: &PAPER_Q0_RAD,
 //!     qd: &[0.0; 7],
 //!     hand_in_world: Some(Point3::new(0.5, 0.0, 0.7)),
 //!     body_capsules_in_world: &body,
-//!     receiving_side_right: true,
+//!     receiving_side: Side::Right,
 //!     time: TimeNs(0),
 //!     dt_s: 1.0 / 30.0,
 //! };
@@ -109,11 +112,13 @@
 mod config;
 mod controller;
 mod terms;
+#[doc(hidden)]
+pub mod test_support;
 
 pub use config::{
     AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
-    DEFAULT_MEETING_POINTS_M, DampingConfig, HandOverRule, JointLimitConfig,
-    MAX_HAND_OVER_CONFIRM_TICKS, RepulsionLaw, Sphere, SphereConfig, SsmConfig, SsmMode,
+    DampingConfig, HandOverRule, JointLimitConfig, MAX_HAND_OVER_CONFIRM_TICKS, RepulsionLaw,
+    SsmConfig, SsmMode,
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,

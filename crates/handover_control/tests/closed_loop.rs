@@ -2,16 +2,21 @@
 
 mod common;
 
-use common::{DT, Loop, NO_BODY, person_capsules};
-use handover_control::{
-    AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams, SsmMode,
-};
-use handover_core::{ControlStatus, Point3, TimeNs};
+use common::Loop;
+use handover_control::test_support::{DT, NO_BODY, input_at, person_capsules};
+use handover_control::{AvoidanceMode, Controller, ControllerConfig, ControllerParams, SsmMode};
+use handover_core::{ControlStatus, Point3, TimeNs, Workspace};
 use handover_robot::{ArmModel, PAPER_Q0_RAD};
 
 fn controller(cfg: ControllerConfig) -> Controller {
     let model = ArmModel::iiwa14();
-    Controller::new(&model, ControllerParams::try_from(cfg).unwrap()).unwrap()
+    let params = ControllerParams::try_from(cfg).unwrap();
+    Controller::new(&model, params, Workspace::default()).unwrap()
+}
+
+/// The centre of meeting sphere `k` of the default workspace (m, world).
+fn meeting_point(k: usize) -> Point3 {
+    Workspace::default().meeting_spheres[k].center_m
 }
 
 /// Paper: "the hand-over happens in all cases at the distance R_H = 0.1 m".
@@ -24,8 +29,8 @@ fn static_hand_reached_at_r_h_with_orientation_held() {
         (AvoidanceMode::Paper, true),
         (AvoidanceMode::WholeArm, true),
     ] {
-        for mp in ControllerConfig::default().meeting_points_m {
-            let hand = Point3::new(mp[0], mp[1], mp[2]);
+        for sphere in Workspace::default().meeting_spheres {
+            let hand = sphere.center_m;
             let mut cfg = ControllerConfig::default();
             cfg.avoidance.mode = mode;
             let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
@@ -49,13 +54,13 @@ fn static_hand_reached_at_r_h_with_orientation_held() {
             let d = (hand - lp.tool()).norm();
             assert!(
                 reached_at.is_some(),
-                "{mode:?} body={with_body} {mp:?}: never reached, d = {d}, status {:?}",
+                "{mode:?} body={with_body} {hand:?}: never reached, d = {d}, status {:?}",
                 out.status
             );
             assert_eq!(out.status, ControlStatus::HandOverReached);
             assert!(
                 (d - 0.1).abs() <= R_H_TOL_M,
-                "{mode:?} body={with_body} {mp:?}: final distance {d}"
+                "{mode:?} body={with_body} {hand:?}: final distance {d}"
             );
             assert!(
                 out.orientation_error_norm < 1e-3,
@@ -110,8 +115,7 @@ fn moving_hand_is_tracked() {
 
 #[test]
 fn hand_over_unlatches_when_the_hand_leaves() {
-    let mp = ControllerConfig::default().meeting_points_m[2];
-    let hand = Point3::new(mp[0], mp[1], mp[2]);
+    let hand = meeting_point(2);
     let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
     for _ in 0..200 {
         lp.tick(Some(hand), &NO_BODY);
@@ -185,14 +189,15 @@ fn invalid_input_gives_zero_and_stale() {
         (&PAPER_Q0_RAD[..3], DT),
         (&PAPER_Q0_RAD[..], 0.0),
     ] {
-        let input = ControllerInput {
-            q: qq,
-            qd: &qd,
-            hand_in_world: Some(Point3::new(0.5, 0.0, 0.6)),
-            body_capsules_in_world: &NO_BODY,
-            receiving_side_right: true,
-            time: TimeNs(0),
+        let input = handover_control::ControllerInput {
             dt_s: dt,
+            ..input_at(
+                qq,
+                &qd,
+                Some(Point3::new(0.5, 0.0, 0.6)),
+                &NO_BODY,
+                TimeNs(0),
+            )
         };
         let out = c.step(&model, &mut data, &input);
         assert_eq!(out.status, ControlStatus::StaleInput);
@@ -284,9 +289,8 @@ fn whole_arm_moves_the_elbow_away_while_the_hand_task_holds() {
 /// default scenario's recorded reaches showed).
 #[test]
 fn body_behind_a_bent_arm_does_not_hold_the_tool_short_of_r_h() {
-    let mp = ControllerConfig::default().meeting_points_m[0];
-    let hand = Point3::new(mp[0], mp[1], mp[2]);
-    let body = person_capsules(mp[0] + 0.30, hand);
+    let hand = meeting_point(0);
+    let body = person_capsules(hand.x + 0.30, hand);
     for priority in [true, false] {
         let mut cfg = ControllerConfig::default();
         cfg.avoidance.approach_priority_in_hand_over_zone = priority;

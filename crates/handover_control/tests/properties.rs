@@ -3,11 +3,12 @@
 
 mod common;
 
-use common::{DT, Loop, person_capsules};
+use common::Loop;
+use handover_control::test_support::{DT, input_at, person_capsules};
 use handover_control::{
     AvoidanceMode, Controller, ControllerConfig, ControllerInput, ControllerParams, SsmMode,
 };
-use handover_core::{BodyPart, Capsule, ControlStatus, Point3, TimeNs, Vector3};
+use handover_core::{BodyPart, Capsule, ControlStatus, Point3, Side, TimeNs, Vector3, Workspace};
 use handover_robot::{ArmModel, forward_kinematics, jacobian_at_tip, point_jacobian};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,6 +27,11 @@ fn random_point(rng: &mut ChaCha8Rng, lo: [f64; 3], hi: [f64; 3]) -> Point3 {
         rng.random_range(lo[1]..hi[1]),
         rng.random_range(lo[2]..hi[2]),
     )
+}
+
+fn controller(model: &ArmModel, cfg: ControllerConfig) -> Controller {
+    let params = ControllerParams::try_from(cfg).unwrap();
+    Controller::new(model, params, Workspace::default()).unwrap()
 }
 
 fn random_config(rng: &mut ChaCha8Rng) -> ControllerConfig {
@@ -72,7 +78,7 @@ fn single_steps_never_violate_limits_or_the_cap() {
     for case in 0..3000 {
         let cfg = random_config(&mut rng);
         let margin = cfg.joint_limits.braking_margin_rad;
-        let mut ctrl = Controller::new(&model, ControllerParams::try_from(cfg).unwrap()).unwrap();
+        let mut ctrl = controller(&model, cfg);
         let q = random_q(&mut rng, &model);
         let qd: Vec<f64> = model
             .joints
@@ -94,7 +100,11 @@ fn single_steps_never_violate_limits_or_the_cap() {
                 Some(hand)
             },
             body_capsules_in_world: &body,
-            receiving_side_right: rng.random_bool(0.8),
+            receiving_side: if rng.random_bool(0.8) {
+                Side::Right
+            } else {
+                Side::Left
+            },
             time: TimeNs(case),
             dt_s: DT,
         };
@@ -150,7 +160,7 @@ fn closed_loop_episodes_keep_limits_and_cap_on_the_actual_motion() {
     let mut worst_tcp: f64 = 0.0;
     for ep in 0..150 {
         let cfg = random_config(&mut rng);
-        let ctrl = Controller::new(&model, ControllerParams::try_from(cfg).unwrap()).unwrap();
+        let ctrl = controller(&model, cfg);
         // Start anywhere, but not inside the braking margin (the servo, not the controller,
         // owns a start beyond it).
         let q0: Vec<f64> = model
@@ -221,17 +231,9 @@ fn avoidance_never_increases_the_speed_toward_the_body() {
         let run = |mode: AvoidanceMode, data: &mut handover_robot::ArmData| {
             let mut cfg = ControllerConfig::default();
             cfg.avoidance.mode = mode;
-            let mut c = Controller::new(&model, ControllerParams::try_from(cfg).unwrap()).unwrap();
+            let mut c = controller(&model, cfg);
             c.reset(&model, data, &q);
-            let input = ControllerInput {
-                q: &q,
-                qd: &qd,
-                hand_in_world: Some(hand),
-                body_capsules_in_world: &body,
-                receiving_side_right: true,
-                time: TimeNs(0),
-                dt_s: DT,
-            };
+            let input = input_at(&q, &qd, Some(hand), &body, TimeNs(0));
             c.step(&model, data, &input).clone()
         };
         let off = run(AvoidanceMode::Off, &mut data);

@@ -1,7 +1,7 @@
 //! The Kinect v2 body model: 25 joints, their tracking states, skeleton frames and tracks.
 //!
-//! Joint names and order are the Kinect v2 SDK 2.0 `JointType` enum
-//! (`shared/notes/algorithms.md` §6.1); tracking states are the SDK's
+//! Joint names and order are the Kinect v2 SDK 2.0 `JointType` enum (Microsoft, Kinect for
+//! Windows SDK 2.0, `JointType` 0 = SpineBase … 24 = ThumbRight); tracking states are the SDK's
 //! `NotTracked = 0, Inferred = 1, Tracked = 2`. A joint that a source does not provide is
 //! [`TrackingState::NotTracked`]; its position is then meaningless (kept at the origin) and
 //! must never be used.

@@ -15,6 +15,7 @@
 
 use crate::body::{BodyJoint, Skeleton};
 use crate::geometry::Capsule;
+use crate::workspace::Side;
 
 /// One body part modelled as a capsule.
 #[allow(missing_docs)] // Names are self-explanatory.
@@ -64,13 +65,12 @@ impl BodyPart {
         }
     }
 
-    /// True for the hand and forearm of `side_right` (the receiving limb, which must not
-    /// repel the tool inside the hand-over zone).
-    pub fn is_receiving_limb(self, side_right: bool) -> bool {
-        if side_right {
-            matches!(self, BodyPart::HandRight | BodyPart::ForearmRight)
-        } else {
-            matches!(self, BodyPart::HandLeft | BodyPart::ForearmLeft)
+    /// True for the hand and forearm of `side` (the receiving limb, which must not repel
+    /// the tool inside the hand-over zone).
+    pub fn is_receiving_limb(self, side: Side) -> bool {
+        match side {
+            Side::Right => matches!(self, BodyPart::HandRight | BodyPart::ForearmRight),
+            Side::Left => matches!(self, BodyPart::HandLeft | BodyPart::ForearmLeft),
         }
     }
 }

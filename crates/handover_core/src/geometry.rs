@@ -2,12 +2,13 @@
 //!
 //! A capsule is a segment swept by a ball; the distance between two capsules is the
 //! segment–segment distance minus both radii (negative when they overlap). The robot links
-//! and the human limbs are both modelled this way (`shared/notes/algorithms.md` §2.3).
+//! and the human limbs are both modelled this way (as in Flacco et al., ICRA 2012, and the
+//! paper's own capsule model of the operator, Melchiorre et al. 2018 §3.2).
 //!
 //! The segment–segment routine is the clamped closed form of Ericson, *Real-Time Collision
 //! Detection* (2005), §5.1.9, written here rather than taken from `parry3d` because parry's
-//! capsule distance goes through GJK and is approximate (0.8000000183 for an exact 0.8,
-//! `shared/notes/crates.md`), and it would bring a second math library.
+//! capsule distance goes through GJK and is approximate (0.8000000183 for an exact 0.8 in
+//! our check of parry3d 0.17), and it would bring a second math library.
 
 use crate::math::{Point3, Vector3};
 

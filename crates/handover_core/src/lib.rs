@@ -14,6 +14,8 @@
 //! - **Geometry.** Exact segment–segment closest points and capsule distances ([`geometry`]).
 //! - **Pose files.** [`PoseToml`], the TOML shape of a pose (translation plus one rotation)
 //!   used by every configuration and calibration file.
+//! - **Workspace.** [`Workspace`]: V_OS, the meeting spheres V_MP, R_H and the table, validated
+//!   once; [`Side`], the body side that reaches.
 //! - **Messages.** What one tick produces ([`messages`]): controller status and the tick record
 //!   that reports, plots and replays read.
 #![warn(missing_docs)]
@@ -25,6 +27,7 @@ pub mod math;
 pub mod messages;
 pub mod pose_toml;
 pub mod time;
+pub mod workspace;
 
 pub use body::{BodyJoint, KINECT_V2_BONES, Skeleton, SkeletonTrack, TrackingState};
 pub use body_capsules::{BodyPart, body_capsules};
@@ -33,3 +36,7 @@ pub use math::{Point3, Pose, Twist, UnitQuaternion, Vector3};
 pub use messages::{ControlStatus, FusionStatus, TickRecord};
 pub use pose_toml::PoseToml;
 pub use time::{TICK_RATE_HZ, TimeNs};
+pub use workspace::{
+    DEFAULT_MEETING_POINTS_M, DEFAULT_MEETING_SPHERE_RADIUS_M, Side, Sphere, Table, Workspace,
+    WorkspaceError,
+};

@@ -1,7 +1,7 @@
 //! Messages that cross crate boundaries once per tick.
 //!
-//! Algorithm crates depend on these types rather than on each other's internals
-//! (`shared/DESIGN.md` §4.1): the controller reports a [`ControlStatus`], fusion a
+//! Algorithm crates depend on these types rather than on each other's internals (the
+//! message-passing style of Drake's systems and Rerun's archetypes): the controller reports a [`ControlStatus`], fusion a
 //! [`FusionStatus`], and the simulator (or the live runner) writes one [`TickRecord`] per
 //! tick, which metrics, figures and replays read.
 

@@ -1,6 +1,7 @@
 //! Duplex-Kinect skeleton fusion (Yeung, Kwok and Wang, J. Comput. Inf. Sci. Eng. 13(4),
 //! 2013), as read from the public port `a969152504/LP_Plugin_MotionTracking`
-//! (`algorithms.md` §1.2), with the left/right handling of §1.3.
+//! (its `fusion` routine: bone-length-constrained weighted least squares), with left/right
+//! swap detection by the pairing cost of the two views.
 //!
 //! # Notation
 //! `p_{m,j}`: joint `j` seen by sensor `m ∈ {A, B}`, in the world frame; `w_{m,j}`: its
@@ -80,6 +81,7 @@ use handover_core::{
 };
 
 use crate::error::{Result, config_err};
+use crate::uncertainty::UncertaintyConfig;
 
 const NJ: usize = BodyJoint::COUNT;
 const NB: usize = KINECT_V2_BONES.len();
@@ -128,6 +130,8 @@ pub struct FusionConfig {
     /// sensor) and beats both sensors in mean and p95 on all 11, where the full step ties
     /// on one (measured in `BENCHMARKS.md`).
     pub constraint_step_fraction: f64,
+    /// The per-joint uncertainty model ([`crate::uncertainty`]).
+    pub uncertainty: UncertaintyConfig,
 }
 
 impl Default for FusionConfig {
@@ -143,6 +147,7 @@ impl Default for FusionConfig {
             swap_min_gain_m: 0.05,
             constrain_hand_tips: false,
             constraint_step_fraction: 0.8,
+            uncertainty: UncertaintyConfig::default(),
         }
     }
 }
@@ -186,7 +191,7 @@ impl FusionConfig {
         if !self.confidence_prior.is_finite() {
             return Err(config_err("fusion.confidence_prior must be finite"));
         }
-        Ok(())
+        self.uncertainty.validate()
     }
 }
 
@@ -197,6 +202,9 @@ pub struct FusedSkeleton {
     pub skeleton: Skeleton,
     /// Per-joint confidence in [0, 1] (see the module docs).
     pub confidence: [f64; NJ],
+    /// Per-joint uncertainty σ (m): half the radius of the ball that holds the true joint in
+    /// 95 % of frames ([`crate::uncertainty`]).
+    pub sigma_m: [f64; NJ],
     /// Which sensors contributed.
     pub status: FusionStatus,
     /// Whether the left/right labels of view A and view B were swapped back.
@@ -272,6 +280,12 @@ pub struct DuplexFusion {
     swapped: [bool; 2],
     prev: Option<FusedSkeleton>,
     known: [bool; NJ],
+    /// Sensor origins in the world (for the depth-noise term), if given.
+    sensor_in_world: [Option<Point3>; 2],
+    /// Calibration σ of each sensor's `world_from_sensor` (m).
+    calibration_sigma_m: [f64; 2],
+    /// When each joint was last seen by a view (ns), and its σ then.
+    last_seen: [(i64, f64); NJ],
 }
 
 // The solver walks parallel fixed-size arrays (views, weights, positions, gradients) by
@@ -315,6 +329,9 @@ impl DuplexFusion {
             swapped: [false; 2],
             prev: None,
             known: [false; NJ],
+            sensor_in_world: [None, None],
+            calibration_sigma_m: [0.0; 2],
+            last_seen: [(i64::MIN, 0.0); NJ],
         })
     }
 
@@ -361,6 +378,14 @@ impl DuplexFusion {
         &self.config
     }
 
+    /// Tells the uncertainty model where the two sensors are (world frame, for the
+    /// depth-noise term) and how uncertain their calibrated poses are (σ in m, e.g. half the
+    /// calibration's reported p95 workspace error).
+    pub fn set_sensors(&mut self, sensor_in_world: [Point3; 2], calibration_sigma_m: [f64; 2]) {
+        self.sensor_in_world = sensor_in_world.map(Some);
+        self.calibration_sigma_m = calibration_sigma_m;
+    }
+
     /// Fuses the latest views (each in the **world** frame; `None` = no new frame from that
     /// sensor this tick) at time `now`. See the module docs for the steps.
     pub fn update(
@@ -385,13 +410,19 @@ impl DuplexFusion {
             (false, false) => FusionStatus::Stale,
         };
         if status == FusionStatus::Stale {
+            let u = &self.config.uncertainty;
             let mut out = self.prev.unwrap_or(FusedSkeleton {
                 skeleton: Skeleton::empty(now),
                 confidence: [0.0; NJ],
+                sigma_m: [u.max_sigma_m; NJ],
                 status: FusionStatus::Stale,
                 swapped: self.swapped,
                 bone_residual_m: 0.0,
             });
+            let elapsed_s = (now.0 - out.skeleton.time.0) as f64 * 1e-9;
+            for s in &mut out.sigma_m {
+                *s = u.grown_sigma_m(*s, elapsed_s);
+            }
             out.skeleton.time = now;
             out.confidence = [0.0; NJ];
             out.status = FusionStatus::Stale;
@@ -437,6 +468,7 @@ impl DuplexFusion {
                 x[j] = p.skeleton.positions[j].coords;
             }
         }
+        let mean = x;
         let mut residual = 0.0;
         if !self.initialised {
             if status == FusionStatus::Both {
@@ -448,15 +480,79 @@ impl DuplexFusion {
         for j in 0..NJ {
             out.positions[j] = Point3::from(x[j]);
         }
+        let sigma_m = self.joint_sigmas(&views, &w, &mean, &x, now);
         let fused = FusedSkeleton {
             skeleton: out,
             confidence,
+            sigma_m,
             status,
             swapped: self.swapped,
             bone_residual_m: residual,
         };
         self.prev = Some(fused);
         fused
+    }
+
+    /// σ of every joint ([`crate::uncertainty`]): from the views that report it, their
+    /// weights and disagreement, the bone-constraint shift `|x − x̄|`, or grown from when it
+    /// was last seen.
+    fn joint_sigmas(
+        &mut self,
+        views: &[Option<Skeleton>; 2],
+        w: &[[f64; NJ]; 2],
+        mean: &[Vector3; NJ],
+        x: &[Vector3; NJ],
+        now: TimeNs,
+    ) -> [f64; NJ] {
+        let u = self.config.uncertainty;
+        let mut sigma = [u.max_sigma_m; NJ];
+        for j in 0..NJ {
+            let mut s = [0.0f64; 2];
+            let mut p = [Point3::origin(); 2];
+            let mut usable = [false; 2];
+            for m in 0..2 {
+                if let Some(v) = &views[m]
+                    && v.states[j].is_usable()
+                {
+                    usable[m] = true;
+                    p[m] = v.positions[j];
+                    let age_s = (now.0 - v.time.0).max(0) as f64 * 1e-9;
+                    s[m] = u.view_sigma_m(
+                        v.states[j],
+                        &p[m],
+                        self.sensor_in_world[m].as_ref(),
+                        self.calibration_sigma_m[m],
+                        age_s,
+                    );
+                }
+            }
+            let data_sigma = match usable {
+                [true, true] => {
+                    Some(u.two_view_sigma_m([w[0][j], w[1][j]], s, (p[0] - p[1]).norm()))
+                }
+                [true, false] => Some(u.one_view_sigma_m(s[0])),
+                [false, true] => Some(u.one_view_sigma_m(s[1])),
+                [false, false] => None,
+            };
+            let shift_m = (x[j] - mean[j]).norm();
+            sigma[j] = match data_sigma {
+                Some(d) => {
+                    let v = u.with_shift(d, shift_m);
+                    self.last_seen[j] = (now.0, v);
+                    v
+                }
+                None => {
+                    let (t, last) = self.last_seen[j];
+                    if t == i64::MIN {
+                        u.max_sigma_m
+                    } else {
+                        let grown = u.grown_sigma_m(last, (now.0 - t) as f64 * 1e-9);
+                        u.with_shift(grown, shift_m)
+                    }
+                }
+            };
+        }
+        sigma
     }
 
     fn update_swaps(&mut self, raw: &[Option<Skeleton>; 2], now: TimeNs) {

@@ -4,7 +4,7 @@
 //! |---|---|---|---|
 //! | Kinect v2 KinectReader CSV (`data/README.md` format 1) | [`read_kinect_reader_csv`] | [`write_kinect_reader_csv`] | Kinect v2 camera space: x to the sensor's left, y up, z away; m |
 //! | skeleton-track CSV (format 2) | [`read_skeleton_track_csv`] | [`write_skeleton_track_csv`] | the recording's own (the `# frame:` line) |
-//! | Azure Kinect body-tracking JSON (`algorithms.md` §6.5) | [`read_azure_kinect_json`] | — | Azure depth camera: x right, y down, z forward; mm in the file, m here |
+//! | Azure Kinect body-tracking JSON (offline-processor output) | [`read_azure_kinect_json`] | — | Azure depth camera: x right, y down, z forward; mm in the file, m here |
 //!
 //! Every reader names the file, the 1-based line and the reason on error, never panics and
 //! never skips a bad row silently: non-finite values and non-increasing timestamps are
@@ -79,29 +79,6 @@ fn parse_state(source: &str, line: usize, what: &str, field: &str) -> Result<Tra
 
 // ---------------------------------------------------------------------------------------
 // Format 1: KinectReader CSV.
-
-/// Reads a KinectReader CSV file with the default [`ValidationConfig`] (errors on NaN and
-/// non-increasing times).
-///
-/// # Errors
-/// I/O, parse and validation errors, each naming the file and line.
-pub fn read_kinect_reader_csv(path: &Path) -> Result<SkeletonTrack> {
-    Ok(read_kinect_reader_csv_with(path, &ValidationConfig::default())?.0)
-}
-
-/// Reads a KinectReader CSV file under `config`, returning the validation report.
-///
-/// # Errors
-/// As [`parse_kinect_reader_csv`], plus [`PerceptionError::Io`].
-pub fn read_kinect_reader_csv_with(
-    path: &Path,
-    config: &ValidationConfig,
-) -> Result<(SkeletonTrack, ValidationReport)> {
-    let text = read_text(path)?;
-    let (mut track, rep) = parse_kinect_reader_csv(&text, &path.display().to_string(), config)?;
-    track.name = stem(path);
-    Ok((track, rep))
-}
 
 /// Parses KinectReader CSV text (format 1): no header, one frame per line,
 /// `ticks, 25 × (x, y, z, state),` with a trailing comma (optional here).
@@ -215,28 +192,6 @@ pub fn write_kinect_reader_csv(path: &Path, track: &SkeletonTrack) -> Result<()>
 
 // ---------------------------------------------------------------------------------------
 // Format 2: skeleton-track CSV.
-
-/// Reads a skeleton-track CSV file with the default [`ValidationConfig`].
-///
-/// # Errors
-/// As [`parse_skeleton_track_csv`], plus [`PerceptionError::Io`].
-pub fn read_skeleton_track_csv(path: &Path) -> Result<SkeletonTrack> {
-    Ok(read_skeleton_track_csv_with(path, &ValidationConfig::default())?.0)
-}
-
-/// Reads a skeleton-track CSV file under `config`, returning the validation report.
-///
-/// # Errors
-/// As [`parse_skeleton_track_csv`], plus [`PerceptionError::Io`].
-pub fn read_skeleton_track_csv_with(
-    path: &Path,
-    config: &ValidationConfig,
-) -> Result<(SkeletonTrack, ValidationReport)> {
-    let text = read_text(path)?;
-    let (mut track, rep) = parse_skeleton_track_csv(&text, &path.display().to_string(), config)?;
-    track.name = stem(path);
-    Ok((track, rep))
-}
 
 /// Parses skeleton-track CSV text (format 2): `# key: value` metadata lines, a header
 /// `t_s,<Joint>_x,<Joint>_y,<Joint>_z,<Joint>_state,…`, one row per frame. Joints without
@@ -429,34 +384,105 @@ pub fn write_skeleton_track_csv(path: &Path, track: &SkeletonTrack) -> Result<()
 // ---------------------------------------------------------------------------------------
 // Any format.
 
-/// Reads a recording in any supported format, chosen by content: a `.json` file is Azure
-/// Kinect JSON (first body); text whose first non-empty line starts with `#` or `t_s` is a
-/// skeleton-track CSV; anything else is KinectReader CSV. Default validation.
+/// A recording file format: which parser reads it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingFormat {
+    /// Kinect v2 KinectReader CSV (format 1): [`parse_kinect_reader_csv`].
+    KinectReaderCsv,
+    /// Skeleton-track CSV (format 2): [`parse_skeleton_track_csv`].
+    SkeletonTrackCsv,
+    /// Azure Kinect body-tracking JSON, first body: [`parse_azure_kinect_json`].
+    AzureKinectJson,
+}
+
+impl RecordingFormat {
+    /// The format of `path` with text `text`, chosen by content: a `.json` file is Azure
+    /// Kinect JSON; text whose first non-empty line starts with `#` or `t_s` is a
+    /// skeleton-track CSV; anything else is KinectReader CSV.
+    pub fn detect(path: &Path, text: &str) -> Self {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
+            return Self::AzureKinectJson;
+        }
+        let first = text
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty())
+            .unwrap_or("");
+        if first.starts_with('#') || first.starts_with("t_s") {
+            Self::SkeletonTrackCsv
+        } else {
+            Self::KinectReaderCsv
+        }
+    }
+
+    /// Parses `text` in this format under `config` (`source` names it in errors); Azure JSON
+    /// takes the first body and has nothing to clean, so its report is empty.
+    ///
+    /// # Errors
+    /// As the format's parser.
+    pub fn parse(
+        self,
+        text: &str,
+        source: &str,
+        config: &ValidationConfig,
+    ) -> Result<(SkeletonTrack, ValidationReport)> {
+        match self {
+            Self::KinectReaderCsv => parse_kinect_reader_csv(text, source, config),
+            Self::SkeletonTrackCsv => parse_skeleton_track_csv(text, source, config),
+            Self::AzureKinectJson => parse_azure_kinect_json(text, source, BodySelection::First)
+                .map(|t| (t, ValidationReport::default())),
+        }
+    }
+}
+
+/// Reads a recording file in `format` (or the format [`RecordingFormat::detect`] finds, for
+/// `None`) under `config`, returning the validation report. The track is named after the
+/// file's stem.
+///
+/// # Errors
+/// As the format's parser, plus [`PerceptionError::Io`].
+pub fn read_recording(
+    path: &Path,
+    format: Option<RecordingFormat>,
+    config: &ValidationConfig,
+) -> Result<(SkeletonTrack, ValidationReport)> {
+    let text = read_text(path)?;
+    let format = format.unwrap_or_else(|| RecordingFormat::detect(path, &text));
+    let (mut track, report) = format.parse(&text, &path.display().to_string(), config)?;
+    track.name = stem(path);
+    Ok((track, report))
+}
+
+/// Reads a recording in any supported format, chosen by content
+/// ([`RecordingFormat::detect`]), with the default [`ValidationConfig`].
 ///
 /// # Errors
 /// As the format's reader.
 pub fn read_track(path: &Path) -> Result<SkeletonTrack> {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-    {
-        return read_azure_kinect_json(path, BodySelection::First);
-    }
-    let text = read_text(path)?;
-    let first = text
-        .lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty())
-        .unwrap_or("");
-    let source = path.display().to_string();
-    let cfg = ValidationConfig::default();
-    let mut track = if first.starts_with('#') || first.starts_with("t_s") {
-        parse_skeleton_track_csv(&text, &source, &cfg)?.0
-    } else {
-        parse_kinect_reader_csv(&text, &source, &cfg)?.0
-    };
-    track.name = stem(path);
-    Ok(track)
+    Ok(read_recording(path, None, &ValidationConfig::default())?.0)
+}
+
+/// Reads a KinectReader CSV file with the default [`ValidationConfig`] (errors on NaN and
+/// non-increasing times).
+///
+/// # Errors
+/// I/O, parse and validation errors, each naming the file and line.
+pub fn read_kinect_reader_csv(path: &Path) -> Result<SkeletonTrack> {
+    let format = Some(RecordingFormat::KinectReaderCsv);
+    Ok(read_recording(path, format, &ValidationConfig::default())?.0)
+}
+
+/// Reads a skeleton-track CSV file with the default [`ValidationConfig`].
+///
+/// # Errors
+/// As [`parse_skeleton_track_csv`], plus [`PerceptionError::Io`].
+pub fn read_skeleton_track_csv(path: &Path) -> Result<SkeletonTrack> {
+    let format = Some(RecordingFormat::SkeletonTrackCsv);
+    Ok(read_recording(path, format, &ValidationConfig::default())?.0)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -472,7 +498,8 @@ pub enum BodySelection {
     Id(u32),
 }
 
-/// Azure Kinect k4abt joint index for each Kinect v2 joint (`algorithms.md` §6.2).
+/// Azure Kinect k4abt joint index for each Kinect v2 joint (Azure Kinect Body Tracking SDK
+/// `k4abt_joint_id_t` order).
 ///
 /// PELVIS → SpineBase, SPINE_NAVEL → SpineMid, SPINE_CHEST → SpineShoulder, NECK → Neck,
 /// HEAD → Head; arms, hands, hand tips, thumbs, hips, knees, ankles and feet one to one.
@@ -523,7 +550,8 @@ struct AzureBody {
     joint_positions: Vec<[f64; 3]>,
 }
 
-/// Reads an Azure Kinect offline-processor JSON file (`algorithms.md` §6.5).
+/// Reads an Azure Kinect offline-processor JSON file (Microsoft Azure Kinect Body Tracking
+/// SDK, offline processor sample output).
 ///
 /// # Errors
 /// As [`parse_azure_kinect_json`], plus [`PerceptionError::Io`].

@@ -59,6 +59,7 @@ pub mod placement;
 pub mod reach;
 pub mod resample;
 pub mod twin;
+pub mod uncertainty;
 pub mod validate;
 pub mod virtual_kinect;
 
@@ -66,10 +67,10 @@ pub use error::{PerceptionError, Result};
 pub use fusion::{DuplexFusion, FusedSkeleton, FusionConfig, view_in_world};
 pub use handover_core::TimeNs;
 pub use io::{
-    BodySelection, format_kinect_reader_csv, format_skeleton_track_csv, parse_azure_kinect_json,
-    parse_kinect_reader_csv, parse_skeleton_track_csv, read_azure_kinect_json,
-    read_kinect_reader_csv, read_kinect_reader_csv_with, read_skeleton_track_csv,
-    read_skeleton_track_csv_with, read_track, write_kinect_reader_csv, write_skeleton_track_csv,
+    BodySelection, RecordingFormat, format_kinect_reader_csv, format_skeleton_track_csv,
+    parse_azure_kinect_json, parse_kinect_reader_csv, parse_skeleton_track_csv,
+    read_azure_kinect_json, read_kinect_reader_csv, read_recording, read_skeleton_track_csv,
+    read_track, write_kinect_reader_csv, write_skeleton_track_csv,
 };
 pub use layout::{
     SensorLayout, SensorPlacement, SensorPoseEntry, SensorPoses, default_layout_toml,
@@ -89,6 +90,7 @@ pub use twin::{
     ErrorStats, FusionEvaluation, TwinRun, evaluate, fuse_views, fused_track, run_twin,
     simulate_views, truth_at_sensor_rate,
 };
+pub use uncertainty::{SAFETY_JOINTS, UncertaintyConfig};
 pub use validate::{ValidationConfig, ValidationPolicy, ValidationReport, validate_track};
 pub use virtual_kinect::{
     KinectModel, KinectNoiseState, VirtualKinect, look_at_pose, swap_left_right, torso_facing,

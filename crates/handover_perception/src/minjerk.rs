@@ -1,4 +1,4 @@
-//! Synthetic minimum-jerk reaches (Flash & Hogan 1985, `algorithms.md` §5.1) on a plausible
+//! Synthetic minimum-jerk reaches (Flash & Hogan, J. Neurosci. 5(7), 1985) on a plausible
 //! whole-body skeleton, for experiments with exact geometry.
 //!
 //! # Minimum jerk

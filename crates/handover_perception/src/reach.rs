@@ -31,32 +31,7 @@ use handover_core::{BodyJoint, Point3, Skeleton, SkeletonTrack, TimeNs};
 
 use crate::error::{Result, config_err};
 
-/// Body side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Side {
-    /// The person's left.
-    Left,
-    /// The person's right.
-    Right,
-}
-
-impl Side {
-    /// The hand joint of this side.
-    pub fn hand(self) -> BodyJoint {
-        match self {
-            Side::Left => BodyJoint::HandLeft,
-            Side::Right => BodyJoint::HandRight,
-        }
-    }
-    /// The wrist joint of this side.
-    pub fn wrist(self) -> BodyJoint {
-        match self {
-            Side::Left => BodyJoint::WristLeft,
-            Side::Right => BodyJoint::WristRight,
-        }
-    }
-}
+pub use handover_core::Side;
 
 /// The hand point of `skeleton` on `side`: the hand joint if usable, else the wrist, with
 /// the joint used. This is the paper's p_h.

@@ -98,6 +98,11 @@ pub fn fuse_views(
     config: &FusionConfig,
 ) -> Result<Vec<FusedSkeleton>> {
     let mut fusion = DuplexFusion::new(*config)?;
+    let origin = |p: &Pose| handover_core::Point3::from(p.translation.vector);
+    fusion.set_sensors(
+        [origin(world_from_sensor_a), origin(world_from_sensor_b)],
+        [0.0; 2],
+    );
     let (fa, fb) = (&view_a_in_sensor.frames, &view_b_in_sensor.frames);
     let (mut i, mut k) = (0usize, 0usize);
     let mut out = Vec::with_capacity(fa.len().max(fb.len()));

@@ -22,7 +22,7 @@
 //!      its position is the truth plus an isotropic Gaussian offset of
 //!      `inferred_offset_sigma_m` per axis (the SDK's body-model guess);
 //!    - **tracked** otherwise, with Fankhauser et al. (ICAR 2015) Kinect v2 noise
-//!      (`algorithms.md` §6.3) at θ = 0 (a joint has no surface normal):
+//!      (their eq. for the axial and lateral deviation) at θ = 0 (a joint has no surface normal):
 //!      axial `σ_z = (1.5 − 0.5 z + 0.3 z²) mm` on z, lateral
 //!      `σ_L = lateral_noise_px · z / focal_length_px` on x and y (1.6 px, f = 365.456 px:
 //!      8.8 mm at 2 m), both multiplied by `noise_scale`.

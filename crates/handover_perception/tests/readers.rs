@@ -223,15 +223,17 @@ fn skeleton_track_files() {
 #[test]
 fn validation_reports_real_quirks() {
     // KTH repeats rows (held mocap frames): no time error, positions repeated.
-    let (_, rep) = read_skeleton_track_csv_with(
+    let (_, rep) = read_recording(
         &data("mocap_handover_kth/giver.csv"),
+        Some(RecordingFormat::SkeletonTrackCsv),
         &ValidationConfig::default(),
     )
     .unwrap();
     assert!(rep.is_clean());
     // IIT detector errors show up as jumps; the cleaning policy marks them.
-    let (t, rep) = read_skeleton_track_csv_with(
+    let (t, rep) = read_recording(
         &data("rgbd_reaching_iit/reaching_right_2018_09_07_blob8c12e30.csv"),
+        Some(RecordingFormat::SkeletonTrackCsv),
         &ValidationConfig::cleaning(),
     )
     .unwrap();

@@ -10,38 +10,36 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use handover_report::synthetic::{SyntheticSpec, demo_scenario_toml, synthetic_experiment};
-use handover_report::{
-    RenderOptions, ReportMeta, RunView, SceneGeometry, render_all, write_replay,
-};
+use handover_core::Workspace;
+use handover_report::synthetic::{SyntheticSpec, synthetic_experiment, synthetic_meta};
+use handover_report::{RenderOptions, ReportMeta, render_all, write_replay};
+use handover_results::RunResult;
 
 fn render(c: &mut Criterion) {
-    let scene = SceneGeometry::paper_default();
+    let workspace = Workspace::default();
     let spec = SyntheticSpec::realistic();
-    let runs = synthetic_experiment(&scene, &spec);
+    let runs = synthetic_experiment(&workspace, &spec);
     let ticks: usize = runs.iter().map(|r| r.ticks.len()).sum();
     let (lo, hi) = runs
         .iter()
         .map(|r| r.ticks.len())
         .fold((usize::MAX, 0), |(a, b), n| (a.min(n), b.max(n)));
     eprintln!("{} runs, {ticks} ticks ({lo}–{hi} per run)", runs.len());
-    let views: Vec<RunView<'_>> = runs.iter().map(|r| r.view()).collect();
+    let views: Vec<&RunResult> = runs.iter().collect();
     let meta = ReportMeta {
         title: "bench".into(),
-        scenario_toml: demo_scenario_toml(&scene, &spec),
-        render: RenderOptions::default(),
-        ..ReportMeta::default()
+        ..synthetic_meta(&workspace, &spec, &runs, RenderOptions::default())
     };
     let dir = std::env::temp_dir().join("handover_report_bench");
     let mut group = c.benchmark_group("report");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(60));
     group.bench_function("render_all_4x5_default_sizes", |b| {
-        b.iter(|| black_box(render_all(&dir, &scene, &views, &meta).map(|f| f.figures.len())))
+        b.iter(|| black_box(render_all(&dir, &workspace, &views, &meta).map(|f| f.figures.len())))
     });
     let mcap = dir.join("bench_replay.mcap");
     group.bench_function("write_replay_4x5", |b| {
-        b.iter(|| black_box(write_replay(&scene, &views, &mcap).map(|s| s.messages)))
+        b.iter(|| black_box(write_replay(&workspace, &views, &mcap).map(|s| s.messages)))
     });
     group.finish();
 }

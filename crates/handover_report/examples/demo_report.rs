@@ -8,8 +8,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use handover_report::synthetic::{SyntheticSpec, demo_scenario_toml, synthetic_experiment};
-use handover_report::{RenderOptions, ReportMeta, RunView, SceneGeometry, render_all};
+use handover_core::Workspace;
+use handover_report::synthetic::{SyntheticSpec, synthetic_experiment, synthetic_meta};
+use handover_report::{RenderOptions, ReportMeta, render_all};
+use handover_results::RunResult;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -18,26 +20,25 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     let small = args.iter().any(|a| a == "--small");
-    let scene = SceneGeometry::paper_default();
+    let workspace = Workspace::default();
     let spec = if small {
         SyntheticSpec::quick()
     } else {
         SyntheticSpec::realistic()
     };
-    let runs = synthetic_experiment(&scene, &spec);
-    let views: Vec<RunView<'_>> = runs.iter().map(|r| r.view()).collect();
+    let runs = synthetic_experiment(&workspace, &spec);
+    let views: Vec<&RunResult> = runs.iter().collect();
+    let render = if small {
+        RenderOptions::small()
+    } else {
+        RenderOptions::default()
+    };
     let meta = ReportMeta {
         title: "Hand-over report (synthetic demo runs)".into(),
-        scenario_toml: demo_scenario_toml(&scene, &spec),
-        render: if small {
-            RenderOptions::small()
-        } else {
-            RenderOptions::default()
-        },
-        ..ReportMeta::default()
+        ..synthetic_meta(&workspace, &spec, &runs, render)
     };
     let start = std::time::Instant::now();
-    match render_all(&PathBuf::from(out), &scene, &views, &meta) {
+    match render_all(&PathBuf::from(out), &workspace, &views, &meta) {
         Ok(files) => {
             println!(
                 "wrote {} figures, {} and {} ({} replay messages) in {:.2} s",

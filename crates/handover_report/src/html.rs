@@ -11,7 +11,9 @@ use std::path::Path;
 
 use crate::ReportError;
 use crate::palette;
-use crate::types::{FigureFile, FigureKind, Finding, MetricsTable, TimingRow};
+use handover_results::{Finding, MetricsTable, TimingRow};
+
+use crate::types::{FigureFile, FigureKind};
 
 /// Standard base64 (RFC 4648, with padding).
 pub fn base64(bytes: &[u8]) -> String {
@@ -67,6 +69,15 @@ fn table_html(headers: &[String], rows: &[Vec<String>]) -> String {
     }
     s.push_str("</tbody></table>\n");
     s
+}
+
+/// The verdict cell of a finding: "reproduced" or "differs".
+fn verdict(finding: &Finding) -> &'static str {
+    if finding.reproduced {
+        "reproduced"
+    } else {
+        "differs"
+    }
 }
 
 /// Everything the page shows.
@@ -139,6 +150,77 @@ const SCRIPT: &str = r#"<script>
 })();
 </script>"#;
 
+/// The findings table: claim, paper, ours, verdict.
+fn findings_table(findings: &[Finding]) -> String {
+    let headers = ["claim", "paper", "ours", "verdict"].map(String::from);
+    let rows: Vec<Vec<String>> = findings
+        .iter()
+        .map(|f| {
+            vec![
+                f.claim.clone(),
+                f.paper.clone(),
+                f.ours.clone(),
+                verdict(f).to_owned(),
+            ]
+        })
+        .collect();
+    table_html(&headers, &rows)
+}
+
+/// The timing table: stage, the paper's time, our median / p99 / max (µs).
+fn timing_table(timing: &[TimingRow]) -> String {
+    let headers = [
+        "stage",
+        "paper",
+        "ours median (µs)",
+        "ours p99 (µs)",
+        "ours max (µs)",
+    ]
+    .map(String::from);
+    let rows: Vec<Vec<String>> = timing
+        .iter()
+        .map(|t| {
+            vec![
+                t.stage.clone(),
+                if t.paper_text.is_empty() {
+                    "–".into()
+                } else {
+                    t.paper_text.clone()
+                },
+                format!("{:.1}", t.ours_median_us),
+                format!("{:.1}", t.ours_p99_us),
+                format!("{:.1}", t.ours_max_us),
+            ]
+        })
+        .collect();
+    table_html(&headers, &rows)
+}
+
+/// One figure: the image (embedded or referenced), its caption and links to its files.
+fn figure_html(out_dir: &Path, f: &FigureFile, embed: bool) -> Result<String, ReportError> {
+    let src = img_src(out_dir, &f.raster, embed)?;
+    let mut s = format!(
+        "<figure id=\"{id}\"><img data-id=\"{id}\" src=\"{src}\" width=\"{w}\" height=\"{h}\" alt=\"{alt}\"><figcaption>{cap}",
+        id = escape(&f.id),
+        w = f.size_px.0,
+        h = f.size_px.1,
+        alt = escape(&f.caption),
+        cap = escape(&f.caption),
+    );
+    let raster = escape(&rel(out_dir, &f.raster));
+    s.push_str(&format!(
+        " <span class=\"note\">[<a href=\"{raster}\">{raster}</a>"
+    ));
+    if let Some(svg) = &f.svg {
+        s.push_str(&format!(
+            ", <a href=\"{}\">SVG</a>",
+            escape(&rel(out_dir, svg))
+        ));
+    }
+    s.push_str("]</span></figcaption></figure>\n");
+    Ok(s)
+}
+
 /// Builds the page; `out_dir` is where the figure files are.
 ///
 /// # Errors
@@ -173,41 +255,10 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
     s.push_str(&table_html(&input.metrics.headers, &input.metrics.rows));
 
     s.push_str("<h2>The paper's findings and ours</h2>\n");
-    let fh = ["claim", "paper", "ours"].map(String::from);
-    let fr: Vec<Vec<String>> = input
-        .findings
-        .iter()
-        .map(|f| vec![f.claim.clone(), f.paper.clone(), f.ours.clone()])
-        .collect();
-    s.push_str(&table_html(&fh, &fr));
+    s.push_str(&findings_table(input.findings));
 
     s.push_str("<h2>Processing times (Table 2)</h2>\n");
-    let th = [
-        "stage",
-        "paper",
-        "ours median (µs)",
-        "ours p99 (µs)",
-        "ours max (µs)",
-    ]
-    .map(String::from);
-    let tr: Vec<Vec<String>> = input
-        .timing
-        .iter()
-        .map(|t| {
-            vec![
-                t.stage.clone(),
-                if t.paper_text.is_empty() {
-                    "–".into()
-                } else {
-                    t.paper_text.clone()
-                },
-                format!("{:.1}", t.ours_median_us),
-                format!("{:.1}", t.ours_p99_us),
-                format!("{:.1}", t.ours_max_us),
-            ]
-        })
-        .collect();
-    s.push_str(&table_html(&th, &tr));
+    s.push_str(&timing_table(input.timing));
 
     for (heading, kinds) in [
         ("Figures", &[FigureKind::Chart][..]),
@@ -224,27 +275,7 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
         }
         s.push_str(&format!("<h2>{}</h2>\n", escape(heading)));
         for f in figs {
-            let src = img_src(out_dir, &f.raster, input.embed_images)?;
-            s.push_str(&format!(
-                "<figure id=\"{id}\"><img data-id=\"{id}\" src=\"{src}\" width=\"{w}\" height=\"{h}\" alt=\"{alt}\"><figcaption>{cap}",
-                id = escape(&f.id),
-                w = f.size_px.0,
-                h = f.size_px.1,
-                alt = escape(&f.caption),
-                cap = escape(&f.caption),
-            ));
-            s.push_str(&format!(
-                " <span class=\"note\">[<a href=\"{}\">{}</a>",
-                escape(&rel(out_dir, &f.raster)),
-                escape(&rel(out_dir, &f.raster))
-            ));
-            if let Some(svg) = &f.svg {
-                s.push_str(&format!(
-                    ", <a href=\"{}\">SVG</a>",
-                    escape(&rel(out_dir, svg))
-                ));
-            }
-            s.push_str("]</span></figcaption></figure>\n");
+            s.push_str(&figure_html(out_dir, f, input.embed_images)?);
         }
     }
     s.push_str(&format!(

@@ -2,9 +2,14 @@
 //! replay.
 //!
 //! # Concepts
-//! The simulator fills one [`RunView`] per run (a test at a speed factor, borrowing its
-//! [`handover_core::TickRecord`]s) and one [`SceneGeometry`]; [`render_all`] writes into an
-//! output directory (normally `handover-out/`):
+//! The report only draws what it is given: the runs ([`handover_results::RunResult`], each a
+//! test at a speed factor with its ticks and its [`handover_results::RunMetrics`]), the
+//! collaborative workspace ([`handover_core::Workspace`]: V_OS, the V_MP spheres, R_H, the
+//! table) and a [`ReportMeta`] carrying the tables already computed by `handover_results`
+//! (metrics, findings with their verdicts, per-stage timing). It computes no metric of its
+//! own: every event it marks (hand stop, hand enters V_OS, hand-over, waiting time) is read
+//! from the run's metrics. [`render_all`] writes into an output directory (normally
+//! `handover-out/`):
 //!
 //! | file | content |
 //! |---|---|
@@ -32,7 +37,6 @@
 //! −x); times in seconds unless a name says otherwise.
 #![warn(missing_docs)]
 
-mod analysis;
 mod charts;
 mod draw;
 mod error;
@@ -40,6 +44,7 @@ mod font;
 mod html;
 pub mod palette;
 mod replay;
+mod runs;
 mod scene3d;
 pub mod schemas;
 pub mod synthetic;
@@ -47,223 +52,163 @@ mod types;
 
 use std::path::{Path, PathBuf};
 
-pub use analysis::{RunEvents, default_findings, metrics_table, run_events, timing_rows};
+use handover_core::Workspace;
+use handover_results::RunResult;
+
 pub use charts::{
     fig9b_distance_vs_time, fig9c_distance_vs_normalised_time, fig9d_paths,
     fig9e_hand_over_positions, timing_figure,
 };
 pub use error::ReportError;
+pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
 pub use html::{HtmlInput, base64, escape, report_html};
 pub use replay::{REPLAY_TOPICS, write_replay};
 pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills};
-pub use types::{
-    FigureFile, FigureKind, Finding, MetricsTable, RenderOptions, ReplaySummary, ReportFiles,
-    ReportMeta, RunView, SceneGeometry, SensorViews, TableBox, TimingRow,
-};
+pub use types::{FigureFile, FigureKind, RenderOptions, ReplaySummary, ReportFiles, ReportMeta};
+
+use runs::{check_input, is_original_speed, showcase_run, tests_in};
 
 /// Draws one figure into (PNG, optional SVG) and returns its series count.
 type DrawFn<'f> = dyn Fn(&Path, Option<&Path>) -> Result<usize, ReportError> + 'f;
 
-fn create_dir(dir: &Path) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|e| ReportError::io(dir, e))
+/// The figures written so far, in page order, and where and how to write the next one.
+struct Figures<'o> {
+    out_dir: &'o Path,
+    opt: &'o RenderOptions,
+    list: Vec<FigureFile>,
 }
 
-/// The run shown for a test in the stills and animation: the original-speed run, else the
-/// first run of that test.
-fn showcase_run<'r, 'a>(runs: &'r [RunView<'a>], test: usize) -> Option<&'r RunView<'a>> {
-    runs.iter()
-        .find(|r| r.test_index == test && r.is_original_speed())
-        .or_else(|| runs.iter().find(|r| r.test_index == test))
+impl Figures<'_> {
+    /// Draws figure `id` (`<id>.png`, and `<id>.svg` when SVGs are on) with `draw` and
+    /// records it.
+    fn add(
+        &mut self,
+        id: &str,
+        caption: &str,
+        kind: FigureKind,
+        size_px: (u32, u32),
+        draw: &DrawFn<'_>,
+    ) -> Result<(), ReportError> {
+        let raster = self.out_dir.join(format!("{id}.png"));
+        let svg = self
+            .opt
+            .write_svg
+            .then(|| self.out_dir.join(format!("{id}.svg")));
+        let series = draw(&raster, svg.as_deref())?;
+        self.list.push(FigureFile {
+            id: id.to_string(),
+            caption: caption.to_string(),
+            kind,
+            raster,
+            svg,
+            size_px,
+            series,
+            frames: 1,
+        });
+        Ok(())
+    }
 }
 
-/// Writes every figure, the GIFs, `report.html`, `replay.mcap` and `report_files.json` into
-/// `out_dir` (created if needed).
-///
-/// # Errors
-/// [`ReportError`] naming the file that failed: invalid scene or runs (no runs, a run
-/// without ticks, non-finite geometry), or an I/O, rendering or MCAP error.
-pub fn render_all(
-    out_dir: &Path,
-    scene: &SceneGeometry,
-    runs: &[RunView<'_>],
-    meta: &ReportMeta,
-) -> Result<ReportFiles, ReportError> {
-    create_dir(out_dir)?;
-    scene
-        .check()
-        .map_err(|m| ReportError::invalid(out_dir, m))?;
-    if runs.is_empty() {
-        return Err(ReportError::invalid(out_dir, "no runs"));
+/// Draws the charts: Fig. 9(b) (when a run is at the original speed), 9(c), 9(d), 9(e) and
+/// the timing figure.
+fn draw_charts(
+    figs: &mut Figures<'_>,
+    workspace: &Workspace,
+    runs: &[&RunResult],
+    timing: &[TimingRow],
+) -> Result<(), ReportError> {
+    let opt = figs.opt;
+    let size = opt.figure_px;
+    if runs.iter().any(|r| is_original_speed(r)) {
+        figs.add(
+            "fig9b_distance_time",
+            "Fig. 9(b): distance between tool and hand against time at the original speed, one curve per test; ▲ hand stops, ● hand-over; dashed: R_H.",
+            FigureKind::Chart,
+            size,
+            &|p, s| fig9b_distance_vs_time(workspace, runs, p, s, size),
+        )?;
     }
-    if let Some(r) = runs.iter().find(|r| r.ticks.is_empty()) {
-        return Err(ReportError::invalid(
-            out_dir,
-            format!("run {:?} has no ticks", r.name),
-        ));
-    }
-    let opt = &meta.render;
-    let camera = Camera::default();
-    let file = |name: &str| out_dir.join(name);
-    let (fw, fh) = opt.figure_px;
-    let tests = charts::tests_in(runs);
-    let mcap_path = file("replay.mcap");
-    // The animations and the replay are independent of the charts: run them beside them
-    // (two cores).
-    std::thread::scope(|scope| -> Result<ReportFiles, ReportError> {
-        let replay_job = scope.spawn(|| write_replay(scene, runs, &mcap_path));
-        let gif_job = scope.spawn(|| animations(out_dir, scene, runs, &tests, camera, opt));
-        let mut figures = Vec::new();
-        let mut chart = |id: &str,
-                         caption: &str,
-                         kind: FigureKind,
-                         size: (u32, u32),
-                         f: &DrawFn<'_>|
-         -> Result<(), ReportError> {
-            let png = file(&format!("{id}.png"));
-            let svg = opt.write_svg.then(|| file(&format!("{id}.svg")));
-            let series = f(&png, svg.as_deref())?;
-            figures.push(FigureFile {
-                id: id.to_string(),
-                caption: caption.to_string(),
-                kind,
-                raster: png,
-                svg,
-                size_px: size,
-                series,
-                frames: 1,
-            });
-            Ok(())
-        };
+    let c_size = (size.0, size.1 * 5 / 4);
+    figs.add(
+        "fig9c_distance_normalised",
+        "Fig. 9(c): distance against normalised time t/T for the five speeds, one panel per test; ▲ hand stops, ● hand-over; the bars under the R_H line span the waiting of the person (hand stop to hand-over), also given in T in the legend.",
+        FigureKind::Chart,
+        c_size,
+        &|p, s| fig9c_distance_vs_normalised_time(workspace, runs, p, s, c_size),
+    )?;
+    figs.add(
+        "fig9d_paths",
+        "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles.",
+        FigureKind::Chart,
+        size,
+        &|p, s| fig9d_paths(workspace, runs, p, s, size),
+    )?;
+    figs.add(
+        "fig9e_hand_over_positions",
+        "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up).",
+        FigureKind::Chart,
+        size,
+        &|p, s| fig9e_hand_over_positions(workspace, runs, p, s, size),
+    )?;
+    figs.add(
+        "table2_timing",
+        "Processing time per tick and stage: ours (median bar, p99 line, max ×) beside the paper's Table 2 (duplex Kinect 5 ms, collision avoidance 10 ms, hand following < 1 ms).",
+        FigureKind::Chart,
+        size,
+        &|p, s| timing_figure(timing, p, s, size),
+    )
+}
 
-        if runs.iter().any(|r| r.is_original_speed()) {
-            chart(
-                "fig9b_distance_time",
-                "Fig. 9(b): distance between tool and hand against time at the original speed, one curve per test; ▲ hand stops, ● hand-over; dashed: R_H.",
-                FigureKind::Chart,
-                opt.figure_px,
-                &|p, s| fig9b_distance_vs_time(scene, runs, p, s, opt.figure_px),
-            )?;
-        }
-        let c_size = (fw, fh * 5 / 4);
-        chart(
-            "fig9c_distance_normalised",
-            "Fig. 9(c): distance against normalised time t/T for the five speeds, one panel per test; ▲ hand stops, ● hand-over; the bars under the R_H line span the waiting of the person (hand stop to hand-over), also given in T in the legend.",
-            FigureKind::Chart,
-            c_size,
-            &|p, s| fig9c_distance_vs_normalised_time(scene, runs, p, s, c_size),
-        )?;
-        chart(
-            "fig9d_paths",
-            "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles.",
-            FigureKind::Chart,
+/// Draws the 3-D scene: Fig. 4 from the first test's showcase run, then the Fig. 9(a)
+/// stills of each test's showcase run.
+fn draw_scenes(
+    figs: &mut Figures<'_>,
+    workspace: &Workspace,
+    runs: &[&RunResult],
+    camera: Camera,
+) -> Result<(), ReportError> {
+    let opt = figs.opt;
+    let tests = tests_in(runs);
+    if let Some(first) = tests.first().and_then(|t| showcase_run(runs, *t)) {
+        figs.add(
+            "fig4_scene",
+            "Fig. 4: the scene in the robot's initial pose: robot links (orange), the fused stick figure of the person, V_OS (grey sphere), the four V_MP, frames F_R and F_e (x red, y green, z blue).",
+            FigureKind::Scene,
             opt.figure_px,
-            &|p, s| fig9d_paths(scene, runs, p, s, opt.figure_px),
+            &|p, s| fig4_scene(workspace, first, camera, p, s, opt.figure_px),
         )?;
-        chart(
-            "fig9e_hand_over_positions",
-            "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up).",
-            FigureKind::Chart,
-            opt.figure_px,
-            &|p, s| fig9e_hand_over_positions(scene, runs, p, s, opt.figure_px),
-        )?;
-        let timing = meta.timing.clone().unwrap_or_else(|| timing_rows(runs));
-        chart(
-            "table2_timing",
-            "Processing time per tick and stage: ours (median bar, p99 line, max ×) beside the paper's Table 2 (duplex Kinect 5 ms, collision avoidance 10 ms, hand following < 1 ms).",
-            FigureKind::Chart,
-            opt.figure_px,
-            &|p, s| timing_figure(&timing, p, s, opt.figure_px),
-        )?;
-        if let Some(first) = showcase_run(runs, tests[0]) {
-            chart(
-                "fig4_scene",
-                "Fig. 4: the scene in the robot's initial pose: robot links (orange), the fused stick figure of the person, V_OS (grey sphere), the four V_MP, frames F_R and F_e (x red, y green, z blue).",
+    }
+    for &test in &tests {
+        if let Some(run) = showcase_run(runs, test) {
+            figs.add(
+                &format!("fig9a_test{test}"),
+                &format!(
+                    "Fig. 9(a): test {test} at {:.1} T: start, the hand enters V_OS, hand-over.",
+                    run.speed_factor
+                ),
                 FigureKind::Scene,
-                opt.figure_px,
-                &|p, s| fig4_scene(scene, first, camera, p, s, opt.figure_px),
+                (opt.scene_px.0 * 3, opt.scene_px.1),
+                &|p, s| scene_stills(workspace, run, camera, p, s, opt.scene_px),
             )?;
         }
-        for &test in &tests {
-            if let Some(run) = showcase_run(runs, test) {
-                let size = (opt.scene_px.0 * 3, opt.scene_px.1);
-                chart(
-                    &format!("fig9a_test{test}"),
-                    &format!(
-                        "Fig. 9(a): test {test} at {:.1} T: start, the hand enters V_OS, hand-over.",
-                        run.speed_factor
-                    ),
-                    FigureKind::Scene,
-                    size,
-                    &|p, s| scene_stills(scene, run, camera, p, s, opt.scene_px),
-                )?;
-            }
-        }
-        let gifs = gif_job
-            .join()
-            .map_err(|_| ReportError::render(out_dir, "the GIF thread panicked"))??;
-        figures.extend(gifs);
-        let replay = replay_job
-            .join()
-            .map_err(|_| ReportError::render(&mcap_path, "the replay thread panicked"))??;
-
-        let metrics = meta
-            .metrics
-            .clone()
-            .unwrap_or_else(|| metrics_table(scene, runs));
-        let findings = meta
-            .findings
-            .clone()
-            .unwrap_or_else(|| default_findings(scene, runs));
-        let title = if meta.title.is_empty() {
-            "Hand-over report"
-        } else {
-            meta.title.as_str()
-        };
-        let html_path = file("report.html");
-        let html = report_html(
-            out_dir,
-            &HtmlInput {
-                title,
-                scenario_toml: &meta.scenario_toml,
-                metrics: &metrics,
-                findings: &findings,
-                timing: &timing,
-                figures: &figures,
-                replay_file: "replay.mcap",
-                embed_images: opt.embed_images,
-            },
-        )?;
-        std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;
-
-        let files = ReportFiles {
-            out_dir: out_dir.to_path_buf(),
-            figures,
-            html: html_path,
-            mcap: mcap_path.clone(),
-            replay,
-        };
-        let manifest: PathBuf = file("report_files.json");
-        let json = serde_json::to_string_pretty(&files)
-            .map_err(|e| ReportError::invalid(&manifest, e.to_string()))?;
-        std::fs::write(&manifest, json).map_err(|e| ReportError::io(&manifest, e))?;
-        Ok(files)
-    })
+    }
+    Ok(())
 }
 
 /// Writes the animated GIF of each test's showcase run.
 fn animations(
     out_dir: &Path,
-    scene: &SceneGeometry,
-    runs: &[RunView<'_>],
-    tests: &[usize],
+    workspace: &Workspace,
+    runs: &[&RunResult],
     camera: Camera,
     opt: &RenderOptions,
 ) -> Result<Vec<FigureFile>, ReportError> {
     let mut figures = Vec::new();
-    for &test in tests {
+    for test in tests_in(runs) {
         if let Some(run) = showcase_run(runs, test) {
             let gif = out_dir.join(format!("anim_test{test}.gif"));
-            let frames = scene_animation(scene, run, camera, &gif, opt.gif_px, opt.gif_max_frames)?;
+            let frames =
+                scene_animation(workspace, run, camera, &gif, opt.gif_px, opt.gif_max_frames)?;
             figures.push(FigureFile {
                 id: format!("anim_test{test}"),
                 caption: format!(
@@ -280,4 +225,87 @@ fn animations(
         }
     }
     Ok(figures)
+}
+
+/// Writes `report.html` showing `meta`'s tables and `figures`; returns its path.
+fn write_page(
+    out_dir: &Path,
+    meta: &ReportMeta,
+    figures: &[FigureFile],
+) -> Result<PathBuf, ReportError> {
+    let title = if meta.title.is_empty() {
+        "Hand-over report"
+    } else {
+        meta.title.as_str()
+    };
+    let html_path = out_dir.join("report.html");
+    let html = report_html(
+        out_dir,
+        &HtmlInput {
+            title,
+            scenario_toml: &meta.scenario_toml,
+            metrics: &meta.metrics,
+            findings: &meta.findings,
+            timing: &meta.timing,
+            figures,
+            replay_file: "replay.mcap",
+            embed_images: meta.render.embed_images,
+        },
+    )?;
+    std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;
+    Ok(html_path)
+}
+
+/// Writes every figure, the GIFs, `report.html`, `replay.mcap` and `report_files.json` into
+/// `out_dir` (created if needed). `runs` are drawn in the order given; the tables and
+/// findings shown are `meta`'s, as given.
+///
+/// # Errors
+/// [`ReportError`] naming the file that failed: invalid input (an invalid workspace, no
+/// runs, a run without ticks), or an I/O, rendering or MCAP error.
+pub fn render_all(
+    out_dir: &Path,
+    workspace: &Workspace,
+    runs: &[&RunResult],
+    meta: &ReportMeta,
+) -> Result<ReportFiles, ReportError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| ReportError::io(out_dir, e))?;
+    check_input(out_dir, workspace, runs)?;
+    let opt = &meta.render;
+    let camera = Camera::default();
+    let mcap_path = out_dir.join("replay.mcap");
+    // The animations and the replay are independent of the charts: run them beside them
+    // (two cores).
+    let (figures, replay) = std::thread::scope(|scope| {
+        let replay_job = scope.spawn(|| write_replay(workspace, runs, &mcap_path));
+        let gif_job = scope.spawn(|| animations(out_dir, workspace, runs, camera, opt));
+        let mut figs = Figures {
+            out_dir,
+            opt,
+            list: Vec::new(),
+        };
+        draw_charts(&mut figs, workspace, runs, &meta.timing)?;
+        draw_scenes(&mut figs, workspace, runs, camera)?;
+        let gifs = gif_job
+            .join()
+            .map_err(|_| ReportError::render(out_dir, "the GIF thread panicked"))??;
+        figs.list.extend(gifs);
+        let replay = replay_job
+            .join()
+            .map_err(|_| ReportError::render(&mcap_path, "the replay thread panicked"))??;
+        Ok::<_, ReportError>((figs.list, replay))
+    })?;
+    let html = write_page(out_dir, meta, &figures)?;
+    let files = ReportFiles {
+        out_dir: out_dir.to_path_buf(),
+        figures,
+        html,
+        mcap: mcap_path,
+        replay,
+    };
+    let manifest = out_dir.join("report_files.json");
+    let json = serde_json::to_string_pretty(&files)
+        .map_err(|e| ReportError::invalid(&manifest, e.to_string()))?;
+    std::fs::write(&manifest, json).map_err(|e| ReportError::io(&manifest, e))?;
+    Ok(files)
 }

@@ -28,16 +28,18 @@ use std::io::BufWriter;
 use std::path::Path;
 
 use handover_core::{
-    BodyJoint, KINECT_V2_BONES, Point3, Skeleton, TickRecord, UnitQuaternion, Vector3,
+    BodyJoint, KINECT_V2_BONES, Skeleton, TickRecord, UnitQuaternion, Vector3, Workspace,
 };
+use handover_results::RunResult;
 use mcap::records::MessageHeader;
 use plotters::style::RGBColor;
 use serde_json::{Value, json};
 
 use crate::ReportError;
 use crate::palette;
+use crate::runs::{check_input, xyz};
 use crate::schemas;
-use crate::types::{ReplaySummary, RunView, SceneGeometry};
+use crate::types::ReplaySummary;
 
 /// Topics always present in the replay (sensor topics are added when runs carry views).
 pub const REPLAY_TOPICS: [&str; 8] = [
@@ -89,10 +91,6 @@ fn sphere(p: [f64; 3], diameter: f64, c: RGBColor, a: f64) -> Value {
     json!({"pose": pose(p, identity()), "size": v3([diameter; 3]), "color": color(c, a)})
 }
 
-fn p3(p: &Point3) -> [f64; 3] {
-    [p.x, p.y, p.z]
-}
-
 fn finite(p: [f64; 3]) -> bool {
     p.iter().all(|v| v.is_finite())
 }
@@ -132,7 +130,7 @@ fn robot_entity(t: &TickRecord, ns: u64) -> Value {
     let pts: Vec<[f64; 3]> = t
         .link_origins_in_world
         .iter()
-        .map(p3)
+        .map(xyz)
         .filter(|p| finite(*p))
         .collect();
     for pair in pts.windows(2) {
@@ -167,14 +165,14 @@ fn robot_entity(t: &TickRecord, ns: u64) -> Value {
 }
 
 fn skeleton_entity(id: &str, s: &Skeleton, c: RGBColor, ns: u64) -> Value {
-    let ok = |j: BodyJoint| s.states[j.index()].is_usable() && finite(p3(&s.positions[j.index()]));
+    let ok = |j: BodyJoint| s.states[j.index()].is_usable() && finite(xyz(&s.positions[j.index()]));
     // Each usable joint once; the bones index into them (LINE_LIST with indices).
     let mut index_of = [usize::MAX; BodyJoint::COUNT];
     let mut points = Vec::new();
     for j in BodyJoint::ALL {
         if ok(j) {
             index_of[j.index()] = points.len();
-            points.push(v3(p3(&s.positions[j.index()])));
+            points.push(v3(xyz(&s.positions[j.index()])));
         }
     }
     let mut indices = Vec::new();
@@ -191,7 +189,7 @@ fn skeleton_entity(id: &str, s: &Skeleton, c: RGBColor, ns: u64) -> Value {
         (BodyJoint::HandLeft, 0.05),
     ] {
         if ok(j) {
-            spheres.push(sphere(p3(&s.positions[j.index()]), d, c, 0.8));
+            spheres.push(sphere(xyz(&s.positions[j.index()]), d, c, 0.8));
         }
     }
     let line = json!({
@@ -211,35 +209,32 @@ fn skeleton_entity(id: &str, s: &Skeleton, c: RGBColor, ns: u64) -> Value {
     )
 }
 
-fn volumes_entity(scene: &SceneGeometry, active_test: usize, ns: u64) -> Value {
+fn volumes_entity(workspace: &Workspace, active_sphere: usize, ns: u64) -> Value {
+    let os = &workspace.operational_sphere;
     let mut spheres = vec![sphere(
-        scene.os_center_m,
-        2.0 * scene.os_radius_m,
+        xyz(&os.center_m),
+        2.0 * os.radius_m,
         palette::OS_SPHERE,
         0.15,
     )];
     let mut texts = Vec::new();
-    for (i, mp) in scene.meeting_points_m.iter().enumerate() {
-        let a = if i + 1 == active_test { 0.40 } else { 0.20 };
-        spheres.push(sphere(
-            *mp,
-            2.0 * scene.mp_radius_m,
-            palette::test_color(i + 1),
-            a,
-        ));
+    for (i, mp) in workspace.meeting_spheres.iter().enumerate() {
+        let a = if i == active_sphere { 0.40 } else { 0.20 };
+        let c = xyz(&mp.center_m);
+        spheres.push(sphere(c, 2.0 * mp.radius_m, palette::test_color(i + 1), a));
         texts.push(json!({
-            "pose": pose([mp[0], mp[1], mp[2] + scene.mp_radius_m + 0.03], identity()),
+            "pose": pose([c[0], c[1], c[2] + mp.radius_m + 0.03], identity()),
             "billboard": true, "font_size": 14.0, "scale_invariant": true,
             "color": color(palette::test_color(i + 1), 1.0),
             "text": format!("V_MP {}", i + 1)
         }));
     }
-    let mut cubes = Vec::new();
-    if let Some(tb) = &scene.table {
-        let c = [0, 1, 2].map(|k| (tb.min_m[k] + tb.max_m[k]) / 2.0);
-        let s = [0, 1, 2].map(|k| (tb.max_m[k] - tb.min_m[k]).abs());
-        cubes.push(json!({"pose": pose(c, identity()), "size": v3(s), "color": color(palette::TABLE, 0.6)}));
-    }
+    let (lo, hi) = workspace.table.bounds_m();
+    let c = [0, 1, 2].map(|k| (lo[k] + hi[k]) / 2.0);
+    let s = [0, 1, 2].map(|k| (hi[k] - lo[k]).abs());
+    let cubes = vec![
+        json!({"pose": pose(c, identity()), "size": v3(s), "color": color(palette::TABLE, 0.6)}),
+    ];
     entity(
         "volumes",
         ns,
@@ -248,12 +243,12 @@ fn volumes_entity(scene: &SceneGeometry, active_test: usize, ns: u64) -> Value {
 }
 
 fn targets_entity(t: &TickRecord, ns: u64) -> Value {
-    let mut spheres = vec![sphere(p3(&t.hand_true_in_world), 0.06, palette::HAND, 0.9)];
+    let mut spheres = vec![sphere(xyz(&t.hand_true_in_world), 0.06, palette::HAND, 0.9)];
     if let Some(h) = &t.hand_in_world {
-        spheres.push(sphere(p3(h), 0.04, palette::HUMAN, 0.9));
+        spheres.push(sphere(xyz(h), 0.04, palette::HUMAN, 0.9));
     }
     let cubes = vec![json!({
-        "pose": pose(p3(&t.tool_in_world), quat(&t.tool_rotation_in_world)),
+        "pose": pose(xyz(&t.tool_in_world), quat(&t.tool_rotation_in_world)),
         "size": v3([0.05, 0.05, 0.05]),
         "color": color(palette::TOOL, 1.0)
     })];
@@ -270,36 +265,125 @@ fn tf_message(t: &TickRecord, ns: u64) -> Value {
         {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "base",
          "translation": v3([0.0; 3]), "rotation": identity()},
         {"timestamp": ts, "parent_frame_id": "base", "child_frame_id": "tool",
-         "translation": v3(p3(&t.tool_in_world)), "rotation": quat(&t.tool_rotation_in_world)},
+         "translation": v3(xyz(&t.tool_in_world)), "rotation": quat(&t.tool_rotation_in_world)},
         {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "hand",
-         "translation": v3(p3(&t.hand_true_in_world)), "rotation": identity()}
+         "translation": v3(xyz(&t.hand_true_in_world)), "rotation": identity()}
     ]})
 }
 
-struct Out {
+/// One channel of the replay: its id, its schema's name and how many messages it carries.
+struct Channel {
+    id: u16,
+    schema: &'static str,
+    messages: u64,
+}
+
+/// The MCAP file being written: the writer, its channels by topic, the message sequence
+/// number. Errors name `path`.
+struct ReplayWriter<'p> {
+    path: &'p Path,
     writer: mcap::Writer<BufWriter<File>>,
-    channels: BTreeMap<&'static str, (u16, &'static str, u64)>,
+    channels: BTreeMap<&'static str, Channel>,
     sequence: u32,
 }
 
-impl Out {
-    fn write(
-        &mut self,
-        path: &Path,
-        topic: &'static str,
-        ns: u64,
-        msg: &Value,
-    ) -> Result<(), ReportError> {
-        let Some((id, _, count)) = self.channels.get_mut(topic) else {
-            return Err(ReportError::Mcap {
-                path: path.into(),
-                message: format!("no channel for topic {topic}"),
-            });
+fn mcap_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Mcap {
+        path: path.into(),
+        message: e.to_string(),
+    }
+}
+
+/// The sensor topics: (topic, entity id, colour), sensor A then B.
+const SENSOR_TOPICS: [(&str, &str, RGBColor); 2] = [
+    ("/human/sensor_a", "sensor_a", palette::SENSOR_A),
+    ("/human/sensor_b", "sensor_b", palette::SENSOR_B),
+];
+
+/// Every topic with its schema name and schema: [`REPLAY_TOPICS`], then the sensor topics
+/// that `with_sensor` switches on.
+fn replay_topics(with_sensor: [bool; 2]) -> Vec<(&'static str, &'static str, Value)> {
+    let scene = || ("foxglove.SceneUpdate", schemas::scene_update());
+    let mut topics = Vec::new();
+    for topic in REPLAY_TOPICS {
+        let (name, schema) = match topic {
+            "/tf" => ("foxglove.FrameTransforms", schemas::frame_transforms()),
+            "/joint_states" => ("handover.JointState", schemas::joint_state()),
+            "/controller/status" => ("handover.ControllerStatus", schemas::controller_status()),
+            "/run" => ("handover.RunInfo", schemas::run_info()),
+            _ => scene(),
         };
-        *count += 1;
+        topics.push((topic, name, schema));
+    }
+    for ((topic, _, _), on) in SENSOR_TOPICS.iter().zip(with_sensor) {
+        if on {
+            let (name, schema) = scene();
+            topics.push((*topic, name, schema));
+        }
+    }
+    topics
+}
+
+impl<'p> ReplayWriter<'p> {
+    /// Creates the file at `path` and registers each topic's schema (once per schema name)
+    /// and channel.
+    fn create(
+        path: &'p Path,
+        topics: &[(&'static str, &'static str, Value)],
+    ) -> Result<Self, ReportError> {
+        let file = File::create(path).map_err(|e| ReportError::io(path, e))?;
+        let writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("handover_report ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|e| mcap_err(path, e))?;
+        let mut out = Self {
+            path,
+            writer,
+            channels: BTreeMap::new(),
+            sequence: 0,
+        };
+        let mut schema_ids: BTreeMap<&'static str, u16> = BTreeMap::new();
+        for (topic, name, schema) in topics {
+            let sid = match schema_ids.get(name) {
+                Some(id) => *id,
+                None => {
+                    let bytes = serde_json::to_vec(schema).map_err(|e| mcap_err(path, e))?;
+                    let id = out
+                        .writer
+                        .add_schema(name, "jsonschema", &bytes)
+                        .map_err(|e| mcap_err(path, e))?;
+                    schema_ids.insert(name, id);
+                    id
+                }
+            };
+            let id = out
+                .writer
+                .add_channel(sid, topic, "json", &BTreeMap::new())
+                .map_err(|e| mcap_err(path, e))?;
+            out.channels.insert(
+                topic,
+                Channel {
+                    id,
+                    schema: name,
+                    messages: 0,
+                },
+            );
+        }
+        Ok(out)
+    }
+
+    /// Writes `msg` on `topic` at replay time `ns` (log and publish time).
+    fn write(&mut self, topic: &'static str, ns: u64, msg: &Value) -> Result<(), ReportError> {
+        let path = self.path;
+        let Some(channel) = self.channels.get_mut(topic) else {
+            return Err(mcap_err(path, format!("no channel for topic {topic}")));
+        };
+        channel.messages += 1;
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader {
-            channel_id: *id,
+            channel_id: channel.id,
             sequence: self.sequence,
             log_time: ns,
             publish_time: ns,
@@ -309,12 +393,43 @@ impl Out {
             .write_to_known_channel(&header, &data)
             .map_err(|e| mcap_err(path, e))
     }
-}
 
-fn mcap_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
-    ReportError::Mcap {
-        path: path.into(),
-        message: e.to_string(),
+    /// Writes a `foxglove.SceneUpdate` holding one entity.
+    fn write_entity(
+        &mut self,
+        topic: &'static str,
+        ns: u64,
+        entity: Value,
+    ) -> Result<(), ReportError> {
+        self.write(topic, ns, &scene_update(vec![entity]))
+    }
+
+    /// Writes the `handover.runs` metadata (run name → offset, ns), closes the file and
+    /// counts what it holds.
+    fn finish(mut self, offsets: Vec<(String, u64)>) -> Result<ReplaySummary, ReportError> {
+        let path = self.path;
+        let meta: BTreeMap<String, String> = offsets
+            .iter()
+            .map(|(n, o)| (n.clone(), o.to_string()))
+            .collect();
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "handover.runs".into(),
+                metadata: meta,
+            })
+            .map_err(|e| mcap_err(path, e))?;
+        self.writer.finish().map_err(|e| mcap_err(path, e))?;
+        let topics: Vec<(String, String, u64)> = self
+            .channels
+            .iter()
+            .map(|(t, c)| ((*t).to_string(), c.schema.to_string(), c.messages))
+            .collect();
+        let messages = topics.iter().map(|t| t.2).sum();
+        Ok(ReplaySummary {
+            topics,
+            messages,
+            run_offsets_ns: offsets,
+        })
     }
 }
 
@@ -326,214 +441,113 @@ fn secs_to_ns(t: f64) -> u64 {
     }
 }
 
+/// Writes the messages of tick `i` of `run` at replay time `ns`; `volumes`, when given, is
+/// the `/volumes` entity due at this tick.
+fn write_tick(
+    out: &mut ReplayWriter<'_>,
+    run: &RunResult,
+    i: usize,
+    ns: u64,
+    joint_names: &[String],
+    volumes: Option<Value>,
+) -> Result<(), ReportError> {
+    let t = &run.ticks[i];
+    out.write("/tf", ns, &tf_message(t, ns))?;
+    out.write_entity("/robot", ns, robot_entity(t, ns))?;
+    let fused = skeleton_entity("fused", &t.fused, palette::HUMAN, ns);
+    out.write_entity("/human/fused", ns, fused)?;
+    if let Some(views) = run.sensor_views.get(i) {
+        for (view, (topic, id, c)) in views.iter().zip(SENSOR_TOPICS) {
+            if let Some(s) = view {
+                out.write_entity(topic, ns, skeleton_entity(id, s, c, ns))?;
+            }
+        }
+    }
+    if let Some(v) = volumes {
+        out.write_entity("/volumes", ns, v)?;
+    }
+    out.write_entity("/targets", ns, targets_entity(t, ns))?;
+    out.write(
+        "/joint_states",
+        ns,
+        &json!({
+            "timestamp": time_json(ns), "run": run.name, "name": joint_names,
+            "position": t.q, "velocity": t.qd
+        }),
+    )?;
+    out.write(
+        "/controller/status",
+        ns,
+        &json!({
+            "timestamp": time_json(ns), "run": run.name, "tick": t.tick,
+            "status": t.status.name(), "speed_capped": t.speed_capped,
+            "fusion_status": fusion_name(t.fusion_status),
+            "distance_m": t.distance_m, "tcp_speed_m_s": t.tcp_speed_m_s,
+            "min_body_distance_m": finite_or_null(t.min_body_distance_m),
+            "ssm_margin_m": finite_or_null(t.ssm_margin_m)
+        }),
+    )
+}
+
+/// Writes one run starting at replay time `offset` (ns): its `/run` message, the volumes
+/// at its start and every second after, and every tick. Returns the run's end (ns).
+fn write_run(
+    out: &mut ReplayWriter<'_>,
+    workspace: &Workspace,
+    run: &RunResult,
+    offset: u64,
+) -> Result<u64, ReportError> {
+    let start = offset + secs_to_ns(run.ticks[0].t_s);
+    out.write(
+        "/run",
+        start,
+        &json!({
+            "timestamp": time_json(start),
+            "run": run.name, "test_index": run.test_index, "speed_factor": run.speed_factor,
+            "reach_duration_s": run.metrics.reach_duration_s, "offset_ns": offset
+        }),
+    )?;
+    let joint_names: Vec<String> = (1..=run.ticks[0].q.len())
+        .map(|i| format!("joint_{i}"))
+        .collect();
+    let mut last_volumes: Option<u64> = None;
+    for (i, t) in run.ticks.iter().enumerate() {
+        let ns = offset + secs_to_ns(t.t_s);
+        let volumes = last_volumes
+            .is_none_or(|l| ns >= l + 1_000_000_000)
+            .then(|| volumes_entity(workspace, run.meeting_point, ns));
+        if volumes.is_some() {
+            last_volumes = Some(ns);
+        }
+        write_tick(out, run, i, ns, &joint_names, volumes)?;
+    }
+    let end = run.ticks.last().map_or(0.0, |t| t.t_s);
+    Ok(offset + secs_to_ns(end))
+}
+
 /// Writes all runs into one MCAP file at `path` (see the module docs for topics and clock).
 ///
 /// # Errors
-/// [`ReportError`] naming `path` when the scene is invalid, a run is empty, or writing fails.
+/// [`ReportError`] naming `path` when the workspace is invalid, there are no runs, a run is
+/// empty, or writing fails.
 pub fn write_replay(
-    scene: &SceneGeometry,
-    runs: &[RunView<'_>],
+    workspace: &Workspace,
+    runs: &[&RunResult],
     path: &Path,
 ) -> Result<ReplaySummary, ReportError> {
-    scene.check().map_err(|m| ReportError::invalid(path, m))?;
-    if runs.is_empty() {
-        return Err(ReportError::invalid(path, "no runs to replay"));
-    }
-    if let Some(r) = runs.iter().find(|r| r.ticks.is_empty()) {
-        return Err(ReportError::invalid(
-            path,
-            format!("run {:?} has no ticks", r.name),
-        ));
-    }
-    let file = File::create(path).map_err(|e| ReportError::io(path, e))?;
-    let writer = mcap::WriteOptions::new()
-        .compression(None)
-        .profile("")
-        .library(concat!("handover_report ", env!("CARGO_PKG_VERSION")))
-        .create(BufWriter::new(file))
-        .map_err(|e| mcap_err(path, e))?;
-    let mut out = Out {
-        writer,
-        channels: BTreeMap::new(),
-        sequence: 0,
-    };
-    let with_a = runs
-        .iter()
-        .any(|r| r.sensor_views.iter().any(|v| v.a.is_some()));
-    let with_b = runs
-        .iter()
-        .any(|r| r.sensor_views.iter().any(|v| v.b.is_some()));
-    let mut topics: Vec<(&'static str, &'static str, Value)> = vec![
-        (
-            "/tf",
-            "foxglove.FrameTransforms",
-            schemas::frame_transforms(),
-        ),
-        ("/robot", "foxglove.SceneUpdate", schemas::scene_update()),
-        (
-            "/human/fused",
-            "foxglove.SceneUpdate",
-            schemas::scene_update(),
-        ),
-        ("/volumes", "foxglove.SceneUpdate", schemas::scene_update()),
-        ("/targets", "foxglove.SceneUpdate", schemas::scene_update()),
-        (
-            "/joint_states",
-            "handover.JointState",
-            schemas::joint_state(),
-        ),
-        (
-            "/controller/status",
-            "handover.ControllerStatus",
-            schemas::controller_status(),
-        ),
-        ("/run", "handover.RunInfo", schemas::run_info()),
-    ];
-    if with_a {
-        topics.push((
-            "/human/sensor_a",
-            "foxglove.SceneUpdate",
-            schemas::scene_update(),
-        ));
-    }
-    if with_b {
-        topics.push((
-            "/human/sensor_b",
-            "foxglove.SceneUpdate",
-            schemas::scene_update(),
-        ));
-    }
-    let mut schema_ids: BTreeMap<&'static str, u16> = BTreeMap::new();
-    for (topic, name, schema) in &topics {
-        let sid = match schema_ids.get(name) {
-            Some(id) => *id,
-            None => {
-                let bytes = serde_json::to_vec(schema).map_err(|e| mcap_err(path, e))?;
-                let id = out
-                    .writer
-                    .add_schema(name, "jsonschema", &bytes)
-                    .map_err(|e| mcap_err(path, e))?;
-                schema_ids.insert(name, id);
-                id
-            }
-        };
-        let cid = out
-            .writer
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .map_err(|e| mcap_err(path, e))?;
-        out.channels.insert(topic, (cid, name, 0));
-    }
-
+    check_input(path, workspace, runs)?;
+    let with_sensor = [0, 1].map(|k| {
+        runs.iter()
+            .any(|r| r.sensor_views.iter().any(|v| v[k].is_some()))
+    });
+    let mut out = ReplayWriter::create(path, &replay_topics(with_sensor))?;
     let mut offsets = Vec::new();
     let mut offset: u64 = 0;
     for run in runs {
         offsets.push((run.name.clone(), offset));
-        let t0 = run.ticks[0].t_s;
-        out.write(
-            path,
-            "/run",
-            offset + secs_to_ns(t0),
-            &json!({
-                "timestamp": time_json(offset + secs_to_ns(t0)),
-                "run": run.name, "test_index": run.test_index, "speed_factor": run.speed_factor,
-                "reach_duration_s": run.reach_duration_s, "offset_ns": offset
-            }),
-        )?;
-        let joint_names: Vec<String> = (1..=run.ticks[0].q.len())
-            .map(|i| format!("joint_{i}"))
-            .collect();
-        let mut last_volumes: Option<u64> = None;
-        for (i, t) in run.ticks.iter().enumerate() {
-            let ns = offset + secs_to_ns(t.t_s);
-            out.write(path, "/tf", ns, &tf_message(t, ns))?;
-            out.write(path, "/robot", ns, &scene_update(vec![robot_entity(t, ns)]))?;
-            out.write(
-                path,
-                "/human/fused",
-                ns,
-                &scene_update(vec![skeleton_entity("fused", &t.fused, palette::HUMAN, ns)]),
-            )?;
-            if let Some(v) = run.sensor_views.get(i) {
-                if let (true, Some(s)) = (with_a, &v.a) {
-                    out.write(
-                        path,
-                        "/human/sensor_a",
-                        ns,
-                        &scene_update(vec![skeleton_entity("sensor_a", s, palette::SENSOR_A, ns)]),
-                    )?;
-                }
-                if let (true, Some(s)) = (with_b, &v.b) {
-                    out.write(
-                        path,
-                        "/human/sensor_b",
-                        ns,
-                        &scene_update(vec![skeleton_entity("sensor_b", s, palette::SENSOR_B, ns)]),
-                    )?;
-                }
-            }
-            if last_volumes.is_none_or(|l| ns >= l + 1_000_000_000) {
-                out.write(
-                    path,
-                    "/volumes",
-                    ns,
-                    &scene_update(vec![volumes_entity(scene, run.test_index, ns)]),
-                )?;
-                last_volumes = Some(ns);
-            }
-            out.write(
-                path,
-                "/targets",
-                ns,
-                &scene_update(vec![targets_entity(t, ns)]),
-            )?;
-            out.write(
-                path,
-                "/joint_states",
-                ns,
-                &json!({
-                    "timestamp": time_json(ns), "run": run.name, "name": joint_names,
-                    "position": t.q, "velocity": t.qd
-                }),
-            )?;
-            out.write(
-                path,
-                "/controller/status",
-                ns,
-                &json!({
-                    "timestamp": time_json(ns), "run": run.name, "tick": t.tick,
-                    "status": t.status.name(), "speed_capped": t.speed_capped,
-                    "fusion_status": fusion_name(t.fusion_status),
-                    "distance_m": t.distance_m, "tcp_speed_m_s": t.tcp_speed_m_s,
-                    "min_body_distance_m": finite_or_null(t.min_body_distance_m),
-                    "ssm_margin_m": finite_or_null(t.ssm_margin_m)
-                }),
-            )?;
-        }
-        let end = run.ticks.last().map_or(0.0, |t| t.t_s);
-        offset += secs_to_ns(end) + GAP_NS;
+        offset = write_run(&mut out, workspace, run, offset)? + GAP_NS;
     }
-    let meta: BTreeMap<String, String> = offsets
-        .iter()
-        .map(|(n, o)| (n.clone(), o.to_string()))
-        .collect();
-    out.writer
-        .write_metadata(&mcap::records::Metadata {
-            name: "handover.runs".into(),
-            metadata: meta,
-        })
-        .map_err(|e| mcap_err(path, e))?;
-    out.writer.finish().map_err(|e| mcap_err(path, e))?;
-    let topics: Vec<(String, String, u64)> = out
-        .channels
-        .iter()
-        .map(|(t, (_, s, c))| ((*t).to_string(), (*s).to_string(), *c))
-        .collect();
-    let messages = topics.iter().map(|t| t.2).sum();
-    Ok(ReplaySummary {
-        topics,
-        messages,
-        run_offsets_ns: offsets,
-    })
+    out.finish(offsets)
 }
 
 fn finite_or_null(v: f64) -> Value {

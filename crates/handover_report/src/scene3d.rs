@@ -11,16 +11,20 @@
 
 use std::path::Path;
 
-use handover_core::{BodyJoint, ControlStatus, KINECT_V2_BONES, Skeleton, TickRecord, Vector3};
+use handover_core::{
+    BodyJoint, ControlStatus, KINECT_V2_BONES, Skeleton, TickRecord, Vector3, Workspace,
+};
+use handover_results::RunResult;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::ReportError;
-use crate::analysis::run_events;
-use crate::draw::{Picture, fe, font, fsize, write_png_svg};
+use crate::draw::{Bounds2, Picture, draw_on, font, font_size_px, write_png_svg};
 use crate::font::ensure_font;
 use crate::palette;
-use crate::types::{RunView, SceneGeometry};
+use crate::runs::{
+    check_input, event_tick, hand_over_tick, reach_duration_s, spheres, table_corners, xyz,
+};
 
 /// An orthographic camera: where it looks from.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -108,69 +112,38 @@ impl Fit {
     }
 }
 
-fn p3(p: &handover_core::Point3) -> [f64; 3] {
-    [p.x, p.y, p.z]
-}
-
 fn usable_joints(s: &Skeleton) -> impl Iterator<Item = [f64; 3]> + '_ {
     BodyJoint::ALL
         .iter()
         .filter(|j| s.states[j.index()].is_usable())
-        .map(|j| p3(&s.positions[j.index()]))
+        .map(|j| xyz(&s.positions[j.index()]))
         .filter(|p| p.iter().all(|v| v.is_finite()))
 }
 
 /// Screen bounds (u0, u1, v0, v1) of everything drawn for `run`, with a margin.
-fn run_bounds(cam: &Camera, scene: &SceneGeometry, ticks: &[TickRecord]) -> (f64, f64, f64, f64) {
-    let mut b = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
+fn run_bounds(cam: &Camera, workspace: &Workspace, ticks: &[TickRecord]) -> (f64, f64, f64, f64) {
+    let mut b = Bounds2::new();
     let mut add = |p: [f64; 3], r: f64| {
         let (u, v, _) = cam.project(p);
-        if u.is_finite() && v.is_finite() {
-            b.0 = b.0.min(u - r);
-            b.1 = b.1.max(u + r);
-            b.2 = b.2.min(v - r);
-            b.3 = b.3.max(v + r);
-        }
+        b.add((u, v), r);
     };
-    add(scene.os_center_m, scene.os_radius_m);
-    for mp in &scene.meeting_points_m {
-        add(*mp, scene.mp_radius_m);
+    for s in spheres(workspace) {
+        add(xyz(&s.center_m), s.radius_m);
     }
-    if let Some(t) = &scene.table {
-        for c in table_corners(t) {
-            add(c, 0.0);
-        }
+    for c in table_corners(workspace) {
+        add(c, 0.0);
     }
     for t in ticks {
         for o in &t.link_origins_in_world {
-            add(p3(o), 0.05);
+            add(xyz(o), 0.05);
         }
         for j in usable_joints(&t.fused) {
             add(j, 0.03);
         }
-        add(p3(&t.hand_true_in_world), 0.03);
+        add(xyz(&t.hand_true_in_world), 0.03);
     }
-    let m = 0.04;
-    (b.0 - m, b.1 + m, b.2 - m, b.3 + m)
-}
-
-fn table_corners(t: &crate::types::TableBox) -> [[f64; 3]; 8] {
-    let (a, b) = (t.min_m, t.max_m);
-    [
-        [a[0], a[1], a[2]],
-        [b[0], a[1], a[2]],
-        [b[0], b[1], a[2]],
-        [a[0], b[1], a[2]],
-        [a[0], a[1], b[2]],
-        [b[0], a[1], b[2]],
-        [b[0], b[1], b[2]],
-        [a[0], b[1], b[2]],
-    ]
+    let ((u0, u1), (v0, v1)) = b.with_margin(0.04);
+    (u0, u1, v0, v1)
 }
 
 /// The labelled things in a scene frame's legend.
@@ -183,119 +156,115 @@ const LEGEND: [(&str, RGBColor); 6] = [
     ("V_MP 1–4", palette::TEST_COLORS[0]),
 ];
 
-/// Draws one frame of the scene into `area`. Returns the number of legend entries.
-fn draw_frame<DB: DrawingBackend>(
+/// Draws the table top and the volumes: V_OS and each V_MP (its own radius) as translucent
+/// discs with outlines, the run's own meeting sphere stronger.
+fn draw_workspace<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     fit: &Fit,
-    scene: &SceneGeometry,
-    run: &RunView<'_>,
-    tick_index: usize,
-    caption: &str,
-) -> Result<usize, String> {
-    let (w, h) = area.dim_in_pixel();
-    let fs = fsize(h, 20.0);
-    let t = &run.ticks[tick_index];
-
-    // Table.
-    if let Some(tb) = &scene.table {
-        let c = table_corners(tb);
-        let top: Vec<(i32, i32)> = [4, 5, 6, 7].iter().map(|&i| fit.px(c[i])).collect();
-        area.draw(&Polygon::new(
-            top.clone(),
-            palette::TABLE.mix(0.25).filled(),
-        ))
-        .map_err(fe)?;
-        let mut outline = top;
-        outline.push(outline[0]);
-        area.draw(&PathElement::new(outline, palette::TABLE.stroke_width(1)))
-            .map_err(fe)?;
-    }
-    // V_OS and V_MP: translucent discs with outlines.
-    let os = fit.px(scene.os_center_m);
-    area.draw(&Circle::new(
-        os,
-        fit.len(scene.os_radius_m),
-        palette::OS_SPHERE.mix(0.18).filled(),
-    ))
-    .map_err(fe)?;
-    area.draw(&Circle::new(
-        os,
-        fit.len(scene.os_radius_m),
-        palette::OS_SPHERE.mix(0.6).stroke_width(1),
-    ))
-    .map_err(fe)?;
-    for (i, mp) in scene.meeting_points_m.iter().enumerate() {
-        let c = palette::test_color(i + 1);
-        let p = fit.px(*mp);
-        let r = fit.len(scene.mp_radius_m);
-        let alpha = if i + 1 == run.test_index { 0.35 } else { 0.15 };
-        area.draw(&Circle::new(p, r, c.mix(alpha).filled()))
-            .map_err(fe)?;
-        area.draw(&Circle::new(p, r, c.mix(0.8).stroke_width(1)))
-            .map_err(fe)?;
-        area.draw(&Text::new(
-            format!("{}", i + 1),
-            (p.0 - 4, p.1 - 7),
-            font(fs * 0.7).color(&c),
-        ))
-        .map_err(fe)?;
-    }
-
-    // Robot and person, farther one first (painter's order).
-    let robot_depth = mean_depth(fit, t.link_origins_in_world.iter().map(p3));
-    let human_depth = mean_depth(fit, usable_joints(&t.fused));
-    let draw_robot = |area: &DrawingArea<DB, Shift>| -> Result<(), String> {
-        let pts: Vec<(i32, i32)> = t
-            .link_origins_in_world
-            .iter()
-            .map(|o| fit.px(p3(o)))
-            .collect();
-        let width = fit.len(0.09).clamp(3, 16) as u32;
-        for pair in pts.windows(2) {
-            area.draw(&PathElement::new(
-                vec![pair[0], pair[1]],
-                palette::ROBOT.stroke_width(width),
-            ))
-            .map_err(fe)?;
-        }
-        for p in &pts {
-            area.draw(&Circle::new(
-                *p,
-                (width / 2).max(2) as i32,
-                palette::ROBOT_JOINT.filled(),
-            ))
-            .map_err(fe)?;
-        }
-        Ok(())
+    workspace: &Workspace,
+    active_sphere: usize,
+    fs: f64,
+) -> Result<(), String> {
+    let c = table_corners(workspace);
+    let top: Vec<(i32, i32)> = [4, 5, 6, 7].iter().map(|&i| fit.px(c[i])).collect();
+    draw_on(
+        area,
+        &Polygon::new(top.clone(), palette::TABLE.mix(0.25).filled()),
+    )?;
+    let mut outline = top;
+    outline.push(outline[0]);
+    draw_on(
+        area,
+        &PathElement::new(outline, palette::TABLE.stroke_width(1)),
+    )?;
+    let disc = |center: [f64; 3], radius_m: f64, color: RGBColor, fill: f64, line: f64| {
+        let (p, r) = (fit.px(center), fit.len(radius_m));
+        draw_on(area, &Circle::new(p, r, color.mix(fill).filled()))
+            .and_then(|_| draw_on(area, &Circle::new(p, r, color.mix(line).stroke_width(1))))
+            .map(|_| p)
     };
-    let draw_human = |area: &DrawingArea<DB, Shift>| -> Result<(), String> {
-        if let Some(v) = run.sensor_views.get(tick_index) {
-            for (s, c) in [
-                (v.a.as_ref(), palette::SENSOR_A),
-                (v.b.as_ref(), palette::SENSOR_B),
-            ] {
-                if let Some(s) = s {
-                    draw_skeleton(area, fit, s, c.mix(0.7), 1)?;
-                }
+    let os = &workspace.operational_sphere;
+    disc(
+        xyz(&os.center_m),
+        os.radius_m,
+        palette::OS_SPHERE,
+        0.18,
+        0.6,
+    )?;
+    for (i, mp) in workspace.meeting_spheres.iter().enumerate() {
+        let c = palette::test_color(i + 1);
+        let alpha = if i == active_sphere { 0.35 } else { 0.15 };
+        let p = disc(xyz(&mp.center_m), mp.radius_m, c, alpha, 0.8)?;
+        draw_on(
+            area,
+            &Text::new(
+                format!("{}", i + 1),
+                (p.0 - 4, p.1 - 7),
+                font(fs * 0.7).color(&c),
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+/// Draws the robot's links and joints at tick `t`.
+fn draw_robot<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fit: &Fit,
+    t: &TickRecord,
+) -> Result<(), String> {
+    let pts: Vec<(i32, i32)> = t
+        .link_origins_in_world
+        .iter()
+        .map(|o| fit.px(xyz(o)))
+        .collect();
+    let width = fit.len(0.09).clamp(3, 16) as u32;
+    for pair in pts.windows(2) {
+        draw_on(
+            area,
+            &PathElement::new(vec![pair[0], pair[1]], palette::ROBOT.stroke_width(width)),
+        )?;
+    }
+    for p in &pts {
+        draw_on(
+            area,
+            &Circle::new(*p, (width / 2).max(2) as i32, palette::ROBOT_JOINT.filled()),
+        )?;
+    }
+    Ok(())
+}
+
+/// Draws the person at tick `tick_index`: each sensor's view (thin, when the run has them)
+/// and the fused skeleton.
+fn draw_person<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fit: &Fit,
+    run: &RunResult,
+    tick_index: usize,
+) -> Result<(), String> {
+    if let Some(views) = run.sensor_views.get(tick_index) {
+        for (s, c) in views.iter().zip([palette::SENSOR_A, palette::SENSOR_B]) {
+            if let Some(s) = s {
+                draw_skeleton(area, fit, s, c.mix(0.7), 1)?;
             }
         }
-        draw_skeleton(
-            area,
-            fit,
-            &t.fused,
-            palette::HUMAN.into(),
-            fit.len(0.025).clamp(2, 6) as u32,
-        )
-    };
-    if robot_depth < human_depth {
-        draw_robot(area)?;
-        draw_human(area)?;
-    } else {
-        draw_human(area)?;
-        draw_robot(area)?;
     }
+    draw_skeleton(
+        area,
+        fit,
+        &run.ticks[tick_index].fused,
+        palette::HUMAN.into(),
+        fit.len(0.025).clamp(2, 6) as u32,
+    )
+}
 
-    // Frames F_R (base) and F_e (tool).
+/// Draws the frames F_R (base) and F_e (tool) and the hand and tool markers at tick `t`.
+fn draw_frames_and_markers<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fit: &Fit,
+    t: &TickRecord,
+    fs: f64,
+) -> Result<(), String> {
     let axis_len = 0.22;
     let base_axes = [Vector3::x(), Vector3::y(), Vector3::z()];
     draw_triad(area, fit, [0.0; 3], &base_axes, axis_len, "F_R", fs * 0.75)?;
@@ -304,55 +273,86 @@ fn draw_frame<DB: DrawingBackend>(
     draw_triad(
         area,
         fit,
-        p3(&t.tool_in_world),
+        xyz(&t.tool_in_world),
         &tool_axes,
         axis_len * 0.8,
         "F_e",
         fs * 0.75,
     )?;
+    let hp = fit.px(xyz(&t.hand_true_in_world));
+    draw_on(area, &Circle::new(hp, 5, palette::HAND.filled()))?;
+    let tp = fit.px(xyz(&t.tool_in_world));
+    draw_on(
+        area,
+        &Rectangle::new(
+            [(tp.0 - 4, tp.1 - 4), (tp.0 + 4, tp.1 + 4)],
+            palette::TOOL.filled(),
+        ),
+    )?;
+    Ok(())
+}
 
-    // Hand and tool markers.
-    let hp = fit.px(p3(&t.hand_true_in_world));
-    area.draw(&Circle::new(hp, 5, palette::HAND.filled()))
-        .map_err(fe)?;
-    let tp = fit.px(p3(&t.tool_in_world));
-    area.draw(&Rectangle::new(
-        [(tp.0 - 4, tp.1 - 4), (tp.0 + 4, tp.1 + 4)],
-        palette::TOOL.filled(),
-    ))
-    .map_err(fe)?;
-
-    // Caption and status line.
-    area.draw(&Text::new(caption.to_string(), (8, 6), font(fs)))
-        .map_err(fe)?;
-    let status = format!(
-        "t = {:.2} s ({:.2} T)   d = {:.3} m   {}",
-        t.t_s,
-        t.t_s / run.reach_duration_s.max(1e-9),
-        t.distance_m,
-        status_text(t.status)
-    );
-    area.draw(&Text::new(status, (8, 8 + fs as i32), font(fs * 0.75)))
-        .map_err(fe)?;
-
-    // Legend along the bottom.
+/// Draws the legend along the bottom of a frame `w` × `h` px. Returns the number of entries.
+fn draw_scene_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (w, h): (u32, u32),
+    fs: f64,
+) -> Result<usize, String> {
     let lf = fs * 0.7;
     let mut x = 8;
     let y = h as i32 - (lf as i32) - 6;
     for (label, c) in LEGEND {
-        area.draw(&Rectangle::new(
-            [(x, y + 2), (x + 12, y + lf as i32 - 2)],
-            c.filled(),
-        ))
-        .map_err(fe)?;
-        area.draw(&Text::new(label, (x + 16, y), font(lf)))
-            .map_err(fe)?;
+        draw_on(
+            area,
+            &Rectangle::new([(x, y + 2), (x + 12, y + lf as i32 - 2)], c.filled()),
+        )?;
+        draw_on(area, &Text::new(label, (x + 16, y), font(lf)))?;
         x += 24 + (label.chars().count() as f64 * lf * 0.55) as i32;
         if x > w as i32 - 40 {
             break;
         }
     }
     Ok(LEGEND.len())
+}
+
+/// Draws one frame of the scene into `area`. Returns the number of legend entries.
+fn draw_frame<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fit: &Fit,
+    workspace: &Workspace,
+    run: &RunResult,
+    tick_index: usize,
+    caption: &str,
+) -> Result<usize, String> {
+    let (w, h) = area.dim_in_pixel();
+    let fs = font_size_px(h, 20.0);
+    let t = &run.ticks[tick_index];
+    draw_workspace(area, fit, workspace, run.meeting_point, fs)?;
+    // Robot and person, farther one first (painter's order).
+    let robot_depth = mean_depth(fit, t.link_origins_in_world.iter().map(xyz));
+    let human_depth = mean_depth(fit, usable_joints(&t.fused));
+    if robot_depth < human_depth {
+        draw_robot(area, fit, t)?;
+        draw_person(area, fit, run, tick_index)?;
+    } else {
+        draw_person(area, fit, run, tick_index)?;
+        draw_robot(area, fit, t)?;
+    }
+    draw_frames_and_markers(area, fit, t, fs)?;
+    // Caption and status line.
+    draw_on(area, &Text::new(caption.to_string(), (8, 6), font(fs)))?;
+    let status = format!(
+        "t = {:.2} s ({:.2} T)   d = {:.3} m   {}",
+        t.t_s,
+        t.t_s / reach_duration_s(run),
+        t.distance_m,
+        status_text(t.status)
+    );
+    draw_on(
+        area,
+        &Text::new(status, (8, 8 + fs as i32), font(fs * 0.75)),
+    )?;
+    draw_scene_legend(area, (w, h), fs)
 }
 
 fn status_text(s: ControlStatus) -> &'static str {
@@ -395,21 +395,21 @@ fn draw_skeleton<DB: DrawingBackend>(
     for (a, b) in KINECT_V2_BONES {
         if ok(a) && ok(b) {
             let (pa, pb) = (
-                fit.px(p3(&s.positions[a.index()])),
-                fit.px(p3(&s.positions[b.index()])),
+                fit.px(xyz(&s.positions[a.index()])),
+                fit.px(xyz(&s.positions[b.index()])),
             );
-            area.draw(&PathElement::new(vec![pa, pb], color.stroke_width(width)))
-                .map_err(fe)?;
+            draw_on(
+                area,
+                &PathElement::new(vec![pa, pb], color.stroke_width(width)),
+            )?;
         }
     }
     if ok(BodyJoint::Head) {
-        let p = fit.px(p3(&s.positions[BodyJoint::Head.index()]));
-        area.draw(&Circle::new(
-            p,
-            fit.len(0.09).max(3),
-            color.stroke_width(width),
-        ))
-        .map_err(fe)?;
+        let p = fit.px(xyz(&s.positions[BodyJoint::Head.index()]));
+        draw_on(
+            area,
+            &Circle::new(p, fit.len(0.09).max(3), color.stroke_width(width)),
+        )?;
     }
     Ok(())
 }
@@ -433,44 +433,46 @@ fn draw_triad<DB: DrawingBackend>(
             origin[1] + len * axis.y,
             origin[2] + len * axis.z,
         ];
-        area.draw(&PathElement::new(vec![o, fit.px(tip)], c.stroke_width(3)))
-            .map_err(fe)?;
+        draw_on(
+            area,
+            &PathElement::new(vec![o, fit.px(tip)], c.stroke_width(3)),
+        )?;
     }
-    area.draw(&Text::new(label.to_string(), (o.0 + 6, o.1 + 4), font(fs)))
-        .map_err(fe)?;
+    draw_on(
+        area,
+        &Text::new(label.to_string(), (o.0 + 6, o.1 + 4), font(fs)),
+    )?;
     Ok(())
 }
 
 /// The tick indices of the key moments of a run: start, hand enters V_OS, hand-over (the
-/// last tick when there is no hand-over), with their names.
-pub fn key_moments(scene: &SceneGeometry, run: &RunView<'_>) -> Vec<(&'static str, usize)> {
-    let ev = run_events(scene, run);
+/// last tick when there is no hand-over), with their names. The instants are the run's
+/// metrics (`hand_enters_os_time_s`, `hand_over_time_s`), each at its nearest tick.
+pub fn key_moments(run: &RunResult) -> Vec<(&'static str, usize)> {
     let last = run.ticks.len().saturating_sub(1);
-    let enter = ev
-        .hand_enters_os_s
-        .map_or(0, |t| crate::analysis::nearest_tick(run.ticks, t));
-    let (ho_name, ho) = match ev.hand_over_tick {
+    let enter = event_tick(run, run.metrics.hand_enters_os_time_s).unwrap_or(0);
+    let (ho_name, ho) = match hand_over_tick(run) {
         Some(i) => ("hand-over", i),
         None => ("end (no hand-over)", last),
     };
     vec![("start", 0), ("hand enters V_OS", enter), (ho_name, ho)]
 }
 
-struct Stills<'s, 'r, 'a> {
-    scene: &'s SceneGeometry,
-    run: &'r RunView<'a>,
+struct Stills<'w, 'r> {
+    workspace: &'w Workspace,
+    run: &'r RunResult,
     moments: Vec<(&'static str, usize)>,
     camera: Camera,
 }
 
-impl Picture for Stills<'_, '_, '_> {
+impl Picture for Stills<'_, '_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<usize, String> {
         let panels = root.split_evenly((1, self.moments.len().max(1)));
-        let bounds = run_bounds(&self.camera, self.scene, self.run.ticks);
+        let bounds = run_bounds(&self.camera, self.workspace, &self.run.ticks);
         let mut n = 0;
         for (panel, (name, i)) in panels.iter().zip(&self.moments) {
             let (w, h) = panel.dim_in_pixel();
-            let fs = fsize(h, 20.0);
+            let fs = font_size_px(h, 20.0);
             let fit = Fit::new(
                 self.camera,
                 bounds,
@@ -482,95 +484,96 @@ impl Picture for Stills<'_, '_, '_> {
                 "test {}, {:.1} T: {name}",
                 self.run.test_index, self.run.speed_factor
             );
-            n = draw_frame(panel, &fit, self.scene, self.run, *i, &caption)?;
-            panel
-                .draw(&PathElement::new(
+            n = draw_frame(panel, &fit, self.workspace, self.run, *i, &caption)?;
+            draw_on(
+                panel,
+                &PathElement::new(
                     vec![(w as i32 - 1, 0), (w as i32 - 1, h as i32)],
                     RGBColor(200, 200, 200),
-                ))
-                .map_err(fe)?;
+                ),
+            )?;
         }
         Ok(n)
     }
 }
 
-fn check_run(path: &Path, scene: &SceneGeometry, run: &RunView<'_>) -> Result<(), ReportError> {
-    scene.check().map_err(|m| ReportError::invalid(path, m))?;
-    if run.ticks.is_empty() {
-        return Err(ReportError::invalid(
-            path,
-            format!("run {:?} has no ticks", run.name),
-        ));
+impl Stills<'_, '_> {
+    /// Checks the input, then writes the stills side by side, one panel per moment.
+    fn write(
+        &self,
+        png: &Path,
+        svg: Option<&Path>,
+        size: (u32, u32),
+    ) -> Result<usize, ReportError> {
+        check_input(png, self.workspace, &[self.run])?;
+        write_png_svg(self, png, svg, size)
     }
-    Ok(())
 }
 
-/// Writes the still frames of Fig. 9(a) for one run: start, hand enters V_OS, hand-over,
-/// side by side (each panel `panel_px`). Returns the number of legend entries per panel.
+/// Writes the still frames of Fig. 9(a) for one run: start, hand enters V_OS, hand-over
+/// ([`key_moments`]), side by side (each panel `panel_px`). Returns the number of legend
+/// entries per panel.
 ///
 /// # Errors
-/// [`ReportError`] naming the file when the run is empty or drawing fails.
+/// [`ReportError`] naming the file when the workspace is invalid, the run is empty or
+/// drawing fails.
 pub fn scene_stills(
-    scene: &SceneGeometry,
-    run: &RunView<'_>,
+    workspace: &Workspace,
+    run: &RunResult,
     camera: Camera,
     png: &Path,
     svg: Option<&Path>,
     panel_px: (u32, u32),
 ) -> Result<usize, ReportError> {
-    check_run(png, scene, run)?;
-    let moments = key_moments(scene, run);
+    let moments = key_moments(run);
     let size = (panel_px.0 * moments.len() as u32, panel_px.1);
-    write_png_svg(
-        &Stills {
-            scene,
-            run,
-            moments,
-            camera,
-        },
-        png,
-        svg,
-        size,
-    )
+    let stills = Stills {
+        workspace,
+        run,
+        moments,
+        camera,
+    };
+    stills.write(png, svg, size)
 }
 
 /// Writes Fig. 4: the scene at the first tick of `run` (robot in its initial pose, the
 /// person, V_OS, the four V_MP, F_R and F_e). Returns the number of legend entries.
 ///
 /// # Errors
-/// [`ReportError`] naming the file when the run is empty or drawing fails.
+/// [`ReportError`] naming the file when the workspace is invalid, the run is empty or
+/// drawing fails.
 pub fn fig4_scene(
-    scene: &SceneGeometry,
-    run: &RunView<'_>,
+    workspace: &Workspace,
+    run: &RunResult,
     camera: Camera,
     png: &Path,
     svg: Option<&Path>,
     size: (u32, u32),
 ) -> Result<usize, ReportError> {
-    check_run(png, scene, run)?;
     let stills = Stills {
-        scene,
+        workspace,
         run,
         moments: vec![("initial pose (Fig. 4)", 0)],
         camera,
     };
-    write_png_svg(&stills, png, svg, size)
+    stills.write(png, svg, size)
 }
 
 /// Writes an animated GIF of `run` (looping), at most `max_frames` frames plus a short hold
 /// on the last one, played at the simulation's speed. Returns the number of frames.
 ///
 /// # Errors
-/// [`ReportError`] naming the file when the run is empty or drawing/encoding fails.
+/// [`ReportError`] naming the file when the workspace is invalid, the run is empty or
+/// drawing/encoding fails.
 pub fn scene_animation(
-    scene: &SceneGeometry,
-    run: &RunView<'_>,
+    workspace: &Workspace,
+    run: &RunResult,
     camera: Camera,
     gif: &Path,
     size: (u32, u32),
     max_frames: usize,
 ) -> Result<usize, ReportError> {
-    check_run(gif, scene, run)?;
+    check_input(gif, workspace, &[run])?;
     ensure_font()?;
     let n = run.ticks.len();
     let stride = n.div_ceil(max_frames.max(1)).max(1);
@@ -592,13 +595,13 @@ pub fn scene_animation(
     let root = BitMapBackend::gif(gif, size, delay_ms)
         .map_err(|e| ReportError::render(gif, e))?
         .into_drawing_area();
-    let bounds = run_bounds(&camera, scene, run.ticks);
-    let fs = fsize(size.1, 20.0);
+    let bounds = run_bounds(&camera, workspace, &run.ticks);
+    let fs = font_size_px(size.1, 20.0);
     let fit = Fit::new(camera, bounds, size, (fs * 2.2) as u32, (fs * 1.2) as u32);
     let caption = format!("test {}, {:.1} T", run.test_index, run.speed_factor);
     for &i in &frames {
         root.fill(&WHITE).map_err(|e| ReportError::render(gif, e))?;
-        draw_frame(&root, &fit, scene, run, i, &caption)
+        draw_frame(&root, &fit, workspace, run, i, &caption)
             .map_err(|m| ReportError::render(gif, m))?;
         root.present().map_err(|e| ReportError::render(gif, e))?;
     }

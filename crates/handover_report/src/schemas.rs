@@ -39,45 +39,44 @@ fn duration(desc: &str) -> Value {
     }})
 }
 
+/// An object with one number field per letter of `names` (`"xyz"`), each described by
+/// `describe`.
+fn per_letter(title: &str, desc: &str, names: &str, describe: fn(char) -> String) -> Value {
+    let props: serde_json::Map<String, Value> = names
+        .chars()
+        .map(|c| (c.to_string(), num(&describe(c))))
+        .collect();
+    obj(title, desc, Value::Object(props))
+}
+
 fn vector3(desc: &str) -> Value {
-    obj(
-        "foxglove.Vector3",
-        desc,
-        json!({
-            "x": num("x coordinate length"), "y": num("y coordinate length"), "z": num("z coordinate length")
-        }),
-    )
+    per_letter("foxglove.Vector3", desc, "xyz", |c| {
+        format!("{c} coordinate length")
+    })
 }
 
 fn point3(desc: &str) -> Value {
-    obj(
-        "foxglove.Point3",
-        desc,
-        json!({
-            "x": num("x coordinate position"), "y": num("y coordinate position"), "z": num("z coordinate position")
-        }),
-    )
+    per_letter("foxglove.Point3", desc, "xyz", |c| {
+        format!("{c} coordinate position")
+    })
 }
 
 fn quaternion(desc: &str) -> Value {
-    obj(
-        "foxglove.Quaternion",
-        desc,
-        json!({
-            "x": num("x value"), "y": num("y value"), "z": num("z value"), "w": num("w value")
-        }),
-    )
+    per_letter("foxglove.Quaternion", desc, "xyzw", |c| {
+        format!("{c} value")
+    })
 }
 
 fn color(desc: &str) -> Value {
-    obj(
-        "foxglove.Color",
-        desc,
-        json!({
-            "r": num("Red value between 0 and 1"), "g": num("Green value between 0 and 1"),
-            "b": num("Blue value between 0 and 1"), "a": num("Alpha value between 0 and 1")
-        }),
-    )
+    per_letter("foxglove.Color", desc, "rgba", |c| {
+        let name = match c {
+            'r' => "Red",
+            'g' => "Green",
+            'b' => "Blue",
+            _ => "Alpha",
+        };
+        format!("{name} value between 0 and 1")
+    })
 }
 
 fn pose(desc: &str) -> Value {
@@ -97,6 +96,53 @@ fn bool_(desc: &str) -> Value {
 
 fn string(desc: &str) -> Value {
     json!({"type": "string", "description": desc})
+}
+
+/// Adds the fields a line and a triangle list share to `props`: the points, one colour,
+/// per-point colours and indices.
+fn with_vertices(mut props: Value, points: &str, one_color: &str, colors: &str) -> Value {
+    props["points"] = array(
+        point3("A point representing a position in 3D space"),
+        points,
+    );
+    props["color"] = color(one_color);
+    props["colors"] = array(color("A color in RGBA format"), colors);
+    props["indices"] = array(
+        json!({"type": "integer", "minimum": 0}),
+        "Indices into the points and colors arrays",
+    );
+    props
+}
+
+fn line_primitive() -> Value {
+    obj(
+        "foxglove.LinePrimitive",
+        "A primitive representing a series of points connected by lines",
+        with_vertices(
+            json!({
+                "type": {"type": "integer", "description": "foxglove.LineType: 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"},
+                "pose": pose("Origin of lines relative to reference frame"),
+                "thickness": num("Line thickness"),
+                "scale_invariant": bool_("Whether thickness is in screen pixels (true) or world units (false)")
+            }),
+            "Points along the line",
+            "Solid color to use for the whole line",
+            "Per-point colors",
+        ),
+    )
+}
+
+fn triangle_primitive() -> Value {
+    obj(
+        "foxglove.TriangleListPrimitive",
+        "A primitive representing a set of triangles or a surface tiled by triangles",
+        with_vertices(
+            json!({"pose": pose("Origin of triangles relative to reference frame")}),
+            "Vertices to use for triangles",
+            "Solid color to use for the whole shape",
+            "Per-vertex colors",
+        ),
+    )
 }
 
 fn scene_entity() -> Value {
@@ -141,31 +187,7 @@ fn scene_entity() -> Value {
             "color": color("Color of the cylinder")
         }),
     );
-    let line = obj(
-        "foxglove.LinePrimitive",
-        "A primitive representing a series of points connected by lines",
-        json!({
-            "type": {"type": "integer", "description": "foxglove.LineType: 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"},
-            "pose": pose("Origin of lines relative to reference frame"),
-            "thickness": num("Line thickness"),
-            "scale_invariant": bool_("Whether thickness is in screen pixels (true) or world units (false)"),
-            "points": array(point3("A point representing a position in 3D space"), "Points along the line"),
-            "color": color("Solid color to use for the whole line"),
-            "colors": array(color("A color in RGBA format"), "Per-point colors"),
-            "indices": array(json!({"type": "integer", "minimum": 0}), "Indices into the points and colors arrays")
-        }),
-    );
-    let triangle = obj(
-        "foxglove.TriangleListPrimitive",
-        "A primitive representing a set of triangles or a surface tiled by triangles",
-        json!({
-            "pose": pose("Origin of triangles relative to reference frame"),
-            "points": array(point3("A point representing a position in 3D space"), "Vertices to use for triangles"),
-            "color": color("Solid color to use for the whole shape"),
-            "colors": array(color("A color in RGBA format"), "Per-vertex colors"),
-            "indices": array(json!({"type": "integer", "minimum": 0}), "Indices into the points and colors arrays")
-        }),
-    );
+    let (line, triangle) = (line_primitive(), triangle_primitive());
     let text = obj(
         "foxglove.TextPrimitive",
         "A primitive representing a text label",

@@ -1,5 +1,6 @@
 //! Synthetic runs for tests, the demo example and the benchmark, so the report can be
-//! exercised before (or without) the simulator.
+//! exercised without the simulator. They are [`RunResult`]s like the simulator's, and their
+//! metrics come from [`handover_results::compute_metrics`], the one place that defines them.
 //!
 //! The person stands at x ≈ 1.15 m facing −x (their right is +y); the right hand moves from
 //! beside the hip to the test's meeting point with a minimum-jerk profile lasting T, then
@@ -10,11 +11,16 @@
 //! it only has to look and behave plausibly.
 
 use handover_core::{
-    BodyJoint, ControlStatus, FusionStatus, Point3, Skeleton, TickRecord, TimeNs, TrackingState,
-    UnitQuaternion, Vector3, messages::StageTimesNs,
+    BodyJoint, ControlStatus, FusionStatus, Point3, Skeleton, Sphere, TickRecord, TimeNs,
+    TrackingState, UnitQuaternion, Vector3, Workspace, messages::StageTimesNs,
+};
+use handover_results::{
+    MetricsContext, RunResult, SensorViews, StageTimings, Violations, compute_metrics, findings,
+    metrics_table,
 };
 
-use crate::types::{RunView, SceneGeometry, SensorViews};
+use crate::runs::xyz;
+use crate::types::{RenderOptions, ReportMeta};
 
 /// The five speed factors of the paper (× T).
 pub const SPEED_FACTORS: [f64; 5] = [0.6, 0.8, 1.0, 1.3, 1.6];
@@ -62,42 +68,8 @@ impl SyntheticSpec {
     }
 }
 
-/// One synthetic run with owned data; [`SyntheticRun::view`] borrows it as a [`RunView`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct SyntheticRun {
-    /// Run name (`test1_x1.0`).
-    pub name: String,
-    /// Test 1..=4.
-    pub test_index: usize,
-    /// Speed factor.
-    pub speed_factor: f64,
-    /// T of this run (s).
-    pub reach_duration_s: f64,
-    /// Hand stop time (s).
-    pub hand_stop_time_s: f64,
-    /// Hand-over time (s), if reached.
-    pub hand_over_time_s: Option<f64>,
-    /// Ticks.
-    pub ticks: Vec<TickRecord>,
-    /// Sensor views (empty when not requested).
-    pub sensor_views: Vec<SensorViews>,
-}
-
-impl SyntheticRun {
-    /// Borrows the run.
-    pub fn view(&self) -> RunView<'_> {
-        RunView {
-            name: self.name.clone(),
-            test_index: self.test_index,
-            speed_factor: self.speed_factor,
-            reach_duration_s: self.reach_duration_s,
-            hand_stop_time_s: self.hand_stop_time_s,
-            hand_over_time_s: self.hand_over_time_s,
-            ticks: &self.ticks,
-            sensor_views: &self.sensor_views,
-        }
-    }
-}
+/// The set name of every synthetic run.
+pub const SYNTHETIC_SET: &str = "synthetic";
 
 fn pt(p: [f64; 3]) -> Point3 {
     Point3::new(p[0], p[1], p[2])
@@ -204,150 +176,255 @@ fn hash01(k: u64) -> f64 {
     (x >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// One synthetic run of test `test_index` (1-based meeting point of `scene`) at `speed_factor`.
+/// The kinematic stand-in for the robot: where its tool is, and when it declared the
+/// hand-over.
+struct StandIn {
+    tool: Point3,
+    hand_over: Option<f64>,
+}
+
+/// What the stand-in did in one tick.
+struct Step {
+    status: ControlStatus,
+    tcp_speed_m_s: f64,
+    speed_capped: bool,
+}
+
+impl StandIn {
+    /// Moves the tool toward the point `rh` in front of `hand` at `min(10·e, 0.25 m/s)` for
+    /// `dt` while the hand is inside V_OS; declares the hand-over when the tool is within
+    /// 5 mm of that point at or after `t_stop`.
+    fn step(&mut self, hand: Point3, in_os: bool, t: f64, t_stop: f64, rh: f64, dt: f64) -> Step {
+        let mut step = Step {
+            status: ControlStatus::OutsideOperationalSpace,
+            tcp_speed_m_s: 0.0,
+            speed_capped: false,
+        };
+        if self.hand_over.is_some() {
+            step.status = ControlStatus::HandOverReached;
+            return step;
+        }
+        if !in_os {
+            return step;
+        }
+        let to_hand = hand - self.tool;
+        let dist = to_hand.norm();
+        let target = if dist > 1e-9 {
+            hand - to_hand / dist * rh
+        } else {
+            self.tool
+        };
+        let e = target - self.tool;
+        let v = (10.0 * e.norm()).min(0.25);
+        step.speed_capped = 10.0 * e.norm() > 0.25;
+        step.status = if step.speed_capped {
+            ControlStatus::SpeedCapped
+        } else {
+            ControlStatus::Following
+        };
+        if e.norm() > 1e-9 {
+            self.tool += e / e.norm() * (v * dt).min(e.norm());
+        }
+        step.tcp_speed_m_s = v;
+        if (target - self.tool).norm() < 0.005 && t >= t_stop {
+            self.hand_over = Some(t);
+            step.status = ControlStatus::HandOverReached;
+        }
+        step
+    }
+}
+
+/// The two sensors' views of the person: the fused skeleton, offset by a few millimetres.
+fn sensor_views(hand: Point3, time: TimeNs, jitter: Vector3) -> SensorViews {
+    let view = |off: Vector3| Some(skeleton(hand + off, time, jitter + off));
+    [
+        view(Vector3::new(0.01, -0.01, 0.005)),
+        view(Vector3::new(-0.01, 0.012, -0.004)),
+    ]
+}
+
+/// Synthetic per-stage compute times of tick `k` (ns), scattered around plausible values.
+fn stage_times(seed: u64, k: u64) -> StageTimesNs {
+    let stage =
+        |base: f64, spread: f64, i: u64| (base + spread * hash01(seed * 31 + 7 * k + i)) as u64;
+    StageTimesNs {
+        sensors_ns: stage(8_000.0, 4_000.0, 0),
+        fusion_ns: stage(45_000.0, 30_000.0, 1),
+        human_ns: stage(3_000.0, 2_000.0, 2),
+        control_ns: stage(20_000.0, 15_000.0, 3),
+        servo_ns: stage(1_000.0, 600.0, 4),
+    }
+}
+
+/// The tick record of tick `k` at `t_s`: the hand at `hand` (its reach at progress `s`),
+/// the fused skeleton, the stand-in's tool and what it did.
+fn tick_record(
+    (k, t_s, s): (u64, f64, f64),
+    hand: Point3,
+    fused: Skeleton,
+    tool: Point3,
+    step: &Step,
+    seed: u64,
+) -> TickRecord {
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+    let moving = step.tcp_speed_m_s > 0.0;
+    TickRecord {
+        tick: k,
+        t_s,
+        hand_true_in_world: hand,
+        hand_in_world: Some(fused.positions[BodyJoint::HandRight.index()]),
+        tool_in_world: tool,
+        tool_rotation_in_world: rot,
+        distance_m: (hand - tool).norm(),
+        q: (0..7).map(|j| 0.1 * j as f64 + 0.2 * s).collect(),
+        qd: (0..7)
+            .map(|j| if moving { 0.05 * j as f64 } else { 0.0 })
+            .collect(),
+        link_origins_in_world: arm_points(tool),
+        tcp_speed_m_s: step.tcp_speed_m_s,
+        min_body_distance_m: ((hand - tool).norm() - 0.05).max(0.0),
+        ssm_margin_m: (hand - tool).norm() - 0.2,
+        status: step.status,
+        speed_capped: step.speed_capped,
+        fused,
+        fusion_status: FusionStatus::Both,
+        stage_times: stage_times(seed, k),
+    }
+}
+
+/// The meeting sphere of test `test_index` (1-based) in `workspace`, or a sphere in front
+/// of the robot when the workspace has fewer.
+fn meeting_sphere(workspace: &Workspace, test_index: usize) -> Sphere {
+    workspace
+        .meeting_spheres
+        .get(test_index.saturating_sub(1))
+        .copied()
+        .unwrap_or(Sphere::new([0.55, 0.0, 0.3], 0.2))
+}
+
+/// One synthetic run of test `test_index` (1-based, at meeting sphere `test_index − 1` of
+/// `workspace`) at `speed_factor`, in set [`SYNTHETIC_SET`]. Its metrics are
+/// [`compute_metrics`] of its ticks; the synthetic arm has no joint speed limits, so
+/// `max_joint_speed_fraction` is 0.
 pub fn synthetic_run(
-    scene: &SceneGeometry,
+    workspace: &Workspace,
     test_index: usize,
     speed_factor: f64,
     spec: &SyntheticSpec,
-) -> SyntheticRun {
+) -> RunResult {
     let dt = 1.0 / f64::from(handover_core::TICK_RATE_HZ);
-    let mp = scene
-        .meeting_points_m
-        .get(test_index.saturating_sub(1))
-        .copied()
-        .unwrap_or([0.55, 0.0, 0.3]);
+    let sphere = meeting_sphere(workspace, test_index);
     let t_reach = spec.nominal_reach_s * speed_factor;
     let hand_start = pt([1.22, 0.25, 0.0]);
-    let hand_end = pt(mp);
     let t_stop = spec.start_delay_s + t_reach;
-    let os_c = pt(scene.os_center_m);
-    let mut tool = pt(spec.tool_start_m);
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+    let os = workspace.operational_sphere;
+    let mut robot = StandIn {
+        tool: pt(spec.tool_start_m),
+        hand_over: None,
+    };
     let mut ticks = Vec::new();
     let mut views = Vec::new();
-    let mut hand_over: Option<f64> = None;
     let seed = (test_index as u64) * 1000 + (speed_factor * 10.0).round() as u64;
-    for k in 0..spec.max_ticks {
+    for k in 0..spec.max_ticks as u64 {
         let t = k as f64 * dt;
         let s = min_jerk((t - spec.start_delay_s) / t_reach.max(1e-6));
-        let hand = hand_start + (hand_end - hand_start) * s;
-        let in_os = (hand - os_c).norm() <= scene.os_radius_m;
-        let to_hand = hand - tool;
-        let dist = to_hand.norm();
-        let target = if dist > 1e-9 {
-            hand - to_hand / dist * scene.hand_stop_distance_m
-        } else {
-            tool
-        };
-        let e = target - tool;
-        let mut status = ControlStatus::OutsideOperationalSpace;
-        let mut speed = 0.0;
-        let mut capped = false;
-        if hand_over.is_some() {
-            status = ControlStatus::HandOverReached;
-        } else if in_os {
-            let v = (10.0 * e.norm()).min(0.25);
-            capped = 10.0 * e.norm() > 0.25;
-            status = if capped {
-                ControlStatus::SpeedCapped
-            } else {
-                ControlStatus::Following
-            };
-            if e.norm() > 1e-9 {
-                tool += e / e.norm() * (v * dt).min(e.norm());
-            }
-            speed = v;
-            if (target - tool).norm() < 0.005 && t >= t_stop {
-                hand_over = Some(t);
-                status = ControlStatus::HandOverReached;
-            }
-        }
+        let hand = hand_start + (sphere.center_m - hand_start) * s;
+        let rh = workspace.hand_stop_distance_m;
+        let step = robot.step(hand, os.contains(&hand), t, t_stop, rh, dt);
         let time = TimeNs((t * 1e9).round() as i64);
         let jitter = Vector3::new(
-            hash01(seed + 3 * k as u64) - 0.5,
-            hash01(seed + 3 * k as u64 + 1) - 0.5,
+            hash01(seed + 3 * k) - 0.5,
+            hash01(seed + 3 * k + 1) - 0.5,
             0.0,
         ) * 0.004;
-        let fused = skeleton(hand, time, jitter);
         if spec.sensor_views {
-            let off_a = Vector3::new(0.01, -0.01, 0.005);
-            let off_b = Vector3::new(-0.01, 0.012, -0.004);
-            views.push(SensorViews {
-                a: Some(skeleton(hand + off_a, time, jitter + off_a)),
-                b: Some(skeleton(hand + off_b, time, jitter + off_b)),
-            });
+            views.push(sensor_views(hand, time, jitter));
         }
-        let links = arm_points(tool);
-        let stage = |base: f64, spread: f64, i: u64| {
-            (base + spread * hash01(seed * 31 + 7 * k as u64 + i)) as u64
-        };
-        ticks.push(TickRecord {
-            tick: k as u64,
-            t_s: t,
-            hand_true_in_world: hand,
-            hand_in_world: Some(fused.positions[BodyJoint::HandRight.index()]),
-            tool_in_world: tool,
-            tool_rotation_in_world: rot,
-            distance_m: (hand - tool).norm(),
-            q: (0..7).map(|j| 0.1 * j as f64 + 0.2 * s).collect(),
-            qd: (0..7)
-                .map(|j| if speed > 0.0 { 0.05 * j as f64 } else { 0.0 })
-                .collect(),
-            link_origins_in_world: links,
-            tcp_speed_m_s: speed,
-            min_body_distance_m: ((hand - tool).norm() - 0.05).max(0.0),
-            ssm_margin_m: (hand - tool).norm() - 0.2,
-            status,
-            speed_capped: capped,
-            fused,
-            fusion_status: FusionStatus::Both,
-            stage_times: StageTimesNs {
-                sensors_ns: stage(8_000.0, 4_000.0, 0),
-                fusion_ns: stage(45_000.0, 30_000.0, 1),
-                human_ns: stage(3_000.0, 2_000.0, 2),
-                control_ns: stage(20_000.0, 15_000.0, 3),
-                servo_ns: stage(1_000.0, 600.0, 4),
-            },
-        });
-        if let Some(h) = hand_over
-            && t >= h + spec.hold_after_s
-        {
+        let fused = skeleton(hand, time, jitter);
+        ticks.push(tick_record((k, t, s), hand, fused, robot.tool, &step, seed));
+        if robot.hand_over.is_some_and(|h| t >= h + spec.hold_after_s) {
             break;
         }
     }
-    SyntheticRun {
-        name: format!("test{test_index}_x{speed_factor:.1}"),
-        test_index,
-        speed_factor,
+    let ctx = MetricsContext {
+        operational_sphere: os,
+        meeting_sphere: sphere,
         reach_duration_s: t_reach,
         hand_stop_time_s: t_stop,
-        hand_over_time_s: hand_over,
+        joint_speed_limits: vec![None; 7],
+        dt_s: dt,
+    };
+    RunResult {
+        name: format!("test{test_index}_x{speed_factor:.1}"),
+        test: format!("test{test_index}"),
+        test_index,
+        set: SYNTHETIC_SET.into(),
+        meeting_point: test_index.saturating_sub(1),
+        meeting_point_m: sphere.center_m.coords.into(),
+        speed_factor,
+        source: "synthetic minimum-jerk reach (handover_report::synthetic)".into(),
+        metrics: compute_metrics(&ticks, &ctx),
+        compute_time_us: StageTimings::from_ticks(&ticks),
+        violations: Violations::default(),
         ticks,
         sensor_views: views,
     }
 }
 
-/// All tests × the five speeds.
-pub fn synthetic_experiment(scene: &SceneGeometry, spec: &SyntheticSpec) -> Vec<SyntheticRun> {
-    (1..=scene.meeting_points_m.len())
+/// All tests (one per meeting sphere of `workspace`) × the five speeds.
+pub fn synthetic_experiment(workspace: &Workspace, spec: &SyntheticSpec) -> Vec<RunResult> {
+    (1..=workspace.meeting_spheres.len())
         .flat_map(|t| SPEED_FACTORS.iter().map(move |&f| (t, f)))
-        .map(|(t, f)| synthetic_run(scene, t, f, spec))
+        .map(|(t, f)| synthetic_run(workspace, t, f, spec))
         .collect()
 }
 
-/// The TOML shown as "scenario" by the demo.
-pub fn demo_scenario_toml(scene: &SceneGeometry, spec: &SyntheticSpec) -> String {
+/// The TOML shown as "scenario" by the demo: the workspace and the synthetic motion.
+pub fn demo_scenario_toml(workspace: &Workspace, spec: &SyntheticSpec) -> String {
+    use std::fmt::Write;
     let mut s = String::from(
         "# Synthetic demo scenario (handover_report::synthetic), not the simulator.\n",
     );
-    s.push_str(&format!(
-        "[space]\nos_center_m = {:?}\nos_radius_m = {}\nmp_radius_m = {}\nhand_stop_distance_m = {}\nmeeting_points_m = {:?}\n\n",
-        scene.os_center_m, scene.os_radius_m, scene.mp_radius_m, scene.hand_stop_distance_m, scene.meeting_points_m
-    ));
-    s.push_str(&format!(
-        "[motion]\nnominal_reach_s = {}\nspeed_factors = {:?}\nstart_delay_s = {}\n\n[robot]\ntool_start_m = {:?}\nmax_tcp_speed_m_s = 0.25\ngain_c = 10\n",
+    let os = &workspace.operational_sphere;
+    let (lo, hi) = workspace.table.bounds_m();
+    let _ = write!(
+        s,
+        "[workspace]\nhand_stop_distance_m = {}\n\n[workspace.operational_sphere]\ncenter_m = {:?}\nradius_m = {}\n\n",
+        workspace.hand_stop_distance_m,
+        xyz(&os.center_m),
+        os.radius_m,
+    );
+    for mp in &workspace.meeting_spheres {
+        let _ = write!(
+            s,
+            "[[workspace.meeting_spheres]]\ncenter_m = {:?}\nradius_m = {}\n\n",
+            xyz(&mp.center_m),
+            mp.radius_m
+        );
+    }
+    let _ = write!(
+        s,
+        "# table slab from {lo:?} to {hi:?}\n\n[motion]\nnominal_reach_s = {}\nspeed_factors = {:?}\nstart_delay_s = {}\n\n[robot]\ntool_start_m = {:?}\nmax_tcp_speed_m_s = 0.25\ngain_c = 10\n",
         spec.nominal_reach_s, SPEED_FACTORS, spec.start_delay_s, spec.tool_start_m
-    ));
+    );
     s
+}
+
+/// A [`ReportMeta`] for synthetic `runs`, every table from `handover_results` as the
+/// command line builds it: [`metrics_table`], [`findings()`] of the set [`SYNTHETIC_SET`]
+/// against R_H of `workspace`, and [`StageTimings::table_rows`] over every tick.
+pub fn synthetic_meta(
+    workspace: &Workspace,
+    spec: &SyntheticSpec,
+    runs: &[RunResult],
+    render: RenderOptions,
+) -> ReportMeta {
+    ReportMeta {
+        title: "Hand-over report (synthetic runs)".into(),
+        scenario_toml: demo_scenario_toml(workspace, spec),
+        metrics: metrics_table(runs),
+        findings: findings(runs, SYNTHETIC_SET, workspace.hand_stop_distance_m),
+        timing: StageTimings::from_ticks(runs.iter().flat_map(|r| r.ticks.iter())).table_rows(),
+        render,
+    }
 }

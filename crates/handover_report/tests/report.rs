@@ -4,13 +4,15 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use handover_core::Workspace;
 use handover_report::synthetic::{
-    SPEED_FACTORS, SyntheticRun, SyntheticSpec, synthetic_experiment, synthetic_run,
+    SPEED_FACTORS, SyntheticSpec, synthetic_experiment, synthetic_meta, synthetic_run,
 };
 use handover_report::{
-    Camera, FigureKind, REPLAY_TOPICS, RenderOptions, ReportError, ReportMeta, RunView,
-    SceneGeometry, base64, key_moments, render_all, run_events, write_replay,
+    Camera, FigureKind, REPLAY_TOPICS, RenderOptions, ReportError, ReportMeta, base64, key_moments,
+    render_all, write_replay,
 };
+use handover_results::RunResult;
 
 /// Width and height from a PNG's IHDR chunk.
 fn png_size(bytes: &[u8]) -> (u32, u32) {
@@ -59,27 +61,33 @@ fn gif_info(b: &[u8]) -> (u32, u32, usize) {
     (w, h, frames)
 }
 
-fn views(runs: &[SyntheticRun]) -> Vec<RunView<'_>> {
-    runs.iter().map(|r| r.view()).collect()
+fn refs(runs: &[RunResult]) -> Vec<&RunResult> {
+    runs.iter().collect()
 }
 
-fn small_meta() -> ReportMeta {
+/// The tables of `runs` as the command line computes them (`handover_results`), at test
+/// sizes, with a scenario text that must be shown escaped.
+fn small_meta(workspace: &Workspace, runs: &[RunResult]) -> ReportMeta {
     ReportMeta {
         title: "test report".into(),
-        scenario_toml: "[space]\nos_radius_m = 0.82 # <escaped & shown>\n".into(),
-        render: RenderOptions::small(),
-        ..ReportMeta::default()
+        scenario_toml: "[workspace]\nhand_stop_distance_m = 0.1 # <escaped & shown>\n".into(),
+        ..synthetic_meta(
+            workspace,
+            &SyntheticSpec::quick(),
+            runs,
+            RenderOptions::small(),
+        )
     }
 }
 
 #[test]
 fn render_all_writes_every_file_with_the_expected_content() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = SceneGeometry::paper_default();
-    let runs = synthetic_experiment(&scene, &SyntheticSpec::quick());
+    let ws = Workspace::default();
+    let runs = synthetic_experiment(&ws, &SyntheticSpec::quick());
     assert_eq!(runs.len(), 20);
-    let v = views(&runs);
-    let files = render_all(dir.path(), &scene, &v, &small_meta()).unwrap();
+    let v = refs(&runs);
+    let files = render_all(dir.path(), &ws, &v, &small_meta(&ws, &runs)).unwrap();
 
     let by_id: BTreeMap<&str, _> = files.figures.iter().map(|f| (f.id.as_str(), f)).collect();
     let expected_ids = [
@@ -138,7 +146,10 @@ fn render_all_writes_every_file_with_the_expected_content() {
     assert_eq!(by_id["fig9b_distance_time"].series, 4);
     assert_eq!(by_id["fig9c_distance_normalised"].series, 20);
     assert_eq!(by_id["fig9d_paths"].series, 40);
-    let with_hand_over = v.iter().filter(|r| r.hand_over_time_s.is_some()).count();
+    let with_hand_over = v
+        .iter()
+        .filter(|r| r.metrics.hand_over_time_s.is_some())
+        .count();
     assert!(
         with_hand_over >= 16,
         "only {with_hand_over} synthetic runs reach the hand-over"
@@ -189,7 +200,31 @@ fn render_all_writes_every_file_with_the_expected_content() {
         html.contains("&lt;escaped &amp; shown&gt;"),
         "scenario TOML is shown escaped"
     );
-    assert!(html.contains("hand-over happens at the stop distance"));
+    // The findings as given, each with its verdict.
+    let meta = small_meta(&ws, &runs);
+    assert!(!meta.findings.is_empty());
+    for f in &meta.findings {
+        let verdict = if f.reproduced {
+            "reproduced"
+        } else {
+            "differs"
+        };
+        let row = format!(
+            "<td>{}</td><td>{}</td><td>{}</td><td>{verdict}</td>",
+            handover_report::escape(&f.claim),
+            handover_report::escape(&f.paper),
+            handover_report::escape(&f.ours)
+        );
+        assert!(html.contains(&row), "page lacks the finding row {row}");
+    }
+    assert!(html.contains("the hand-over happens in every test at the distance R_H"));
+    // The metrics table as given.
+    for h in &meta.metrics.headers {
+        assert!(
+            html.contains(&format!("<th>{}</th>", handover_report::escape(h))),
+            "{h}"
+        );
+    }
 
     // The manifest.
     let manifest: serde_json::Value = serde_json::from_str(
@@ -206,17 +241,17 @@ fn render_all_writes_every_file_with_the_expected_content() {
 #[test]
 fn relative_mode_references_files_beside_the_page() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = SceneGeometry::paper_default();
+    let ws = Workspace::default();
     let spec = SyntheticSpec::quick();
     let runs = vec![
-        synthetic_run(&scene, 2, 1.0, &spec),
-        synthetic_run(&scene, 2, 0.6, &spec),
+        synthetic_run(&ws, 2, 1.0, &spec),
+        synthetic_run(&ws, 2, 0.6, &spec),
     ];
-    let v = views(&runs);
-    let mut meta = small_meta();
+    let v = refs(&runs);
+    let mut meta = small_meta(&ws, &runs);
     meta.render.embed_images = false;
     meta.render.write_svg = false;
-    let files = render_all(dir.path(), &scene, &v, &meta).unwrap();
+    let files = render_all(dir.path(), &ws, &v, &meta).unwrap();
     let html = std::fs::read_to_string(&files.html).unwrap();
     assert!(!html.contains("data:image/"));
     let mut n = 0;
@@ -244,14 +279,14 @@ fn relative_mode_references_files_beside_the_page() {
 fn replay_reads_back_with_topics_schemas_and_counts() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("replay.mcap");
-    let scene = SceneGeometry::paper_default();
+    let ws = Workspace::default();
     let spec = SyntheticSpec::quick();
     let runs = vec![
-        synthetic_run(&scene, 1, 1.0, &spec),
-        synthetic_run(&scene, 3, 1.6, &spec),
+        synthetic_run(&ws, 1, 1.0, &spec),
+        synthetic_run(&ws, 3, 1.6, &spec),
     ];
-    let v = views(&runs);
-    let summary = write_replay(&scene, &v, &path).unwrap();
+    let v = refs(&runs);
+    let summary = write_replay(&ws, &v, &path).unwrap();
     let ticks: u64 = runs.iter().map(|r| r.ticks.len() as u64).sum();
 
     let bytes = std::fs::read(&path).unwrap();
@@ -348,24 +383,24 @@ fn replay_reads_back_with_topics_schemas_and_counts() {
 #[test]
 fn bad_input_is_an_error_naming_the_file_not_a_panic() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = SceneGeometry::paper_default();
-    let meta = small_meta();
-    match render_all(dir.path(), &scene, &[], &meta) {
+    let ws = Workspace::default();
+    let meta = small_meta(&ws, &[]);
+    match render_all(dir.path(), &ws, &[], &meta) {
         Err(ReportError::InvalidInput { .. }) => {}
         other => panic!("expected InvalidInput, got {other:?}"),
     }
-    let run = synthetic_run(&scene, 1, 1.0, &SyntheticSpec::quick());
-    let mut empty = run.view();
-    empty.ticks = &[];
-    let err = render_all(dir.path(), &scene, &[empty], &meta).unwrap_err();
+    let run = synthetic_run(&ws, 1, 1.0, &SyntheticSpec::quick());
+    let mut empty = run.clone();
+    empty.ticks.clear();
+    let err = render_all(dir.path(), &ws, &[&empty], &meta).unwrap_err();
     assert!(err.to_string().contains("no ticks"), "{err}");
-    let mut nan_scene = scene.clone();
-    nan_scene.os_radius_m = f64::NAN;
-    let err = write_replay(&nan_scene, &[run.view()], &dir.path().join("x.mcap")).unwrap_err();
+    let mut nan_ws = ws.clone();
+    nan_ws.operational_sphere.radius_m = f64::NAN;
+    let err = write_replay(&nan_ws, &[&run], &dir.path().join("x.mcap")).unwrap_err();
     assert!(err.to_string().contains("x.mcap"), "{err}");
     let err = handover_report::fig9b_distance_vs_time(
-        &scene,
-        &[synthetic_run(&scene, 1, 0.6, &SyntheticSpec::quick()).view()],
+        &ws,
+        &[&synthetic_run(&ws, 1, 0.6, &SyntheticSpec::quick())],
         &dir.path().join("b.png"),
         None,
         (300, 200),
@@ -379,21 +414,21 @@ fn bad_input_is_an_error_naming_the_file_not_a_panic() {
 
 #[test]
 fn events_of_a_synthetic_run_are_consistent() {
-    let scene = SceneGeometry::paper_default();
-    let run = synthetic_run(&scene, 1, 1.0, &SyntheticSpec::quick());
-    let v = run.view();
-    let e = run_events(&scene, &v);
-    let enter = e.hand_enters_os_s.unwrap();
-    let ho = e.hand_over_s.unwrap();
-    assert!(enter > 0.0 && enter < e.hand_stop_s && e.hand_stop_s <= ho);
-    assert!(e.waiting_s.unwrap() >= 0.0);
+    let ws = Workspace::default();
+    let run = synthetic_run(&ws, 1, 1.0, &SyntheticSpec::quick());
+    // The events come from the run's metrics (handover_results::compute_metrics).
+    let m = &run.metrics;
+    let enter = m.hand_enters_os_time_s.unwrap();
+    let ho = m.hand_over_time_s.unwrap();
+    assert!(enter > 0.0 && enter < m.hand_stop_time_s && m.hand_stop_time_s <= ho);
+    assert!(m.waiting_time_s.unwrap() >= 0.0);
     approx::assert_abs_diff_eq!(
-        e.distance_at_hand_over_m.unwrap(),
-        scene.hand_stop_distance_m,
+        m.hand_over_distance_m.unwrap(),
+        ws.hand_stop_distance_m,
         epsilon = 0.01
     );
-    assert!(e.max_tcp_speed_m_s <= 0.25 + 1e-12);
-    let moments = key_moments(&scene, &v);
+    assert!(m.max_tcp_speed_m_s <= 0.25 + 1e-12);
+    let moments = key_moments(&run);
     assert_eq!(moments.len(), 3);
     assert!(moments[0].1 < moments[1].1 && moments[1].1 < moments[2].1);
 }
@@ -421,29 +456,21 @@ fn base64_matches_rfc4648() {
 #[test]
 fn single_figures_can_be_drawn_alone() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = SceneGeometry::paper_default();
-    let run = synthetic_run(&scene, 4, 1.3, &SyntheticSpec::quick());
-    let v = [run.view()];
+    let ws = Workspace::default();
+    let run = synthetic_run(&ws, 4, 1.3, &SyntheticSpec::quick());
+    let v = [&run];
     let p = |n: &str| dir.path().join(n);
     assert_eq!(
-        handover_report::fig9d_paths(&scene, &v, &p("d.png"), Some(&p("d.svg")), (400, 300))
-            .unwrap(),
+        handover_report::fig9d_paths(&ws, &v, &p("d.png"), Some(&p("d.svg")), (400, 300)).unwrap(),
         2
     );
     assert_eq!(
-        handover_report::fig9e_hand_over_positions(&scene, &v, &p("e.png"), None, (400, 300))
-            .unwrap(),
+        handover_report::fig9e_hand_over_positions(&ws, &v, &p("e.png"), None, (400, 300)).unwrap(),
         2
     );
-    let frames = handover_report::scene_animation(
-        &scene,
-        &v[0],
-        Camera::default(),
-        &p("a.gif"),
-        (200, 150),
-        6,
-    )
-    .unwrap();
+    let frames =
+        handover_report::scene_animation(&ws, v[0], Camera::default(), &p("a.gif"), (200, 150), 6)
+            .unwrap();
     let (w, h, n) = gif_info(&std::fs::read(p("a.gif")).unwrap());
     assert_eq!((w, h, n), (200, 150, frames));
     assert_eq!(png_size(&std::fs::read(p("d.png")).unwrap()), (400, 300));

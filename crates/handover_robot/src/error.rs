@@ -18,20 +18,24 @@ pub enum RobotError {
         #[source]
         source: std::io::Error,
     },
-    /// The text is not well-formed XML or not a URDF `urdf-rs` can read.
+    /// The text is not well-formed XML, or not a URDF `urdf-rs` can read.
     #[error("URDF XML error: {message}")]
     Xml {
-        /// The parser's message.
+        /// The parser's message; for XML that is not well-formed it starts with the line and
+        /// column (`line 3, column 7: ...`).
         message: String,
     },
     /// A number in a joint is NaN, infinite where it must be finite, out of its range, not a
     /// number, or has the wrong count (for example `xyz="0 0"`).
     #[error(
-        "joint `{joint}`: attribute `{attribute}` = \"{value}\" is invalid: expected {expected}"
+        "joint `{joint}`{}: attribute `{attribute}` = \"{value}\" is invalid: expected {expected}",
+        at_line(*.line)
     )]
     BadNumber {
         /// Joint name.
         joint: String,
+        /// Line (1-based) of the attribute in the file.
+        line: Option<u32>,
         /// Element and attribute, e.g. `origin xyz`, `limit velocity`.
         attribute: String,
         /// The text found in the file.
@@ -41,26 +45,38 @@ pub enum RobotError {
     },
     /// A moving joint on the chain lacks a required element (`<limit>` of a revolute or
     /// prismatic joint).
-    #[error("joint `{joint}` ({kind}) has no `<{element}>` element, which URDF requires")]
+    #[error(
+        "joint `{joint}` ({kind}){} has no `<{element}>` element, which URDF requires",
+        at_line(*.line)
+    )]
     MissingElement {
         /// Joint name.
         joint: String,
+        /// Line (1-based) of the `<joint>` element in the file.
+        line: Option<u32>,
         /// Joint type as written in the file.
         kind: &'static str,
         /// The missing element.
         element: &'static str,
     },
     /// A moving joint on the chain has an all-zero axis.
-    #[error("joint `{joint}`: axis is zero, it must be a non-zero vector")]
+    #[error("joint `{joint}`{}: axis is zero, it must be a non-zero vector", at_line(*.line))]
     ZeroAxis {
         /// Joint name.
         joint: String,
+        /// Line (1-based) of the `<joint>` element in the file.
+        line: Option<u32>,
     },
     /// `lower > upper` in a joint's `<limit>`.
-    #[error("joint `{joint}`: lower limit {lower} is above upper limit {upper}")]
+    #[error(
+        "joint `{joint}`{}: lower limit {lower} is above upper limit {upper}",
+        at_line(*.line)
+    )]
     InvalidLimits {
         /// Joint name.
         joint: String,
+        /// Line (1-based) of the `<joint>` element in the file.
+        line: Option<u32>,
         /// Lower limit (rad or m).
         lower: f64,
         /// Upper limit (rad or m).
@@ -68,11 +84,14 @@ pub enum RobotError {
     },
     /// A joint on the chain is of a type this model does not support.
     #[error(
-        "joint `{joint}` is {kind}, which is not supported on the arm's chain (only revolute, continuous, prismatic and fixed)"
+        "joint `{joint}`{} is {kind}, which is not supported on the arm's chain (only revolute, continuous, prismatic and fixed)",
+        at_line(*.line)
     )]
     UnsupportedJoint {
         /// Joint name.
         joint: String,
+        /// Line (1-based) of the `<joint>` element in the file.
+        line: Option<u32>,
         /// `planar`, `floating`, `spherical`, or `mimic (of <joint>)`.
         kind: String,
     },
@@ -149,4 +168,9 @@ pub enum RobotError {
         /// Tip link.
         tip: String,
     },
+}
+
+/// ` (line N)` after a joint's name in a message, or nothing if the line is unknown.
+fn at_line(line: Option<u32>) -> String {
+    line.map_or_else(String::new, |l| format!(" (line {l})"))
 }

@@ -2,7 +2,8 @@
 //!
 //! Kinematics are those of Drake's `iiwa14_no_collision.urdf` (`data/robots/iiwa14_drake.urdf`)
 //! from `iiwa_link_0` to the flange frame `iiwa_link_ee_kuka`: nominal lengths 0.36 / 0.42 /
-//! 0.40 / 0.126 m (`shared/notes/algorithms.md` §3.1). Limits: datasheet positions ±170, 120,
+//! 0.40 / 0.126 m (sums of that file's joint offsets: 0.1575 + 0.2025, 0.2045 + 0.2155,
+//! 0.1845 + 0.2155, and 0.081 + 0.045 to the flange). Limits: datasheet positions ±170, 120,
 //! 170, 120, 170, 120, 175° and speeds 85, 85, 100, 75, 130, 135, 135 °/s ("LBR iiwa 7 R800,
 //! LBR iiwa 14 R820 Specification" §4.3.2, as carried in Drake's `iiwa_constants.cc`), and the
 //! accelerations Drake measured on a real arm, 8.57, 8.57, 8.74, 11.36, 12.23, 15.72,

@@ -254,9 +254,10 @@ pub fn pose_error(base_from_actual: &Pose, base_from_desired: &Pose) -> Vector6<
 /// Why 0.05: each singular value `σ` of `J` is inverted as `σ / (σ² + λ²)`, at most
 /// `1 / (2λ)`, so near a singularity `‖q̇‖ ≤ ‖v‖ / (2λ) = 10 ‖v‖`; away from singularities the
 /// change is small (at the paper's q0 the damped and undamped reference solutions of
-/// `data/anchors/README.md` differ by at most 4 %). The paper inverts `J` without damping;
-/// `shared/notes/algorithms.md` §3.4 gives 0.01–0.05 as the usual range, and 0.05 is the
-/// value of the reference vector the tests reproduce.
+/// `data/anchors/README.md` differ by at most 4 %). The paper inverts `J` without damping.
+/// A smaller `λ` tracks more exactly away from singularities but bounds less near them
+/// (`λ = 0.01` allows `50 ‖v‖`); 0.05 is also the value of the damped reference vector of
+/// `data/anchors/README.md` that the tests reproduce.
 pub const DEFAULT_DAMPING: f64 = 0.05;
 
 /// Damped least-squares inverse: `q̇ = Jᵀ (J Jᵀ + λ² I₆)⁻¹ v` (Nakamura & Hanafusa 1986;

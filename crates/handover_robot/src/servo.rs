@@ -12,12 +12,12 @@
 //! command that respects a speed bound yields an actual velocity that respects it too: the
 //! TCP speed cap holds on the actual motion up to the change of the Jacobian within a tick.
 //!
-//! Default time constant τ = 0.05 s for every axis, an assumption: the paper gives none
-//! (a gap, `shared/notes/algorithms.md` §3.4). With 50 ms a velocity step reaches 63 % of
-//! the command after 50 ms and 95 % after 150 ms (4.5 Kinect periods), a bandwidth of
-//! `1/(2πτ)` ≈ 3 Hz, typical of the velocity loop of an industrial axis seen from an
-//! external command interface: fast enough that the arm follows a 30 Hz command within a
-//! few samples, slow enough that the lag is visible in the results. Configurable per axis.
+//! Default time constant τ = 0.05 s for every axis, an assumption: the paper gives none.
+//! With 50 ms a velocity step reaches 63 % of the command after 50 ms and 95 % after
+//! 150 ms (4.5 Kinect periods), a bandwidth of `1/(2πτ)` ≈ 3 Hz, typical of the velocity
+//! loop of an industrial axis seen from an external command interface: fast enough that the
+//! arm follows a 30 Hz command within a few samples, slow enough that the lag is visible in
+//! the results. Configurable per axis.
 
 use crate::model::ArmModel;
 

@@ -1,4 +1,11 @@
-//! Loading a serial arm from a URDF file (with `urdf-rs` 0.10).
+// Implementation: one `roxmltree` pass gives what the former hand-written scanner did
+// (Drake's namespaced `drake:acceleration`, whether `velocity` is written, every joint number
+// checked and named) with real XML (comments, CDATA, entities, either quote, namespaces) and
+// line numbers; `urdf-rs` still reads the links and joints, with URDF's defaults, version
+// rules (1.1 `quat_xyzw`, 1.2 limits) and its checks of the whole file (inertials, visuals,
+// duplicate elements), which building the model from the DOM alone would have to redo.
+
+//! Loading a serial arm from a URDF file (with `roxmltree` 0.21 and `urdf-rs` 0.10).
 //!
 //! # Which chain
 //! The URDF may be a tree (extra fixed frames, sensors, a gripper). The arm is the path of
@@ -26,16 +33,21 @@
 //!   is an error. Origins use URDF's `rpy` convention, `R = Rz(y) Ry(p) Rx(r)`.
 //! - Speed limits: `<limit velocity>`; a zero, infinite or missing value becomes `None` and
 //!   is reported in [`UrdfArm::warnings`], never a zero-speed robot. URDF 1.0 requires the
-//!   attribute, so when it is missing the loader inserts `velocity="0"` into its copy of the
-//!   text before `urdf-rs` parses it, and reports it as missing.
+//!   attribute, so when it is missing the loader inserts `velocity="0"` after the tag name
+//!   of that `<limit>` (located by the XML parser) in its copy of the text before `urdf-rs`
+//!   parses it, and reports it as missing.
 //! - Acceleration limits: Drake's `drake:acceleration` attribute of `<limit>`, or URDF 1.2's
 //!   `acceleration`. `urdf-rs` does not expose the namespaced Drake attribute (and drops
-//!   `acceleration` from files older than URDF 1.2), so the loader reads both from the
-//!   XML text itself with a small tag scanner (comments, processing instructions and
-//!   `CDATA` skipped; only `<joint>` elements directly under `<robot>` are read, so the
-//!   `<joint>` inside `<transmission>` is not confused with the real one). The same scan
-//!   checks every number of every joint's `<origin>`, `<axis>` and `<limit>` first, so a bad
-//!   number is reported with its joint and attribute instead of as a generic parse error.
+//!   `acceleration` from files older than URDF 1.2), so the loader reads both in its own XML
+//!   pass: `acceleration` in Drake's namespace (`xmlns:drake="http://drake.mit.edu"`, or
+//!   whatever URI the prefix `drake` is bound to), or without a namespace. Only `<joint>`
+//!   elements directly under the root element are read, so the `<joint>` inside
+//!   `<transmission>` is not confused with the real one; comments and `CDATA` are not
+//!   elements. The same pass checks every number of every joint's `<origin>`, `<axis>` and
+//!   `<limit>` first, so a bad number is reported with its joint, attribute and line
+//!   instead of as a generic parse error.
+//! - XML that is not well-formed is reported with its line and column. A `<!DOCTYPE>` is
+//!   accepted (as `urdf-rs` accepts it).
 //! - Meshes, inertias, collisions and transmissions are ignored (no file is opened).
 //! - Collision capsules: one per moving link, in joint frame `i`, from its origin to the next
 //!   joint frame's origin (the last one to the tip), plus one on the base from its origin
@@ -47,6 +59,7 @@ use crate::iiwa::pose_from_xyz_rpy;
 use crate::model::{ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
 use handover_core::{Point3, Pose, Vector3};
 use nalgebra::Unit;
+use roxmltree::{Attribute, Document, Node};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -210,34 +223,16 @@ pub fn load_urdf_file(
 /// base or tip, not a tree, no path, ambiguous tip, unsupported joint on the chain, zero
 /// axis, missing `<limit>`, `lower > upper`). Never panics.
 pub fn load_urdf_str(text: &str, options: &UrdfOptions) -> Result<UrdfArm, RobotError> {
-    let scanned = scan_joints(text)?;
+    let doc = parse_xml(text)?;
+    let scan = scan_joints(&doc)?;
     // URDF 1.0 requires `velocity`; insert a zero where it is missing (reported later).
-    let mut inserts: Vec<usize> = scanned
-        .values()
-        .filter_map(|j| j.limit.as_ref())
-        .filter(|l| !l.attrs.contains_key("velocity"))
-        .map(|l| l.insert_at)
-        .collect();
-    inserts.sort_unstable();
-    let patched;
-    let text_for_parser = if inserts.is_empty() {
-        text
-    } else {
-        let mut s = String::with_capacity(text.len() + 16 * inserts.len());
-        let mut last = 0;
-        for &at in &inserts {
-            s.push_str(&text[last..at]);
-            s.push_str(" velocity=\"0\"");
-            last = at;
+    let patched = with_velocities_inserted(text, &scan.velocity_inserts);
+    let robot = urdf_rs::read_from_string(patched.as_deref().unwrap_or(text)).map_err(|e| {
+        RobotError::Xml {
+            message: e.to_string(),
         }
-        s.push_str(&text[last..]);
-        patched = s;
-        patched.as_str()
-    };
-    let robot = urdf_rs::read_from_string(text_for_parser).map_err(|e| RobotError::Xml {
-        message: e.to_string(),
     })?;
-    build(&robot, &scanned, options)
+    build(&robot, &scan.joints, options)
 }
 
 fn build(
@@ -245,205 +240,30 @@ fn build(
     scanned: &BTreeMap<String, ScannedJoint>,
     options: &UrdfOptions,
 ) -> Result<UrdfArm, RobotError> {
-    // Links and joints, checked for duplicates and dangling references.
-    let mut links = BTreeSet::new();
-    for l in &robot.links {
-        if !links.insert(l.name.as_str()) {
-            return Err(RobotError::DuplicateName {
-                element: "link",
-                name: l.name.clone(),
-            });
-        }
-    }
-    let known = || links.iter().copied().collect::<Vec<_>>().join(", ");
-    let mut joint_names = BTreeSet::new();
-    // parent_joint[child link] = index of the joint whose child it is.
-    let mut parent_joint: BTreeMap<&str, usize> = BTreeMap::new();
-    // children[link] = indices of joints whose parent it is, in file order.
-    let mut children: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
-    for (k, j) in robot.joints.iter().enumerate() {
-        if !joint_names.insert(j.name.as_str()) {
-            return Err(RobotError::DuplicateName {
-                element: "joint",
-                name: j.name.clone(),
-            });
-        }
-        for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
-            if !links.contains(link.as_str()) {
-                return Err(RobotError::UnknownJointLink {
-                    joint: j.name.clone(),
-                    role,
-                    link: link.clone(),
-                });
-            }
-        }
-        if let Some(&other) = parent_joint.get(j.child.link.as_str()) {
-            return Err(RobotError::NotATree {
-                reason: format!(
-                    "link `{}` is the child of both `{}` and `{}`",
-                    j.child.link, robot.joints[other].name, j.name
-                ),
-            });
-        }
-        parent_joint.insert(j.child.link.as_str(), k);
-        children.entry(j.parent.link.as_str()).or_default().push(k);
-    }
-
-    // No cycles: walking up from any link must reach a root within the joint count.
-    for l in &robot.links {
-        let mut at = l.name.as_str();
-        let mut steps = 0;
-        while let Some(&k) = parent_joint.get(at) {
-            at = robot.joints[k].parent.link.as_str();
-            steps += 1;
-            if steps > robot.joints.len() {
-                return Err(RobotError::NotATree {
-                    reason: format!("the joints form a cycle through link `{}`", l.name),
-                });
-            }
-        }
-    }
-
-    // Base.
-    let base: &str = match &options.base {
-        Some(b) => {
-            if !links.contains(b.as_str()) {
-                return Err(RobotError::UnknownBaseLink {
-                    link: b.clone(),
-                    known: known(),
-                });
-            }
-            b.as_str()
-        }
-        None => {
-            let roots: Vec<&str> = robot
-                .links
-                .iter()
-                .map(|l| l.name.as_str())
-                .filter(|l| !parent_joint.contains_key(l))
-                .collect();
-            match roots.as_slice() {
-                [root] => root,
-                [] => {
-                    return Err(RobotError::NotATree {
-                        reason: "every link is some joint's child (no root; a cycle?)".into(),
-                    });
-                }
-                _ => {
-                    return Err(RobotError::NotATree {
-                        reason: format!("several roots ({}); choose a base link", roots.join(", ")),
-                    });
-                }
-            }
-        }
-    };
-
-    // Tip.
+    let tree = Tree::new(robot)?;
+    let base = choose_base(&tree, options.base.as_deref())?;
     let tip: String = match &options.tip {
         Some(t) => {
-            if !links.contains(t.as_str()) {
+            if !tree.links.contains(t.as_str()) {
                 return Err(RobotError::UnknownTipLink {
                     link: t.clone(),
-                    known: known(),
+                    known: tree.known(),
                 });
             }
             t.clone()
         }
-        None => deepest_leaf(robot, &children, base)?,
+        None => deepest_leaf(&tree, base)?,
     };
-
-    // Path from tip up to base (bounded by the joint count, so a cycle cannot loop).
-    let mut path = Vec::new();
-    let mut at = tip.as_str();
-    while at != base {
-        let Some(&k) = parent_joint.get(at) else {
-            return Err(RobotError::NoPath {
-                base: base.to_owned(),
-                tip: tip.clone(),
-            });
-        };
-        path.push(k);
-        if path.len() > robot.joints.len() {
-            return Err(RobotError::NotATree {
-                reason: format!("cycle through link `{at}`"),
-            });
-        }
-        at = robot.joints[k].parent.link.as_str();
-    }
-    path.reverse();
-
-    // Fold the chain.
-    let mut joints = Vec::new();
+    let path = chain_path(&tree, base, &tip)?;
     let mut warnings = Vec::new();
-    let mut pending = Pose::identity();
-    for &k in &path {
-        let j = &robot.joints[k];
-        let origin = joint_origin(j)?;
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Fixed => {
-                pending *= origin;
-                continue;
-            }
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            urdf_rs::JointType::Planar => return Err(unsupported(j, "planar")),
-            urdf_rs::JointType::Floating => return Err(unsupported(j, "floating")),
-            urdf_rs::JointType::Spherical => return Err(unsupported(j, "spherical")),
-        };
-        if let Some(m) = &j.mimic {
-            return Err(unsupported(j, &format!("mimic (of `{}`)", m.joint)));
-        }
-        let axis = finite3(&j.name, "axis xyz", j.axis.xyz.0)?;
-        let norm = axis.norm();
-        if norm < 1e-12 {
-            return Err(RobotError::ZeroAxis {
-                joint: j.name.clone(),
-            });
-        }
-        let limits = joint_limits(j, scanned.get(&j.name), &mut warnings)?;
-        joints.push(JointModel {
-            name: j.name.clone(),
-            child_link: j.child.link.clone(),
-            kind,
-            parent_from_joint: pending * origin,
-            axis: Unit::new_unchecked(axis / norm),
-            limits,
-        });
-        pending = Pose::identity();
-    }
+    let (joints, last_from_tip) = fold_chain(robot, &path, scanned, &mut warnings)?;
     if joints.is_empty() {
         return Err(RobotError::NoMovingJoints {
             base: base.to_owned(),
             tip,
         });
     }
-    let last_from_tip = pending;
-
-    let r = options.capsule_radius_m.max(0.0);
-    let mut capsules = Vec::with_capacity(joints.len() + 1);
-    let first = Point3::from(joints[0].parent_from_joint.translation.vector);
-    if first.coords.norm() > 1e-9 {
-        capsules.push(LinkCapsule {
-            frame: 0,
-            a: Point3::origin(),
-            b: first,
-            radius_m: r,
-        });
-    }
-    for i in 0..joints.len() {
-        let next = joints
-            .get(i + 1)
-            .map_or(last_from_tip.translation.vector, |j| {
-                j.parent_from_joint.translation.vector
-            });
-        capsules.push(LinkCapsule {
-            frame: i + 1,
-            a: Point3::origin(),
-            b: Point3::from(next),
-            radius_m: r,
-        });
-    }
-
+    let capsules = capsules(&joints, &last_from_tip, options.capsule_radius_m.max(0.0));
     let name = if robot.name.is_empty() {
         "urdf".to_owned()
     } else {
@@ -462,19 +282,234 @@ fn build(
     })
 }
 
-fn unsupported(j: &urdf_rs::Joint, kind: &str) -> RobotError {
+/// The links and joints of a URDF, checked to form a tree (joints by index in
+/// `robot.joints`).
+struct Tree<'r> {
+    robot: &'r urdf_rs::Robot,
+    links: BTreeSet<&'r str>,
+    /// `parent_joint[child link]` = index of the joint whose child it is.
+    parent_joint: BTreeMap<&'r str, usize>,
+    /// `children[link]` = indices of joints whose parent it is, in file order.
+    children: BTreeMap<&'r str, Vec<usize>>,
+}
+
+impl<'r> Tree<'r> {
+    /// Checks for duplicate names, dangling links, links with two parents and cycles.
+    fn new(robot: &'r urdf_rs::Robot) -> Result<Self, RobotError> {
+        let mut links = BTreeSet::new();
+        for l in &robot.links {
+            if !links.insert(l.name.as_str()) {
+                return Err(RobotError::DuplicateName {
+                    element: "link",
+                    name: l.name.clone(),
+                });
+            }
+        }
+        let mut joint_names = BTreeSet::new();
+        let mut parent_joint: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut children: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for (k, j) in robot.joints.iter().enumerate() {
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(RobotError::DuplicateName {
+                    element: "joint",
+                    name: j.name.clone(),
+                });
+            }
+            for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+                if !links.contains(link.as_str()) {
+                    return Err(RobotError::UnknownJointLink {
+                        joint: j.name.clone(),
+                        role,
+                        link: link.clone(),
+                    });
+                }
+            }
+            if let Some(&other) = parent_joint.get(j.child.link.as_str()) {
+                return Err(RobotError::NotATree {
+                    reason: format!(
+                        "link `{}` is the child of both `{}` and `{}`",
+                        j.child.link, robot.joints[other].name, j.name
+                    ),
+                });
+            }
+            parent_joint.insert(j.child.link.as_str(), k);
+            children.entry(j.parent.link.as_str()).or_default().push(k);
+        }
+        // No cycles: walking up from any link must reach a root within the joint count.
+        for l in &robot.links {
+            let mut at = l.name.as_str();
+            let mut steps = 0;
+            while let Some(&k) = parent_joint.get(at) {
+                at = robot.joints[k].parent.link.as_str();
+                steps += 1;
+                if steps > robot.joints.len() {
+                    return Err(RobotError::NotATree {
+                        reason: format!("the joints form a cycle through link `{}`", l.name),
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            robot,
+            links,
+            parent_joint,
+            children,
+        })
+    }
+
+    /// Comma-separated names of the links, for error messages.
+    fn known(&self) -> String {
+        self.links.iter().copied().collect::<Vec<_>>().join(", ")
+    }
+}
+
+/// The given base link (checked), or the tree's one root.
+fn choose_base<'a>(tree: &Tree<'a>, given: Option<&'a str>) -> Result<&'a str, RobotError> {
+    if let Some(b) = given {
+        if !tree.links.contains(b) {
+            return Err(RobotError::UnknownBaseLink {
+                link: b.to_owned(),
+                known: tree.known(),
+            });
+        }
+        return Ok(b);
+    }
+    let roots: Vec<&str> = tree
+        .robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|l| !tree.parent_joint.contains_key(l))
+        .collect();
+    match roots.as_slice() {
+        [root] => Ok(root),
+        [] => Err(RobotError::NotATree {
+            reason: "every link is some joint's child (no root; a cycle?)".into(),
+        }),
+        _ => Err(RobotError::NotATree {
+            reason: format!("several roots ({}); choose a base link", roots.join(", ")),
+        }),
+    }
+}
+
+/// Indices of the joints from `base` down to `tip` (bounded by the joint count, so a cycle
+/// cannot loop).
+fn chain_path(tree: &Tree<'_>, base: &str, tip: &str) -> Result<Vec<usize>, RobotError> {
+    let joints = &tree.robot.joints;
+    let mut path = Vec::new();
+    let mut at = tip;
+    while at != base {
+        let Some(&k) = tree.parent_joint.get(at) else {
+            return Err(RobotError::NoPath {
+                base: base.to_owned(),
+                tip: tip.to_owned(),
+            });
+        };
+        path.push(k);
+        if path.len() > joints.len() {
+            return Err(RobotError::NotATree {
+                reason: format!("cycle through link `{at}`"),
+            });
+        }
+        at = joints[k].parent.link.as_str();
+    }
+    path.reverse();
+    Ok(path)
+}
+
+/// The moving joints of the chain `path` (fixed joints folded into the next one) and the
+/// tip's pose in the last joint frame.
+fn fold_chain(
+    robot: &urdf_rs::Robot,
+    path: &[usize],
+    scanned: &BTreeMap<String, ScannedJoint>,
+    warnings: &mut Vec<UrdfWarning>,
+) -> Result<(Vec<JointModel>, Pose), RobotError> {
+    let mut joints = Vec::new();
+    let mut pending = Pose::identity();
+    for &k in path {
+        let j = &robot.joints[k];
+        let found = scanned.get(&j.name);
+        let line = found.map(|s| s.line);
+        let origin = joint_origin(j, line)?;
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => {
+                pending *= origin;
+                continue;
+            }
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            urdf_rs::JointType::Planar => return Err(unsupported(j, line, "planar")),
+            urdf_rs::JointType::Floating => return Err(unsupported(j, line, "floating")),
+            urdf_rs::JointType::Spherical => return Err(unsupported(j, line, "spherical")),
+        };
+        if let Some(m) = &j.mimic {
+            return Err(unsupported(j, line, &format!("mimic (of `{}`)", m.joint)));
+        }
+        let axis = finite3(&j.name, line, "axis xyz", j.axis.xyz.0)?;
+        let norm = axis.norm();
+        if norm < 1e-12 {
+            return Err(RobotError::ZeroAxis {
+                joint: j.name.clone(),
+                line,
+            });
+        }
+        let limits = joint_limits(j, found, warnings)?;
+        joints.push(JointModel {
+            name: j.name.clone(),
+            child_link: j.child.link.clone(),
+            kind,
+            parent_from_joint: pending * origin,
+            axis: Unit::new_unchecked(axis / norm),
+            limits,
+        });
+        pending = Pose::identity();
+    }
+    Ok((joints, pending))
+}
+
+/// One capsule per moving link, plus one on the base when the first joint frame is not at
+/// the base origin (see the module docs).
+fn capsules(joints: &[JointModel], last_from_tip: &Pose, radius_m: f64) -> Vec<LinkCapsule> {
+    let mut capsules = Vec::with_capacity(joints.len() + 1);
+    let first = joints.first().map_or(Point3::origin(), |j| {
+        Point3::from(j.parent_from_joint.translation.vector)
+    });
+    if first.coords.norm() > 1e-9 {
+        capsules.push(LinkCapsule {
+            frame: 0,
+            a: Point3::origin(),
+            b: first,
+            radius_m,
+        });
+    }
+    for i in 0..joints.len() {
+        let next = joints
+            .get(i + 1)
+            .map_or(last_from_tip.translation.vector, |j| {
+                j.parent_from_joint.translation.vector
+            });
+        capsules.push(LinkCapsule {
+            frame: i + 1,
+            a: Point3::origin(),
+            b: Point3::from(next),
+            radius_m,
+        });
+    }
+    capsules
+}
+
+fn unsupported(j: &urdf_rs::Joint, line: Option<u32>, kind: &str) -> RobotError {
     RobotError::UnsupportedJoint {
         joint: j.name.clone(),
+        line,
         kind: kind.to_owned(),
     }
 }
 
 /// The deepest leaf below `base` (most moving joints on its path); an error on a tie.
-fn deepest_leaf(
-    robot: &urdf_rs::Robot,
-    children: &BTreeMap<&str, Vec<usize>>,
-    base: &str,
-) -> Result<String, RobotError> {
+fn deepest_leaf(tree: &Tree<'_>, base: &str) -> Result<String, RobotError> {
+    let joints = &tree.robot.joints;
     let mut best = 0usize;
     let mut leaves: Vec<&str> = Vec::new();
     // Depth-first, iterative; the tree has been checked (each link has one parent), and
@@ -483,15 +518,15 @@ fn deepest_leaf(
     let mut visits = 0usize;
     while let Some((link, depth)) = stack.pop() {
         visits += 1;
-        if visits > robot.joints.len() + 1 {
+        if visits > joints.len() + 1 {
             return Err(RobotError::NotATree {
                 reason: format!("cycle below `{base}`"),
             });
         }
-        match children.get(link) {
+        match tree.children.get(link) {
             Some(ks) if !ks.is_empty() => {
                 for &k in ks.iter().rev() {
-                    let j = &robot.joints[k];
+                    let j = &joints[k];
                     let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
                     stack.push((j.child.link.as_str(), depth + usize::from(moving)));
                 }
@@ -517,12 +552,18 @@ fn deepest_leaf(
     }
 }
 
-fn finite3(joint: &str, attribute: &str, v: [f64; 3]) -> Result<Vector3, RobotError> {
+fn finite3(
+    joint: &str,
+    line: Option<u32>,
+    attribute: &str,
+    v: [f64; 3],
+) -> Result<Vector3, RobotError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(Vector3::from(v))
     } else {
         Err(RobotError::BadNumber {
             joint: joint.to_owned(),
+            line,
             attribute: attribute.to_owned(),
             value: format!("{} {} {}", v[0], v[1], v[2]),
             expected: "3 finite numbers",
@@ -530,9 +571,9 @@ fn finite3(joint: &str, attribute: &str, v: [f64; 3]) -> Result<Vector3, RobotEr
     }
 }
 
-fn joint_origin(j: &urdf_rs::Joint) -> Result<Pose, RobotError> {
-    let xyz = finite3(&j.name, "origin xyz", j.origin.xyz.0)?;
-    let rpy = finite3(&j.name, "origin rpy", j.origin.rpy.0)?;
+fn joint_origin(j: &urdf_rs::Joint, line: Option<u32>) -> Result<Pose, RobotError> {
+    let xyz = finite3(&j.name, line, "origin xyz", j.origin.xyz.0)?;
+    let rpy = finite3(&j.name, line, "origin rpy", j.origin.rpy.0)?;
     Ok(pose_from_xyz_rpy(xyz.into(), rpy.into()))
 }
 
@@ -541,16 +582,18 @@ fn joint_limits(
     scanned: Option<&ScannedJoint>,
     warnings: &mut Vec<UrdfWarning>,
 ) -> Result<JointLimits, RobotError> {
-    let limit_text = scanned.and_then(|s| s.limit.as_ref());
+    let line = scanned.map(|s| s.line);
+    let limit_element = scanned.and_then(|s| s.limit.as_ref());
     let continuous = matches!(j.joint_type, urdf_rs::JointType::Continuous);
     let kind_name = if matches!(j.joint_type, urdf_rs::JointType::Prismatic) {
         "prismatic"
     } else {
         "revolute"
     };
-    if !continuous && limit_text.is_none() {
+    if !continuous && limit_element.is_none() {
         return Err(RobotError::MissingElement {
             joint: j.name.clone(),
+            line,
             kind: kind_name,
             element: "limit",
         });
@@ -564,6 +607,7 @@ fn joint_limits(
         if x.is_nan() {
             return Err(RobotError::BadNumber {
                 joint: j.name.clone(),
+                line,
                 attribute: attribute.to_owned(),
                 value: "NaN".into(),
                 expected: "a number",
@@ -573,6 +617,7 @@ fn joint_limits(
     if lower > upper {
         return Err(RobotError::InvalidLimits {
             joint: j.name.clone(),
+            line,
             lower,
             upper,
         });
@@ -583,7 +628,7 @@ fn joint_limits(
             value: lower,
         });
     }
-    let velocity_missing = limit_text.is_none_or(|l| !l.attrs.contains_key("velocity"));
+    let velocity_missing = limit_element.is_none_or(|l| !l.has_velocity);
     let v = j.limit.velocity;
     let velocity = if velocity_missing || !v.is_finite() {
         warnings.push(UrdfWarning::MissingVelocityLimit {
@@ -598,7 +643,7 @@ fn joint_limits(
     } else {
         Some(v)
     };
-    let acceleration = limit_text.and_then(|l| l.acceleration).or_else(|| {
+    let acceleration = limit_element.and_then(|l| l.acceleration).or_else(|| {
         let a = j.limit.acceleration;
         (a.is_finite() && a > 0.0).then_some(a)
     });
@@ -611,273 +656,217 @@ fn joint_limits(
 }
 
 // ---------------------------------------------------------------------------------------
-// A small scanner of the XML text: only what urdf-rs does not give or does not check.
+// The XML pass: only what urdf-rs does not give or does not check.
 
-/// `<limit>` of one joint as found in the text.
-#[derive(Debug)]
-struct ScannedLimit {
-    attrs: BTreeMap<String, String>,
-    /// Byte offset just after `<limit`, where a missing attribute can be inserted.
-    insert_at: usize,
-    /// `drake:acceleration` (or `acceleration`), validated, > 0.
-    acceleration: Option<f64>,
+/// Drake's XML namespace, of `drake:acceleration`.
+const DRAKE_NAMESPACE: &str = "http://drake.mit.edu";
+
+/// What the XML pass found.
+#[derive(Debug, Default)]
+struct Scan {
+    /// Every `<joint>` directly under the root element, by name (a repeated name keeps the
+    /// last; the tree check rejects it later).
+    joints: BTreeMap<String, ScannedJoint>,
+    /// Byte offsets just after the tag name of every such joint's `<limit>` that lacks
+    /// `velocity`, in document order.
+    velocity_inserts: Vec<usize>,
 }
 
-/// One `<joint>` directly under `<robot>`.
-#[derive(Debug, Default)]
+/// One `<joint>` directly under the root element.
+#[derive(Debug)]
 struct ScannedJoint {
+    /// Line (1-based) of its start tag.
+    line: u32,
+    /// Its `<limit>` child (the last one if several; `urdf-rs` rejects that).
     limit: Option<ScannedLimit>,
 }
 
-struct Tag<'a> {
-    name: &'a str,
-    attrs: Vec<(&'a str, &'a str)>,
-    self_closing: bool,
-    closing: bool,
-    /// Byte offset just after the tag name.
-    after_name: usize,
+/// A `<limit>` element of a joint.
+#[derive(Debug, Default)]
+struct ScannedLimit {
+    /// The `velocity` attribute is written.
+    has_velocity: bool,
+    /// `drake:acceleration` (or `acceleration`), validated, > 0 and finite.
+    acceleration: Option<f64>,
 }
 
-/// Scans every `<joint>` element directly under `<robot>` and checks the numbers of its
-/// `<origin>`, `<axis>` and `<limit>` children. Malformed XML is left to `urdf-rs` to
-/// report (the scan stops quietly); bad numbers are reported here, naming joint and
-/// attribute.
-fn scan_joints(text: &str) -> Result<BTreeMap<String, ScannedJoint>, RobotError> {
-    let mut out = BTreeMap::new();
-    let mut stack: Vec<&str> = Vec::new();
-    let mut current: Option<(String, ScannedJoint)> = None;
-    let mut i = 0;
-    while let Some(off) = text[i..].find('<') {
-        let s = i + off;
-        let rest = &text[s..];
-        let skip_to = |end: &str| rest.find(end).map_or(text.len(), |e| s + e + end.len());
-        if rest.starts_with("<!--") {
-            i = skip_to("-->");
+/// Parses the text as XML (a `<!DOCTYPE>` allowed, as `urdf-rs` allows it); the error names
+/// the line and column.
+fn parse_xml(text: &str) -> Result<Document<'_>, RobotError> {
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..roxmltree::ParsingOptions::default()
+    };
+    Document::parse_with_options(text, options).map_err(|e| {
+        let pos = e.pos();
+        let full = e.to_string();
+        let what = full.strip_suffix(&format!(" at {pos}")).unwrap_or(&full);
+        RobotError::Xml {
+            message: format!("line {}, column {}: {what}", pos.row, pos.col),
+        }
+    })
+}
+
+/// Reads every `<joint>` element directly under the root element and checks the numbers of
+/// its `<origin>`, `<axis>` and `<limit>` children, naming joint, attribute and line.
+fn scan_joints(doc: &Document<'_>) -> Result<Scan, RobotError> {
+    let mut scan = Scan::default();
+    for joint in doc.root_element().children() {
+        if !joint.has_tag_name("joint") {
             continue;
         }
-        if rest.starts_with("<![CDATA[") {
-            i = skip_to("]]>");
-            continue;
-        }
-        if rest.starts_with("<?") {
-            i = skip_to("?>");
-            continue;
-        }
-        if rest.starts_with("<!") {
-            i = skip_to(">");
-            continue;
-        }
-        let Some((tag, len)) = parse_tag(rest, s) else {
-            break;
+        let name = plain_attribute(joint, "name").map_or("", |a| a.value());
+        let mut scanned = ScannedJoint {
+            line: line_at(doc, joint.range().start),
+            limit: None,
         };
-        i = s + len;
-        if tag.closing {
-            if let Some(pos) = stack.iter().rposition(|n| *n == tag.name) {
-                stack.truncate(pos);
+        for child in joint.children().filter(Node::is_element) {
+            match child.tag_name().name() {
+                "origin" => {
+                    check_vec3(doc, name, child, "xyz")?;
+                    check_vec3(doc, name, child, "rpy")?;
+                }
+                "axis" => check_vec3(doc, name, child, "xyz")?,
+                "limit" => {
+                    let limit = scan_limit(doc, name, child)?;
+                    if !limit.has_velocity {
+                        let start = child.range().start;
+                        scan.velocity_inserts
+                            .extend(after_tag_name(doc.input_text(), start));
+                    }
+                    scanned.limit = Some(limit);
+                }
+                _ => {}
             }
-            if tag.name == "joint"
-                && stack.len() == 1
-                && let Some((name, j)) = current.take()
-            {
-                out.insert(name, j);
-            }
-            continue;
         }
-        let parent = stack.last().copied();
-        let at_robot = stack.len() == 1 && parent == Some("robot");
-        if tag.name == "joint" && at_robot {
-            let name = attr(&tag, "name").unwrap_or_default().to_owned();
-            if tag.self_closing {
-                out.insert(name, ScannedJoint::default());
-            } else {
-                current = Some((name, ScannedJoint::default()));
-            }
-        } else if parent == Some("joint")
-            && stack.len() == 2
-            && let Some((joint, scanned)) = current.as_mut()
-        {
-            check_joint_child(joint, &tag, scanned)?;
-        }
-        if !tag.self_closing {
-            stack.push(tag.name);
-        }
+        scan.joints.insert(name.to_owned(), scanned);
     }
-    if let Some((name, j)) = current.take() {
-        out.insert(name, j);
+    Ok(scan)
+}
+
+/// Checks the attributes of a joint's `<limit>`: numbers (`velocity`, `effort` and the
+/// accelerations ≥ 0), and reads the acceleration limit.
+fn scan_limit(
+    doc: &Document<'_>,
+    joint: &str,
+    limit: Node<'_, '_>,
+) -> Result<ScannedLimit, RobotError> {
+    let mut out = ScannedLimit::default();
+    for a in limit.attributes() {
+        let key = match a.namespace() {
+            None => a.name(),
+            Some(uri) if a.name() == "acceleration" && is_drake(limit, uri) => "drake:acceleration",
+            Some(_) => continue,
+        };
+        let number = || match a.value().trim().parse::<f64>() {
+            Ok(x) if !x.is_nan() => Ok(x),
+            _ => Err(bad_number(doc, joint, limit, &a, key, "a number")),
+        };
+        match key {
+            "lower" | "upper" => {
+                number()?;
+            }
+            "velocity" | "effort" | "drake:acceleration" | "acceleration" => {
+                let x = number()?;
+                if x < 0.0 {
+                    return Err(bad_number(doc, joint, limit, &a, key, "a number >= 0"));
+                }
+                if key == "velocity" {
+                    out.has_velocity = true;
+                }
+                // Drake's attribute wins over URDF 1.2's if both are given.
+                let acceleration = key == "drake:acceleration"
+                    || (key == "acceleration" && out.acceleration.is_none());
+                if acceleration && x > 0.0 && x.is_finite() {
+                    out.acceleration = Some(x);
+                }
+            }
+            _ => {}
+        }
     }
     Ok(out)
 }
 
-fn attr<'a>(tag: &Tag<'a>, key: &str) -> Option<&'a str> {
-    tag.attrs.iter().find(|(k, _)| *k == key).map(|(_, v)| *v)
+/// The namespace `uri` is Drake's: its URI, or bound to the prefix `drake` (Drake's own
+/// parser matches the prefixed name whatever the URI).
+fn is_drake(node: Node<'_, '_>, uri: &str) -> bool {
+    uri == DRAKE_NAMESPACE || node.lookup_prefix(uri) == Some("drake")
 }
 
-/// Parses the tag at the start of `rest` (which starts with `<`); returns it and its length
-/// in bytes. `None` if it is not terminated.
-fn parse_tag(rest: &str, offset: usize) -> Option<(Tag<'_>, usize)> {
-    let bytes = rest.as_bytes();
-    let mut p = 1;
-    let closing = bytes.get(1) == Some(&b'/');
-    if closing {
-        p = 2;
-    }
-    let name_start = p;
-    while p < bytes.len() && !bytes[p].is_ascii_whitespace() && bytes[p] != b'>' && bytes[p] != b'/'
-    {
-        p += 1;
-    }
-    let name = rest.get(name_start..p)?;
-    let after_name = offset + p;
-    let mut attrs = Vec::new();
-    loop {
-        while p < bytes.len() && bytes[p].is_ascii_whitespace() {
-            p += 1;
-        }
-        match bytes.get(p)? {
-            b'>' => {
-                return Some((
-                    Tag {
-                        name,
-                        attrs,
-                        self_closing: false,
-                        closing,
-                        after_name,
-                    },
-                    p + 1,
-                ));
-            }
-            b'/' if bytes.get(p + 1) == Some(&b'>') => {
-                return Some((
-                    Tag {
-                        name,
-                        attrs,
-                        self_closing: true,
-                        closing,
-                        after_name,
-                    },
-                    p + 2,
-                ));
-            }
-            _ => {}
-        }
-        let key_start = p;
-        while p < bytes.len()
-            && bytes[p] != b'='
-            && !bytes[p].is_ascii_whitespace()
-            && bytes[p] != b'>'
-        {
-            p += 1;
-        }
-        let key = rest.get(key_start..p)?;
-        while p < bytes.len() && bytes[p].is_ascii_whitespace() {
-            p += 1;
-        }
-        if bytes.get(p) != Some(&b'=') {
-            // An attribute without a value: not XML; let urdf-rs report it.
-            return None;
-        }
-        p += 1;
-        while p < bytes.len() && bytes[p].is_ascii_whitespace() {
-            p += 1;
-        }
-        let quote = *bytes.get(p)?;
-        if quote != b'"' && quote != b'\'' {
-            return None;
-        }
-        p += 1;
-        let value_start = p;
-        while p < bytes.len() && bytes[p] != quote {
-            p += 1;
-        }
-        let value = rest.get(value_start..p)?;
-        p += 1;
-        attrs.push((key, value));
+/// The attribute `key` without a namespace (`xyz`, not `foo:xyz`).
+fn plain_attribute<'a, 'input>(node: Node<'a, 'input>, key: &str) -> Option<Attribute<'a, 'input>> {
+    node.attributes()
+        .find(|a| a.namespace().is_none() && a.name() == key)
+}
+
+/// 1-based line of the byte `offset` of the text.
+fn line_at(doc: &Document<'_>, offset: usize) -> u32 {
+    doc.text_pos_at(offset).row
+}
+
+/// Checks that the attribute `key` of `element`, if present, is 3 finite numbers.
+fn check_vec3(
+    doc: &Document<'_>,
+    joint: &str,
+    element: Node<'_, '_>,
+    key: &str,
+) -> Result<(), RobotError> {
+    let Some(a) = plain_attribute(element, key) else {
+        return Ok(());
+    };
+    let mut tokens = a.value().split_whitespace();
+    let finite = |t: &str| t.parse::<f64>().is_ok_and(f64::is_finite);
+    if tokens.clone().count() == 3 && tokens.all(finite) {
+        Ok(())
+    } else {
+        Err(bad_number(doc, joint, element, &a, key, "3 finite numbers"))
     }
 }
 
-fn bad(joint: &str, element: &str, key: &str, value: &str, expected: &'static str) -> RobotError {
+fn bad_number(
+    doc: &Document<'_>,
+    joint: &str,
+    element: Node<'_, '_>,
+    a: &Attribute<'_, '_>,
+    key: &str,
+    expected: &'static str,
+) -> RobotError {
     RobotError::BadNumber {
         joint: joint.to_owned(),
-        attribute: format!("{element} {key}"),
-        value: value.to_owned(),
+        line: Some(line_at(doc, a.range().start)),
+        attribute: format!("{} {key}", element.tag_name().name()),
+        value: a.value().to_owned(),
         expected,
     }
 }
 
-fn check_vec3(joint: &str, element: &str, key: &str, value: &str) -> Result<(), RobotError> {
-    let mut n = 0;
-    for token in value.split_whitespace() {
-        match token.parse::<f64>() {
-            Ok(x) if x.is_finite() => n += 1,
-            _ => return Err(bad(joint, element, key, value, "3 finite numbers")),
-        }
-    }
-    if n == 3 {
-        Ok(())
-    } else {
-        Err(bad(joint, element, key, value, "3 finite numbers"))
-    }
+/// Byte offset just after the tag name of the start tag at `start` (found by the parser),
+/// where an attribute can be inserted; `None` if there is no tag there (an element that
+/// came from an entity).
+fn after_tag_name(text: &str, start: usize) -> Option<usize> {
+    let tag = text.get(start..)?.strip_prefix('<')?;
+    let len = tag.find(|c: char| c.is_ascii_whitespace() || c == '/' || c == '>')?;
+    Some(start + 1 + len)
 }
 
-fn check_joint_child(
-    joint: &str,
-    tag: &Tag<'_>,
-    scanned: &mut ScannedJoint,
-) -> Result<(), RobotError> {
-    match tag.name {
-        "origin" => {
-            for key in ["xyz", "rpy"] {
-                if let Some(v) = attr(tag, key) {
-                    check_vec3(joint, "origin", key, v)?;
-                }
-            }
-        }
-        "axis" => {
-            if let Some(v) = attr(tag, "xyz") {
-                check_vec3(joint, "axis", "xyz", v)?;
-            }
-        }
-        "limit" => {
-            let mut attrs = BTreeMap::new();
-            let mut acceleration = None;
-            for &(key, value) in &tag.attrs {
-                let number = || -> Result<f64, RobotError> {
-                    match value.trim().parse::<f64>() {
-                        Ok(x) if !x.is_nan() => Ok(x),
-                        _ => Err(bad(joint, "limit", key, value, "a number")),
-                    }
-                };
-                match key {
-                    "lower" | "upper" => {
-                        number()?;
-                    }
-                    "velocity" | "effort" if number()? < 0.0 => {
-                        return Err(bad(joint, "limit", key, value, "a number >= 0"));
-                    }
-                    "drake:acceleration" | "acceleration" => {
-                        let a = number()?;
-                        if a < 0.0 {
-                            return Err(bad(joint, "limit", key, value, "a number >= 0"));
-                        }
-                        // Drake's attribute wins over URDF 1.2's if both are given.
-                        if a > 0.0
-                            && a.is_finite()
-                            && (acceleration.is_none() || key != "acceleration")
-                        {
-                            acceleration = Some(a);
-                        }
-                    }
-                    _ => {}
-                }
-                attrs.insert(key.to_owned(), value.to_owned());
-            }
-            scanned.limit = Some(ScannedLimit {
-                attrs,
-                insert_at: tag.after_name,
-                acceleration,
-            });
-        }
-        _ => {}
+/// The text with ` velocity="0"` inserted at each offset (each just before an ASCII
+/// character), or `None` if there is none.
+fn with_velocities_inserted(text: &str, at: &[usize]) -> Option<String> {
+    if at.is_empty() {
+        return None;
     }
-    Ok(())
+    // Document order is text order, except for elements defined in a DTD entity.
+    let mut at = at.to_vec();
+    at.sort_unstable();
+    at.dedup();
+    const INSERT: &str = " velocity=\"0\"";
+    let mut s = String::with_capacity(text.len() + INSERT.len() * at.len());
+    let mut last = 0;
+    for i in at {
+        s.push_str(&text[last..i]);
+        s.push_str(INSERT);
+        last = i;
+    }
+    s.push_str(&text[last..]);
+    Some(s)
 }

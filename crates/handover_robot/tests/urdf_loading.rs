@@ -447,3 +447,159 @@ fn mutated_urdf_never_panics() {
     // Most edits break something; the test must have exercised the error paths.
     assert!(errors > 50, "{errors}");
 }
+
+// XML cases a hand-written scanner can get wrong; the loader reads the file with a real XML
+// parser.
+
+#[test]
+fn limit_inside_a_comment_is_ignored() {
+    // The only `<limit>` of the revolute joint is commented out: it has none.
+    let (e, msg) = err(
+        &small(
+            r#"<axis xyz="0 0 1"/><!-- <limit lower="-1" upper="1" velocity="1"/> -->"#,
+            "",
+        ),
+        None,
+        None,
+    );
+    assert!(matches!(e, RobotError::MissingElement { .. }), "{msg}");
+    assert!(msg.contains("j1") && msg.contains("line 3"), "{msg}");
+    // A commented-out limit with a bad number before the real one changes nothing.
+    let arm = load_urdf_str(
+        &small(
+            r#"<!-- <limit lower="nan" velocity="-1"/> --><limit lower="-1" upper="1" velocity="2"/>"#,
+            "",
+        ),
+        &opts(None, None),
+    )
+    .unwrap();
+    assert_eq!(arm.model.joints[0].limits.velocity, Some(2.0));
+    // Nor does a `<limit>` in CDATA text.
+    let arm = load_urdf_str(
+        &small(
+            r#"<![CDATA[ <limit lower="nan"/> ]]><limit lower="-1" upper="1" velocity="2"/>"#,
+            "",
+        ),
+        &opts(None, None),
+    )
+    .unwrap();
+    assert_eq!(arm.model.joints[0].limits.lower, -1.0);
+}
+
+#[test]
+fn single_quoted_attributes_and_entities_are_read() {
+    let arm = load_urdf_str(
+        &small(
+            r#"<origin xyz='0 0 0.1'/><axis xyz='0 0 1'/><limit lower='&#45;1' upper="1" effort='1' velocity='0.5' acceleration='3'/>"#,
+            "",
+        ),
+        &opts(None, None),
+    )
+    .unwrap();
+    let l = &arm.model.joints[0].limits;
+    assert_eq!(
+        (l.lower, l.velocity, l.acceleration),
+        (-1.0, Some(0.5), Some(3.0))
+    );
+    // A missing `velocity` in a single-quoted `<limit>` is still only a warning.
+    let arm = load_urdf_str(
+        &small(r#"<axis xyz='0 0 1'/><limit lower='-1' upper='1'/>"#, ""),
+        &opts(None, None),
+    )
+    .unwrap();
+    assert_eq!(
+        arm.warnings,
+        [UrdfWarning::MissingVelocityLimit { joint: "j1".into() }]
+    );
+}
+
+#[test]
+fn drake_acceleration_is_read_through_its_namespace() {
+    let limit = |attrs: &str| {
+        small(
+            &format!(r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" {attrs}/>"#),
+            "",
+        )
+    };
+    let acceleration = |text: &str| {
+        ArmModel::from_urdf_str(text, None, None).unwrap().joints[0]
+            .limits
+            .acceleration
+    };
+    // Declared on <robot>, as Drake's files do.
+    let text = limit(r#"drake:acceleration="7.5""#).replace(
+        r#"<robot name="small">"#,
+        r#"<robot name="small" xmlns:drake="http://drake.mit.edu">"#,
+    );
+    assert_eq!(acceleration(&text), Some(7.5));
+    // Declared on the element itself; Drake's attribute wins over URDF 1.2's.
+    let text =
+        limit(r#"acceleration="2" xmlns:drake="http://drake.mit.edu" drake:acceleration="7.5""#);
+    assert_eq!(acceleration(&text), Some(7.5));
+    // Drake's namespace under another prefix.
+    let text = limit(r#"xmlns:d="http://drake.mit.edu" d:acceleration="6""#);
+    assert_eq!(acceleration(&text), Some(6.0));
+    // A bad value is named with its prefix and line.
+    let (e, msg) = err(
+        &limit(r#"xmlns:drake="http://drake.mit.edu" drake:acceleration="-1""#),
+        None,
+        None,
+    );
+    match &e {
+        RobotError::BadNumber {
+            joint, attribute, ..
+        } => assert_eq!(
+            (joint.as_str(), attribute.as_str()),
+            ("j1", "limit drake:acceleration")
+        ),
+        other => panic!("{other}"),
+    }
+    assert!(msg.contains("line 3"), "{msg}");
+    // An undeclared prefix is not well-formed XML (namespaces): an error naming the line.
+    let (e, msg) = err(&limit(r#"drake:acceleration="7.5""#), None, None);
+    assert!(matches!(e, RobotError::Xml { .. }), "{msg}");
+    assert!(msg.contains("line 3") && msg.contains("drake"), "{msg}");
+}
+
+#[test]
+fn malformed_xml_error_names_the_line() {
+    let text = "<robot name=\"x\">\n  <link name=\"a\"/>\n  <link name=\"b\">\n</robot>\n";
+    let (e, msg) = err(text, None, None);
+    assert!(matches!(e, RobotError::Xml { .. }), "{msg}");
+    assert!(msg.contains("line 4"), "{msg}");
+    // An attribute without quotes.
+    let (e, msg) = err(&small(GOOD_J1, "<link name=l3/>"), None, None);
+    assert!(matches!(e, RobotError::Xml { .. }), "{msg}");
+    assert!(msg.contains("line 7"), "{msg}");
+}
+
+#[test]
+fn bad_number_names_its_line() {
+    let text = small(GOOD_J1, "").replace(r#"<origin xyz="0 0 0.3"/>"#, r#"<origin xyz="0 0 x"/>"#);
+    let (e, msg) = err(&text, None, None);
+    // `<joint name="j2">` is on line 4, its `<origin>` on line 5.
+    assert!(
+        matches!(e, RobotError::BadNumber { line: Some(5), .. }),
+        "{msg}"
+    );
+    assert!(msg.contains("j2") && msg.contains("line 5"), "{msg}");
+}
+
+#[test]
+fn doctype_is_accepted() {
+    let text = format!(
+        "<?xml version=\"1.0\"?>\n<!DOCTYPE robot>\n{}",
+        small(GOOD_J1, "")
+    );
+    assert_eq!(ArmModel::from_urdf_str(&text, None, None).unwrap().dof(), 2);
+}
+
+#[test]
+fn limit_from_a_dtd_entity_does_not_panic() {
+    // `urdf-rs` does not expand DTD entities, so this is an error, but never a panic.
+    let text = small(r#"<axis xyz="0 0 1"/>&lim;"#, "");
+    let text = format!(
+        "<?xml version=\"1.0\"?>\n<!DOCTYPE robot [<!ENTITY lim '<limit lower=\"-1\" upper=\"1\"/>'>]>\n{text}"
+    );
+    let _ = load_urdf_str(&text, &opts(None, None));
+}

@@ -21,7 +21,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let prep = prepare(Scenario::paper_protocol(), None).unwrap();
                 let runs = prep.run_all(&|| {}).unwrap();
-                handover_sim::Summary::new(&prep, runs)
+                prep.summarize(runs)
             })
         },
     );

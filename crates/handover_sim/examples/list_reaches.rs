@@ -3,11 +3,9 @@
 //!
 //! `cargo run -p handover_sim --example list_reaches`
 
-use handover_core::{BodyJoint, Point3, Segment};
+use handover_core::{BodyJoint, Point3, Segment, Side};
 use handover_perception::interpolate_at;
-use handover_sim::{
-    Arm, EMBEDDED_RECORDINGS, HumanSource, PlacementRule, RecordingFormat, TestConfig,
-};
+use handover_sim::{EMBEDDED_RECORDINGS, HumanSource, PlacementRule, RecordingFormat, TestConfig};
 
 fn main() {
     for (name, _) in EMBEDDED_RECORDINGS {
@@ -16,7 +14,7 @@ fn main() {
         } else {
             RecordingFormat::SkeletonTrackCsv
         };
-        for arm in [Arm::Right, Arm::Left] {
+        for arm in [Side::Right, Side::Left] {
             for reach_index in 0..20 {
                 let test = TestConfig {
                     name: "probe".into(),
@@ -48,11 +46,7 @@ fn main() {
                     _ => f64::NAN,
                 };
                 let shoulder = s
-                    .usable(if arm == Arm::Right {
-                        BodyJoint::ShoulderRight
-                    } else {
-                        BodyJoint::ShoulderLeft
-                    })
+                    .usable(arm.shoulder())
                     .map(|p| (p - hand).norm())
                     .unwrap_or(f64::NAN);
                 let start = interpolate_at(&p.track, p.onset)

@@ -4,9 +4,9 @@
 //!
 //! `cargo run --release -p handover_sim --example occlusion`
 
+use handover_core::Side;
 use handover_core::TrackingState;
-use handover_perception::Side;
-use handover_sim::{Arm, Scenario, prepare};
+use handover_sim::{Scenario, prepare};
 
 fn main() {
     let mut scenario = Scenario::paper_protocol();
@@ -35,12 +35,7 @@ fn main() {
         let Some(t_ho) = r.metrics.hand_over_time_s else {
             continue;
         };
-        let arm = if r.meeting_point < 2 {
-            Arm::Right
-        } else {
-            Arm::Left
-        };
-        let side = if arm == Arm::Right {
+        let side = if r.meeting_point < 2 {
             Side::Right
         } else {
             Side::Left

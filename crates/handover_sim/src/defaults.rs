@@ -33,19 +33,18 @@ use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
 use handover_perception::{FusionConfig, SensorLayout, SensorPlacement};
 
-use crate::scenario::{
-    Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
-    TestConfig, WorkspaceConfig,
-};
+use handover_core::{DEFAULT_MEETING_POINTS_M, Side, Workspace};
 
-/// The default meeting points (m), the controller's own defaults; see the module docs.
-pub use handover_control::DEFAULT_MEETING_POINTS_M;
+use crate::scenario::{
+    HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
+    TestConfig,
+};
 
 /// Reach duration of the synthetic minimum-jerk tests at speed factor 1 (s), within the
 /// 1.0–1.6 s of the recorded reaches.
 pub const SYNTHETIC_REACH_DURATION_S: f64 = 1.2;
 
-fn recorded(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) -> TestConfig {
+fn recorded(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -> TestConfig {
     TestConfig {
         name: name.into(),
         set: "recorded".into(),
@@ -60,7 +59,7 @@ fn recorded(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) -> TestCo
     }
 }
 
-fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) -> TestConfig {
+fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -> TestConfig {
     let mut t = recorded(name, mp, file, reach, arm);
     if let HumanSource::Recording { format, .. } = &mut t.human {
         *format = RecordingFormat::KinectReaderCsv;
@@ -68,9 +67,9 @@ fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Arm) ->
     t
 }
 
-fn synthetic(name: &str, mp: usize, arm: Arm) -> TestConfig {
+fn synthetic(name: &str, mp: usize, arm: Side) -> TestConfig {
     let p = DEFAULT_MEETING_POINTS_M[mp];
-    let sgn = if arm == Arm::Right { 1.0 } else { -1.0 };
+    let sgn = arm.sign();
     // The person's shoulder centre 0.40 m behind the point, shifted so that the reaching
     // shoulder is roughly behind it; the hand starts beside the hip.
     let body = [p[0] + 0.40, p[1] - sgn * 0.15];
@@ -112,10 +111,7 @@ impl Scenario {
                 time_constant_s: handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S,
                 substeps: 4,
             },
-            workspace: WorkspaceConfig {
-                table_center_m: [0.55, 0.0, 0.0],
-                table_size_m: [1.4, 1.6],
-            },
+            workspace: Workspace::default(),
             controller,
             sensors: SensorLayout {
                 sensor_a: SensorPlacement {
@@ -136,27 +132,27 @@ impl Scenario {
                     0,
                     "kinect_v2_kinectreader/KinectReader_Data_joints.csv",
                     3,
-                    Arm::Right,
+                    Side::Right,
                 ),
-                recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Arm::Right),
+                recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Side::Right),
                 recorded(
                     "test3",
                     2,
                     "rgbd_reaching_iit/reaching_left_2018_11_30_blob17c8f30.csv",
                     1,
-                    Arm::Left,
+                    Side::Left,
                 ),
                 recorded(
                     "test4",
                     3,
                     "rgbd_reaching_iit/reaching_left_2019_06_17_blob0fb2d0f.csv",
                     2,
-                    Arm::Left,
+                    Side::Left,
                 ),
-                synthetic("mj1", 0, Arm::Right),
-                synthetic("mj2", 1, Arm::Right),
-                synthetic("mj3", 2, Arm::Left),
-                synthetic("mj4", 3, Arm::Left),
+                synthetic("mj1", 0, Side::Right),
+                synthetic("mj2", 1, Side::Right),
+                synthetic("mj3", 2, Side::Left),
+                synthetic("mj4", 3, Side::Left),
             ],
         }
     }

@@ -1,4 +1,11 @@
-//! Errors of the simulator.
+//! Errors of the simulator. Each wraps the error of the crate it came from as its
+//! [`std::error::Error::source`], so the cause is never flattened into text.
+
+use handover_calib::CalibError;
+use handover_control::ControlError;
+use handover_perception::PerceptionError;
+use handover_results::ResultsError;
+use handover_robot::RobotError;
 
 /// What can go wrong when loading a scenario or running an experiment.
 #[derive(Debug, thiserror::Error)]
@@ -12,7 +19,7 @@ pub enum SimError {
         /// What is wrong, naming the key.
         reason: String,
     },
-    /// A test's human source could not be prepared.
+    /// A test's human source could not be prepared (a plain reason of this crate).
     #[error("test {test}: {reason}")]
     Human {
         /// Test name.
@@ -20,32 +27,71 @@ pub enum SimError {
         /// What went wrong.
         reason: String,
     },
-    /// The robot model could not be built.
-    #[error("robot: {0}")]
-    Robot(String),
-    /// The controller configuration is invalid.
-    #[error("controller: {0}")]
-    Controller(String),
-    /// The sensors or the calibration failed.
-    #[error("sensors: {0}")]
-    Sensors(String),
-    /// Writing results failed.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The file or folder.
-        path: std::path::PathBuf,
-        /// The cause.
+    /// A test's human motion could not be read, segmented, placed or resampled.
+    #[error("test {test}: {source}")]
+    Motion {
+        /// Test name.
+        test: String,
+        /// The perception error.
         #[source]
-        source: std::io::Error,
+        source: PerceptionError,
     },
+    /// The robot model could not be built.
+    #[error("robot: {source}")]
+    Robot {
+        /// The robot error (it names the URDF file and element).
+        #[source]
+        source: RobotError,
+    },
+    /// The robot model cannot be controlled as given.
+    #[error("robot: {0}")]
+    RobotUnfit(String),
+    /// The controller configuration is invalid.
+    #[error("controller: {source}")]
+    Controller {
+        /// The controller's error.
+        #[source]
+        source: ControlError,
+    },
+    /// The controller configuration does not fit the robot.
+    #[error("controller: {0}")]
+    ControllerUnfit(String),
+    /// The sensors or the fusion could not be built.
+    #[error("sensors: {source}")]
+    Sensors {
+        /// The perception error.
+        #[source]
+        source: PerceptionError,
+    },
+    /// Calibrating a sensor at start-up failed.
+    #[error("sensors: calibrating {sensor}: {source}")]
+    Calibration {
+        /// The sensor's name.
+        sensor: String,
+        /// The calibration error.
+        #[source]
+        source: CalibError,
+    },
+    /// Writing results failed.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+}
+
+impl From<ControlError> for SimError {
+    fn from(source: ControlError) -> Self {
+        Self::Controller { source }
+    }
+}
+
+impl From<RobotError> for SimError {
+    fn from(source: RobotError) -> Self {
+        Self::Robot { source }
+    }
 }
 
 impl SimError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
-        }
+        Self::Results(ResultsError::io(path, source))
     }
 }

@@ -25,13 +25,12 @@
 use handover_core::{Point3, Pose, Skeleton, SkeletonTrack, TimeNs, Vector3};
 use handover_perception::{
     PersonPlacement, ReachConfig, Side, SyntheticReach, SyntheticReachConfig, ValidationConfig,
-    apply_pose, crop, hand_point, interpolate_at, parse_azure_kinect_json, parse_kinect_reader_csv,
-    parse_skeleton_track_csv, resample, segment_reaches, time_scale,
+    apply_pose, crop, hand_point, interpolate_at, resample, segment_reaches, time_scale,
 };
 
 use crate::embedded::{EMBEDDED_PREFIX, embedded_recording};
 use crate::error::SimError;
-use crate::scenario::{Arm, HumanSource, PlacementRule, RecordingFormat, TestConfig};
+use crate::scenario::{HumanSource, PlacementRule, TestConfig};
 
 /// A reach counts as outgoing when its hand point ends this much (m) closer to the robot,
 /// along the person's forward direction, than it started.
@@ -39,16 +38,6 @@ pub const MIN_OUTGOING_M: f64 = 0.10;
 
 /// Rate (Hz) at which a movement is scanned for its farthest-forward point.
 const OUTGOING_SCAN_HZ: f64 = 120.0;
-
-impl Arm {
-    /// The perception crate's side.
-    pub fn side(self) -> Side {
-        match self {
-            Arm::Right => Side::Right,
-            Arm::Left => Side::Left,
-        }
-    }
-}
 
 /// A recording prepared once per test (independent of the speed factor).
 #[derive(Debug, Clone)]
@@ -75,7 +64,7 @@ pub struct HumanMotion {
     /// Frames at `k / rate_hz`, k = 0, 1, …, world frame; past the end the last frame holds.
     pub frames: Vec<Skeleton>,
     /// The reaching (and receiving) arm.
-    pub arm: Arm,
+    pub arm: Side,
     /// Reach duration after time scaling (s).
     pub reach_duration_s: f64,
     /// Time the hand stops, on the run clock (s).
@@ -99,6 +88,14 @@ fn human_err(test: &TestConfig, reason: impl std::fmt::Display) -> SimError {
     SimError::Human {
         test: test.name.clone(),
         reason: reason.to_string(),
+    }
+}
+
+/// Wraps a perception error of `test`'s motion, keeping it as the source.
+fn motion_err(test: &TestConfig) -> impl Fn(handover_perception::PerceptionError) -> SimError + '_ {
+    |source| SimError::Motion {
+        test: test.name.clone(),
+        source,
     }
 }
 
@@ -143,26 +140,20 @@ pub fn prepare_recording(
     };
     let (text, origin) = recording_text(recording, base_dir).map_err(|e| human_err(test, e))?;
     let cleaning = ValidationConfig::cleaning();
-    let (mut track, report) = match format {
-        RecordingFormat::KinectReaderCsv => parse_kinect_reader_csv(&text, &origin, &cleaning),
-        RecordingFormat::SkeletonTrackCsv => parse_skeleton_track_csv(&text, &origin, &cleaning),
-        RecordingFormat::AzureKinectJson => {
-            parse_azure_kinect_json(&text, &origin, Default::default())
-                .map(|t| (t, Default::default()))
-        }
-    }
-    .map_err(|e| human_err(test, e))?;
+    let (mut track, report) = format
+        .parse(&text, &origin, &cleaning)
+        .map_err(motion_err(test))?;
     track.name = recording.clone();
-    let side = arm.side();
+    let side = *arm;
     let reach_cfg = ReachConfig {
         side: Some(side),
         ..ReachConfig::default()
     };
-    let reaches = segment_reaches(&track, &reach_cfg).map_err(|e| human_err(test, e))?;
+    let reaches = segment_reaches(&track, &reach_cfg).map_err(motion_err(test))?;
     let base_placement = PersonPlacement::default()
         .placement_for(&track)
         .and_then(|p| p.pose())
-        .map_err(|e| human_err(test, e))?;
+        .map_err(motion_err(test))?;
     // Forward of the person in the recording frame: the world's −x mapped back.
     let forward_rec = base_placement.rotation.inverse() * -Vector3::x();
     let hand_at = |t: TimeNs| {
@@ -206,9 +197,7 @@ pub fn prepare_recording(
     let world_from_recording = match placement {
         PlacementRule::Given {
             world_from_recording,
-        } => world_from_recording
-            .to_pose()
-            .map_err(|e| human_err(test, e))?,
+        } => world_from_recording.to_pose().map_err(motion_err(test))?,
         PlacementRule::HandAtMeetingPoint => {
             let end = hand_at(reach.1)
                 .ok_or_else(|| human_err(test, "no hand point at the reach end"))?;
@@ -263,8 +252,8 @@ pub fn recorded_motion(
     }
     let cut = SkeletonTrack { frames, ..cut };
     let placed = apply_pose(&cut, &prepared.world_from_recording);
-    let scaled = time_scale(&placed, factor).map_err(|e| human_err(test, e))?;
-    let sampled = resample(&scaled, rate_hz).map_err(|e| human_err(test, e))?;
+    let scaled = time_scale(&placed, factor).map_err(motion_err(test))?;
+    let sampled = resample(&scaled, rate_hz).map_err(motion_err(test))?;
     let t0 = sampled.frames.first().map(|f| f.time.0).unwrap_or(0);
     let frames = sampled
         .frames
@@ -316,7 +305,7 @@ pub fn synthetic_motion(
         return Err(human_err(test, "not a synthetic test"));
     };
     let cfg = SyntheticReachConfig {
-        side: arm.side(),
+        side: *arm,
         position_m: *body_position_m,
         shoulder_height_m: *shoulder_height_m,
         hand_start_m: Some(*hand_start_m),
@@ -326,7 +315,7 @@ pub fn synthetic_motion(
         hold_after_s: 0.0,
         rate_hz,
     };
-    let reach = SyntheticReach::new(&cfg).map_err(|e| human_err(test, e))?;
+    let reach = SyntheticReach::new(&cfg).map_err(motion_err(test))?;
     let track = reach.track();
     Ok(HumanMotion {
         frames: track.frames,
@@ -338,6 +327,6 @@ pub fn synthetic_motion(
 }
 
 /// The hand point the metrics use: the true hand (or wrist) of `arm`, if usable.
-pub fn true_hand(skeleton: &Skeleton, arm: Arm) -> Option<Point3> {
-    hand_point(skeleton, arm.side()).map(|(p, _)| p)
+pub fn true_hand(skeleton: &Skeleton, arm: Side) -> Option<Point3> {
+    hand_point(skeleton, arm).map(|(p, _)| p)
 }

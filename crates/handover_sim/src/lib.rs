@@ -9,9 +9,9 @@
 //!   the human motion of each test.
 //! - A [`Pipeline`] runs one tick in the paper's order; [`PreparedExperiment::run_all`] runs
 //!   every test at every speed in parallel, deterministically.
-//! - [`Summary`] holds the metrics ([`RunMetrics`]) and the paper's findings with our
-//!   numbers; [`write_outputs`] writes `summary.json`, `summary.csv`,
-//!   `resolved_scenario.toml` and `runs/<name>/ticks.csv`.
+//! - [`PreparedExperiment::run_summary`] gives a [`handover_results::Summary`]: what the
+//!   ticks mean (metrics, safety checks, findings, timing) is computed once, in
+//!   `handover_results`, which also writes `summary.json`, `summary.csv` and `ticks.csv`.
 //!
 //! # Units
 //! SI everywhere; the world frame is F_R at the robot base, z up.
@@ -22,27 +22,21 @@ mod embedded;
 mod error;
 mod experiment;
 mod human;
-mod metrics;
 mod pipeline;
 mod prepare;
 mod scenario;
 
-pub use defaults::{DEFAULT_MEETING_POINTS_M, SYNTHETIC_REACH_DURATION_S};
+pub use defaults::SYNTHETIC_REACH_DURATION_S;
 pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
 pub use error::SimError;
-pub use experiment::{
-    CalibrationSummary, Finding, HAND_OVER_DISTANCE_TOLERANCE_M, PreparedExperiment, RunPlan,
-    RunResult, Summary, TCP_CAP_TOLERANCE, Violations, check_tick, findings, path_deviation_m,
-    pose_error, summary_csv, ticks_csv, ticks_csv_header, write_outputs,
-};
+pub use experiment::{PreparedExperiment, RunPlan};
 pub use human::{
     HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
     recording_text, synthetic_motion, true_hand,
 };
-pub use metrics::{MetricsContext, RunMetrics, StageTimings, TimingStats, compute_metrics};
-pub use pipeline::{Clock, Pipeline, SensorRig, SensorViewsInWorld, SimClock};
+pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
 pub use prepare::prepare;
 pub use scenario::{
-    Arm, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
-    TestConfig, WorkspaceConfig,
+    HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
+    TestConfig,
 };

@@ -13,21 +13,18 @@ use std::time::Instant;
 
 use handover_control::{Controller, ControllerInput, ControllerParams};
 use handover_core::{
-    BodyPart, Capsule, FusionStatus, Point3, Pose, Skeleton, TickRecord, TimeNs, body_capsules,
-    messages::StageTimesNs,
+    BodyPart, Capsule, FusionStatus, Point3, Pose, Side, Skeleton, TickRecord, TimeNs, Workspace,
+    body_capsules, messages::StageTimesNs,
 };
 use handover_perception::FusionConfig;
 use handover_perception::{
     DuplexFusion, KinectNoiseState, VirtualKinect, hand_point, view_in_world,
 };
+use handover_results::SensorViews;
 use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics, update_capsules};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::SimError;
-use crate::scenario::Arm;
-
-/// What each sensor delivered in one tick, in the world frame (`None`: no frame).
-pub type SensorViewsInWorld = [Option<Skeleton>; 2];
 
 /// A source of time for the pipeline.
 pub trait Clock {
@@ -72,7 +69,7 @@ pub struct Pipeline<'a> {
     fusion: DuplexFusion,
     noise: [KinectNoiseState; 2],
     rng: ChaCha8Rng,
-    arm: Arm,
+    arm: Side,
     rate_hz: f64,
     /// Joint positions (actual).
     pub q: Vec<f64>,
@@ -93,10 +90,11 @@ impl<'a> Pipeline<'a> {
     pub fn new(
         model: &'a ArmModel,
         params: &ControllerParams,
+        workspace: &Workspace,
         fusion: &FusionConfig,
         servo: &'a FirstOrderServo,
         sensors: Option<&'a SensorRig>,
-        arm: Arm,
+        arm: Side,
         rate_hz: f64,
         rng: ChaCha8Rng,
     ) -> Result<Self, SimError> {
@@ -107,12 +105,11 @@ impl<'a> Pipeline<'a> {
         let tool = Point3::from(data.base_from_tip.translation.vector);
         Ok(Self {
             model,
-            controller: Controller::new(model, params.clone())
-                .map_err(|e| SimError::Controller(e.to_string()))?,
+            controller: Controller::new(model, params.clone(), workspace.clone())?,
             data,
             servo,
             sensors,
-            fusion: DuplexFusion::new(*fusion).map_err(|e| SimError::Sensors(e.to_string()))?,
+            fusion: DuplexFusion::new(*fusion).map_err(|source| SimError::Sensors { source })?,
             noise: [KinectNoiseState::default(); 2],
             rng,
             arm,
@@ -133,7 +130,7 @@ impl<'a> Pipeline<'a> {
         tick: u64,
         clock: &dyn Clock,
         truth_in_world: &Skeleton,
-    ) -> (TickRecord, SensorViewsInWorld) {
+    ) -> (TickRecord, SensorViews) {
         let now = clock.now();
         let dt_s = 1.0 / self.rate_hz;
         let mut times = StageTimesNs::default();
@@ -152,7 +149,7 @@ impl<'a> Pipeline<'a> {
 
         // 2. Fusion in the world frame.
         let t1 = Instant::now();
-        let mut views_in_world: SensorViewsInWorld = [None, None];
+        let mut views_in_world: SensorViews = [None, None];
         let (fused, fusion_status) = match (views, self.sensors) {
             (Some([a, b]), Some(rig)) => {
                 let a = a.map(|s| view_in_world(&s, &rig.world_from_sensor_used[0]));
@@ -169,7 +166,7 @@ impl<'a> Pipeline<'a> {
         let t2 = Instant::now();
         let fresh = fusion_status != FusionStatus::Stale;
         let hand = if fresh {
-            hand_point(&fused, self.arm.side()).map(|(p, _)| p)
+            hand_point(&fused, self.arm).map(|(p, _)| p)
         } else {
             None
         };
@@ -187,7 +184,7 @@ impl<'a> Pipeline<'a> {
             qd: &self.qd,
             hand_in_world: hand,
             body_capsules_in_world: &body,
-            receiving_side_right: self.arm == Arm::Right,
+            receiving_side: self.arm,
             time: now,
             dt_s,
         };

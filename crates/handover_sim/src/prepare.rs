@@ -5,13 +5,14 @@ use std::path::Path;
 
 use handover_calib::{CalibParams, RenderParams, calibrate_sensor, render_marker_cloud};
 use handover_control::ControllerParams;
-use handover_core::{Point3, Pose};
+use handover_core::Pose;
+use handover_results::CalibrationSummary;
 use handover_robot::{ArmModel, FirstOrderServo};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::SimError;
-use crate::experiment::{CalibrationSummary, PreparedExperiment, pose_error};
+use crate::experiment::PreparedExperiment;
 use crate::human::prepare_recording;
 use crate::pipeline::SensorRig;
 use crate::scenario::{HumanSource, Scenario, Sensing};
@@ -32,11 +33,10 @@ fn build_model(scenario: &Scenario, base_dir: Option<&Path>) -> Result<ArmModel,
         Some(d) if Path::new(&r.model).is_relative() => d.join(&r.model),
         _ => Path::new(&r.model).to_path_buf(),
     };
-    let model = ArmModel::from_urdf_file(&path, r.base_frame.as_deref(), r.tip_frame.as_deref())
-        .map_err(|e| SimError::Robot(e.to_string()))?;
+    let model = ArmModel::from_urdf_file(&path, r.base_frame.as_deref(), r.tip_frame.as_deref())?;
     let missing = model.joints_without_velocity_limit();
     if !missing.is_empty() {
-        return Err(SimError::Robot(format!(
+        return Err(SimError::RobotUnfit(format!(
             "{}: joints {missing:?} have no velocity limit; give them one in the URDF before controlling the arm",
             path.display()
         )));
@@ -56,10 +56,9 @@ pub fn prepare(
 ) -> Result<PreparedExperiment, SimError> {
     scenario.validate("scenario")?;
     let model = build_model(&scenario, base_dir)?;
-    let params = ControllerParams::try_from(scenario.controller.clone())
-        .map_err(|e| SimError::Controller(e.to_string()))?;
+    let params = ControllerParams::try_from(scenario.controller.clone())?;
     if params.q0_rad.len() != model.dof() {
-        return Err(SimError::Controller(format!(
+        return Err(SimError::ControllerUnfit(format!(
             "q0_rad has {} values but the arm has {} joints",
             params.q0_rad.len(),
             model.dof()
@@ -76,7 +75,7 @@ pub fn prepare(
             let kinects = scenario
                 .sensors
                 .sensors()
-                .map_err(|e| SimError::Sensors(e.to_string()))?;
+                .map_err(|source| SimError::Sensors { source })?;
             let mut used = [Pose::identity(); 2];
             for (i, k) in kinects.iter().enumerate() {
                 let truth = k.world_from_sensor;
@@ -95,16 +94,18 @@ pub fn prepare(
                         })
                         .collect();
                     let cal = calibrate_sensor(&scenario.markers, &clouds, &CalibParams::default())
-                        .map_err(|e| SimError::Sensors(format!("calibrating {}: {e}", k.name)))?;
-                    let (t_err, r_err) = pose_error(&cal.world_from_sensor, &truth);
+                        .map_err(|source| SimError::Calibration {
+                            sensor: k.name.clone(),
+                            source,
+                        })?;
                     let rms = cal.report.markers.iter().map(|m| m.fit_rms_m).sum::<f64>()
                         / cal.report.markers.len().max(1) as f64;
-                    calibration.push(CalibrationSummary {
-                        sensor: k.name.clone(),
-                        translation_error_m: t_err,
-                        rotation_error_deg: r_err,
-                        marker_fit_rms_m: rms,
-                    });
+                    calibration.push(CalibrationSummary::new(
+                        &k.name,
+                        &cal.world_from_sensor,
+                        &truth,
+                        rms,
+                    ));
                     cal.world_from_sensor
                 } else {
                     truth
@@ -118,13 +119,9 @@ pub fn prepare(
     };
     let mut recordings = Vec::with_capacity(scenario.tests.len());
     for test in &scenario.tests {
-        let mp = scenario.controller.meeting_points_m[test.meeting_point];
+        let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
         recordings.push(match test.human {
-            HumanSource::Recording { .. } => Some(prepare_recording(
-                test,
-                Point3::new(mp[0], mp[1], mp[2]),
-                base_dir,
-            )?),
+            HumanSource::Recording { .. } => Some(prepare_recording(test, mp, base_dir)?),
             HumanSource::MinimumJerk { .. } => None,
         });
     }

@@ -1,7 +1,7 @@
 //! Scenarios: everything one experiment needs, in one TOML file.
 //!
-//! A scenario holds the robot, the servo model, the controller (which carries the workspace
-//! volumes: V_OS, the meeting points and V_MP radius, R_H), the two virtual sensors, the
+//! A scenario holds the robot, the servo model, the workspace (V_OS, the meeting spheres
+//! V_MP, R_H, the table), the controller, the two virtual sensors, the
 //! calibration markers, the human source of each test and the speed factors. Unknown keys
 //! are errors; every key carries its unit. `handover config print-default` prints the
 //! embedded default ([`Scenario::paper_protocol`]); every run writes the fully resolved
@@ -9,6 +9,8 @@
 
 use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
+use handover_core::{Side, Workspace};
+pub use handover_perception::RecordingFormat;
 use handover_perception::{FusionConfig, SensorLayout, TransformSpec};
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +25,16 @@ pub enum Sensing {
     VirtualKinects,
     /// The true skeleton, no sensors and no fusion (for comparison).
     Ideal,
+}
+
+impl Sensing {
+    /// The scenario's name of this mode (`virtual_kinects`, `ideal`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensing::VirtualKinects => "virtual_kinects",
+            Sensing::Ideal => "ideal",
+        }
+    }
 }
 
 /// The arm.
@@ -50,38 +62,6 @@ pub struct ServoConfig {
     /// Internal integration steps per sensor period (≥ 1). The paper integrates once per
     /// Kinect sample (1); the default 4 resolves the servo lag more finely.
     pub substeps: u32,
-}
-
-/// The table, for drawing (the robot base stands on it at F_R).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WorkspaceConfig {
-    /// Centre of the table top (m), world frame.
-    pub table_center_m: [f64; 3],
-    /// Table top size along x and y (m).
-    pub table_size_m: [f64; 2],
-}
-
-/// Which arm of the person reaches (and receives).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Arm {
-    /// The right arm (the paper's tests).
-    Right,
-    /// The left arm.
-    Left,
-}
-
-/// Format of a recording file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RecordingFormat {
-    /// Kinect v2 KinectReader CSV (format 1 in `data/recordings/README.md`).
-    KinectReaderCsv,
-    /// Skeleton-track CSV (format 2).
-    SkeletonTrackCsv,
-    /// Azure Kinect body-tracking JSON (first body).
-    AzureKinectJson,
 }
 
 /// How a recording is placed in the workspace.
@@ -113,16 +93,16 @@ pub enum HumanSource {
         format: RecordingFormat,
         /// Which outgoing reach of the recording (0-based, in time order).
         reach_index: usize,
-        /// The reaching arm.
-        arm: Arm,
+        /// The reaching (and receiving) arm.
+        arm: Side,
         /// Placement in the workspace.
         placement: PlacementRule,
     },
     /// A synthetic minimum-jerk reach (Flash & Hogan 1985) to the exact meeting point, on a
     /// standing body with a two-link arm (`handover_perception::SyntheticReach`).
     MinimumJerk {
-        /// The reaching arm.
-        arm: Arm,
+        /// The reaching (and receiving) arm.
+        arm: Side,
         /// Horizontal position (m) of the person's shoulder centre (SpineShoulder), world.
         body_position_m: [f64; 2],
         /// Height (m) of the shoulder centre above the world origin (the table top).
@@ -142,13 +122,13 @@ pub struct TestConfig {
     pub name: String,
     /// Which set it belongs to (`recorded`, `minimum_jerk`).
     pub set: String,
-    /// Index into `controller.meeting_points_m`.
+    /// Index into `workspace.meeting_spheres`.
     pub meeting_point: usize,
     /// The human motion.
     pub human: HumanSource,
 }
 
-/// A whole experiment. Every top-level key and every `[controller]` key may be left out of
+/// A whole experiment. Every top-level key and every `[controller]` and `[workspace]` key may be left out of
 /// a file: what is missing takes the value of the embedded default
 /// ([`Scenario::paper_protocol`]), so a file can say only what it changes. The `[sensors]`,
 /// `[markers]` and `[[tests]]` tables, when given, are given whole.
@@ -178,9 +158,9 @@ pub struct Scenario {
     pub robot: RobotConfig,
     /// The servo model.
     pub servo: ServoConfig,
-    /// The table.
-    pub workspace: WorkspaceConfig,
-    /// The controller, including the workspace volumes (V_OS, meeting points, V_MP, R_H).
+    /// The collaborative workspace: V_OS, the meeting spheres V_MP, R_H and the table.
+    pub workspace: Workspace,
+    /// The controller's gains and limits.
     pub controller: ControllerConfig,
     /// The two virtual sensors.
     pub sensors: SensorLayout,
@@ -277,17 +257,21 @@ impl Scenario {
         if self.servo.substeps == 0 {
             return Err(bad("servo.substeps", "must be ≥ 1".into()));
         }
+        self.workspace.validate().map_err(|e| SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: e.to_string(),
+        })?;
         if self.tests.is_empty() {
             return Err(bad("tests", "at least one test is needed".into()));
         }
-        let n_mp = self.controller.meeting_points_m.len();
+        let n_mp = self.workspace.meeting_spheres.len();
         let mut names = std::collections::BTreeSet::new();
         for (i, t) in self.tests.iter().enumerate() {
             if t.meeting_point >= n_mp {
                 return Err(bad(
                     &format!("tests[{i}].meeting_point"),
                     format!(
-                        "is {} but controller.meeting_points_m has {n_mp} points",
+                        "is {} but workspace.meeting_spheres has {n_mp} spheres",
                         t.meeting_point
                     ),
                 ));

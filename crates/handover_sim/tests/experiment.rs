@@ -8,7 +8,8 @@
 
 use std::sync::OnceLock;
 
-use handover_sim::{PreparedExperiment, RunResult, Scenario, Summary, prepare};
+use handover_results::RunResult;
+use handover_sim::{PreparedExperiment, Scenario, prepare};
 
 fn prepared() -> &'static PreparedExperiment {
     static PREP: OnceLock<PreparedExperiment> = OnceLock::new();
@@ -39,9 +40,9 @@ fn every_tick_of_every_run_respects_the_safety_invariants() {
     let cap = prep.params.max_tcp_speed_m_s;
     let mut ticks = 0;
     for r in runs {
-        let mut v = handover_sim::Violations::default();
+        let mut v = handover_results::Violations::default();
         for t in &r.ticks {
-            handover_sim::check_tick(&prep.model, cap, t, &mut v);
+            handover_results::check_tick(&prep.model, cap, t, &mut v);
             // Independently of check_tick: limits and the cap, written out.
             for (j, (q, qd)) in prep.model.joints.iter().zip(t.q.iter().zip(&t.qd)) {
                 assert!(
@@ -76,8 +77,12 @@ fn every_tick_of_every_run_respects_the_safety_invariants() {
 
 #[test]
 fn thread_count_changes_nothing() {
-    let one = Summary::new(prepared(), runs_with_threads(1)).deterministic_json();
-    let two = Summary::new(prepared(), default_runs().clone()).deterministic_json();
+    let one = prepared()
+        .summarize(runs_with_threads(1))
+        .deterministic_json();
+    let two = prepared()
+        .summarize(default_runs().clone())
+        .deterministic_json();
     assert_eq!(one, two);
 }
 
@@ -86,9 +91,11 @@ fn same_seed_same_summary_and_golden() {
     // A second preparation and run from scratch gives the identical summary.
     let again = prepare(Scenario::paper_protocol(), None).unwrap();
     let runs = again.run_all(&|| {}).unwrap();
-    let a = serde_json::to_string_pretty(&Summary::new(&again, runs).deterministic_json()).unwrap();
+    let a = serde_json::to_string_pretty(&again.summarize(runs).deterministic_json()).unwrap();
     let b = serde_json::to_string_pretty(
-        &Summary::new(prepared(), default_runs().clone()).deterministic_json(),
+        &prepared()
+            .summarize(default_runs().clone())
+            .deterministic_json(),
     )
     .unwrap();
     assert_eq!(a, b, "same scenario and seed must give the same summary");
@@ -116,7 +123,7 @@ fn same_seed_same_summary_and_golden() {
 
 #[test]
 fn the_papers_findings_hold_with_numbers() {
-    let summary = Summary::new(prepared(), default_runs().clone());
+    let summary = prepared().summarize(default_runs().clone());
     for (set, findings) in &summary.findings {
         for f in findings {
             assert!(
@@ -142,8 +149,10 @@ fn the_papers_findings_hold_with_numbers() {
 fn outputs_are_written_and_readable() {
     let dir = tempfile::tempdir().unwrap();
     let prep = prepared();
-    let summary = Summary::new(prep, default_runs().clone());
-    let files = handover_sim::write_outputs(dir.path(), prep, &summary).unwrap();
+    let summary = prep.summarize(default_runs().clone());
+    let toml = prep.scenario.to_toml_string().unwrap();
+    let files =
+        handover_results::write_outputs(dir.path(), &summary, &toml, prep.model.dof()).unwrap();
     assert_eq!(files.len(), 3 + 40);
     let toml_text = std::fs::read_to_string(dir.path().join("resolved_scenario.toml")).unwrap();
     let back = Scenario::from_toml_str(&toml_text, "resolved").unwrap();

@@ -12,7 +12,8 @@ fn default_round_trips_through_toml() {
     for key in [
         "speed_factors",
         "[controller]",
-        "meeting_points_m",
+        "[workspace]",
+        "meeting_spheres",
         "[sensors",
         "[markers",
         "[[tests]]",

@@ -68,10 +68,14 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let runs = prep.run_all(&|| bar.inc(1))?;
+    let summary = prep.run_summary(&|| bar.inc(1))?;
     bar.finish_and_clear();
-    let summary = handover_sim::Summary::new(&prep, runs);
-    handover_sim::write_outputs(&args.out, &prep, &summary)?;
+    handover_results::write_outputs(
+        &args.out,
+        &summary,
+        &prep.scenario.to_toml_string()?,
+        prep.model.dof(),
+    )?;
     if !args.no_report {
         crate::cmd::report::write_report(&args.out, &prep, &summary)?;
     }
@@ -89,17 +93,17 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
 fn print_summary(
     out: &std::path::Path,
     prep: &handover_sim::PreparedExperiment,
-    summary: &handover_sim::Summary,
+    summary: &handover_results::Summary,
 ) {
     let s = &prep.scenario;
     println!(
-        "handover run: scenario '{}', seed {}, {} runs ({} tests × {} speeds), sensing {:?}",
+        "handover run: scenario '{}', seed {}, {} runs ({} tests × {} speeds), sensing {}",
         s.name,
         s.seed,
         summary.runs.len(),
         s.tests.len(),
         s.speed_factors.len(),
-        s.sensing
+        s.sensing.name()
     );
     for c in &summary.calibration {
         println!(

@@ -1,7 +1,9 @@
-//! Metrics of one run, computed from its tick records (issue 6's list), and per-stage
-//! timing statistics.
+//! Metrics and key events of one run, computed once from its tick records; the summary,
+//! the findings, the tables and the figures all read these.
 //!
 //! Definitions (all in the world frame F_R, SI units):
+//! - *hand enters V_OS*: the first tick at which the true hand is inside the operational
+//!   sphere;
 //! - *hand stops*: the end of the segmented reach, on the run's clock;
 //! - *hand / tool enters V_MP*: the first tick at which the true hand / the tool is inside
 //!   the test's meeting sphere;
@@ -14,80 +16,16 @@
 //! - *minimum body distance*: the controller's robot–body surface distance, which excludes
 //!   the receiving hand and forearm inside the hand-over zone.
 
-use handover_core::{ControlStatus, Point3, TickRecord};
+use handover_core::{ControlStatus, Sphere, TickRecord};
 use serde::{Deserialize, Serialize};
-
-/// Median, 99th percentile and maximum of a set of durations (µs).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct TimingStats {
-    /// Median (µs).
-    pub median_us: f64,
-    /// 99th percentile, nearest rank (µs).
-    pub p99_us: f64,
-    /// Maximum (µs).
-    pub max_us: f64,
-}
-
-impl TimingStats {
-    /// Statistics of `values_ns` (nanoseconds); all zero for an empty set.
-    pub fn from_ns(values_ns: &mut [u64]) -> Self {
-        if values_ns.is_empty() {
-            return Self::default();
-        }
-        values_ns.sort_unstable();
-        let n = values_ns.len();
-        let rank = |p: f64| values_ns[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
-        Self {
-            median_us: rank(0.5) as f64 * 1e-3,
-            p99_us: rank(0.99) as f64 * 1e-3,
-            max_us: values_ns[n - 1] as f64 * 1e-3,
-        }
-    }
-}
-
-/// Per-stage compute time of a run (the paper's Table 2 "processing times").
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct StageTimings {
-    /// Virtual sensor views.
-    pub sensors: TimingStats,
-    /// Duplex fusion (paper: 5 ms).
-    pub fusion: TimingStats,
-    /// Hand target and body capsules.
-    pub human: TimingStats,
-    /// Controller: following + avoidance + limits + SSM (paper: < 1 ms + 10 ms).
-    pub control: TimingStats,
-    /// Servo integration.
-    pub servo: TimingStats,
-}
-
-impl StageTimings {
-    /// Statistics over the ticks of one or more runs.
-    pub fn from_ticks<'a>(ticks: impl IntoIterator<Item = &'a TickRecord>) -> Self {
-        let (mut s, mut f, mut h, mut c, mut v) = (vec![], vec![], vec![], vec![], vec![]);
-        for t in ticks {
-            s.push(t.stage_times.sensors_ns);
-            f.push(t.stage_times.fusion_ns);
-            h.push(t.stage_times.human_ns);
-            c.push(t.stage_times.control_ns);
-            v.push(t.stage_times.servo_ns);
-        }
-        Self {
-            sensors: TimingStats::from_ns(&mut s),
-            fusion: TimingStats::from_ns(&mut f),
-            human: TimingStats::from_ns(&mut h),
-            control: TimingStats::from_ns(&mut c),
-            servo: TimingStats::from_ns(&mut v),
-        }
-    }
-}
 
 /// What a run needs to know to compute its metrics, besides its ticks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricsContext {
-    /// Centre of the test's meeting sphere (m).
-    pub meeting_point_m: Point3,
-    /// Radius of the meeting spheres (m).
-    pub meeting_sphere_radius_m: f64,
+    /// The robot's operational sphere V_OS.
+    pub operational_sphere: Sphere,
+    /// The test's meeting sphere V_MP.
+    pub meeting_sphere: Sphere,
     /// Reach duration T of this run, after time scaling (s).
     pub reach_duration_s: f64,
     /// Time the hand stops (end of the reach), on the run's clock (s).
@@ -105,6 +43,8 @@ pub struct RunMetrics {
     pub reach_duration_s: f64,
     /// Time the hand stops (s).
     pub hand_stop_time_s: f64,
+    /// First time the true hand is inside V_OS (s).
+    pub hand_enters_os_time_s: Option<f64>,
     /// First time the true hand is inside the meeting sphere (s).
     pub hand_enters_mp_time_s: Option<f64>,
     /// First time the tool is inside the meeting sphere (s).
@@ -119,6 +59,8 @@ pub struct RunMetrics {
     pub no_hand_over_reason: String,
     /// Hand–tool distance at the end of the run (m).
     pub final_hand_tool_distance_m: f64,
+    /// Smallest true hand–tool distance over the run (m).
+    pub min_hand_tool_distance_m: f64,
     /// True hand–tool distance at the hand-over tick (m).
     pub hand_over_distance_m: Option<f64>,
     /// Hand–tool distance as the controller sensed it (fused hand) at the hand-over tick (m).
@@ -145,9 +87,15 @@ pub struct RunMetrics {
     pub ticks: usize,
 }
 
-/// Computes [`RunMetrics`] from a run's ticks.
+/// Computes [`RunMetrics`] from a run's ticks (in time order).
 pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics {
-    let inside = |p: &Point3| (p - ctx.meeting_point_m).norm() <= ctx.meeting_sphere_radius_m;
+    let inside = |p: &handover_core::Point3| {
+        (p - ctx.meeting_sphere.center_m).norm() <= ctx.meeting_sphere.radius_m
+    };
+    let hand_enters_os = ticks
+        .iter()
+        .find(|t| ctx.operational_sphere.contains(&t.hand_true_in_world))
+        .map(|t| t.t_s);
     let hand_enters = ticks
         .iter()
         .find(|t| inside(&t.hand_true_in_world))
@@ -197,6 +145,7 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
     RunMetrics {
         reach_duration_s: ctx.reach_duration_s,
         hand_stop_time_s: ctx.hand_stop_time_s,
+        hand_enters_os_time_s: hand_enters_os,
         hand_enters_mp_time_s: hand_enters,
         tool_enters_mp_time_s: tool_enters,
         hand_over_time_s: hand_over_time,
@@ -204,6 +153,10 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
         waiting_time_t: waiting.map(|w| w / ctx.reach_duration_s),
         no_hand_over_reason: reason,
         final_hand_tool_distance_m: ticks.last().map(|t| t.distance_m).unwrap_or(f64::NAN),
+        min_hand_tool_distance_m: ticks
+            .iter()
+            .map(|t| t.distance_m)
+            .fold(f64::INFINITY, f64::min),
         hand_over_distance_m: hand_over.map(|t| t.distance_m),
         hand_over_sensed_distance_m: hand_over
             .and_then(|t| t.hand_in_world.map(|h| (h - t.tool_in_world).norm())),
@@ -233,7 +186,7 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
 #[cfg(test)]
 mod tests {
     use super::*;
-    use handover_core::{Skeleton, TimeNs, UnitQuaternion};
+    use handover_core::{Point3, Skeleton, TimeNs, UnitQuaternion};
 
     fn tick(k: u64, tool_x: f64, status: ControlStatus) -> TickRecord {
         TickRecord {
@@ -273,8 +226,8 @@ mod tests {
             })
             .collect();
         let ctx = MetricsContext {
-            meeting_point_m: Point3::new(0.6, 0.0, 0.5),
-            meeting_sphere_radius_m: 0.2,
+            operational_sphere: Sphere::new([0.0, 0.0, 0.36], 0.5),
+            meeting_sphere: Sphere::new([0.6, 0.0, 0.5], 0.2),
             reach_duration_s: 1.0,
             hand_stop_time_s: 1.5,
             joint_speed_limits: vec![Some(1.0), Some(2.0)],
@@ -292,8 +245,8 @@ mod tests {
         assert!((m.speed_capped_share - 38.0 / 76.0).abs() < 1e-12);
         assert!((m.min_body_distance_m - 0.225).abs() < 1e-12);
         assert!(m.no_hand_over_reason.is_empty());
-        let mut ns = vec![5_000u64, 1_000, 3_000, 2_000, 4_000];
-        let st = TimingStats::from_ns(&mut ns);
-        assert_eq!((st.median_us, st.p99_us, st.max_us), (3.0, 5.0, 5.0));
+        // The hand at (0.6, 0, 0.5) is 0.6 m from the V_OS center: never inside a 0.5 m V_OS.
+        assert_eq!(m.hand_enters_os_time_s, None);
+        assert!((m.min_hand_tool_distance_m - (0.6 - 75.0 * 0.2 / 30.0)).abs() < 1e-12);
     }
 }

@@ -1,0 +1,43 @@
+//! The controller's memory between ticks, explicit so that a step can be replayed.
+
+use handover_core::{BodyPart, Capsule, Point3, TimeNs, UnitQuaternion};
+
+use crate::config::MAX_HAND_OVER_CONFIRM_TICKS;
+
+/// Memory carried from tick to tick (explicit, so a step can be replayed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerState {
+    /// φ_h: the desired tool orientation, the tool's orientation at the first step after
+    /// construction or [`Controller::reset`](super::Controller::reset) (the paper: "equal to
+    /// the initial value").
+    pub desired_orientation: Option<UnitQuaternion>,
+    /// Previous hand position and its time, for the human speed.
+    pub previous_hand: Option<(Point3, TimeNs)>,
+    /// Previous body capsules and their time, for the human approach speed.
+    pub previous_body: Option<([Option<Capsule>; BodyPart::COUNT], TimeNs)>,
+    /// The meeting sphere (index) in which the hand-over was latched, and the hand position
+    /// at the latch (m, world), if any.
+    pub hand_over_latched: Option<(usize, Point3)>,
+    /// Recent hand–tool distances (m) while hand and tool shared meeting sphere
+    /// `hand_over_streak_sphere`, newest at `(hand_over_streak − 1) % 16`, for the averaged
+    /// hand-over test.
+    pub hand_over_distances_m: [f64; MAX_HAND_OVER_CONFIRM_TICKS],
+    /// Number of consecutive ticks recorded in `hand_over_distances_m`.
+    pub hand_over_streak: usize,
+    /// The sphere of the current streak.
+    pub hand_over_streak_sphere: Option<usize>,
+}
+
+impl Default for ControllerState {
+    fn default() -> Self {
+        Self {
+            desired_orientation: None,
+            previous_hand: None,
+            previous_body: None,
+            hand_over_latched: None,
+            hand_over_distances_m: [f64::INFINITY; MAX_HAND_OVER_CONFIRM_TICKS],
+            hand_over_streak: 0,
+            hand_over_streak_sphere: None,
+        }
+    }
+}

@@ -1,0 +1,34 @@
+//! The numbers of a run, in one place.
+//!
+//! The simulator runs; this crate says what the run's ticks mean, once, and every consumer
+//! (the summary files, the command line, the report's figures and tables) reads it:
+//! - [`metrics`]: events (hand enters V_OS and V_MP, hand-over, waiting time) and metrics of
+//!   one run ([`RunMetrics`], computed by [`compute_metrics`]);
+//! - [`checks`]: the safety invariants checked on every tick ([`Violations`]);
+//! - [`mod@findings`]: the paper's claims with our numbers and a verdict ([`Finding`]);
+//! - [`timing`]: per-stage compute time ([`StageTimings`]) beside the paper's Table 2;
+//! - [`run`]: a run's result ([`RunResult`]) and the experiment's [`Summary`];
+//! - [`table`]: the report's metrics table; [`files`]: `summary.json`, `summary.csv`,
+//!   `ticks.csv`.
+//!
+//! # Units
+//! SI everywhere; positions in the world frame F_R (robot base, z up).
+#![warn(missing_docs)]
+
+pub mod checks;
+mod error;
+pub mod files;
+pub mod findings;
+pub mod metrics;
+pub mod run;
+pub mod table;
+pub mod timing;
+
+pub use checks::{TCP_CAP_TOLERANCE, Violations, check_tick};
+pub use error::ResultsError;
+pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
+pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
+pub use metrics::{MetricsContext, RunMetrics, compute_metrics};
+pub use run::{CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, pose_error};
+pub use table::{MetricsTable, metrics_table};
+pub use timing::{StageTimings, TimingRow, TimingStats};
