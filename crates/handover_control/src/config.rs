@@ -263,6 +263,86 @@ impl Default for DampingConfig {
     }
 }
 
+/// How the controller answers the sensed hand's uncertainty σ_hand (m, half the 95 % error
+/// radius, as fusion reports it; TOML `[controller.uncertainty]`).
+///
+/// - **Stop distance**: the tool stops at `R_H + k σ_hand` from the sensed hand
+///   (`k = stop_sigma_gain`), so that the true hand is at least R_H away in 95 % of frames.
+/// - **Approach speed**: the TCP cap is scaled by
+///   `s(σ) = clamp((σ_hold − σ) / (σ_hold − σ_full), 0, 1)`: full speed up to `full_speed_sigma_m`,
+///   zero at `hold_sigma_m`.
+/// - **Hold**: at `σ_hand ≥ hold_sigma_m` the robot brakes and holds (`uncertain_input`).
+/// - **Declaration**: the hand-over is declared only with `σ_hand ≤ max_hand_over_sigma_m`
+///   and, on a single sensor, after `single_view_steady_s` of that sensor alone.
+/// - **Separation monitoring**: Z_d = `ssm_sigma_gain` σ of the body part closest to the
+///   robot (instead of the constant `ssm.human_uncertainty_m`, which is used only when no σ
+///   is given).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InputUncertaintyConfig {
+    /// k (dimensionless, ≥ 0) of the stop distance `R_H + k σ_hand`. Default 2.
+    pub stop_sigma_gain: f64,
+    /// σ_hand (m, ≥ 0) up to which the approach runs at the full TCP cap. Default 0.03.
+    pub full_speed_sigma_m: f64,
+    /// σ_hand (m, > `full_speed_sigma_m`) at which the robot holds still. Default 0.08.
+    pub hold_sigma_m: f64,
+    /// Largest σ_hand (m, > 0) with which a hand-over may be declared. Default 0.04.
+    pub max_hand_over_sigma_m: f64,
+    /// Time (s, ≥ 0) a single sensor must have been the only source before a hand-over is
+    /// declared on it. Default 0.5.
+    pub single_view_steady_s: f64,
+    /// k (dimensionless, ≥ 0) of the separation monitor's Z_d = k σ_part. Default 2.
+    pub ssm_sigma_gain: f64,
+}
+
+impl Default for InputUncertaintyConfig {
+    fn default() -> Self {
+        Self {
+            stop_sigma_gain: 2.0,
+            full_speed_sigma_m: 0.03,
+            hold_sigma_m: 0.08,
+            max_hand_over_sigma_m: 0.04,
+            single_view_steady_s: 0.5,
+            ssm_sigma_gain: 2.0,
+        }
+    }
+}
+
+impl InputUncertaintyConfig {
+    /// The TCP-cap factor s(σ) ∈ [0, 1] (see the type docs).
+    pub fn speed_factor(&self, sigma_m: f64) -> f64 {
+        ((self.hold_sigma_m - sigma_m) / (self.hold_sigma_m - self.full_speed_sigma_m))
+            .clamp(0.0, 1.0)
+    }
+}
+
+/// The phases after the declaration (TOML `[controller.phases]`, see
+/// [`handover_core::HandOverPhase`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhaseConfig {
+    /// TCP speed (m/s, > 0) below which the braking `hand_over` phase becomes `hold`.
+    /// Default 0.005 (5 mm/s).
+    pub hold_speed_m_s: f64,
+    /// Longest hold (s, > 0) before the retreat when the hand stays. Default 3.
+    pub hold_timeout_s: f64,
+    /// TCP speed cap (m/s, > 0) of the retreat to the start pose. Default 0.1.
+    pub retreat_speed_m_s: f64,
+    /// The start pose counts as reached within this distance (m, > 0). Default 0.01.
+    pub home_tolerance_m: f64,
+}
+
+impl Default for PhaseConfig {
+    fn default() -> Self {
+        Self {
+            hold_speed_m_s: 0.005,
+            hold_timeout_s: 3.0,
+            retreat_speed_m_s: 0.1,
+            home_tolerance_m: 0.01,
+        }
+    }
+}
+
 /// The whole controller configuration (TOML `controller.toml`). `Default` = Table 2.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -298,6 +378,10 @@ pub struct ControllerConfig {
     pub ssm: SsmConfig,
     /// Joint position limit braking.
     pub joint_limits: JointLimitConfig,
+    /// The answer to the sensed hand's uncertainty.
+    pub uncertainty: InputUncertaintyConfig,
+    /// The hold and retreat phases.
+    pub phases: PhaseConfig,
 }
 
 impl Default for ControllerConfig {
@@ -315,6 +399,8 @@ impl Default for ControllerConfig {
             avoidance: AvoidanceConfig::default(),
             ssm: SsmConfig::default(),
             joint_limits: JointLimitConfig::default(),
+            uncertainty: InputUncertaintyConfig::default(),
+            phases: PhaseConfig::default(),
         }
     }
 }
@@ -347,6 +433,10 @@ pub struct ControllerParams {
     pub ssm: SsmConfig,
     /// Joint limits.
     pub joint_limits: JointLimitConfig,
+    /// Uncertainty answer.
+    pub uncertainty: InputUncertaintyConfig,
+    /// Phases.
+    pub phases: PhaseConfig,
 }
 
 impl Default for ControllerParams {
@@ -395,6 +485,8 @@ impl ControllerParams {
             avoidance: c.avoidance,
             ssm: c.ssm,
             joint_limits: c.joint_limits,
+            uncertainty: c.uncertainty,
+            phases: c.phases,
         }
     }
 }
@@ -475,6 +567,23 @@ impl TryFrom<ControllerConfig> for ControllerParams {
             "joint_limits.fallback_acceleration_rad_s2",
             c.joint_limits.fallback_acceleration_rad_s2,
         )?;
+        let u = &c.uncertainty;
+        non_negative("uncertainty.stop_sigma_gain", u.stop_sigma_gain)?;
+        non_negative("uncertainty.full_speed_sigma_m", u.full_speed_sigma_m)?;
+        check(
+            "uncertainty.hold_sigma_m",
+            u.hold_sigma_m,
+            u.hold_sigma_m > u.full_speed_sigma_m,
+            "finite and > uncertainty.full_speed_sigma_m",
+        )?;
+        positive("uncertainty.max_hand_over_sigma_m", u.max_hand_over_sigma_m)?;
+        non_negative("uncertainty.single_view_steady_s", u.single_view_steady_s)?;
+        non_negative("uncertainty.ssm_sigma_gain", u.ssm_sigma_gain)?;
+        let ph = &c.phases;
+        positive("phases.hold_speed_m_s", ph.hold_speed_m_s)?;
+        positive("phases.hold_timeout_s", ph.hold_timeout_s)?;
+        positive("phases.retreat_speed_m_s", ph.retreat_speed_m_s)?;
+        positive("phases.home_tolerance_m", ph.home_tolerance_m)?;
         Ok(Self::from_valid(c))
     }
 }

@@ -13,7 +13,9 @@
 //!
 //! # Examples
 //! ```
-//! use handover_control::{Controller, ControllerConfig, ControllerInput, ControllerParams};
+//! use handover_control::{
+//!     Controller, ControllerConfig, ControllerInput, ControllerParams, HumanSensing,
+//! };
 //! use handover_core::{BodyPart, Point3, Side, TimeNs, Workspace};
 //! use handover_robot::{ArmModel, PAPER_Q0_RAD};
 //!
@@ -30,6 +32,7 @@
 //!     receiving_side: Side::Right,
 //!     time: TimeNs(0),
 //!     dt_s: 1.0 / 30.0,
+//!     sensing: HumanSensing::EXACT,
 //! };
 //! let out = ctrl.step(&model, &mut data, &input);
 //! assert!(out.status.is_moving());
@@ -117,12 +120,12 @@ pub mod test_support;
 
 pub use config::{
     AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
-    DampingConfig, HandOverRule, JointLimitConfig, MAX_HAND_OVER_CONFIRM_TICKS, RepulsionLaw,
-    SsmConfig, SsmMode,
+    DampingConfig, HandOverRule, InputUncertaintyConfig, JointLimitConfig,
+    MAX_HAND_OVER_CONFIRM_TICKS, PhaseConfig, RepulsionLaw, SsmConfig, SsmMode,
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
-    LinkTerm, SsmReport, TCP_CAP_MARGIN,
+    HumanSensing, LinkTerm, SsmReport, TCP_CAP_MARGIN,
 };
 pub use terms::{
     cap_norm, protective_distance_affine, protective_distance_m, quaternion_error, ssm_speed_scale,

@@ -7,6 +7,7 @@ use handover_core::{
 };
 
 use crate::ControllerInput;
+use crate::HumanSensing;
 
 /// The control period of the paper (s): 30 Hz.
 pub const DT: f64 = 1.0 / 30.0;
@@ -73,5 +74,6 @@ pub fn input_at<'a>(
         receiving_side: Side::Right,
         time,
         dt_s: DT,
+        sensing: HumanSensing::EXACT,
     }
 }

@@ -19,8 +19,17 @@ fn meeting_point(k: usize) -> Point3 {
     Workspace::default().meeting_spheres[k].center_m
 }
 
-/// Paper: "the hand-over happens in all cases at the distance R_H = 0.1 m".
-const R_H_TOL_M: f64 = 0.002;
+/// Paper: "the hand-over happens in all cases at the distance R_H = 0.1 m". The hand-over is
+/// declared when the 5-tick median of the distance is ≤ R_H + 3 mm, and the robot then brakes
+/// to a standstill where it is, so the tool stops within R_H ± 4 mm.
+const R_H_TOL_M: f64 = 0.004;
+
+/// A configuration whose hold does not time out within a test.
+fn long_hold() -> ControllerConfig {
+    let mut cfg = ControllerConfig::default();
+    cfg.phases.hold_timeout_s = 100.0;
+    cfg
+}
 
 #[test]
 fn static_hand_reached_at_r_h_with_orientation_held() {
@@ -31,7 +40,7 @@ fn static_hand_reached_at_r_h_with_orientation_held() {
     ] {
         for sphere in Workspace::default().meeting_spheres {
             let hand = sphere.center_m;
-            let mut cfg = ControllerConfig::default();
+            let mut cfg = long_hold();
             cfg.avoidance.mode = mode;
             let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
             // Person far enough to reach with a straight arm.
@@ -42,11 +51,22 @@ fn static_hand_reached_at_r_h_with_orientation_held() {
             };
             let mut reached_at = None;
             let mut last = None;
+            let mut declared_distance = f64::NAN;
             for k in 0..360 {
                 let (out, v) = lp.tick(Some(hand), &body);
                 assert!(v <= 0.25 * 1.01, "tick {k}: TCP speed {v}");
                 if out.status == ControlStatus::HandOverReached && reached_at.is_none() {
                     reached_at = Some(k);
+                    declared_distance = (hand - lp.tool()).norm();
+                }
+                if let Some(r) = reached_at {
+                    // Hold: ≤ 5 mm/s within 0.2 s (6 ticks) of the declaration, no retreat.
+                    assert_eq!(out.status, ControlStatus::HandOverReached, "tick {k}");
+                    if k >= r + 6 {
+                        assert!(v <= 0.005, "tick {k}: {v} m/s in the hold");
+                    }
+                    let d = (hand - lp.tool()).norm();
+                    assert!(d <= declared_distance + 0.001, "backed off to {d}");
                 }
                 last = Some(out);
             }
@@ -62,8 +82,9 @@ fn static_hand_reached_at_r_h_with_orientation_held() {
                 (d - 0.1).abs() <= R_H_TOL_M,
                 "{mode:?} body={with_body} {hand:?}: final distance {d}"
             );
+            // Braked at the declaration, the orientation loop stops too: within 0.6°.
             assert!(
-                out.orientation_error_norm < 1e-3,
+                out.orientation_error_norm < 5e-3,
                 "orientation error {}",
                 out.orientation_error_norm
             );
@@ -80,14 +101,27 @@ fn outside_operational_space_holds_then_follows() {
     for _ in 0..10 {
         let (out, _) = lp.tick(Some(far), &NO_BODY);
         assert_eq!(out.status, ControlStatus::OutsideOperationalSpace);
+        // At rest, the brake command is zero.
         assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
     }
-    let (out, _) = lp.tick(Some(Point3::new(0.5, 0.0, 0.6)), &NO_BODY);
-    assert!(out.status.is_moving(), "{:?}", out.status);
-    // Missing hand: zero command, StaleInput.
+    let mut speed = 0.0;
+    for _ in 0..20 {
+        let (out, v) = lp.tick(Some(Point3::new(0.5, 0.0, 0.6)), &NO_BODY);
+        assert!(out.status.is_moving(), "{:?}", out.status);
+        speed = v;
+    }
+    assert!(speed > 0.2, "moving at {speed} m/s");
+    // Missing hand: brake to a standstill, TCP ≤ 0.05 m/s within 2 ticks (67 ms).
     let (out, _) = lp.tick(None, &NO_BODY);
     assert_eq!(out.status, ControlStatus::StaleInput);
-    assert!(out.qd_cmd.iter().all(|x| *x == 0.0));
+    let (_, v2) = lp.tick(None, &NO_BODY);
+    assert!(
+        v2 <= 0.05,
+        "still at {v2} m/s two ticks after the input went stale"
+    );
+    let (out, v3) = lp.tick(None, &NO_BODY);
+    assert_eq!(out.status, ControlStatus::StaleInput);
+    assert!(v3 <= 0.005, "{v3}");
 }
 
 #[test]
@@ -116,7 +150,7 @@ fn moving_hand_is_tracked() {
 #[test]
 fn hand_over_unlatches_when_the_hand_leaves() {
     let hand = meeting_point(2);
-    let mut lp = Loop::new(controller(ControllerConfig::default()), &PAPER_Q0_RAD);
+    let mut lp = Loop::new(controller(long_hold()), &PAPER_Q0_RAD);
     for _ in 0..200 {
         lp.tick(Some(hand), &NO_BODY);
     }
@@ -127,10 +161,10 @@ fn hand_over_unlatches_when_the_hand_leaves() {
         &NO_BODY,
     );
     assert_eq!(out.status, ControlStatus::HandOverReached);
-    // The hand leaves the sphere: released, following again.
+    // The hand leaves the sphere: released, the robot retreats to its start pose.
     let (out, _) = lp.tick(Some(Point3::new(0.4, 0.0, 0.95)), &NO_BODY);
     assert!(lp.ctrl.state.hand_over_latched.is_none());
-    assert!(out.status.is_moving(), "{:?}", out.status);
+    assert_eq!(out.status, ControlStatus::Retreating);
 }
 
 #[test]
@@ -292,7 +326,7 @@ fn body_behind_a_bent_arm_does_not_hold_the_tool_short_of_r_h() {
     let hand = meeting_point(0);
     let body = person_capsules(hand.x + 0.30, hand);
     for priority in [true, false] {
-        let mut cfg = ControllerConfig::default();
+        let mut cfg = long_hold();
         cfg.avoidance.approach_priority_in_hand_over_zone = priority;
         let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
         let mut reached = false;
@@ -313,7 +347,8 @@ fn body_behind_a_bent_arm_does_not_hold_the_tool_short_of_r_h() {
                 !reached,
                 "reached without priority (d = {d}): the test set-up is not the hard case"
             );
-            assert!(d > 0.1 + R_H_TOL_M, "d = {d}");
+            // Held short of the declaration limit R_H + 3 mm.
+            assert!(d > 0.1 + 0.003, "d = {d}");
         }
     }
 }

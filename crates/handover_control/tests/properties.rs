@@ -106,14 +106,37 @@ fn single_steps_never_violate_limits_or_the_cap() {
                 Side::Left
             },
             time: TimeNs(case),
+            sensing: handover_control::HumanSensing::EXACT,
             dt_s: DT,
         };
         let out = ctrl.step(&model, &mut data, &input).clone();
         statuses.insert(out.status);
         forward_kinematics(&model, &mut data, &q);
         let j = jacobian_at_tip(&model, &mut data).clone();
-        let tcp = (j * &out.qd_cmd).fixed_rows::<3>(0).norm();
-        assert!(tcp <= 0.25 * (1.0 + 1e-9), "case {case}: TCP {tcp}");
+        let braking = matches!(
+            out.status,
+            ControlStatus::StaleInput
+                | ControlStatus::UncertainInput
+                | ControlStatus::OutsideOperationalSpace
+                | ControlStatus::HandOverReached
+        );
+        if braking {
+            // The brake: one common factor c of the measured velocity, so the servo's
+            // velocity after the tick, α q̇ + (1 − α) c q̇ = β q̇ with 0 ≤ β < 1, only shrinks
+            // along its own direction (the TCP speed cannot grow).
+            let c = (0..model.dof())
+                .find(|i| qd[*i].abs() > 1e-9)
+                .map_or(0.0, |i| out.qd_cmd[i] / qd[i]);
+            let alpha = (-DT / 0.05f64).exp();
+            let beta = alpha + (1.0 - alpha) * c;
+            assert!((-1e-9..1.0).contains(&beta), "case {case}: β = {beta}");
+            for (u, v) in out.qd_cmd.iter().zip(&qd) {
+                assert!((u - c * v).abs() < 1e-9, "case {case}");
+            }
+        } else {
+            let tcp = (j * &out.qd_cmd).fixed_rows::<3>(0).norm();
+            assert!(tcp <= 0.25 * (1.0 + 1e-9), "case {case}: TCP {tcp}");
+        }
         for (i, jm) in model.joints.iter().enumerate() {
             let v = out.qd_cmd[i];
             assert!(v.is_finite(), "case {case}: NaN");
@@ -124,6 +147,9 @@ fn single_steps_never_violate_limits_or_the_cap() {
             // Braking: the command never takes a joint past (limit − margin) within a tick,
             // and never pushes further into a limit it is already inside the margin of.
             let next = q[i] + v * DT;
+            if braking {
+                continue;
+            }
             if v > 0.0 {
                 assert!(
                     next <= (jm.limits.upper - margin).max(q[i]) + 1e-12,

@@ -112,6 +112,28 @@ pub fn body_capsules(skeleton: &Skeleton) -> [Option<Capsule>; BodyPart::COUNT] 
     ]
 }
 
+/// The uncertainty σ (m) of each body part, indexed by [`BodyPart::index`]: the largest σ of
+/// the joints that define its capsule in [`body_capsules`] (`joint_sigma_m` indexed by
+/// [`BodyJoint::index`]).
+pub fn body_part_sigmas(joint_sigma_m: &[f64; BodyJoint::COUNT]) -> [f64; BodyPart::COUNT] {
+    use BodyJoint as J;
+    let max = |js: &[J]| {
+        js.iter()
+            .map(|j| joint_sigma_m[j.index()])
+            .fold(0.0, f64::max)
+    };
+    [
+        max(&[J::Neck, J::Head, J::SpineShoulder]),
+        max(&[J::SpineShoulder, J::SpineBase]),
+        max(&[J::ShoulderLeft, J::ElbowLeft]),
+        max(&[J::ElbowLeft, J::WristLeft]),
+        max(&[J::WristLeft, J::HandTipLeft, J::HandLeft]),
+        max(&[J::ShoulderRight, J::ElbowRight]),
+        max(&[J::ElbowRight, J::WristRight]),
+        max(&[J::WristRight, J::HandTipRight, J::HandRight]),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,4 +163,15 @@ mod tests {
         assert!(caps[BodyPart::Trunk.index()].is_none());
     }
     use crate::body::BodyJoint as J;
+
+    #[test]
+    fn part_sigma_is_the_largest_of_its_joints() {
+        let mut sigma = [0.01; BodyJoint::COUNT];
+        sigma[J::WristRight.index()] = 0.05;
+        let parts = body_part_sigmas(&sigma);
+        assert_eq!(parts[BodyPart::ForearmRight.index()], 0.05);
+        assert_eq!(parts[BodyPart::HandRight.index()], 0.05);
+        assert_eq!(parts[BodyPart::UpperArmRight.index()], 0.01);
+        assert_eq!(parts[BodyPart::ForearmLeft.index()], 0.01);
+    }
 }

@@ -30,10 +30,10 @@ pub mod time;
 pub mod workspace;
 
 pub use body::{BodyJoint, KINECT_V2_BONES, Skeleton, SkeletonTrack, TrackingState};
-pub use body_capsules::{BodyPart, body_capsules};
+pub use body_capsules::{BodyPart, body_capsules, body_part_sigmas};
 pub use geometry::{Capsule, ClosestPoints, Segment};
 pub use math::{Point3, Pose, Twist, UnitQuaternion, Vector3};
-pub use messages::{ControlStatus, FusionStatus, TickRecord};
+pub use messages::{ControlStatus, FusionStatus, HandOverPhase, TickRecord};
 pub use pose_toml::PoseToml;
 pub use time::{TICK_RATE_HZ, TimeNs};
 pub use workspace::{

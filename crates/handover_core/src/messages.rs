@@ -25,13 +25,20 @@ use crate::math::{Point3, UnitQuaternion};
 )]
 #[serde(rename_all = "snake_case")]
 pub enum ControlStatus {
-    /// No fresh human data (missing or stale): the command is zero, the robot holds.
+    /// No fresh human data (missing or stale): the robot brakes to a standstill and holds.
     #[default]
     StaleInput,
-    /// The hand is outside the operational sphere V_OS: hold (Table 1 line 12).
+    /// The sensed hand is too uncertain (σ_hand above the hold threshold): the robot brakes
+    /// to a standstill and holds.
+    UncertainInput,
+    /// The hand is outside the operational sphere V_OS: brake and hold (Table 1 line 12).
     OutsideOperationalSpace,
-    /// Hand and tool are in the same meeting sphere V_MP and the tool is at R_H: hand-over.
+    /// The hand-over was declared (hand and tool in the same meeting sphere, the tool at the
+    /// stop distance on robust evidence): phases `hand_over` and `hold`, the robot brakes to
+    /// a standstill and holds there.
     HandOverReached,
+    /// After the hold: back to the start pose at the gentle retreat speed (phase `retreat`).
+    Retreating,
     /// The speed-and-separation monitor scaled the command down (ISO/TS 15066 mode).
     SeparationLimited,
     /// A joint is at (or braking before) its position limit.
@@ -48,10 +55,12 @@ pub enum ControlStatus {
 
 impl ControlStatus {
     /// All statuses in priority order.
-    pub const ALL: [ControlStatus; 9] = [
+    pub const ALL: [ControlStatus; 11] = [
         ControlStatus::StaleInput,
+        ControlStatus::UncertainInput,
         ControlStatus::OutsideOperationalSpace,
         ControlStatus::HandOverReached,
+        ControlStatus::Retreating,
         ControlStatus::SeparationLimited,
         ControlStatus::AtJointLimit,
         ControlStatus::NearSingularity,
@@ -64,8 +73,10 @@ impl ControlStatus {
     pub fn name(self) -> &'static str {
         match self {
             ControlStatus::StaleInput => "stale_input",
+            ControlStatus::UncertainInput => "uncertain_input",
             ControlStatus::OutsideOperationalSpace => "outside_operational_space",
             ControlStatus::HandOverReached => "hand_over_reached",
+            ControlStatus::Retreating => "retreating",
             ControlStatus::SeparationLimited => "separation_limited",
             ControlStatus::AtJointLimit => "at_joint_limit",
             ControlStatus::NearSingularity => "near_singularity",
@@ -85,9 +96,65 @@ impl ControlStatus {
         !matches!(
             self,
             ControlStatus::StaleInput
+                | ControlStatus::UncertainInput
                 | ControlStatus::OutsideOperationalSpace
                 | ControlStatus::HandOverReached
         )
+    }
+}
+
+/// The phase of the hand-over: approach → hand-over → hold → retreat.
+///
+/// - `approach`: the robot follows the hand (or waits, gated by V_OS and the input's
+///   uncertainty) until the hand-over is declared;
+/// - `hand_over`: declared; the robot brakes to a standstill;
+/// - `hold`: at a standstill (TCP speed ≤ the hold speed), until the hand leaves the meeting
+///   sphere or the hold timeout;
+/// - `retreat`: back to the start pose at a gentle speed; once there, and the hand has left
+///   the hand-over zone, the cycle starts again with `approach`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum HandOverPhase {
+    /// Following the hand toward the meeting point.
+    #[default]
+    Approach,
+    /// Declared; braking to a standstill.
+    HandOver,
+    /// Holding still while the person takes or gives the object.
+    Hold,
+    /// Returning to the start pose.
+    Retreat,
+}
+
+impl HandOverPhase {
+    /// All phases in order.
+    pub const ALL: [HandOverPhase; 4] = [
+        HandOverPhase::Approach,
+        HandOverPhase::HandOver,
+        HandOverPhase::Hold,
+        HandOverPhase::Retreat,
+    ];
+
+    /// The snake-case name used in CSV and JSON (`hand_over`).
+    pub fn name(self) -> &'static str {
+        match self {
+            HandOverPhase::Approach => "approach",
+            HandOverPhase::HandOver => "hand_over",
+            HandOverPhase::Hold => "hold",
+            HandOverPhase::Retreat => "retreat",
+        }
     }
 }
 
@@ -149,8 +216,14 @@ pub struct TickRecord {
     pub tool_in_world: Point3,
     /// Tool orientation, world frame.
     pub tool_rotation_in_world: UnitQuaternion,
-    /// Distance between the true hand and the tool (m).
+    /// Distance between the **true** hand and the tool (m).
     pub distance_m: f64,
+    /// Distance between the sensed (fused) hand the controller used and the tool (m), `None`
+    /// when it had none.
+    pub sensed_distance_m: Option<f64>,
+    /// The fused hand's uncertainty σ (m, half the 95 % error radius); 0 with ideal sensing,
+    /// `None` without a sensed hand.
+    pub hand_sigma_m: Option<f64>,
     /// Joint positions (rad or m), actual, after the servo step.
     pub q: Vec<f64>,
     /// Joint velocities, actual, after the servo step.
@@ -162,10 +235,18 @@ pub struct TickRecord {
     /// Minimum surface distance robot–body (m), excluding the receiving hand and forearm in
     /// the hand-over zone.
     pub min_body_distance_m: f64,
+    /// Minimum surface distance between the robot's link capsules and the **true** body's
+    /// capsules (m), with the same exclusion of the receiving hand and forearm while the true
+    /// hand is in the hand-over zone.
+    pub true_min_body_distance_m: f64,
+    /// True when the true hand is inside a meeting sphere (the hand-over zone).
+    pub true_hand_in_zone: bool,
     /// ISO/TS 15066 margin: separation − protective separation distance S_p (m).
     pub ssm_margin_m: f64,
     /// The rule that governed the command.
     pub status: ControlStatus,
+    /// The hand-over phase.
+    pub phase: HandOverPhase,
     /// True when the TCP cap or a joint speed limit scaled the command.
     pub speed_capped: bool,
     /// The fused skeleton (world frame) the controller saw.

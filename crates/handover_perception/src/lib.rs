@@ -13,6 +13,9 @@
 //! - **Synthetic reaches** ([`minjerk`]): minimum-jerk hand paths on a whole-body skeleton.
 //! - **Sensors** ([`virtual_kinect`], [`layout`]): two Kinect v2 models at configurable
 //!   poses with noise, occlusion, field of view, left/right confusion and dropped frames.
+//! - **Faults** ([`faults`]): reproducible per-sensor fault injection ([`SensorFaults`],
+//!   [`FaultInjector`]): blind sensors, outages, frozen frames, outliers, detector jumps,
+//!   left/right swap bursts, extra noise, latency and jitter, calibration error.
 //! - **Fusion** ([`fusion`]): [`DuplexFusion`], the bone-length-constrained weighted least
 //!   squares of Yeung et al., with swap detection and single-sensor fallback.
 //! - **Experiment** ([`twin`]): one real stream → two views → fusion → error statistics.
@@ -51,6 +54,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod faults;
 pub mod fusion;
 pub mod io;
 pub mod layout;
@@ -64,6 +68,7 @@ pub mod validate;
 pub mod virtual_kinect;
 
 pub use error::{PerceptionError, Result};
+pub use faults::{CalibrationError, FaultInjector, FaultWindow, JumpWindow, SensorFaults};
 pub use fusion::{DuplexFusion, FusedSkeleton, FusionConfig, view_in_world};
 pub use handover_core::TimeNs;
 pub use io::{

@@ -6,7 +6,7 @@
 //! σ_j is **half the radius of the 95 % error ball**: the claim is that the true joint lies
 //! within `2 σ_j` of the fused one in at least 95 % of frames. (For an isotropic Gaussian
 //! error with per-axis deviation s this is σ = 1.40 s, since the 95 % radius of a 3-D
-//! Gaussian is 2.80 s.) The claim is checked against the simulator's truth on every
+//! Gaussian is 2.80 s; in terms of its RMS radius √3 s, σ = 0.807 × RMS radius.) The claim is checked against the simulator's truth on every
 //! embedded recording over several seeds (`tests/uncertainty.rs`, table in BENCHMARKS.md).
 //!
 //! # Model
@@ -14,7 +14,7 @@
 //! For a view m that reports joint j usable:
 //! ```text
 //! σ_{m,j}² = σ_state² + σ_depth(z)² + σ_calib,m²,   σ_state = tracked_sigma_m | inferred_sigma_m
-//! σ_depth(z) = 1.40 √(σ_z(z)² + 2 σ_L(z)²),  σ_z = (1.5 − 0.5 z + 0.3 z²) mm,  σ_L = 1.6 px · z / 365.456 px
+//! σ_depth(z) = 0.807 √(σ_z(z)² + 2 σ_L(z)²),  σ_z = (1.5 − 0.5 z + 0.3 z²) mm,  σ_L = 1.6 px · z / 365.456 px
 //! ```
 //! (Fankhauser et al., ICAR 2015, Kinect v2 noise at incidence 0; z the joint's range from
 //! the sensor) plus the data's age: `σ_{m,j} += v_h · age_m` with `v_h = max_joint_speed_m_s`.
@@ -25,7 +25,8 @@
 //! - **one view** (single-sensor fallback): `σ² = σ_m² + single_view_sigma_m²` (no cross
 //!   check);
 //! - **bone-length consistency**: the constrained solve moved the joint by `s_j = |x_j − x̄_j|`
-//!   away from the data; `s_j²` is added (the move may be as wrong as it is large);
+//!   away from the data; `(γ s_j)²` is added, γ = `bone_shift_gain` (the move corrects the
+//!   data as often as it spoils it, so only a share of it counts);
 //! - **seen by neither view**: the joint keeps its last position, so its σ grows from the
 //!   last one by `v_h · (now − last seen)`; a stale frame (no fresh view) grows every joint
 //!   that way.
@@ -40,10 +41,10 @@ use crate::error::{Result, config_err};
 const FOCAL_LENGTH_PX: f64 = 365.456;
 /// Lateral noise (px) of the noise model (Fankhauser et al. 2015).
 const LATERAL_NOISE_PX: f64 = 1.6;
-/// Ratio of the 95 % radius of an isotropic 3-D Gaussian to its per-axis deviation, halved:
-/// σ (this module's meaning) = 1.40 × per-axis deviation (chi with 3 degrees of freedom:
-/// r₉₅ = 2.7955 s).
-const SIGMA_PER_AXIS_DEVIATION: f64 = 2.7955 / 2.0;
+/// σ (this module's meaning, half the 95 % radius) of an isotropic 3-D Gaussian per unit of
+/// its RMS radius √(3 s²): chi with 3 degrees of freedom, r₉₅ = 2.7955 s, so
+/// σ = 2.7955 / (2 √3) = 0.807 × RMS radius.
+const SIGMA_PER_RMS_RADIUS: f64 = 2.7955 / (2.0 * 1.732_050_807_568_877_2);
 
 /// Parameters of the uncertainty model (TOML `[fusion.uncertainty]`). Defaults are chosen
 /// so that the 2σ claim holds on the embedded recordings (see the module docs).
@@ -51,14 +52,16 @@ const SIGMA_PER_AXIS_DEVIATION: f64 = 2.7955 / 2.0;
 #[serde(deny_unknown_fields, default)]
 pub struct UncertaintyConfig {
     /// σ_state of a tracked joint (m), > 0: how far the tracker's joint may be from the
-    /// person's, beyond depth noise. Default 0.012.
+    /// person's, beyond depth noise. Default 0.006.
     pub tracked_sigma_m: f64,
-    /// σ_state of an inferred joint (m), > 0 (the tracker's body-model guess). Default 0.07.
+    /// σ_state of an inferred joint (m), > 0 (the tracker's body-model guess). Default 0.05.
     pub inferred_sigma_m: f64,
-    /// Extra σ (m), ≥ 0, when only one view reports the joint. Default 0.015.
+    /// Extra σ (m), ≥ 0, when only one view reports the joint. Default 0.006.
     pub single_view_sigma_m: f64,
-    /// κ (dimensionless, ≥ 0): share of the two views' disagreement added. Default 0.5.
+    /// κ (dimensionless, ≥ 0): share of the two views' disagreement added. Default 0.3.
     pub disagreement_gain: f64,
+    /// γ (dimensionless, ≥ 0): share of the bone-constraint shift added. Default 0.8.
+    pub bone_shift_gain: f64,
     /// v_h (m/s), ≥ 0: how fast an unseen or old joint may have moved. Default 1.6 m/s
     /// (ISO 13855's walking speed, also a fast hand).
     pub max_joint_speed_m_s: f64,
@@ -69,10 +72,11 @@ pub struct UncertaintyConfig {
 impl Default for UncertaintyConfig {
     fn default() -> Self {
         Self {
-            tracked_sigma_m: 0.012,
-            inferred_sigma_m: 0.07,
-            single_view_sigma_m: 0.015,
-            disagreement_gain: 0.5,
+            tracked_sigma_m: 0.006,
+            inferred_sigma_m: 0.05,
+            single_view_sigma_m: 0.006,
+            disagreement_gain: 0.3,
+            bone_shift_gain: 0.8,
             max_joint_speed_m_s: 1.6,
             max_sigma_m: 1.0,
         }
@@ -90,6 +94,7 @@ impl UncertaintyConfig {
             ("inferred_sigma_m", self.inferred_sigma_m, true),
             ("single_view_sigma_m", self.single_view_sigma_m, false),
             ("disagreement_gain", self.disagreement_gain, false),
+            ("bone_shift_gain", self.bone_shift_gain, false),
             ("max_joint_speed_m_s", self.max_joint_speed_m_s, false),
             ("max_sigma_m", self.max_sigma_m, true),
         ] {
@@ -110,7 +115,7 @@ impl UncertaintyConfig {
         let z = range_m.max(0.0);
         let axial = (1.5 - 0.5 * z + 0.3 * z * z) * 1e-3;
         let lateral = LATERAL_NOISE_PX * z / FOCAL_LENGTH_PX;
-        SIGMA_PER_AXIS_DEVIATION * (axial * axial + 2.0 * lateral * lateral).sqrt()
+        SIGMA_PER_RMS_RADIUS * (axial * axial + 2.0 * lateral * lateral).sqrt()
     }
 
     /// σ_{m,j} (m) of one view's joint: its tracking state, its range from the sensor at
@@ -144,11 +149,10 @@ impl UncertaintyConfig {
         (s * s + self.single_view_sigma_m * self.single_view_sigma_m).sqrt()
     }
 
-    /// Adds the bone-constraint shift `shift_m` and clamps.
+    /// Adds the bone-constraint shift `shift_m` (its share γ) and clamps.
     pub fn with_shift(&self, sigma_m: f64, shift_m: f64) -> f64 {
-        (sigma_m * sigma_m + shift_m * shift_m)
-            .sqrt()
-            .min(self.max_sigma_m)
+        let s = self.bone_shift_gain * shift_m;
+        (sigma_m * sigma_m + s * s).sqrt().min(self.max_sigma_m)
     }
 
     /// σ (m) of a joint last known with σ `last_sigma_m`, `elapsed_s` ago.
@@ -178,7 +182,7 @@ mod tests {
         // At 2 m: σ_z = 1.5 − 1 + 1.2 = 1.7 mm, σ_L = 1.6 · 2 / 365.456 = 8.756 mm.
         let per_axis = ((1.7e-3f64).powi(2) + 2.0 * (3.2 / 365.456f64).powi(2)).sqrt();
         let s = UncertaintyConfig::depth_sigma_m(2.0);
-        assert!((s - 1.39775 * per_axis).abs() < 1e-9, "{s}");
+        assert!((s - 0.806993 * per_axis).abs() < 1e-6, "{s}");
         assert!(UncertaintyConfig::depth_sigma_m(3.0) > s);
     }
 
@@ -191,16 +195,16 @@ mod tests {
         let inferred = c.view_sigma_m(TrackingState::Inferred, &p, Some(&o), 0.0, 0.0);
         assert!(inferred > tracked && tracked > c.tracked_sigma_m);
         let d = UncertaintyConfig::depth_sigma_m(2.0);
-        assert!((tracked - (0.012f64.powi(2) + d * d).sqrt()).abs() < 1e-12);
+        assert!((tracked - (0.006f64.powi(2) + d * d).sqrt()).abs() < 1e-12);
         let old = c.view_sigma_m(TrackingState::Tracked, &p, Some(&o), 0.0, 0.1);
         assert!((old - tracked - 0.16).abs() < 1e-12);
-        // Equal weights and σ, no disagreement: σ/√2; a 10 cm disagreement adds 5 cm.
+        // Equal weights and σ, no disagreement: σ/√2; a 10 cm disagreement adds 3 cm.
         let two = c.two_view_sigma_m([0.5, 0.5], [0.02, 0.02], 0.0);
         assert!((two - 0.02 / 2f64.sqrt()).abs() < 1e-12);
         let far = c.two_view_sigma_m([0.5, 0.5], [0.02, 0.02], 0.1);
-        assert!((far - (two * two + 0.05f64.powi(2)).sqrt()).abs() < 1e-12);
+        assert!((far - (two * two + 0.03f64.powi(2)).sqrt()).abs() < 1e-12);
         assert!(c.one_view_sigma_m(0.02) > 0.02);
-        assert!((c.with_shift(0.03, 0.04) - 0.05).abs() < 1e-12);
+        assert!((c.with_shift(0.03, 0.05) - 0.05).abs() < 1e-12);
         assert_eq!(c.grown_sigma_m(0.9, 1.0), c.max_sigma_m);
     }
 

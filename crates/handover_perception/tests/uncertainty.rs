@@ -123,7 +123,7 @@ fn the_true_joint_lies_within_two_sigma_in_95_percent_of_frames() {
     }
     // Not vacuous: σ is not a blanket. Its mean stays within a few times the mean error.
     let ratio = all.sigma_sum / all.error_sum;
-    assert!(ratio < 3.0, "σ is {ratio:.2} × the error on average");
+    assert!(ratio < 2.0, "σ is {ratio:.2} × the error on average");
     assert!(all.single_total > 100, "single-sensor frames were scored");
     assert!(all.single_inside as f64 / all.single_total as f64 >= 0.95);
 }

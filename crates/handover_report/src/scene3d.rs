@@ -357,9 +357,11 @@ fn draw_frame<DB: DrawingBackend>(
 
 fn status_text(s: ControlStatus) -> &'static str {
     match s {
-        ControlStatus::StaleInput => "no fresh data: hold",
-        ControlStatus::OutsideOperationalSpace => "hand outside V_OS: hold",
-        ControlStatus::HandOverReached => "hand-over reached",
+        ControlStatus::StaleInput => "no fresh data: brake and hold",
+        ControlStatus::UncertainInput => "hand too uncertain: brake and hold",
+        ControlStatus::Retreating => "retreating to the start pose",
+        ControlStatus::OutsideOperationalSpace => "hand outside V_OS: brake and hold",
+        ControlStatus::HandOverReached => "hand-over: holding still",
         ControlStatus::SeparationLimited => "following (separation-limited)",
         ControlStatus::AtJointLimit => "following (at a joint limit)",
         ControlStatus::NearSingularity => "following (near singularity)",

@@ -276,6 +276,8 @@ fn tick_record(
         tool_in_world: tool,
         tool_rotation_in_world: rot,
         distance_m: (hand - tool).norm(),
+        sensed_distance_m: Some((fused.positions[BodyJoint::HandRight.index()] - tool).norm()),
+        hand_sigma_m: Some(0.015),
         q: (0..7).map(|j| 0.1 * j as f64 + 0.2 * s).collect(),
         qd: (0..7)
             .map(|j| if moving { 0.05 * j as f64 } else { 0.0 })
@@ -283,8 +285,15 @@ fn tick_record(
         link_origins_in_world: arm_points(tool),
         tcp_speed_m_s: step.tcp_speed_m_s,
         min_body_distance_m: ((hand - tool).norm() - 0.05).max(0.0),
+        true_min_body_distance_m: ((hand - tool).norm() - 0.05).max(0.0),
+        true_hand_in_zone: false,
         ssm_margin_m: (hand - tool).norm() - 0.2,
         status: step.status,
+        phase: if step.status == handover_core::ControlStatus::HandOverReached {
+            handover_core::HandOverPhase::Hold
+        } else {
+            handover_core::HandOverPhase::Approach
+        },
         speed_capped: step.speed_capped,
         fused,
         fusion_status: FusionStatus::Both,

@@ -39,6 +39,10 @@ pub fn ticks_csv_header(n: usize) -> String {
         "fused_hand_x_m",
         "fused_hand_y_m",
         "fused_hand_z_m",
+        "sensed_distance_m",
+        "true_min_body_distance_m",
+        "hand_sigma_m",
+        "phase",
     ] {
         h.push(s.into());
     }
@@ -65,9 +69,10 @@ pub fn ticks_csv(ticks: &[TickRecord], n: usize) -> String {
             .hand_in_world
             .map(|p| format!("{:.6},{:.6},{:.6}", p.x, p.y, p.z))
             .unwrap_or_else(|| ",,".into());
+        let opt6 = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
         let _ = writeln!(
             s,
-            ",{:.6},{:.6},{:.6},{},{},{},{}",
+            ",{:.6},{:.6},{:.6},{},{},{},{},{},{:.6},{},{}",
             t.tcp_speed_m_s,
             t.min_body_distance_m,
             t.ssm_margin_m,
@@ -77,7 +82,11 @@ pub fn ticks_csv(ticks: &[TickRecord], n: usize) -> String {
                 .ok()
                 .and_then(|v| v.as_str().map(String::from))
                 .unwrap_or_default(),
-            fused
+            fused,
+            opt6(t.sensed_distance_m),
+            t.true_min_body_distance_m,
+            opt6(t.hand_sigma_m),
+            t.phase.name()
         );
     }
     s

@@ -62,7 +62,34 @@ pub fn findings(runs: &[RunResult], set: &str, hand_stop_distance_m: f64) -> Vec
         waiting_grows_with_speed(&runs, &tests),
         paths_independent_of_speed(&runs, &tests),
         hand_over_position_independent_of_speed(&runs, &tests),
+        every_run_hands_over(&runs),
     ]
+}
+
+/// Finding 5 (ours, not the paper's): every run ends in a hand-over. A run without one is
+/// not a silent success: it is listed with its reason (the robot held still because the
+/// input was stale, uncertain or outside V_OS, or the tool never got close enough).
+fn every_run_hands_over(runs: &[&RunResult]) -> Finding {
+    let missing: Vec<String> = runs
+        .iter()
+        .filter(|r| r.metrics.hand_over_time_s.is_none())
+        .map(|r| format!("{} ({})", r.name, r.metrics.no_hand_over_reason))
+        .collect();
+    Finding {
+        claim: "every run ends in a hand-over".into(),
+        paper: "all tests end in a hand-over (Fig. 9)".into(),
+        ours: if missing.is_empty() {
+            format!("{} of {} runs", runs.len(), runs.len())
+        } else {
+            format!(
+                "{} of {} runs; no hand-over in: {}",
+                runs.len() - missing.len(),
+                runs.len(),
+                missing.join("; ")
+            )
+        },
+        reproduced: missing.is_empty() && !runs.is_empty(),
+    }
 }
 
 /// Finding 1: the hand-over happens at R_H in every run.
@@ -81,9 +108,22 @@ fn hand_over_at_stop_distance(runs: &[&RunResult], hand_stop_distance_m: f64) ->
         .iter()
         .filter_map(|r| r.metrics.hand_over_sensed_distance_m)
         .collect();
+    let sigmas: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.metrics.hand_over_hand_sigma_m)
+        .collect();
     let all = dists.len() == runs.len() && !runs.is_empty();
     let (lo, hi) = range(&dists);
     let (slo, shi) = range(&sensed);
+    let (sig_lo, sig_hi) = range(&sigmas);
+    let why = if sig_hi > 0.0 {
+        format!(
+            "; the robot stops at R_H + k σ_hand from the sensed hand, σ_hand {:.3}–{:.3} m at the hand-over (by design: so that the true hand stays beyond R_H in 95 % of frames)",
+            sig_lo, sig_hi
+        )
+    } else {
+        String::new()
+    };
     Finding {
         claim: "the hand-over happens in every test at the distance R_H = 0.1 m".into(),
         paper: "all tests at 0.1 m (Fig. 9 b, c)".into(),
@@ -91,7 +131,7 @@ fn hand_over_at_stop_distance(runs: &[&RunResult], hand_stop_distance_m: f64) ->
             format!("no hand-over in any of {} runs", runs.len())
         } else {
             format!(
-                "{} of {} runs; true hand–tool distance at hand-over {:.3}–{:.3} m (to the sensed, fused hand at that tick {:.3}–{:.3} m)",
+                "{} of {} runs; true hand–tool distance at hand-over {:.3}–{:.3} m (to the sensed, fused hand at that tick {:.3}–{:.3} m){why}",
                 dists.len(),
                 runs.len(),
                 lo,

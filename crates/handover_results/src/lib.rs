@@ -22,13 +22,17 @@ pub mod findings;
 pub mod metrics;
 pub mod run;
 pub mod table;
+pub mod test_support;
 pub mod timing;
 
-pub use checks::{TCP_CAP_TOLERANCE, Violations, check_tick};
+pub use checks::{
+    HAND_CLEARANCE_MARGIN_M, MIN_BODY_CLEARANCE_M, SafetyLimits, TCP_CAP_TOLERANCE, Violations,
+    check_tick,
+};
 pub use error::ResultsError;
 pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
 pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
-pub use metrics::{MetricsContext, RunMetrics, compute_metrics};
+pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics, is_braking};
 pub use run::{CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, pose_error};
 pub use table::{MetricsTable, metrics_table};
 pub use timing::{StageTimings, TimingRow, TimingStats};

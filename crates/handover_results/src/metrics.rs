@@ -13,11 +13,54 @@
 //! - *tool path length*: Σ ‖p_e,k+1 − p_e,k‖ over the run;
 //! - *jerk*: RMS over the run of the third backward difference of the tool position,
 //!   `(p_k − 3p_{k−1} + 3p_{k−2} − p_{k−3}) / Δt³` (m/s³);
-//! - *minimum body distance*: the controller's robot–body surface distance, which excludes
-//!   the receiving hand and forearm inside the hand-over zone.
+//! - *minimum body distance*: the controller's robot–body surface distance (to the body it
+//!   sensed), which excludes the receiving hand and forearm inside the hand-over zone; the
+//!   *true* one is the same against the simulator's true body;
+//! - *stopping distance*: from each tick at which the robot starts braking (a braking status:
+//!   stale or uncertain input, hand outside V_OS, hand-over) while moving faster than
+//!   [`STOPPED_SPEED_M_S`], the tool's path length until its speed is at most that; the
+//!   largest over the run.
 
 use handover_core::{ControlStatus, Sphere, TickRecord};
 use serde::{Deserialize, Serialize};
+
+/// A tool slower than this (m/s) counts as stopped: the hold phase's 5 mm/s.
+pub const STOPPED_SPEED_M_S: f64 = 0.005;
+
+/// True for the statuses under which the controller brakes to a standstill.
+pub fn is_braking(status: ControlStatus) -> bool {
+    matches!(
+        status,
+        ControlStatus::StaleInput
+            | ControlStatus::UncertainInput
+            | ControlStatus::OutsideOperationalSpace
+            | ControlStatus::HandOverReached
+    )
+}
+
+/// The largest stopping distance (m) over `ticks` (module docs).
+fn max_stopping_distance_m(ticks: &[TickRecord]) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut current: Option<f64> = None;
+    for k in 1..ticks.len() {
+        let (prev, t) = (&ticks[k - 1], &ticks[k]);
+        if !is_braking(t.status) {
+            current = None;
+            continue;
+        }
+        if current.is_none() && !is_braking(prev.status) && prev.tcp_speed_m_s > STOPPED_SPEED_M_S {
+            current = Some(0.0);
+        }
+        if let Some(d) = current.as_mut() {
+            *d += (t.tool_in_world - prev.tool_in_world).norm();
+            worst = worst.max(*d);
+            if t.tcp_speed_m_s <= STOPPED_SPEED_M_S {
+                current = None;
+            }
+        }
+    }
+    worst
+}
 
 /// What a run needs to know to compute its metrics, besides its ticks.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,8 +112,17 @@ pub struct RunMetrics {
     pub hand_over_hand_m: Option<[f64; 3]>,
     /// Tool position at the hand-over tick (m).
     pub hand_over_tool_m: Option<[f64; 3]>,
-    /// Minimum robot–body surface distance (m).
+    /// Minimum robot–body surface distance to the sensed body (m).
     pub min_body_distance_m: f64,
+    /// Minimum robot–body surface distance to the true body (m).
+    #[serde(default)]
+    pub min_true_body_distance_m: f64,
+    /// Largest stopping distance of the tool after the robot began braking (m).
+    #[serde(default)]
+    pub max_stopping_distance_m: f64,
+    /// σ_hand (m) the controller saw at the hand-over tick.
+    #[serde(default)]
+    pub hand_over_hand_sigma_m: Option<f64>,
     /// Minimum ISO/TS 15066 margin (m).
     pub min_ssm_margin_m: f64,
     /// Tool path length (m).
@@ -166,6 +218,12 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
             .iter()
             .map(|t| t.min_body_distance_m)
             .fold(f64::INFINITY, f64::min),
+        min_true_body_distance_m: ticks
+            .iter()
+            .map(|t| t.true_min_body_distance_m)
+            .fold(f64::INFINITY, f64::min),
+        max_stopping_distance_m: max_stopping_distance_m(ticks),
+        hand_over_hand_sigma_m: hand_over.and_then(|t| t.hand_sigma_m),
         min_ssm_margin_m: ticks
             .iter()
             .map(|t| t.ssm_margin_m)
@@ -186,29 +244,17 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
 #[cfg(test)]
 mod tests {
     use super::*;
-    use handover_core::{Point3, Skeleton, TimeNs, UnitQuaternion};
 
     fn tick(k: u64, tool_x: f64, status: ControlStatus) -> TickRecord {
-        TickRecord {
-            tick: k,
-            t_s: k as f64 / 30.0,
-            hand_true_in_world: Point3::new(0.6, 0.0, 0.5),
-            hand_in_world: Some(Point3::new(0.6, 0.0, 0.5)),
-            tool_in_world: Point3::new(tool_x, 0.0, 0.5),
-            tool_rotation_in_world: UnitQuaternion::identity(),
-            distance_m: (0.6 - tool_x).abs(),
-            q: vec![0.0; 2],
-            qd: vec![0.5, -1.0],
-            link_origins_in_world: vec![],
-            tcp_speed_m_s: 0.2,
-            min_body_distance_m: 0.3 - k as f64 * 0.001,
-            ssm_margin_m: 0.1,
-            status,
-            speed_capped: k.is_multiple_of(2),
-            fused: Skeleton::empty(TimeNs(0)),
-            fusion_status: Default::default(),
-            stage_times: Default::default(),
-        }
+        let mut t = crate::test_support::tick_at(k, tool_x);
+        t.q = vec![0.0; 2];
+        t.qd = vec![0.5, -1.0];
+        t.tcp_speed_m_s = 0.2;
+        t.min_body_distance_m = 0.3 - k as f64 * 0.001;
+        t.ssm_margin_m = 0.1;
+        t.status = status;
+        t.speed_capped = k.is_multiple_of(2);
+        t
     }
 
     #[test]
@@ -248,5 +294,39 @@ mod tests {
         // The hand at (0.6, 0, 0.5) is 0.6 m from the V_OS center: never inside a 0.5 m V_OS.
         assert_eq!(m.hand_enters_os_time_s, None);
         assert!((m.min_hand_tool_distance_m - (0.6 - 75.0 * 0.2 / 30.0)).abs() < 1e-12);
+        assert_eq!(m.hand_over_hand_sigma_m, Some(0.0));
+    }
+
+    #[test]
+    fn stopping_distance_is_the_path_from_the_first_braking_tick_to_standstill() {
+        // Moving at 0.2 m/s (x += 1/150 m per tick), then braking: 0.1, 0.03, 0.004 m/s.
+        let mut ticks = Vec::new();
+        let mut x = 0.0;
+        for (k, (v, braking)) in [
+            (0.2, false),
+            (0.2, false),
+            (0.1, true),
+            (0.03, true),
+            (0.004, true),
+            (0.0, true),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            x += v / 30.0;
+            let mut t = crate::test_support::tick_at(k as u64, x);
+            t.tcp_speed_m_s = v;
+            if braking {
+                t.status = ControlStatus::StaleInput;
+            }
+            ticks.push(t);
+        }
+        let d = max_stopping_distance_m(&ticks);
+        assert!((d - (0.1 + 0.03 + 0.004) / 30.0).abs() < 1e-12, "{d}");
+        // Already at rest when braking begins: no stopping distance.
+        for t in &mut ticks[..2] {
+            t.tcp_speed_m_s = 0.0;
+        }
+        assert_eq!(max_stopping_distance_m(&ticks), 0.0);
     }
 }

@@ -154,6 +154,7 @@ impl Scenario {
                 synthetic("mj3", 2, Side::Left),
                 synthetic("mj4", 3, Side::Left),
             ],
+            faults: crate::scenario::FaultsConfig::default(),
         }
     }
 }

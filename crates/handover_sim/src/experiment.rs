@@ -9,8 +9,8 @@
 use handover_control::ControllerParams;
 use handover_core::Point3;
 use handover_results::{
-    CalibrationSummary, MetricsContext, RunResult, StageTimings, Summary, SummaryHeader,
-    Violations, check_tick, compute_metrics,
+    CalibrationSummary, MIN_BODY_CLEARANCE_M, MetricsContext, RunResult, SafetyLimits,
+    StageTimings, Summary, SummaryHeader, Violations, check_tick, compute_metrics,
 };
 use handover_robot::{ArmModel, FirstOrderServo};
 use rand::SeedableRng;
@@ -22,6 +22,9 @@ use crate::human::{HumanMotion, PreparedRecording, recorded_motion, synthetic_mo
 use crate::pipeline::{Pipeline, SensorRig, SimClock};
 use crate::scenario::HumanSource;
 use crate::scenario::Scenario;
+
+/// Seed offset of the fault injectors' streams (kept apart from the run's sensor stream).
+const FAULT_SEED_SALT: u64 = 0xFA17_0000;
 
 /// Everything prepared once for an experiment.
 #[derive(Debug)]
@@ -114,8 +117,15 @@ impl PreparedExperiment {
             motion.arm,
             s.rate_hz,
             rng,
+            &s.faults,
+            seed ^ FAULT_SEED_SALT,
         )?;
         let end_by_s = motion.hand_stop_time_s + s.max_wait_after_hand_stop_s;
+        let limits = SafetyLimits {
+            max_tcp_speed_m_s: self.params.max_tcp_speed_m_s,
+            hand_stop_distance_m: s.workspace.hand_stop_distance_m,
+            min_body_clearance_m: MIN_BODY_CLEARANCE_M,
+        };
         let mut ticks = Vec::with_capacity(((end_by_s + 1.0) * s.rate_hz) as usize);
         let mut sensor_views = Vec::with_capacity(ticks.capacity());
         let mut violations = Violations::default();
@@ -129,12 +139,7 @@ impl PreparedExperiment {
             let truth = motion.truth_at(k, s.rate_hz);
             let (rec, views) = pipeline.tick(k, &clock, &truth);
             sensor_views.push(views);
-            check_tick(
-                &self.model,
-                self.params.max_tcp_speed_m_s,
-                &rec,
-                &mut violations,
-            );
+            check_tick(&self.model, &limits, &rec, &mut violations);
             if hand_over_at.is_none() && rec.status == handover_core::ControlStatus::HandOverReached
             {
                 hand_over_at = Some(rec.t_s);

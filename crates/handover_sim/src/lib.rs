@@ -7,6 +7,9 @@
 //! - [`prepare`] builds the robot, the controller parameters, the two virtual sensors (and
 //!   calibrates them from rendered marker clouds, as the paper does at initialisation) and
 //!   the human motion of each test.
+//! - [`FaultsConfig`] (scenario table `[faults]`) injects reproducible faults into each
+//!   virtual sensor's views (`handover_perception::faults`): blind sensors, outages, frozen
+//!   frames, outliers, jumps, swap bursts, extra noise, latency and jitter, calibration error.
 //! - A [`Pipeline`] runs one tick in the paper's order; [`PreparedExperiment::run_all`] runs
 //!   every test at every speed in parallel, deterministically.
 //! - [`PreparedExperiment::run_summary`] gives a [`handover_results::Summary`]: what the
@@ -37,6 +40,6 @@ pub use human::{
 pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
 pub use prepare::prepare;
 pub use scenario::{
-    HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing, ServoConfig,
-    TestConfig,
+    FaultsConfig, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing,
+    ServoConfig, TestConfig,
 };

@@ -11,20 +11,21 @@
 
 use std::time::Instant;
 
-use handover_control::{Controller, ControllerInput, ControllerParams};
+use handover_control::{Controller, ControllerInput, ControllerParams, HumanSensing};
 use handover_core::{
     BodyPart, Capsule, FusionStatus, Point3, Pose, Side, Skeleton, TickRecord, TimeNs, Workspace,
-    body_capsules, messages::StageTimesNs,
+    body_capsules, body_part_sigmas, messages::StageTimesNs,
 };
 use handover_perception::FusionConfig;
 use handover_perception::{
-    DuplexFusion, KinectNoiseState, VirtualKinect, hand_point, view_in_world,
+    DuplexFusion, FaultInjector, KinectNoiseState, VirtualKinect, hand_point, view_in_world,
 };
 use handover_results::SensorViews;
 use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics, update_capsules};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::SimError;
+use crate::scenario::FaultsConfig;
 
 /// A source of time for the pipeline.
 pub trait Clock {
@@ -56,6 +57,9 @@ pub struct SensorRig {
     pub kinects: [VirtualKinect; 2],
     /// The `world_from_sensor` used by fusion (estimated by calibration, or true).
     pub world_from_sensor_used: [Pose; 2],
+    /// σ (m) of each used pose, as the calibration reported it (half its 95 % workspace
+    /// error; 0 for a pose taken as true).
+    pub calibration_sigma_m: [f64; 2],
 }
 
 /// Everything that changes during a run.
@@ -65,9 +69,11 @@ pub struct Pipeline<'a> {
     data: ArmData,
     servo: &'a FirstOrderServo,
     controller: Controller,
+    workspace: Workspace,
     sensors: Option<&'a SensorRig>,
     fusion: DuplexFusion,
     noise: [KinectNoiseState; 2],
+    faults: [FaultInjector; 2],
     rng: ChaCha8Rng,
     arm: Side,
     rate_hz: f64,
@@ -81,7 +87,9 @@ pub struct Pipeline<'a> {
 }
 
 impl<'a> Pipeline<'a> {
-    /// A pipeline at the controller's initial configuration `q0`, at rest.
+    /// A pipeline at the controller's initial configuration `q0`, at rest. `faults` are
+    /// injected into the sensor views (sensor `i`'s injector seeded with
+    /// `fault_seed + i`, apart from `rng`, which drives the sensors themselves).
     ///
     /// # Errors
     /// [`SimError::Controller`] or [`SimError::Sensors`] if the controller or the fusion
@@ -97,20 +105,41 @@ impl<'a> Pipeline<'a> {
         arm: Side,
         rate_hz: f64,
         rng: ChaCha8Rng,
+        faults: &FaultsConfig,
+        fault_seed: u64,
     ) -> Result<Self, SimError> {
+        let injector = |i: usize| {
+            let (name, f) = faults.sensor(i);
+            FaultInjector::new(name, f, rate_hz, fault_seed.wrapping_add(i as u64))
+                .map_err(|source| SimError::Sensors { source })
+        };
         let mut data = model.new_data();
         let q = params.q0_rad.clone();
         forward_kinematics(model, &mut data, &q);
         update_capsules(model, &mut data);
         let tool = Point3::from(data.base_from_tip.translation.vector);
+        let mut fusion =
+            DuplexFusion::new(*fusion).map_err(|source| SimError::Sensors { source })?;
+        if let Some(rig) = sensors {
+            let origin = |p: &Pose| Point3::from(p.translation.vector);
+            fusion.set_sensors(
+                [
+                    origin(&rig.world_from_sensor_used[0]),
+                    origin(&rig.world_from_sensor_used[1]),
+                ],
+                rig.calibration_sigma_m,
+            );
+        }
         Ok(Self {
             model,
             controller: Controller::new(model, params.clone(), workspace.clone())?,
+            workspace: workspace.clone(),
             data,
             servo,
             sensors,
-            fusion: DuplexFusion::new(*fusion).map_err(|source| SimError::Sensors { source })?,
+            fusion,
             noise: [KinectNoiseState::default(); 2],
+            faults: [injector(0)?, injector(1)?],
             rng,
             arm,
             rate_hz,
@@ -135,45 +164,58 @@ impl<'a> Pipeline<'a> {
         let dt_s = 1.0 / self.rate_hz;
         let mut times = StageTimesNs::default();
 
-        // 1. Sensor views, in each sensor's frame (or the truth with ideal sensing).
+        // 1. Sensor views, in each sensor's frame (or the truth with ideal sensing), through
+        //    the fault injectors (pass-through without faults).
         let t0 = Instant::now();
         let views: Option<[Option<Skeleton>; 2]> = self.sensors.map(|rig| {
             let caps = &self.data.capsules_in_base;
             let [na, nb] = &mut self.noise;
-            [
-                rig.kinects[0].observe_with_state(na, truth_in_world, caps, &mut self.rng),
-                rig.kinects[1].observe_with_state(nb, truth_in_world, caps, &mut self.rng),
-            ]
+            let [fa, fb] = &mut self.faults;
+            let a = rig.kinects[0].observe_with_state(na, truth_in_world, caps, &mut self.rng);
+            let b = rig.kinects[1].observe_with_state(nb, truth_in_world, caps, &mut self.rng);
+            [fa.apply(now, a), fb.apply(now, b)]
         });
         times.sensors_ns = t0.elapsed().as_nanos() as u64;
 
         // 2. Fusion in the world frame.
         let t1 = Instant::now();
         let mut views_in_world: SensorViews = [None, None];
-        let (fused, fusion_status) = match (views, self.sensors) {
+        let (fused, fusion_status, joint_sigma_m) = match (views, self.sensors) {
             (Some([a, b]), Some(rig)) => {
                 let a = a.map(|s| view_in_world(&s, &rig.world_from_sensor_used[0]));
                 let b = b.map(|s| view_in_world(&s, &rig.world_from_sensor_used[1]));
                 let out = self.fusion.update(a.as_ref(), b.as_ref(), now);
                 views_in_world = [a, b];
-                (out.skeleton, out.status)
+                (out.skeleton, out.status, Some(out.sigma_m))
             }
-            _ => (*truth_in_world, FusionStatus::Both),
+            _ => (*truth_in_world, FusionStatus::Both, None),
         };
         times.fusion_ns = t1.elapsed().as_nanos() as u64;
 
         // 3. Hand target and body capsules.
         let t2 = Instant::now();
         let fresh = fusion_status != FusionStatus::Stale;
-        let hand = if fresh {
-            hand_point(&fused, self.arm).map(|(p, _)| p)
+        let hand_and_joint = if fresh {
+            hand_point(&fused, self.arm)
         } else {
             None
         };
+        let hand = hand_and_joint.map(|(p, _)| p);
         let body: [Option<Capsule>; BodyPart::COUNT] = if fresh {
             body_capsules(&fused)
         } else {
             [None; BodyPart::COUNT]
+        };
+        // σ of the hand point and of each body part (0 with ideal sensing).
+        let hand_sigma_m = match (hand_and_joint, &joint_sigma_m) {
+            (Some((_, j)), Some(s)) => s[j.index()],
+            _ => 0.0,
+        };
+        let part_sigma_m = joint_sigma_m.as_ref().map(body_part_sigmas);
+        let sensing = HumanSensing {
+            hand_sigma_m,
+            body_part_sigma_m: part_sigma_m.as_ref(),
+            fusion_status,
         };
         times.human_ns = t2.elapsed().as_nanos() as u64;
 
@@ -187,9 +229,11 @@ impl<'a> Pipeline<'a> {
             receiving_side: self.arm,
             time: now,
             dt_s,
+            sensing,
         };
         let out = self.controller.step(self.model, &mut self.data, &input);
         let status = out.status;
+        let phase = out.phase;
         let speed_capped = out.speed_capped;
         let min_body = out.min_body_distance_m.unwrap_or(f64::INFINITY);
         let ssm_margin = out.ssm.margin_m.unwrap_or(f64::INFINITY);
@@ -213,6 +257,17 @@ impl<'a> Pipeline<'a> {
         let hand_true =
             crate::human::true_hand(truth_in_world, self.arm).unwrap_or(self.hand_true_prev);
         self.hand_true_prev = hand_true;
+        let truth_capsules = body_capsules(truth_in_world);
+        let true_hand_in_zone = self
+            .workspace
+            .meeting_spheres
+            .iter()
+            .any(|s| s.contains(&hand_true));
+        let true_min_body = true_min_body_distance_m(
+            &self.data.capsules_in_base,
+            &truth_capsules,
+            true_hand_in_zone.then_some(self.arm),
+        );
         let mut link_origins = Vec::with_capacity(self.model.dof() + 2);
         link_origins.push(Point3::origin());
         link_origins.extend(self.data.origins_in_base.iter().copied());
@@ -225,13 +280,18 @@ impl<'a> Pipeline<'a> {
             tool_in_world: tool,
             tool_rotation_in_world: self.data.base_from_tip.rotation,
             distance_m: (hand_true - tool).norm(),
+            sensed_distance_m: hand.map(|h| (h - tool).norm()),
+            hand_sigma_m: hand.map(|_| hand_sigma_m),
             q: self.q.clone(),
             qd: self.qd.clone(),
             link_origins_in_world: link_origins,
             tcp_speed_m_s: tcp_speed,
             min_body_distance_m: min_body,
+            true_min_body_distance_m: true_min_body,
+            true_hand_in_zone,
             ssm_margin_m: ssm_margin,
             status,
+            phase,
             speed_capped,
             fused,
             fusion_status,
@@ -239,4 +299,25 @@ impl<'a> Pipeline<'a> {
         };
         (record, views_in_world)
     }
+}
+
+/// The smallest surface distance (m) between the robot's link capsules and the body capsules
+/// `body` (world), leaving out the hand and forearm of `exclude_receiving` (the receiving limb
+/// in the hand-over zone); +∞ without a body.
+pub fn true_min_body_distance_m(
+    robot: &[Capsule],
+    body: &[Option<Capsule>; BodyPart::COUNT],
+    exclude_receiving: Option<Side>,
+) -> f64 {
+    let mut best = f64::INFINITY;
+    for (part, capsule) in BodyPart::ALL.iter().zip(body) {
+        let Some(b) = capsule else { continue };
+        if exclude_receiving.is_some_and(|side| part.is_receiving_limb(side)) {
+            continue;
+        }
+        for r in robot {
+            best = best.min(r.distance_to(b).1);
+        }
+    }
+    best
 }

@@ -77,6 +77,7 @@ pub fn prepare(
                 .sensors()
                 .map_err(|source| SimError::Sensors { source })?;
             let mut used = [Pose::identity(); 2];
+            let mut calibration_sigma_m = [0.0; 2];
             for (i, k) in kinects.iter().enumerate() {
                 let truth = k.world_from_sensor;
                 used[i] = if scenario.calibrate_sensors {
@@ -106,14 +107,21 @@ pub fn prepare(
                         &truth,
                         rms,
                     ));
+                    // The calibration's own claim (its 95 % workspace error) enters every
+                    // fused joint's σ (half the 95 % radius).
+                    calibration_sigma_m[i] = 0.5 * cal.report.workspace_error_p95_m;
                     cal.world_from_sensor
                 } else {
                     truth
                 };
+                // An injected calibration error (`[faults.<sensor>] calibration_error`):
+                // world_from_sensor_used = world_from_sensor_est · error.
+                used[i] = scenario.faults.sensor(i).1.world_from_sensor_used(&used[i]);
             }
             Some(SensorRig {
                 kinects,
                 world_from_sensor_used: used,
+                calibration_sigma_m,
             })
         }
     };

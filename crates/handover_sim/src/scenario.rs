@@ -2,7 +2,8 @@
 //!
 //! A scenario holds the robot, the servo model, the workspace (V_OS, the meeting spheres
 //! V_MP, R_H, the table), the controller, the two virtual sensors, the
-//! calibration markers, the human source of each test and the speed factors. Unknown keys
+//! calibration markers, the human source of each test, the speed factors and the faults
+//! injected into the sensors ([`FaultsConfig`]). Unknown keys
 //! are errors; every key carries its unit. `handover config print-default` prints the
 //! embedded default ([`Scenario::paper_protocol`]); every run writes the fully resolved
 //! scenario next to its results (`resolved_scenario.toml`).
@@ -11,7 +12,9 @@ use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
 use handover_core::{Side, Workspace};
 pub use handover_perception::RecordingFormat;
-use handover_perception::{FusionConfig, SensorLayout, TransformSpec};
+use handover_perception::{
+    FusionConfig, PerceptionError, SensorFaults, SensorLayout, TransformSpec,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
@@ -114,6 +117,46 @@ pub enum HumanSource {
     },
 }
 
+/// Faults injected into each virtual sensor (scenario table `[faults]`, with
+/// `[faults.sensor_a]` and `[faults.sensor_b]`; see [`handover_perception::faults`] for the
+/// keys, units and bounds). The default is no fault. With `sensing = "ideal"` any fault is
+/// an error (there are no sensors to fault).
+///
+/// ```toml
+/// [faults.sensor_b]
+/// blind = true
+/// [faults.sensor_a]
+/// outages = [{ start_s = 1.0, duration_s = 0.5 }]
+/// ```
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultsConfig {
+    /// Faults of `sensor_a`.
+    pub sensor_a: SensorFaults,
+    /// Faults of `sensor_b`.
+    pub sensor_b: SensorFaults,
+}
+
+impl FaultsConfig {
+    /// The faults of sensor `i` (0 = `sensor_a`, 1 = `sensor_b`), in the rig's order, with
+    /// the sensor's name.
+    ///
+    /// # Panics
+    /// If `i > 1`.
+    pub fn sensor(&self, i: usize) -> (&'static str, &SensorFaults) {
+        match i {
+            0 => ("sensor_a", &self.sensor_a),
+            1 => ("sensor_b", &self.sensor_b),
+            _ => panic!("sensor index {i} out of range (two sensors)"),
+        }
+    }
+
+    /// True when no sensor has a fault.
+    pub fn is_empty(&self) -> bool {
+        self.sensor_a.is_empty() && self.sensor_b.is_empty()
+    }
+}
+
 /// One test: a human motion toward one meeting point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -170,6 +213,8 @@ pub struct Scenario {
     pub markers: MarkerLayout,
     /// The tests.
     pub tests: Vec<TestConfig>,
+    /// Faults injected into the virtual sensors (default: none).
+    pub faults: FaultsConfig,
 }
 
 impl Default for Scenario {
@@ -263,6 +308,25 @@ impl Scenario {
         })?;
         if self.tests.is_empty() {
             return Err(bad("tests", "at least one test is needed".into()));
+        }
+        for i in 0..2 {
+            let (name, f) = self.faults.sensor(i);
+            if let Err(e) = f.validate(name) {
+                let reason = match e {
+                    PerceptionError::Config { reason } => reason,
+                    other => other.to_string(),
+                };
+                return Err(SimError::Scenario {
+                    origin: origin.to_owned(),
+                    reason,
+                });
+            }
+            if self.sensing == Sensing::Ideal && !f.is_empty() {
+                return Err(bad(
+                    &format!("faults.{name}"),
+                    "faults are set but sensing is \"ideal\" (no sensors to fault); remove the [faults] table or use sensing = \"virtual_kinects\"".into(),
+                ));
+            }
         }
         let n_mp = self.workspace.meeting_spheres.len();
         let mut names = std::collections::BTreeSet::new();

@@ -1,13 +1,14 @@
-//! Table 1 lines 5 and 12: the hand observation and the gate "while
-//! p_h ∈ V_OS and not (p_e, p_h ∈ V_MP)", with the hand-over latch of the crate docs
-//! (*Hand-over rule*).
+//! Table 1 lines 5 and 12: the hand observation and the gate "while p_h ∈ V_OS and not
+//! (p_e, p_h ∈ V_MP)", as the phase machine approach → hand-over → hold → retreat, with the
+//! answer to the sensed hand's uncertainty and the declaration on robust evidence (crate
+//! docs, *Hand-over rule*).
 
-use handover_core::{Point3, Workspace};
+use handover_core::{ControlStatus, FusionStatus, HandOverPhase, Point3, TimeNs, Workspace};
 
+use super::input::HumanSensing;
 use super::output::ControllerOutput;
 use super::state::ControllerState;
 use crate::config::{ControllerParams, HandOverRule, MAX_HAND_OVER_CONFIRM_TICKS};
-use handover_core::ControlStatus;
 
 /// The hand target of this tick, if usable: `hand_in_world` when all its coordinates are
 /// finite, else `None` (a non-finite hand counts as missing).
@@ -30,215 +31,272 @@ pub(super) fn observe_hand(
 /// What the gate lets through this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Gate {
-    /// Zero command with this status (`StaleInput`: no hand; `OutsideOperationalSpace`:
-    /// p_h ∉ V_OS, Table 1 line 12).
-    Stop(ControlStatus),
-    /// Follow (Table 1 line 5): regulate to R_H from `target` (m, world), the hand, or the
-    /// hand position frozen at the latch while `holding` the hand-over pose.
+    /// Brake to a standstill with this status (`StaleInput`: no hand; `UncertainInput`:
+    /// σ_hand ≥ the hold threshold; `OutsideOperationalSpace`: p_h ∉ V_OS, Table 1 line 12;
+    /// `HandOverReached`: the hand-over and hold phases).
+    Brake(ControlStatus),
+    /// Follow (Table 1 line 5): regulate to `stop_distance_m` from `target` (m, world) with
+    /// the TCP capped at `cap_m_s`.
     Follow {
-        /// The point to approach to R_H (m, world).
+        /// The point to approach (m, world): the sensed hand, or the start pose in the retreat.
         target: Point3,
-        /// True while the hand-over is latched (status `HandOverReached`).
-        holding: bool,
+        /// Distance (m) from `target` at which the tool stops: `R_H + k σ_hand`, 0 in the
+        /// retreat.
+        stop_distance_m: f64,
+        /// The TCP speed cap of this tick (m/s).
+        cap_m_s: f64,
+        /// True in the retreat phase.
+        retreating: bool,
     },
 }
 
-/// The Table 1 gate. Without a hand: `Stop(StaleInput)`, the latch untouched. Otherwise the
-/// hand-over latch is updated first ([`update_hand_over_latch`], with the hand–tool distance
-/// `|p_h − p_e|`), then `p_h ∉ V_OS` (`|p_h − c_OS| > R_OS`) gives
-/// `Stop(OutsideOperationalSpace)`; else `Follow`, with the latched hand position as the
-/// target while latched (the robot holds its hand-over pose: it keeps regulating to R_H from
-/// there, so the servo's residual motion is taken back, and later hand motion inside the
-/// sphere is ignored).
+/// What the gate reads besides the state and parameters.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct GateInput<'a> {
+    /// The hand (m, world), if usable.
+    pub hand: Option<Point3>,
+    /// The tool position p_e (m, world).
+    pub tool: &'a Point3,
+    /// The actual TCP speed |(J q̇_meas)_lin| (m/s).
+    pub tcp_speed_m_s: f64,
+    /// σ_hand (m) and the fusion status.
+    pub sensing: &'a HumanSensing<'a>,
+    /// Time of this tick.
+    pub now: TimeNs,
+}
+
+fn enter(state: &mut ControllerState, phase: HandOverPhase, now: TimeNs) {
+    state.phase = phase;
+    state.phase_since = Some(now);
+}
+
+fn seconds_since(since: Option<TimeNs>, now: TimeNs) -> f64 {
+    since.map_or(0.0, |t| (now.0 - t.0) as f64 * 1e-9)
+}
+
+/// The Table 1 gate as a phase machine (approach → hand-over → hold → retreat, see
+/// [`HandOverPhase`]):
+/// - **approach**: no hand → `Brake(StaleInput)`; σ_hand ≥ `hold_sigma_m` →
+///   `Brake(UncertainInput)`; the streak of [`update_hand_over_latch`] is updated; p_h ∉ V_OS →
+///   `Brake(OutsideOperationalSpace)`; a declared hand-over → phase `hand_over` and
+///   `Brake(HandOverReached)`; else `Follow` the hand to `R_H + k σ_hand` at the cap
+///   `v_max s(σ_hand)`;
+/// - **hand_over / hold**: `Brake(HandOverReached)`; `hand_over` becomes `hold` once the TCP
+///   speed is ≤ `hold_speed_m_s`; both end in the retreat when the hand leaves the sphere of
+///   the declaration or after `hold_timeout_s` from it;
+/// - **retreat**: no hand → `Brake(StaleInput)`; else `Follow` the start pose (stop
+///   distance 0) at `retreat_speed_m_s`; once there and with the hand outside every meeting
+///   sphere, back to approach.
 pub(super) fn gate(
     state: &mut ControllerState,
     params: &ControllerParams,
     workspace: &Workspace,
-    hand: Option<Point3>,
-    tool: &Point3,
+    input: &GateInput<'_>,
 ) -> Gate {
-    let Some(hand) = hand else {
-        return Gate::Stop(ControlStatus::StaleInput);
+    let now = input.now;
+    state.single_view_since = match input.sensing.fusion_status {
+        FusionStatus::OnlyA | FusionStatus::OnlyB => state.single_view_since.or(Some(now)),
+        _ => None,
     };
-    let hand_tool_distance_m = (hand - tool).norm();
-    update_hand_over_latch(state, params, workspace, &hand, tool, hand_tool_distance_m);
-    if !workspace.operational_sphere.contains(&hand) {
-        return Gate::Stop(ControlStatus::OutsideOperationalSpace);
+    if matches!(state.phase, HandOverPhase::HandOver | HandOverPhase::Hold)
+        && let Some(gate) = hold(state, params, workspace, input)
+    {
+        return gate;
+    }
+    if state.phase == HandOverPhase::Retreat {
+        return retreat(state, params, workspace, input);
+    }
+    approach(state, params, workspace, input)
+}
+
+/// The hand-over and hold phases: `Some(Brake(HandOverReached))` while they last, `None`
+/// once the retreat begins (the phase is then `retreat`).
+fn hold(
+    state: &mut ControllerState,
+    params: &ControllerParams,
+    workspace: &Workspace,
+    input: &GateInput<'_>,
+) -> Option<Gate> {
+    let sphere = state.hand_over_latched.map(|(i, _)| i);
+    let left = match (input.hand, sphere) {
+        (Some(h), Some(i)) => !workspace
+            .meeting_spheres
+            .get(i)
+            .is_some_and(|s| s.contains(&h)),
+        _ => false,
+    };
+    let declared_at = state.hand_over_latched_at.or(state.phase_since);
+    if left || seconds_since(declared_at, input.now) >= params.phases.hold_timeout_s {
+        state.hand_over_latched = None;
+        enter(state, HandOverPhase::Retreat, input.now);
+        return None;
+    }
+    if state.phase == HandOverPhase::HandOver && input.tcp_speed_m_s <= params.phases.hold_speed_m_s
+    {
+        enter(state, HandOverPhase::Hold, input.now);
+    }
+    Some(Gate::Brake(ControlStatus::HandOverReached))
+}
+
+fn retreat(
+    state: &mut ControllerState,
+    params: &ControllerParams,
+    workspace: &Workspace,
+    input: &GateInput<'_>,
+) -> Gate {
+    let Some(hand) = input.hand else {
+        return Gate::Brake(ControlStatus::StaleInput);
+    };
+    let home = state.home_position.unwrap_or(*input.tool);
+    let in_zone = workspace.meeting_spheres.iter().any(|s| s.contains(&hand));
+    if (input.tool - home).norm() <= params.phases.home_tolerance_m && !in_zone {
+        enter(state, HandOverPhase::Approach, input.now);
+        state.hand_over_streak = 0;
+        return approach(state, params, workspace, input);
     }
     Gate::Follow {
-        target: state.hand_over_latched.map_or(hand, |(_, h)| h),
-        holding: state.hand_over_latched.is_some(),
+        target: home,
+        stop_distance_m: 0.0,
+        cap_m_s: params
+            .phases
+            .retreat_speed_m_s
+            .min(params.max_tcp_speed_m_s),
+        retreating: true,
     }
 }
 
-/// The hand-over latch (`state.hand_over_latched`, `hand_over_distances_m`,
-/// `hand_over_streak`, `hand_over_streak_sphere`).
+fn approach(
+    state: &mut ControllerState,
+    params: &ControllerParams,
+    workspace: &Workspace,
+    input: &GateInput<'_>,
+) -> Gate {
+    let Some(hand) = input.hand else {
+        return Gate::Brake(ControlStatus::StaleInput);
+    };
+    let u = &params.uncertainty;
+    let sigma = input.sensing.hand_sigma_m;
+    if sigma >= u.hold_sigma_m {
+        return Gate::Brake(ControlStatus::UncertainInput);
+    }
+    let stop_distance_m = workspace.hand_stop_distance_m + u.stop_sigma_gain * sigma;
+    let hand_tool_distance_m = (hand - input.tool).norm();
+    let declared = update_hand_over_latch(
+        state,
+        params,
+        workspace,
+        &Evidence {
+            hand: &hand,
+            tool: input.tool,
+            hand_tool_distance_m,
+            stop_distance_m,
+            sigma_m: sigma,
+            single_view_s: state
+                .single_view_since
+                .map(|t| seconds_since(Some(t), input.now)),
+        },
+    );
+    if !workspace.operational_sphere.contains(&hand) {
+        return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+    }
+    if declared {
+        state.hand_over_latched_at = Some(input.now);
+        enter(state, HandOverPhase::HandOver, input.now);
+        return Gate::Brake(ControlStatus::HandOverReached);
+    }
+    Gate::Follow {
+        target: hand,
+        stop_distance_m,
+        cap_m_s: params.max_tcp_speed_m_s * u.speed_factor(sigma),
+        retreating: false,
+    }
+}
+
+/// The evidence of one tick for the declaration.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Evidence<'a> {
+    /// The sensed hand (m, world).
+    pub hand: &'a Point3,
+    /// The tool (m, world).
+    pub tool: &'a Point3,
+    /// |p_h − p_e| (m).
+    pub hand_tool_distance_m: f64,
+    /// The stop distance of this tick, `R_H + k σ_hand` (m).
+    pub stop_distance_m: f64,
+    /// σ_hand (m).
+    pub sigma_m: f64,
+    /// How long (s) a single sensor has been the only source, `None` with both.
+    pub single_view_s: Option<f64>,
+}
+
+/// The declaration on robust evidence (`state.hand_over_latched`, `hand_over_distances_m`,
+/// `hand_over_streak`, `hand_over_streak_sphere`). Returns true on the tick it declares.
 ///
-/// 1. A latch is released when the hand leaves the sphere it was latched in.
-/// 2. Unlatched, the streak of ticks with hand and tool inside the same meeting sphere
-///    (the first sphere containing both, [`Workspace::shared_meeting_sphere`]) records the
-///    hand–tool distance `d` (m); a tick outside, or in another sphere, restarts it.
-/// 3. The latch is set in that sphere, at the current hand position, when the rule holds:
-///    `SameMeetingSphere` at once; `SameMeetingSphereAtStopDistance` when the streak has at
-///    least `n = hand_over_confirm_ticks` entries and their mean
-///    `(1/n) Σ_{k<n} d_{newest−k} ≤ R_H + hand_over_tolerance_m`.
+/// 1. The streak of ticks with hand and tool inside the same meeting sphere (the first
+///    sphere containing both, [`Workspace::shared_meeting_sphere`]) records the hand–tool
+///    distance `d` (m); a tick outside, or in another sphere, restarts it.
+/// 2. The hand-over is declared in that sphere, at the current hand position, when the rule
+///    holds and the evidence is robust:
+///    - `SameMeetingSphere`: at once; `SameMeetingSphereAtStopDistance`: the streak has at
+///      least `n = hand_over_confirm_ticks` entries and their **median** (one bad frame
+///      cannot pull it) is `≤ stop_distance + hand_over_tolerance_m`;
+///    - `σ_hand ≤ max_hand_over_sigma_m`;
+///    - both sensors, or one sensor alone for at least `single_view_steady_s`.
 pub(super) fn update_hand_over_latch(
     state: &mut ControllerState,
     params: &ControllerParams,
     workspace: &Workspace,
-    hand: &Point3,
-    tool: &Point3,
-    hand_tool_distance_m: f64,
-) {
-    if let Some((i, _)) = state.hand_over_latched
-        && !workspace
-            .meeting_spheres
-            .get(i)
-            .is_some_and(|s| s.contains(hand))
-    {
-        state.hand_over_latched = None;
-    }
-    if state.hand_over_latched.is_some() {
-        return;
-    }
-    let same = workspace.shared_meeting_sphere(hand, tool);
+    e: &Evidence<'_>,
+) -> bool {
+    let same = workspace.shared_meeting_sphere(e.hand, e.tool);
     if same.is_none() || same != state.hand_over_streak_sphere {
         state.hand_over_streak = 0;
     }
     state.hand_over_streak_sphere = same;
     if same.is_some() {
         state.hand_over_distances_m[state.hand_over_streak % MAX_HAND_OVER_CONFIRM_TICKS] =
-            hand_tool_distance_m;
+            e.hand_tool_distance_m;
         state.hand_over_streak += 1;
     }
     let close_enough = match params.hand_over_rule {
         HandOverRule::SameMeetingSphere => true,
         HandOverRule::SameMeetingSphereAtStopDistance => {
-            let stop_distance_m = workspace.hand_stop_distance_m + params.hand_over_tolerance_m;
-            mean_streak_distance_m(state, params.hand_over_confirm_ticks)
-                .is_some_and(|mean| mean <= stop_distance_m)
+            let limit_m = e.stop_distance_m + params.hand_over_tolerance_m;
+            median_streak_distance_m(state, params.hand_over_confirm_ticks)
+                .is_some_and(|median| median <= limit_m)
         }
     };
-    if close_enough && let Some(i) = same {
-        state.hand_over_latched = Some((i, *hand));
+    let u = &params.uncertainty;
+    let certain = e.sigma_m <= u.max_hand_over_sigma_m;
+    let steady = e.single_view_s.is_none_or(|s| s >= u.single_view_steady_s);
+    if close_enough
+        && certain
+        && steady
+        && let Some(i) = same
+    {
+        state.hand_over_latched = Some((i, *e.hand));
         state.hand_over_streak = 0;
+        return true;
     }
+    false
 }
 
-/// Mean (m) of the newest `n` distances of the streak, `None` while it has fewer than `n`.
-fn mean_streak_distance_m(state: &ControllerState, n: usize) -> Option<f64> {
-    if state.hand_over_streak < n {
+/// Median (m) of the newest `n` distances of the streak (the mean of the two middle ones for
+/// even `n`), `None` while it has fewer than `n`. No allocation: `n ≤ 16`.
+fn median_streak_distance_m(state: &ControllerState, n: usize) -> Option<f64> {
+    if state.hand_over_streak < n || n == 0 {
         return None;
     }
     let newest = state.hand_over_streak - 1;
-    let sum = (0..n)
-        .map(|k| state.hand_over_distances_m[(newest - k) % MAX_HAND_OVER_CONFIRM_TICKS])
-        .sum::<f64>();
-    Some(sum / n as f64)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn setup() -> (ControllerState, ControllerParams, Workspace) {
-        (
-            ControllerState::default(),
-            ControllerParams::default(),
-            Workspace::default(),
-        )
+    let mut window = [0.0f64; MAX_HAND_OVER_CONFIRM_TICKS];
+    for (k, w) in window.iter_mut().take(n).enumerate() {
+        *w = state.hand_over_distances_m[(newest - k) % MAX_HAND_OVER_CONFIRM_TICKS];
     }
-
-    #[test]
-    fn observe_hand_drops_non_finite_and_flags_the_zone() {
-        let ws = Workspace::default();
-        let mut out = ControllerOutput::zeroed(7, 8);
-        let tool = Point3::new(0.6, 0.22, 0.95);
-        let centre = ws.meeting_spheres[0].center_m;
-        assert_eq!(
-            observe_hand(Some(centre), &ws, &tool, &mut out),
-            Some(centre)
-        );
-        assert!(out.in_hand_over_zone);
-        // 0.95 − 0.65 = 0.3 m straight above the sphere centre.
-        approx::assert_relative_eq!(out.hand_tool_distance_m.unwrap(), 0.3, epsilon = 1e-12);
-        assert_eq!(observe_hand(Some(tool), &ws, &tool, &mut out), Some(tool));
-        assert!(!out.in_hand_over_zone);
-        let bad = Point3::new(f64::NAN, 0.0, 0.5);
-        assert_eq!(observe_hand(Some(bad), &ws, &tool, &mut out), None);
-        assert_eq!(out.hand_tool_distance_m, None);
-        assert!(!out.in_hand_over_zone);
-    }
-
-    #[test]
-    fn gate_stops_without_a_hand_and_outside_v_os() {
-        let (mut state, params, ws) = setup();
-        let tool = Point3::new(0.5, 0.0, 0.8);
-        let stop = gate(&mut state, &params, &ws, None, &tool);
-        assert_eq!(stop, Gate::Stop(ControlStatus::StaleInput));
-        // V_OS: centre (0, 0, 0.36), R_OS = 0.82: x = 0.83 is just outside.
-        let outside = Point3::new(0.83, 0.0, 0.36);
-        let stop = gate(&mut state, &params, &ws, Some(outside), &tool);
-        assert_eq!(stop, Gate::Stop(ControlStatus::OutsideOperationalSpace));
-        let inside = Point3::new(0.81, 0.0, 0.36);
-        let go = gate(&mut state, &params, &ws, Some(inside), &tool);
-        assert_eq!(
-            go,
-            Gate::Follow {
-                target: inside,
-                holding: false
-            }
-        );
-    }
-
-    #[test]
-    fn latch_needs_the_mean_of_n_ticks_at_r_h_and_releases_when_the_hand_leaves() {
-        let (mut state, params, ws) = setup();
-        let n = params.hand_over_confirm_ticks;
-        let c = ws.meeting_spheres[1].center_m;
-        let hand = c;
-        let tool = c + handover_core::Vector3::new(0.0, 0.0, 0.1);
-        // R_H + tolerance = 0.103 m: n − 1 ticks at 0.1 m are not enough.
-        for _ in 0..n - 1 {
-            update_hand_over_latch(&mut state, &params, &ws, &hand, &tool, 0.1);
-            assert_eq!(state.hand_over_latched, None);
-        }
-        // One far tick lifts the mean to (4 · 0.1 + 0.12) / 5 = 0.104 > 0.103: not latched.
-        update_hand_over_latch(&mut state, &params, &ws, &hand, &tool, 0.12);
-        assert_eq!(state.hand_over_latched, None);
-        // The far tick stays in the window of the next n − 1 ticks (mean 0.104 each time);
-        // the n-th near tick pushes it out (mean 0.1 ≤ 0.103): latched, at the hand.
-        for _ in 0..n - 1 {
-            update_hand_over_latch(&mut state, &params, &ws, &hand, &tool, 0.1);
-            assert_eq!(state.hand_over_latched, None);
-        }
-        update_hand_over_latch(&mut state, &params, &ws, &hand, &tool, 0.1);
-        assert_eq!(state.hand_over_latched, Some((1, hand)));
-        assert_eq!(state.hand_over_streak, 0);
-        // Latched: the target is the latched hand even if the hand moves inside the sphere.
-        let moved = c + handover_core::Vector3::new(0.0, 0.05, 0.0);
-        let go = gate(&mut state, &params, &ws, Some(moved), &tool);
-        assert_eq!(
-            go,
-            Gate::Follow {
-                target: hand,
-                holding: true
-            }
-        );
-        // The hand leaves sphere 1: released.
-        let away = c + handover_core::Vector3::new(0.0, 0.0, -0.21);
-        update_hand_over_latch(&mut state, &params, &ws, &away, &tool, 0.3);
-        assert_eq!(state.hand_over_latched, None);
-    }
-
-    #[test]
-    fn literal_rule_latches_on_entering_the_same_sphere() {
-        let (mut state, mut params, ws) = setup();
-        params.hand_over_rule = HandOverRule::SameMeetingSphere;
-        let c = ws.meeting_spheres[2].center_m;
-        let tool = c + handover_core::Vector3::new(0.19, 0.0, 0.0);
-        let hand = c - handover_core::Vector3::new(0.19, 0.0, 0.0);
-        update_hand_over_latch(&mut state, &params, &ws, &hand, &tool, 0.38);
-        assert_eq!(state.hand_over_latched, Some((2, hand)));
-    }
+    let window = &mut window[..n];
+    window.sort_unstable_by(f64::total_cmp);
+    Some(if n % 2 == 1 {
+        window[n / 2]
+    } else {
+        0.5 * (window[n / 2 - 1] + window[n / 2])
+    })
 }

@@ -1,9 +1,30 @@
 //! The input of one tick and its validation (done once, up front, before any stage runs).
 
-use handover_core::{BodyPart, Capsule, Point3, Side, TimeNs};
+use handover_core::{BodyPart, Capsule, FusionStatus, Point3, Side, TimeNs};
 use handover_robot::{ArmData, ArmModel};
 
 use super::output::ControllerOutput;
+
+/// How well the person is sensed in this tick (from fusion).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanSensing<'a> {
+    /// σ of the hand point (m, half the 95 % error radius); 0 for exact data.
+    pub hand_sigma_m: f64,
+    /// σ of each body part (m), indexed by [`BodyPart::index`], or `None` to use the
+    /// constant `ssm.human_uncertainty_m`.
+    pub body_part_sigma_m: Option<&'a [f64; BodyPart::COUNT]>,
+    /// Which sensors the fused data came from.
+    pub fusion_status: FusionStatus,
+}
+
+impl HumanSensing<'_> {
+    /// Exact data (ideal sensing, tests): σ = 0 from both sensors.
+    pub const EXACT: HumanSensing<'static> = HumanSensing {
+        hand_sigma_m: 0.0,
+        body_part_sigma_m: None,
+        fusion_status: FusionStatus::Both,
+    };
+}
 
 /// Everything the controller needs for one tick (world = robot base, F_R).
 #[derive(Debug, Clone, Copy)]
@@ -23,6 +44,8 @@ pub struct ControllerInput<'a> {
     pub time: TimeNs,
     /// Control period Δt_k (s), > 0 (the paper: 1/30 s).
     pub dt_s: f64,
+    /// How well the person is sensed.
+    pub sensing: HumanSensing<'a>,
 }
 
 impl ControllerInput<'_> {
@@ -41,6 +64,7 @@ impl ControllerInput<'_> {
             && self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
             && self.dt_s.is_finite()
             && self.dt_s > 0.0
+            && self.sensing.hand_sigma_m >= 0.0
             && data.jacobian_tip.ncols() == n
             && data.capsules_in_base.len() == model.capsules.len()
             && output.qd_cmd.len() == n
@@ -68,6 +92,7 @@ mod tests {
             receiving_side: Side::Right,
             time: TimeNs(0),
             dt_s,
+            sensing: HumanSensing::EXACT,
         };
         assert!(input(&PAPER_Q0_RAD, 0.03).is_valid_for(&model, &data, &output));
         assert!(!input(&PAPER_Q0_RAD[..6], 0.03).is_valid_for(&model, &data, &output));

@@ -25,7 +25,7 @@ pub(super) struct ToolPose {
 ///
 /// Reads `state.desired_orientation` (φ_h) and, when it is unset (first tick after
 /// construction or reset), sets it to φ_e: the paper keeps the tool orientation "equal to
-/// the initial value". Writes `out.tool_in_world`, `out.tool_rotation` and
+/// the initial value"; likewise `state.home_position` (where the retreat goes). Writes `out.tool_in_world`, `out.tool_rotation` and
 /// `out.orientation_error_norm` (|e_o|).
 pub(super) fn direct_kinematics(
     model: &ArmModel,
@@ -41,6 +41,7 @@ pub(super) fn direct_kinematics(
     out.tool_in_world = position;
     out.tool_rotation = rotation;
     let desired = *state.desired_orientation.get_or_insert(rotation);
+    state.home_position.get_or_insert(position);
     let orientation_error = quaternion_error(&rotation, &desired);
     out.orientation_error_norm = orientation_error.norm();
     ToolPose {

@@ -30,6 +30,7 @@
 //! `output.rs`; the stages share nothing else.
 
 mod avoidance;
+mod braking;
 mod damping;
 mod distances;
 mod following;
@@ -47,7 +48,7 @@ mod sum;
 mod tcp_cap;
 mod whole_arm;
 
-pub use input::ControllerInput;
+pub use input::{ControllerInput, HumanSensing};
 pub use output::{ClosestPair, ControlTerms, ControllerOutput, LinkTerm, SsmReport};
 pub use state::ControllerState;
 pub use tcp_cap::TCP_CAP_MARGIN;
@@ -57,7 +58,7 @@ use handover_robot::{ArmData, ArmModel, forward_kinematics, jacobian_at_tip};
 use nalgebra::DVector;
 
 use crate::config::{ControlError, ControllerParams};
-use gating::Gate;
+use gating::{Gate, GateInput};
 use joint_limits::JointSpeedBounds;
 use solve::{DlsTask, Solver};
 use status::StatusFlags;
@@ -91,6 +92,15 @@ pub struct Controller {
     tool_capsule: Option<usize>,
     scratch: Scratch,
     output: ControllerOutput,
+}
+
+/// The actual TCP speed |(J q̇)_lin| (m/s) of joint velocity `qd` (rad/s).
+fn tcp_speed_m_s(jacobian: &nalgebra::Matrix6xX<f64>, qd: &[f64]) -> f64 {
+    let mut v = handover_core::Vector3::zeros();
+    for (i, w) in qd.iter().enumerate() {
+        v += jacobian.fixed_view::<3, 1>(0, i) * *w;
+    }
+    v.norm()
 }
 
 impl Controller {
@@ -219,17 +229,38 @@ impl Controller {
         ssm::human_speeds(state, input, hand, p.ssm.assumed_human_speed_m_s, out);
         ssm::remember_human(state, input, hand);
 
-        // Lines 5 and 12: follow while p_h ∈ V_OS and the hand-over is not reached.
-        let (target, holding) = match gating::gate(state, p, ws, hand, &tool.position) {
-            Gate::Follow { target, holding } => (target, holding),
-            Gate::Stop(status) => {
+        // Lines 5 and 12, as phases: follow while p_h ∈ V_OS and the hand-over is not
+        // declared; brake to a standstill otherwise.
+        let jacobian = jacobian_at_tip(model, data);
+        let gate_input = GateInput {
+            hand,
+            tool: &tool.position,
+            tcp_speed_m_s: tcp_speed_m_s(jacobian, input.qd),
+            sensing: &input.sensing,
+            now: input.time,
+        };
+        let gate = gating::gate(state, p, ws, &gate_input);
+        out.phase = state.phase;
+        let (target, stop_distance_m, cap_m_s, retreating) = match gate {
+            Gate::Follow {
+                target,
+                stop_distance_m,
+                cap_m_s,
+                retreating,
+            } => (target, stop_distance_m, cap_m_s, retreating),
+            Gate::Brake(status) => {
+                let tau_s = p.servo_time_constant_s;
+                braking::brake(model, input.qd, tau_s, input.dt_s, &mut out.qd_cmd);
                 out.status = status;
-                ssm::separation_monitoring(out, &p.ssm, data, model);
+                let gain = p.uncertainty.ssm_sigma_gain;
+                ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
                 return out;
             }
         };
+        out.stop_distance_m = stop_distance_m;
         // Line 6: hand following.
-        let follow_scale = following::hand_following(p, ws, &target, &tool, &mut out.terms);
+        let follow_scale =
+            following::hand_following(p, stop_distance_m, cap_m_s, &target, &tool, &mut out.terms);
         // Line 7: collision avoidance at the tool.
         let avoid = avoidance::tool_avoidance_velocity(
             &p.avoidance,
@@ -239,10 +270,10 @@ impl Controller {
             out,
         );
         // Line 8: sum, capped again.
-        sum::task_twist(follow_scale, p.max_tcp_speed_m_s, &mut out.terms);
+        sum::task_twist(follow_scale, cap_m_s, &mut out.terms);
 
         // Eq. 5, inverse kinematics: q̇ = J⁺_λ v + N z within the braking bounds.
-        let jacobian = jacobian_at_tip(model, data);
+        let jacobian = &data.jacobian_tip;
         let damping = damping::adaptive_damping(&p.damping, jacobian, &mut out.terms);
         let pushed = sc.whole_arm.push_links(
             model,
@@ -267,17 +298,17 @@ impl Controller {
         // Speed limits: the joints, then the TCP on the motion the servo will make.
         out.terms.joint_speed_scale = joint_limits::joint_speed_limits(model, &mut out.qd_cmd);
         let servo = ServoPrediction::of_tick(model, input, p);
-        let cap_m_s = p.max_tcp_speed_m_s;
         sc.tcp_cap
             .check(&data.jacobian_tip, servo, cap_m_s, &sc.bounds, out);
 
         // ISO/TS 15066 speed and separation monitoring, then the status.
-        let ssm_scale = ssm::separation_monitoring(out, &p.ssm, data, model);
+        let gain = p.uncertainty.ssm_sigma_gain;
+        let ssm_scale = ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
         out.status = if status::zero_if_not_finite(&mut out.qd_cmd) {
             ControlStatus::StaleInput
         } else {
             status::decide_status(&StatusFlags {
-                holding,
+                retreating,
                 separation_limited: ssm_scale < 1.0,
                 at_joint_limit: out.terms.saturated_joints > 0,
                 near_singular: damping.near_singular,
@@ -340,6 +371,7 @@ mod tests {
             receiving_side: Side::Right,
             time: TimeNs(0),
             dt_s: 1.0 / 30.0,
+            sensing: HumanSensing::EXACT,
         };
         let mut state = ControllerState::default();
         let first = ctrl

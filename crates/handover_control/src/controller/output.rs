@@ -1,6 +1,8 @@
 //! The output of one tick: the command, the status and every term kept apart.
 
-use handover_core::{BodyPart, ControlStatus, Point3, Twist, UnitQuaternion, Vector3};
+use handover_core::{
+    BodyPart, ControlStatus, HandOverPhase, Point3, Twist, UnitQuaternion, Vector3,
+};
 use nalgebra::DVector;
 
 /// The closest robot-link / body-part pair.
@@ -121,6 +123,11 @@ pub struct ControllerOutput {
     pub orientation_error_norm: f64,
     /// True if the hand is inside a meeting sphere (the receiving limb does not repel).
     pub in_hand_over_zone: bool,
+    /// The hand-over phase after this tick.
+    pub phase: HandOverPhase,
+    /// The stop distance of this tick (m): `R_H + k σ_hand` while following, 0 in the
+    /// retreat, NaN while braking.
+    pub stop_distance_m: f64,
 }
 
 impl ControllerOutput {
@@ -156,6 +163,8 @@ impl ControllerOutput {
             ssm: SsmReport::default(),
             orientation_error_norm: 0.0,
             in_hand_over_zone: false,
+            phase: HandOverPhase::Approach,
+            stop_distance_m: f64::NAN,
         }
     }
 
@@ -189,6 +198,7 @@ impl ControllerOutput {
         };
         self.orientation_error_norm = 0.0;
         self.in_hand_over_zone = false;
+        self.stop_distance_m = f64::NAN;
     }
 }
 
@@ -211,6 +221,10 @@ mod tests {
         assert_eq!(out.ssm.scale, 1.0);
         out.terms.links.fill(LinkTerm::default());
         out.ssm.scale = 0.0;
+        assert_eq!(out.stop_distance_m.is_nan(), fresh.stop_distance_m.is_nan());
+        out.stop_distance_m = 0.0;
+        let mut fresh = fresh;
+        fresh.stop_distance_m = 0.0;
         assert_eq!(out, fresh);
     }
 }

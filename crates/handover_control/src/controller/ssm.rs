@@ -4,7 +4,7 @@
 use handover_core::{Point3, TimeNs, Vector3};
 use handover_robot::{ArmData, ArmModel, point_jacobian};
 
-use super::input::ControllerInput;
+use super::input::{ControllerInput, HumanSensing};
 use super::output::{ClosestPair, ControllerOutput};
 use super::state::ControllerState;
 use crate::config::{SsmConfig, SsmMode};
@@ -93,12 +93,22 @@ pub(super) fn remember_human(
 /// `v_h = out.ssm.human_speed_m_s`, and the margin `d_min − S_p` (m). In `scale_speed` mode
 /// the command is first scaled by [`ssm_speed_scale`] so that the margin stays ≥ 0.
 /// Without a body only S_p(v_h, 0) is written. Returns the factor applied (1 = none).
+///
+/// Z_d is the measured human uncertainty when `sensing` gives one: `ssm_sigma_gain` × σ of
+/// the closest body part (`config.human_uncertainty_m` when it gives none).
 pub(super) fn separation_monitoring(
     out: &mut ControllerOutput,
     config: &SsmConfig,
+    sensing: &HumanSensing<'_>,
+    ssm_sigma_gain: f64,
     data: &mut ArmData,
     model: &ArmModel,
 ) -> f64 {
+    let mut config = config.clone();
+    if let (Some(sigmas), Some(c)) = (sensing.body_part_sigma_m, out.closest_pair) {
+        config.human_uncertainty_m = ssm_sigma_gain * sigmas[c.part.index()];
+    }
+    let config = &config;
     let v_h = out.ssm.human_speed_m_s;
     let Some(c) = out.closest_pair else {
         out.ssm.protective_distance_m = protective_distance_m(config, v_h, 0.0);
@@ -148,6 +158,7 @@ mod tests {
             receiving_side: Side::Right,
             time,
             dt_s: 1.0 / 30.0,
+            sensing: HumanSensing::EXACT,
         }
     }
 
@@ -225,7 +236,14 @@ mod tests {
         let mut config = SsmConfig::default();
         // T_r = 0.167 s, T_s = 0.25 s, Z_d + Z_r = 0.06 m:
         // S_p = 1.0 · 0.417 + 0.5 · 0.167 + 0.5 · 0.125 + 0.06 = 0.623 m.
-        let scale = separation_monitoring(&mut out, &config, &mut data, &model);
+        let scale = separation_monitoring(
+            &mut out,
+            &config,
+            &HumanSensing::EXACT,
+            2.0,
+            &mut data,
+            &model,
+        );
         assert_eq!(scale, 1.0);
         assert_relative_eq!(out.ssm.robot_speed_m_s, 0.5, epsilon = 1e-12);
         assert_relative_eq!(out.ssm.protective_distance_m, 0.623, epsilon = 1e-12);
@@ -236,7 +254,14 @@ mod tests {
             distance_m: 0.55,
             ..c
         });
-        let scale = separation_monitoring(&mut out, &config, &mut data, &model);
+        let scale = separation_monitoring(
+            &mut out,
+            &config,
+            &HumanSensing::EXACT,
+            2.0,
+            &mut data,
+            &model,
+        );
         assert_relative_eq!(scale, 0.5, epsilon = 1e-12);
         assert_relative_eq!(out.ssm.robot_speed_m_s, 0.25, epsilon = 1e-12);
         assert_relative_eq!(out.ssm.margin_m.unwrap(), 0.0, epsilon = 1e-12);
@@ -245,7 +270,14 @@ mod tests {
         out.closest_pair = None;
         out.ssm.margin_m = None;
         assert_eq!(
-            separation_monitoring(&mut out, &config, &mut data, &model),
+            separation_monitoring(
+                &mut out,
+                &config,
+                &HumanSensing::EXACT,
+                2.0,
+                &mut data,
+                &model
+            ),
             1.0
         );
         assert_relative_eq!(out.ssm.protective_distance_m, 0.477, epsilon = 1e-12);

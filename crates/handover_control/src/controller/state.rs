@@ -1,6 +1,6 @@
 //! The controller's memory between ticks, explicit so that a step can be replayed.
 
-use handover_core::{BodyPart, Capsule, Point3, TimeNs, UnitQuaternion};
+use handover_core::{BodyPart, Capsule, HandOverPhase, Point3, TimeNs, UnitQuaternion};
 
 use crate::config::MAX_HAND_OVER_CONFIRM_TICKS;
 
@@ -26,6 +26,16 @@ pub struct ControllerState {
     pub hand_over_streak: usize,
     /// The sphere of the current streak.
     pub hand_over_streak_sphere: Option<usize>,
+    /// When the hand-over was declared (the hold timeout counts from here).
+    pub hand_over_latched_at: Option<TimeNs>,
+    /// The hand-over phase.
+    pub phase: HandOverPhase,
+    /// When the current phase began (the declaration for `hand_over` and `hold`).
+    pub phase_since: Option<TimeNs>,
+    /// Since when a single sensor has been the only source (`None` with both or none).
+    pub single_view_since: Option<TimeNs>,
+    /// The tool position at [`crate::Controller::reset`]: where the retreat goes.
+    pub home_position: Option<Point3>,
 }
 
 impl Default for ControllerState {
@@ -38,6 +48,11 @@ impl Default for ControllerState {
             hand_over_distances_m: [f64::INFINITY; MAX_HAND_OVER_CONFIRM_TICKS],
             hand_over_streak: 0,
             hand_over_streak_sphere: None,
+            hand_over_latched_at: None,
+            phase: HandOverPhase::Approach,
+            phase_since: None,
+            single_view_since: None,
+            home_position: None,
         }
     }
 }

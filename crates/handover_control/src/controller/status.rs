@@ -6,8 +6,8 @@ use nalgebra::DVector;
 /// What the stages of a moving tick found, for [`decide_status`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(super) struct StatusFlags {
-    /// The hand-over is latched (gating).
-    pub holding: bool,
+    /// The retreat phase (gating).
+    pub retreating: bool,
     /// The `scale_speed` monitor slowed the command (SSM factor < 1).
     pub separation_limited: bool,
     /// A braking bound saturated a joint (solve).
@@ -20,13 +20,13 @@ pub(super) struct StatusFlags {
     pub speed_capped: bool,
 }
 
-/// The first status that applies, in priority order: `HandOverReached`,
+/// The first status that applies, in priority order: `Retreating`,
 /// `SeparationLimited`, `AtJointLimit`, `NearSingularity`, `Avoiding`, `SpeedCapped`,
-/// `Following` (`StaleInput` and `OutsideOperationalSpace` are decided by the gate, and by
-/// [`zero_if_not_finite`]).
+/// `Following` (`StaleInput`, `UncertainInput`, `OutsideOperationalSpace` and
+/// `HandOverReached` are decided by the gate, and by [`zero_if_not_finite`]).
 pub(super) fn decide_status(flags: &StatusFlags) -> ControlStatus {
-    if flags.holding {
-        ControlStatus::HandOverReached
+    if flags.retreating {
+        ControlStatus::Retreating
     } else if flags.separation_limited {
         ControlStatus::SeparationLimited
     } else if flags.at_joint_limit {
@@ -59,7 +59,7 @@ mod tests {
     #[test]
     fn priority_order() {
         let all = StatusFlags {
-            holding: true,
+            retreating: true,
             separation_limited: true,
             at_joint_limit: true,
             near_singular: true,
@@ -68,7 +68,7 @@ mod tests {
         };
         let mut f = all;
         let mut seen = vec![decide_status(&f)];
-        f.holding = false;
+        f.retreating = false;
         seen.push(decide_status(&f));
         f.separation_limited = false;
         seen.push(decide_status(&f));
@@ -84,7 +84,7 @@ mod tests {
         assert_eq!(
             seen,
             [
-                S::HandOverReached,
+                S::Retreating,
                 S::SeparationLimited,
                 S::AtJointLimit,
                 S::NearSingularity,
