@@ -32,6 +32,8 @@ enum Command {
     RenderMarkers(cmd::render_markers::Args),
     /// Print or check configuration files.
     Config(cmd::config::Args),
+    /// Run a fault campaign (cells × seeds × tests × speeds) from a spec, or merge shards.
+    Sweep(cmd::sweep::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,12 +53,45 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(a) => cmd::calibrate::run(a),
         Command::RenderMarkers(a) => cmd::render_markers::run(a),
         Command::Config(a) => cmd::config::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes, `: `-separated, each cause once: a cause whose text the message
+/// so far already contains (an error that prints its source) is not repeated.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !msg.contains(&text) {
+            msg.push_str(": ");
+            msg.push_str(&text);
+        }
+    }
+    msg
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {0}")]
+    struct Prints(#[source] std::io::Error);
+
+    #[test]
+    fn each_cause_appears_once() {
+        let io = || std::io::Error::other("disk on fire");
+        let e = anyhow::Error::from(Prints(io())).context("writing out/");
+        assert_eq!(error_chain(&e), "writing out/: outer: disk on fire");
+        let e = anyhow::Error::from(io()).context("reading a.csv");
+        assert_eq!(error_chain(&e), "reading a.csv: disk on fire");
     }
 }

@@ -14,7 +14,7 @@ fn controller(cfg: ControllerConfig) -> Controller {
     Controller::new(&model, params, Workspace::default()).unwrap()
 }
 
-/// The centre of meeting sphere `k` of the default workspace (m, world).
+/// The center of meeting sphere `k` of the default workspace (m, world).
 fn meeting_point(k: usize) -> Point3 {
     Workspace::default().meeting_spheres[k].center_m
 }

@@ -113,13 +113,7 @@ fn single_steps_never_violate_limits_or_the_cap() {
         statuses.insert(out.status);
         forward_kinematics(&model, &mut data, &q);
         let j = jacobian_at_tip(&model, &mut data).clone();
-        let braking = matches!(
-            out.status,
-            ControlStatus::StaleInput
-                | ControlStatus::UncertainInput
-                | ControlStatus::OutsideOperationalSpace
-                | ControlStatus::HandOverReached
-        );
+        let braking = out.status.is_braking();
         if braking {
             // The brake: one common factor c of the measured velocity, so the servo's
             // velocity after the tick, α q̇ + (1 − α) c q̇ = β q̇ with 0 ≤ β < 1, only shrinks

@@ -91,6 +91,18 @@ impl ControlStatus {
         Self::ALL.iter().copied().find(|s| s.name() == name)
     }
 
+    /// True for the statuses under which the robot brakes to a standstill and holds (its stop
+    /// ramp): stale or uncertain input, the hand outside V_OS, the hand-over.
+    pub fn is_braking(self) -> bool {
+        matches!(
+            self,
+            ControlStatus::StaleInput
+                | ControlStatus::UncertainInput
+                | ControlStatus::OutsideOperationalSpace
+                | ControlStatus::HandOverReached
+        )
+    }
+
     /// True when the command may move the robot toward the hand.
     pub fn is_moving(self) -> bool {
         !matches!(

@@ -125,10 +125,9 @@ pub struct FusionConfig {
     /// iteration). Default 0.8. From the weighted mean the step is the Gauss–Newton step
     /// `Δx = −C Λ/(Λ·Λ)` on `C`, so `α Δx` asks the linearised constraint to remove the
     /// fraction `α` of `C(x̄)`: 1 is Yeung's full step, α → 0 the weighted mean alone
-    /// (no bone-length constraint). On the shared recordings 0.8
-    /// keeps most of the bone-spread reduction of the full step (0.63 vs 0.59 of the better
-    /// sensor) and beats both sensors in mean and p95 on all 11, where the full step ties
-    /// on one (measured in `BENCHMARKS.md`).
+    /// (no bone-length constraint). On the embedded recordings 0.8 keeps most of the
+    /// bone-spread reduction of the full step and beats both sensors in mean and p95 on every
+    /// recording, where the full step ties on one (numbers in `BENCHMARKS.md`, perception).
     pub constraint_step_fraction: f64,
     /// The per-joint uncertainty model ([`crate::uncertainty`]).
     pub uncertainty: UncertaintyConfig,

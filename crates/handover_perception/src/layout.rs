@@ -2,7 +2,7 @@
 //! file written next to the views (`sensors.toml`, the layout of a calibration file).
 //!
 //! # Default layout ([`default_layout_toml`])
-//! World = F_R, the robot base on the table top, z up. The person's shoulder centre is at
+//! World = F_R, the robot base on the table top, z up. The person's shoulder center is at
 //! (1.3, 0, 0.60) m, facing −x. Sensor A at (−0.5, 0.8, 0.9) m and sensor B at
 //! (−0.5, −0.8, 0.9) m, both looking at (1.3, 0, 0.2) m: on the robot's side of the table,
 //! as in the paper's Figure 1, about 2.1 m from the person, so the arm reaching over the

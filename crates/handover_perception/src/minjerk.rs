@@ -27,7 +27,7 @@ use crate::reach::Side;
 pub const UPPER_ARM_M: f64 = 0.30;
 /// Forearm length (m), elbow to wrist; adult average about 0.27–0.28.
 pub const FOREARM_M: f64 = 0.28;
-/// Wrist to hand-centre (Kinect `Hand`) distance (m).
+/// Wrist to hand-center (Kinect `Hand`) distance (m).
 pub const HAND_LENGTH_M: f64 = 0.08;
 
 /// A point-to-point minimum-jerk trajectory.

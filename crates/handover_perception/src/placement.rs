@@ -184,24 +184,24 @@ pub fn default_placement_toml() -> &'static str {
 }
 
 /// A rule that places any recording: the person upright (world z up), facing the robot
-/// (looking along −x, so their right hand is on +y), with the shoulder centre at
+/// (looking along −x, so their right hand is on +y), with the shoulder center at
 /// (`position_m[0]`, `position_m[1]`, `shoulder_height_m`).
 ///
 /// # Rule ([`PersonPlacement::placement_for`])
 /// From the track, averaged over every frame where the joints are usable:
-/// `up = SpineShoulder − SpineBase` (fallbacks: Neck for SpineShoulder, the hip centre or
+/// `up = SpineShoulder − SpineBase` (fallbacks: Neck for SpineShoulder, the hip center or
 /// SpineMid for SpineBase), `right = ShoulderRight − ShoulderLeft` (fallback: the hips),
 /// orthogonalised against `up`; `forward = up × right`. The rotation maps (right, up,
-/// forward) to (+y, +z, −x). The translation brings the mean shoulder centre (SpineShoulder,
+/// forward) to (+y, +z, −x). The translation brings the mean shoulder center (SpineShoulder,
 /// or the midpoint of the shoulders) to the chosen spot. Only a rigid transform is applied:
 /// the motion itself is never edited.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PersonPlacement {
-    /// Horizontal position (m) of the person's shoulder centre in the world (x, y).
+    /// Horizontal position (m) of the person's shoulder center in the world (x, y).
     /// Default (1.3, 0.0): 1.3 m in front of the robot base, across the table.
     pub position_m: [f64; 2],
-    /// Height (m) of the shoulder centre above the world origin (the table top, where the
+    /// Height (m) of the shoulder center above the world origin (the table top, where the
     /// robot base stands). Default 0.60: a 1.45 m shoulder height above a 0.85 m table.
     pub shoulder_height_m: f64,
 }
@@ -224,8 +224,8 @@ impl PersonPlacement {
         use BodyJoint as J;
         let mut up = Vector3::zeros();
         let mut right = Vector3::zeros();
-        let mut centre = Vector3::zeros();
-        let mut n_centre = 0usize;
+        let mut center = Vector3::zeros();
+        let mut n_center = 0usize;
         for f in &track.frames {
             let top = f.usable(J::SpineShoulder).or_else(|| f.usable(J::Neck));
             let hips = match (f.usable(J::HipLeft), f.usable(J::HipRight)) {
@@ -252,8 +252,8 @@ impl PersonPlacement {
                 .usable(J::SpineShoulder)
                 .or_else(|| shoulders.map(|(l, r)| nalgebra::center(&l, &r)));
             if let Some(c) = c {
-                centre += c.coords;
-                n_centre += 1;
+                center += c.coords;
+                n_center += 1;
             }
         }
         let up = nalgebra::Unit::try_new(up, 1e-9).ok_or_else(|| {
@@ -269,9 +269,9 @@ impl PersonPlacement {
                     track.name
                 ))
             })?;
-        if n_centre == 0 {
+        if n_center == 0 {
             return Err(config_err(format!(
-                "{}: no frame shows the shoulder centre",
+                "{}: no frame shows the shoulder center",
                 track.name
             )));
         }
@@ -282,13 +282,13 @@ impl PersonPlacement {
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
             world_basis * recording_basis.transpose(),
         ));
-        let centre = Point3::from(centre / n_centre as f64);
+        let center = Point3::from(center / n_center as f64);
         let target = Point3::new(
             self.position_m[0],
             self.position_m[1],
             self.shoulder_height_m,
         );
-        let t = target - rotation * centre;
+        let t = target - rotation * center;
         Ok(Placement::from_pose(&Pose::from_parts(
             Translation3::from(t),
             rotation,

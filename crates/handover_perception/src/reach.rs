@@ -9,7 +9,7 @@
 //!    last kept one exceeds `max_point_speed_m_s` (detector spikes).
 //! 3. **Grid**: interpolate linearly on a uniform grid at `grid_rate_hz`; across a gap
 //!    longer than `max_gap_s` the speed is zero (no data, no reach).
-//! 4. **Speed**: central differences, then a centred moving average over
+//! 4. **Speed**: central differences, then a centered moving average over
 //!    `smoothing_window_s`.
 //! 5. **Reaches**: local maxima of the smoothed speed above `min_peak_speed_m_s`, highest
 //!    first; each grows backward and forward while the speed stays above

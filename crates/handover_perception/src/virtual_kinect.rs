@@ -187,7 +187,7 @@ fn own_parts(j: BodyJoint) -> u8 {
 }
 
 /// The direction the person faces (unit), from the torso: `(up) × (right)`, with up =
-/// SpineShoulder − SpineBase (or the shoulder/hip centres) and right = ShoulderRight −
+/// SpineShoulder − SpineBase (or the shoulder/hip centers) and right = ShoulderRight −
 /// ShoulderLeft (or the hips). `None` if the joints are not usable.
 pub fn torso_facing(s: &Skeleton) -> Option<Vector3> {
     use BodyJoint as J;
@@ -395,10 +395,10 @@ impl VirtualKinect {
             out.set(j, q, st);
         }
         if let Some(facing) = torso_facing(truth_in_world) {
-            let centre = truth_in_world
+            let center = truth_in_world
                 .usable(BodyJoint::SpineShoulder)
                 .unwrap_or(Point3::origin());
-            let to_sensor = self.position_in_world() - centre;
+            let to_sensor = self.position_in_world() - center;
             if facing.dot(&to_sensor) < 0.0 && u_swap < m.lr_confusion_probability {
                 out = swap_left_right(&out);
             }

@@ -32,7 +32,7 @@ pub use checks::{
 pub use error::ResultsError;
 pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
 pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
-pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics, is_braking};
+pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics};
 pub use run::{CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, pose_error};
 pub use table::{MetricsTable, metrics_table};
 pub use timing::{StageTimings, TimingRow, TimingStats};

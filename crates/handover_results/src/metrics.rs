@@ -27,28 +27,18 @@ use serde::{Deserialize, Serialize};
 /// A tool slower than this (m/s) counts as stopped: the hold phase's 5 mm/s.
 pub const STOPPED_SPEED_M_S: f64 = 0.005;
 
-/// True for the statuses under which the controller brakes to a standstill.
-pub fn is_braking(status: ControlStatus) -> bool {
-    matches!(
-        status,
-        ControlStatus::StaleInput
-            | ControlStatus::UncertainInput
-            | ControlStatus::OutsideOperationalSpace
-            | ControlStatus::HandOverReached
-    )
-}
-
 /// The largest stopping distance (m) over `ticks` (module docs).
 fn max_stopping_distance_m(ticks: &[TickRecord]) -> f64 {
     let mut worst: f64 = 0.0;
     let mut current: Option<f64> = None;
     for k in 1..ticks.len() {
         let (prev, t) = (&ticks[k - 1], &ticks[k]);
-        if !is_braking(t.status) {
+        if !t.status.is_braking() {
             current = None;
             continue;
         }
-        if current.is_none() && !is_braking(prev.status) && prev.tcp_speed_m_s > STOPPED_SPEED_M_S {
+        if current.is_none() && !prev.status.is_braking() && prev.tcp_speed_m_s > STOPPED_SPEED_M_S
+        {
             current = Some(0.0);
         }
         if let Some(d) = current.as_mut() {

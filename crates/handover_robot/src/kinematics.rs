@@ -277,12 +277,12 @@ pub fn damped_least_squares(
     damping: f64,
     qd_out: &mut DVector<f64>,
 ) -> bool {
-    let mut jjt = jjt(jacobian);
+    let mut gram = jacobian_gram(jacobian);
     for i in 0..6 {
-        jjt[(i, i)] += damping * damping;
+        gram[(i, i)] += damping * damping;
     }
     qd_out.fill(0.0);
-    let Some(chol) = jjt.cholesky() else {
+    let Some(chol) = gram.cholesky() else {
         return false;
     };
     let y = chol.solve(twist);
@@ -290,8 +290,8 @@ pub fn damped_least_squares(
     true
 }
 
-/// `J Jᵀ = Σ_i J_i J_iᵀ` (6 × 6, sum of the columns' outer products) without allocating.
-pub fn jjt(jacobian: &Matrix6xX<f64>) -> Matrix6<f64> {
+/// The Gram matrix of the Jacobian's rows, `J Jᵀ = Σ_i J_i J_iᵀ` (6 × 6, sum of the columns' outer products) without allocating.
+pub fn jacobian_gram(jacobian: &Matrix6xX<f64>) -> Matrix6<f64> {
     let mut m = Matrix6::<f64>::zeros();
     for c in 0..jacobian.ncols() {
         let col = jacobian.fixed_view::<6, 1>(0, c);
@@ -303,5 +303,9 @@ pub fn jjt(jacobian: &Matrix6xX<f64>) -> Matrix6<f64> {
 /// Smallest singular value of a 6 × n Jacobian (n ≥ 6), `sqrt(λ_min(J Jᵀ))`: zero at a
 /// singularity. Costs a 6 × 6 symmetric eigen-decomposition.
 pub fn smallest_singular_value(jacobian: &Matrix6xX<f64>) -> f64 {
-    jjt(jacobian).symmetric_eigenvalues().min().max(0.0).sqrt()
+    jacobian_gram(jacobian)
+        .symmetric_eigenvalues()
+        .min()
+        .max(0.0)
+        .sqrt()
 }

@@ -64,11 +64,11 @@ pub use iiwa::{
 };
 pub use kinematics::{
     DEFAULT_DAMPING, damped_least_squares, forward_kinematics, jacobian_at_point, jacobian_at_tip,
-    jjt, point_jacobian, pose_error, smallest_singular_value, update_capsules,
+    jacobian_gram, point_jacobian, pose_error, smallest_singular_value, update_capsules,
 };
 pub use limits::{braking_speed_bounds, clamp_to_position_limits, scale_to_speed_limits};
 pub use model::{ArmData, ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
-pub use servo::{DEFAULT_SERVO_TIME_CONSTANT_S, FirstOrderServo};
+pub use servo::{DEFAULT_SERVO_TIME_CONSTANT_S, FirstOrderServo, stop_time_s};
 pub use urdf::{
     DEFAULT_URDF_CAPSULE_RADIUS_M, UrdfArm, UrdfOptions, UrdfWarning, load_urdf_file, load_urdf_str,
 };

@@ -90,3 +90,106 @@ impl FirstOrderServo {
         }
     }
 }
+
+/// The time (s) the path-keeping stop ramp needs from joint velocities `qd` (rad/s): every
+/// joint decelerates at the same fraction of its speed, the slowest to stop (the largest
+/// `|q̇_i| / a_i`) at its acceleration limit `a_i` (rad/s², `fallback_acceleration_rad_s2`
+/// for joints without one). 0 at rest.
+pub fn stop_time_s(model: &ArmModel, qd: &[f64], fallback_acceleration_rad_s2: f64) -> f64 {
+    model
+        .joints
+        .iter()
+        .zip(qd)
+        .map(|(j, v)| {
+            let a = j
+                .limits
+                .acceleration
+                .unwrap_or(fallback_acceleration_rad_s2);
+            if a > 0.0 { v.abs() / a } else { f64::INFINITY }
+        })
+        .fold(0.0, f64::max)
+}
+
+impl FirstOrderServo {
+    /// The robot's own controlled stop (a path-maintaining stop ramp, as a cobot's STOP 1 or
+    /// 2): for `dt_s` seconds the joint velocity falls linearly and uniformly,
+    /// `q̇(t) = q̇(0) · max(0, 1 − t/T)` with `T` = [`stop_time_s`], so the joint-space
+    /// direction, and hence the tool's path, is kept and the TCP speed only falls; positions
+    /// integrate exactly, `q += q̇(0) (τ − τ²/(2T))` with `τ = min(Δt, T)`; position limits
+    /// are applied as in [`FirstOrderServo::step`]. Used while the controller brakes (stale
+    /// or uncertain input, hand outside V_OS, hand-over): a zero command through the
+    /// first-order lag alone would only let the speed decay with the lag. Does not allocate.
+    pub fn brake(
+        &self,
+        model: &ArmModel,
+        q: &mut [f64],
+        qd: &mut [f64],
+        dt_s: f64,
+        fallback_acceleration_rad_s2: f64,
+    ) {
+        let t_stop = stop_time_s(model, qd, fallback_acceleration_rad_s2);
+        let (travel, keep) = if t_stop <= 0.0 {
+            (0.0, 0.0)
+        } else {
+            let tau = dt_s.min(t_stop);
+            (
+                tau - tau * tau / (2.0 * t_stop),
+                (1.0 - dt_s / t_stop).max(0.0),
+            )
+        };
+        for (i, j) in model.joints.iter().enumerate() {
+            let lim = &j.limits;
+            let mut x = q[i] + qd[i] * travel;
+            let mut v = qd[i] * keep;
+            if x < lim.lower {
+                x = lim.lower;
+                v = 0.0;
+            } else if x > lim.upper {
+                x = lim.upper;
+                v = 0.0;
+            }
+            q[i] = x;
+            qd[i] = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brake_keeps_the_direction_and_stops_at_the_acceleration_limit() {
+        let model = ArmModel::iiwa14();
+        let servo = FirstOrderServo::new(&model);
+        let mut q = crate::PAPER_Q0_RAD.to_vec();
+        let v0 = [0.6, -0.3, 0.2, 0.4, -0.2, 0.3, 0.1];
+        let mut qd = v0.to_vec();
+        // Joint 1 binds: T = 0.6 / 8.57 s = 70 ms.
+        let t = stop_time_s(&model, &qd, 5.0);
+        assert!((t - 0.6 / 8.57).abs() < 1e-3, "{t}");
+        let dt = 1.0 / 30.0;
+        let q0 = q.clone();
+        servo.brake(&model, &mut q, &mut qd, dt, 5.0);
+        let keep = 1.0 - dt / t;
+        let travel = dt - dt * dt / (2.0 * t);
+        for i in 0..7 {
+            assert!((qd[i] - keep * v0[i]).abs() < 1e-12);
+            assert!((q[i] - q0[i] - v0[i] * travel).abs() < 1e-12);
+        }
+        // Every joint decelerates within its limit: |Δv| / Δt ≤ a_i.
+        for (i, j) in model.joints.iter().enumerate() {
+            let a = j.limits.acceleration.unwrap();
+            assert!((v0[i] - qd[i]).abs() / dt <= a * (1.0 + 1e-9));
+        }
+        // After two ticks (66.7 ms < T = 70 ms) 4.8 % of the speed is left, after three none.
+        servo.brake(&model, &mut q, &mut qd, dt, 5.0);
+        assert!(qd[0].abs() <= 0.05 * 0.6, "{qd:?}");
+        servo.brake(&model, &mut q, &mut qd, dt, 5.0);
+        assert!(qd.iter().all(|v| *v == 0.0));
+        // At rest nothing moves.
+        let before = q.clone();
+        servo.brake(&model, &mut q, &mut qd, dt, 5.0);
+        assert_eq!(q, before);
+    }
+}

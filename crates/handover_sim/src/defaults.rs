@@ -4,8 +4,8 @@
 //! Four points in F_R (robot base on the table top, z up, the person on the +x side facing
 //! −x, their right on +y): x = 0.60 m toward the person, y = ±0.22 m (right/left of the
 //! table as the operator sees it), z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level,
-//! just above the table top). Each lies inside the robot's operational sphere V_OS (centre
-//! J2 at (0, 0, 0.36) m, radius 0.82 m = 0.42 + 0.40 m): their distances from the centre are
+//! just above the table top). Each lies inside the robot's operational sphere V_OS (center
+//! J2 at (0, 0, 0.36) m, radius 0.82 m = 0.42 + 0.40 m): their distances from the center are
 //! 0.70 m and 0.66 m. The spheres of radius 0.2 m touch but do not overlap.
 //!
 //! | test | meeting point | recorded reach (set `recorded`) |
@@ -21,9 +21,10 @@
 //! at the hand-over zone (0.9, 0, 0.4) m, about 1.9 m from the person. Wide apart so that
 //! the arm, reaching toward the hand, seldom hides it from both at once:
 //! `cargo run --release -p handover_sim --example occlusion` counts, over the last second
-//! before each hand-over of this experiment, the receiving hand tracked in about 87 % of
-//! the sensor frames (inferred in 12 %), against 61 % (inferred 38 %) with the
-//! `handover_perception` default layout (both 0.8 m to the side at 0.9 m height).
+//! before each hand-over of this experiment, how often the receiving hand is tracked,
+//! inferred or lost by each sensor, for this layout and for the `handover_perception`
+//! default layout (both 0.8 m to the side at 0.9 m height); the numbers are in
+//! `BENCHMARKS.md` (perception section).
 //!
 //! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
 //! of 1.2 s that end exactly on the meeting points, from a standing body placed 0.40 m
@@ -70,7 +71,7 @@ fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -
 fn synthetic(name: &str, mp: usize, arm: Side) -> TestConfig {
     let p = DEFAULT_MEETING_POINTS_M[mp];
     let sgn = arm.sign();
-    // The person's shoulder centre 0.40 m behind the point, shifted so that the reaching
+    // The person's shoulder center 0.40 m behind the point, shifted so that the reaching
     // shoulder is roughly behind it; the hand starts beside the hip.
     let body = [p[0] + 0.40, p[1] - sgn * 0.15];
     TestConfig {

@@ -1,8 +1,11 @@
 //! Errors of the simulator. Each wraps the error of the crate it came from as its
-//! [`std::error::Error::source`], so the cause is never flattened into text.
+//! [`std::error::Error::source`], so the cause is never flattened into text; each message
+//! also reads whole on its own (it includes its source's text), and the command line prints
+//! a cause only when the message does not already contain it.
 
 use handover_calib::CalibError;
 use handover_control::ControlError;
+use handover_core::WorkspaceError;
 use handover_perception::PerceptionError;
 use handover_results::ResultsError;
 use handover_robot::RobotError;
@@ -18,6 +21,61 @@ pub enum SimError {
         origin: String,
         /// What is wrong, naming the key.
         reason: String,
+    },
+    /// A campaign spec (`handover sweep --spec`) is malformed or a value is out of range.
+    #[error("campaign spec {origin}: {reason}")]
+    Spec {
+        /// The spec file (or what was checked, e.g. `shard`).
+        origin: String,
+        /// What is wrong, naming the key.
+        reason: String,
+    },
+    /// A campaign spec is not valid TOML for a spec (unknown key, wrong type).
+    #[error("campaign spec {origin}")]
+    SpecToml {
+        /// The spec file.
+        origin: String,
+        /// The TOML error, naming the line and key.
+        #[source]
+        source: Box<toml::de::Error>,
+    },
+    /// The scenario file is not valid TOML for a scenario (unknown key, wrong type).
+    #[error("scenario {origin}: {source}")]
+    ScenarioToml {
+        /// The file (or `embedded default`).
+        origin: String,
+        /// The TOML error, naming the line and key.
+        #[source]
+        source: Box<toml::de::Error>,
+    },
+    /// The scenario could not be written as TOML.
+    #[error("scenario {origin}: cannot write it as TOML: {source}")]
+    ScenarioWrite {
+        /// The scenario's name.
+        origin: String,
+        /// The TOML error.
+        #[source]
+        source: toml::ser::Error,
+    },
+    /// The scenario's `[workspace]` is invalid.
+    #[error("scenario {origin}: {source}")]
+    Workspace {
+        /// The file.
+        origin: String,
+        /// The workspace error, naming the key below `[workspace]`.
+        #[source]
+        source: WorkspaceError,
+    },
+    /// A recording named by a test cannot be read.
+    #[error("test {test}: cannot read {path}: {source}", path = path.display())]
+    RecordingIo {
+        /// Test name.
+        test: String,
+        /// The file.
+        path: std::path::PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
     },
     /// A test's human source could not be prepared (a plain reason of this crate).
     #[error("test {test}: {reason}")]

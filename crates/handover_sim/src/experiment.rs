@@ -7,7 +7,7 @@
 //! the order in which rayon schedules them.
 
 use handover_control::ControllerParams;
-use handover_core::Point3;
+use handover_core::{Point3, Vector3};
 use handover_results::{
     CalibrationSummary, MIN_BODY_CLEARANCE_M, MetricsContext, RunResult, SafetyLimits,
     StageTimings, Summary, SummaryHeader, Violations, check_tick, compute_metrics,
@@ -20,8 +20,8 @@ use rayon::prelude::*;
 use crate::error::SimError;
 use crate::human::{HumanMotion, PreparedRecording, recorded_motion, synthetic_motion};
 use crate::pipeline::{Pipeline, SensorRig, SimClock};
-use crate::scenario::HumanSource;
 use crate::scenario::Scenario;
+use crate::scenario::{FaultsConfig, HumanSource};
 
 /// Seed offset of the fault injectors' streams (kept apart from the run's sensor stream).
 const FAULT_SEED_SALT: u64 = 0xFA17_0000;
@@ -43,6 +43,23 @@ pub struct PreparedExperiment {
     pub calibration: Vec<CalibrationSummary>,
     /// Recordings prepared per test (None for synthetic tests).
     pub recordings: Vec<Option<PreparedRecording>>,
+}
+
+/// What one run may change against the prepared experiment
+/// ([`PreparedExperiment::run_variant`]); [`PreparedExperiment::default_variant`] changes
+/// nothing.
+#[derive(Debug, Clone, Copy)]
+pub struct RunVariant<'a> {
+    /// Seed of the run's sensor stream; the fault injectors are seeded from it too (apart).
+    pub seed: u64,
+    /// The faults injected into the sensors' views.
+    pub faults: &'a FaultsConfig,
+    /// The sensors (their true poses and the poses fusion uses); `None` with ideal sensing.
+    pub rig: Option<&'a SensorRig>,
+    /// Rigid translation of the person (m, world frame), added to every joint of the true
+    /// skeleton at every tick: the same as translating the placement `world_from_recording`
+    /// (or the whole synthetic body and hand path) by it. The workspace does not move.
+    pub person_offset_m: Vector3,
 }
 
 /// One planned run.
@@ -100,12 +117,46 @@ impl PreparedExperiment {
     /// # Errors
     /// [`SimError::Human`] if the motion cannot be built.
     pub fn run(&self, plan: RunPlan) -> Result<RunResult, SimError> {
+        let motion = self.motion(plan)?;
+        self.run_variant(plan, &motion, &self.default_variant(plan))
+    }
+
+    /// The seed of a planned run's random streams: the scenario seed mixed with the run's
+    /// position in the plan.
+    pub fn run_seed(&self, plan: RunPlan) -> u64 {
+        self.scenario.seed
+            ^ (((plan.test as u64) << 32) | plan.factor as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    }
+
+    /// What [`PreparedExperiment::run`] uses for `plan`: [`PreparedExperiment::run_seed`],
+    /// the scenario's faults, the prepared sensors and no shift of the person.
+    pub fn default_variant(&self, plan: RunPlan) -> RunVariant<'_> {
+        RunVariant {
+            seed: self.run_seed(plan),
+            faults: &self.scenario.faults,
+            rig: self.rig.as_ref(),
+            person_offset_m: Vector3::zeros(),
+        }
+    }
+
+    /// Runs one planned run with `motion` (as [`PreparedExperiment::motion`] builds it for
+    /// `plan`) and what `variant` changes against the prepared experiment (a campaign case:
+    /// its seed, faults, sensor poses and a rigid shift of the person). With
+    /// [`PreparedExperiment::default_variant`] this is [`PreparedExperiment::run`].
+    ///
+    /// # Errors
+    /// [`SimError::Sensors`] or [`SimError::Controller`] if the pipeline cannot be built
+    /// (e.g. invalid faults).
+    pub fn run_variant(
+        &self,
+        plan: RunPlan,
+        motion: &HumanMotion,
+        variant: &RunVariant<'_>,
+    ) -> Result<RunResult, SimError> {
         let s = &self.scenario;
         let test = &s.tests[plan.test];
         let factor = s.speed_factors[plan.factor];
-        let motion = self.motion(plan)?;
-        let seed = s.seed
-            ^ (((plan.test as u64) << 32) | plan.factor as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let seed = variant.seed;
         let rng = ChaCha8Rng::seed_from_u64(seed);
         let mut pipeline = Pipeline::new(
             &self.model,
@@ -113,13 +164,15 @@ impl PreparedExperiment {
             &s.workspace,
             &s.fusion,
             &self.servo,
-            self.rig.as_ref(),
+            variant.rig,
             motion.arm,
             s.rate_hz,
             rng,
-            &s.faults,
+            variant.faults,
             seed ^ FAULT_SEED_SALT,
         )?;
+        let shift = variant.person_offset_m;
+        let shifted = shift != Vector3::zeros();
         let end_by_s = motion.hand_stop_time_s + s.max_wait_after_hand_stop_s;
         let limits = SafetyLimits {
             max_tcp_speed_m_s: self.params.max_tcp_speed_m_s,
@@ -136,7 +189,12 @@ impl PreparedExperiment {
                 tick: k,
                 rate_hz: s.rate_hz,
             };
-            let truth = motion.truth_at(k, s.rate_hz);
+            let mut truth = motion.truth_at(k, s.rate_hz);
+            if shifted {
+                for p in truth.positions.iter_mut() {
+                    *p += shift;
+                }
+            }
             let (rec, views) = pipeline.tick(k, &clock, &truth);
             sensor_views.push(views);
             check_tick(&self.model, &limits, &rec, &mut violations);

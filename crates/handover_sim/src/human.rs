@@ -99,22 +99,31 @@ fn motion_err(test: &TestConfig) -> impl Fn(handover_perception::PerceptionError
     }
 }
 
-/// Reads the text of a recording named in a scenario.
+/// Reads the text of a recording named in `test` (`embedded:<name>` or a path relative to
+/// `base_dir`); returns the text and its name for messages.
+///
+/// # Errors
+/// [`SimError::Human`] for an unknown embedded name, [`SimError::RecordingIo`] (with the
+/// I/O error as its source) for a file that cannot be read.
 pub fn recording_text(
+    test: &TestConfig,
     name: &str,
     base_dir: Option<&std::path::Path>,
-) -> Result<(String, String), String> {
+) -> Result<(String, String), SimError> {
     if let Some(rest) = name.strip_prefix(EMBEDDED_PREFIX) {
         let text = embedded_recording(rest)
-            .ok_or_else(|| format!("no embedded recording named '{rest}'"))?;
+            .ok_or_else(|| human_err(test, format!("no embedded recording named '{rest}'")))?;
         return Ok((text.to_owned(), rest.to_owned()));
     }
     let path = match base_dir {
         Some(d) if std::path::Path::new(name).is_relative() => d.join(name),
         _ => std::path::PathBuf::from(name),
     };
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path).map_err(|source| SimError::RecordingIo {
+        test: test.name.clone(),
+        path: path.clone(),
+        source,
+    })?;
     Ok((text, path.display().to_string()))
 }
 
@@ -138,7 +147,7 @@ pub fn prepare_recording(
     else {
         return Err(human_err(test, "not a recorded test"));
     };
-    let (text, origin) = recording_text(recording, base_dir).map_err(|e| human_err(test, e))?;
+    let (text, origin) = recording_text(test, recording, base_dir)?;
     let cleaning = ValidationConfig::cleaning();
     let (mut track, report) = format
         .parse(&text, &origin, &cleaning)

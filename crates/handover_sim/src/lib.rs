@@ -12,6 +12,9 @@
 //!   frames, outliers, jumps, swap bursts, extra noise, latency and jitter, calibration error.
 //! - A [`Pipeline`] runs one tick in the paper's order; [`PreparedExperiment::run_all`] runs
 //!   every test at every speed in parallel, deterministically.
+//! - A [`Campaign`] ([`CampaignSpec`], `handover sweep`) prepares a scenario once and runs
+//!   many cases of it: fault cells × seeds × tests × speeds, with random shifts of the
+//!   person, one CSV row per case.
 //! - [`PreparedExperiment::run_summary`] gives a [`handover_results::Summary`]: what the
 //!   ticks mean (metrics, safety checks, findings, timing) is computed once, in
 //!   `handover_results`, which also writes `summary.json`, `summary.csv` and `ticks.csv`.
@@ -20,6 +23,7 @@
 //! SI everywhere; the world frame is F_R at the robot base, z up.
 #![warn(missing_docs)]
 
+mod campaign;
 mod defaults;
 mod embedded;
 mod error;
@@ -29,10 +33,15 @@ mod pipeline;
 mod prepare;
 mod scenario;
 
+pub use campaign::{
+    Campaign, CampaignSpec, CampaignSummary, Case, CaseRow, CellSpec, CellSummary,
+    MAX_CAMPAIGN_CASES, MAX_OFFSET_M, RUNS_CSV_COLUMNS, RandomSpec, SUMMARY_CSV_COLUMNS, SeedRange,
+    ViolationCounts, campaign_summary, parse_runs_csv, runs_csv, summary_csv,
+};
 pub use defaults::SYNTHETIC_REACH_DURATION_S;
 pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
 pub use error::SimError;
-pub use experiment::{PreparedExperiment, RunPlan};
+pub use experiment::{PreparedExperiment, RunPlan, RunVariant};
 pub use human::{
     HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
     recording_text, synthetic_motion, true_hand,

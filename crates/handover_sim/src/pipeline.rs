@@ -70,6 +70,8 @@ pub struct Pipeline<'a> {
     servo: &'a FirstOrderServo,
     controller: Controller,
     workspace: Workspace,
+    /// Deceleration (rad/s²) of the stop ramp for joints without an acceleration limit.
+    fallback_acceleration_rad_s2: f64,
     sensors: Option<&'a SensorRig>,
     fusion: DuplexFusion,
     noise: [KinectNoiseState; 2],
@@ -134,6 +136,7 @@ impl<'a> Pipeline<'a> {
             model,
             controller: Controller::new(model, params.clone(), workspace.clone())?,
             workspace: workspace.clone(),
+            fallback_acceleration_rad_s2: params.joint_limits.fallback_acceleration_rad_s2,
             data,
             servo,
             sensors,
@@ -244,8 +247,20 @@ impl<'a> Pipeline<'a> {
 
         // 5. Servo.
         let t4 = Instant::now();
-        self.servo
-            .step(self.model, &mut self.q, &mut self.qd, &self.qd_cmd, dt_s);
+        // While the controller brakes, the robot runs its own stop ramp (a path-keeping
+        // stop at the joints' acceleration limits); otherwise the servo follows the command.
+        if status.is_braking() {
+            self.servo.brake(
+                self.model,
+                &mut self.q,
+                &mut self.qd,
+                dt_s,
+                self.fallback_acceleration_rad_s2,
+            );
+        } else {
+            self.servo
+                .step(self.model, &mut self.q, &mut self.qd, &self.qd_cmd, dt_s);
+        }
         forward_kinematics(self.model, &mut self.data, &self.q);
         update_capsules(self.model, &mut self.data);
         times.servo_ns = t4.elapsed().as_nanos() as u64;

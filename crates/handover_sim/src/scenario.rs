@@ -106,9 +106,9 @@ pub enum HumanSource {
     MinimumJerk {
         /// The reaching (and receiving) arm.
         arm: Side,
-        /// Horizontal position (m) of the person's shoulder centre (SpineShoulder), world.
+        /// Horizontal position (m) of the person's shoulder center (SpineShoulder), world.
         body_position_m: [f64; 2],
-        /// Height (m) of the shoulder centre above the world origin (the table top).
+        /// Height (m) of the shoulder center above the world origin (the table top).
         shoulder_height_m: f64,
         /// Start of the hand path (m), world frame; the end is the meeting point.
         hand_start_m: [f64; 3],
@@ -227,11 +227,12 @@ impl Scenario {
     /// Parses a scenario from TOML text; `origin` names the file in errors.
     ///
     /// # Errors
-    /// [`SimError::Scenario`] naming the file and the offending key.
+    /// [`SimError::ScenarioToml`] for text that is not a scenario (naming the file, line and
+    /// key), [`SimError::Scenario`] or [`SimError::Workspace`] for a value out of range.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SimError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| SimError::Scenario {
+        let s: Scenario = toml::from_str(text).map_err(|source| SimError::ScenarioToml {
             origin: origin.to_owned(),
-            reason: e.to_string(),
+            source: Box::new(source),
         })?;
         s.validate(origin)?;
         Ok(s)
@@ -240,11 +241,11 @@ impl Scenario {
     /// The scenario as TOML text.
     ///
     /// # Errors
-    /// [`SimError::Scenario`] if a value cannot be written as TOML (not expected).
+    /// [`SimError::ScenarioWrite`] if a value cannot be written as TOML (not expected).
     pub fn to_toml_string(&self) -> Result<String, SimError> {
-        toml::to_string(self).map_err(|e| SimError::Scenario {
+        toml::to_string(self).map_err(|source| SimError::ScenarioWrite {
             origin: self.name.clone(),
-            reason: e.to_string(),
+            source,
         })
     }
 
@@ -302,10 +303,12 @@ impl Scenario {
         if self.servo.substeps == 0 {
             return Err(bad("servo.substeps", "must be ≥ 1".into()));
         }
-        self.workspace.validate().map_err(|e| SimError::Scenario {
-            origin: origin.to_owned(),
-            reason: e.to_string(),
-        })?;
+        self.workspace
+            .validate()
+            .map_err(|source| SimError::Workspace {
+                origin: origin.to_owned(),
+                source,
+            })?;
         if self.tests.is_empty() {
             return Err(bad("tests", "at least one test is needed".into()));
         }

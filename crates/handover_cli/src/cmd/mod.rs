@@ -8,3 +8,4 @@ pub(crate) mod render_markers;
 pub(crate) mod report;
 pub(crate) mod run;
 pub(crate) mod sensors;
+pub(crate) mod sweep;

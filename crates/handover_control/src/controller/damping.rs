@@ -1,6 +1,6 @@
 //! The adaptive damping of the damped least squares (inverse kinematics, eq. 5).
 
-use handover_robot::jjt;
+use handover_robot::jacobian_gram;
 use nalgebra::{Matrix6, Matrix6xX};
 
 use super::output::ControlTerms;
@@ -33,7 +33,7 @@ pub(super) fn adaptive_damping(
     terms: &mut ControlTerms,
 ) -> Damping {
     let eps = config.singular_value_threshold;
-    let sigma_min = sigma_min_if_below(&jjt(jacobian), eps);
+    let sigma_min = sigma_min_if_below(&jacobian_gram(jacobian), eps);
     let lambda_min2 = config.min_damping * config.min_damping;
     let lambda2 = if sigma_min < eps {
         let r = sigma_min / eps;
@@ -136,7 +136,7 @@ mod tests {
                 })
                 .collect();
             forward_kinematics(&model, &mut data, &q);
-            let m = jjt(jacobian_at_tip(&model, &mut data));
+            let m = jacobian_gram(jacobian_at_tip(&model, &mut data));
             let exact = m.symmetric_eigenvalues().min().max(0.0).sqrt();
             let eps = 0.05;
             let got = sigma_min_if_below(&m, eps);
@@ -157,7 +157,7 @@ mod tests {
             "{checked_bound} of {above}"
         );
         forward_kinematics(&model, &mut data, &PAPER_Q0_RAD);
-        let m = jjt(jacobian_at_tip(&model, &mut data));
+        let m = jacobian_gram(jacobian_at_tip(&model, &mut data));
         assert!(sigma_min_if_below(&m, 0.05) >= 0.05);
     }
 }

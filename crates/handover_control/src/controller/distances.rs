@@ -33,7 +33,7 @@ pub(super) fn link_body_distances(
 /// `exempt_side`: the receiving hand and forearm of this side are left out (the caller
 /// passes it while the hand is inside the hand-over zone). A body part is skipped without
 /// the exact query when the bounding spheres of the two axes prove it cannot beat the
-/// link's best so far: `|c_l − c_b| − h_l − h_b − r_l − r_b ≥ d_best` (centres `c`, half
+/// link's best so far: `|c_l − c_b| − h_l − h_b − r_l − r_b ≥ d_best` (centers `c`, half
 /// lengths `h`), a lower bound of `d`.
 pub(super) fn closest_body_pairs(
     link_capsules: &[Capsule],
@@ -51,8 +51,8 @@ pub(super) fn closest_body_pairs(
                 continue;
             }
             if let Some(b) = best {
-                let (ca, ha) = centre_half_length(&cap.segment);
-                let (cb, hb) = centre_half_length(&body.segment);
+                let (ca, ha) = center_half_length(&cap.segment);
+                let (cb, hb) = center_half_length(&body.segment);
                 let lower = (ca - cb).norm() - ha - hb - cap.radius_m - body.radius_m;
                 if lower >= b.distance_m {
                     continue;
@@ -81,7 +81,7 @@ pub(super) fn closest_body_pairs(
 }
 
 /// Centre and half length of a segment (m).
-fn centre_half_length(s: &Segment) -> (Point3, f64) {
+fn center_half_length(s: &Segment) -> (Point3, f64) {
     (nalgebra::center(&s.a, &s.b), 0.5 * (s.b - s.a).norm())
 }
 

@@ -94,6 +94,11 @@ pub struct Controller {
     output: ControllerOutput,
 }
 
+/// Extra relative margin (2 %) of the final TCP check while the arm is near a singularity
+/// (σ_min below the damping threshold): a random-placement campaign found one tick at 1.04 %
+/// over the cap there with the usual 0.2 % margin alone.
+pub const NEAR_SINGULAR_TCP_MARGIN: f64 = 0.02;
+
 /// The actual TCP speed |(J q̇)_lin| (m/s) of joint velocity `qd` (rad/s).
 fn tcp_speed_m_s(jacobian: &nalgebra::Matrix6xX<f64>, qd: &[f64]) -> f64 {
     let mut v = handover_core::Vector3::zeros();
@@ -249,8 +254,8 @@ impl Controller {
                 retreating,
             } => (target, stop_distance_m, cap_m_s, retreating),
             Gate::Brake(status) => {
-                let tau_s = p.servo_time_constant_s;
-                braking::brake(model, input.qd, tau_s, input.dt_s, &mut out.qd_cmd);
+                let fallback = p.joint_limits.fallback_acceleration_rad_s2;
+                braking::brake(model, input.qd, fallback, input.dt_s, &mut out.qd_cmd);
                 out.status = status;
                 let gain = p.uncertainty.ssm_sigma_gain;
                 ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
@@ -298,8 +303,15 @@ impl Controller {
         // Speed limits: the joints, then the TCP on the motion the servo will make.
         out.terms.joint_speed_scale = joint_limits::joint_speed_limits(model, &mut out.qd_cmd);
         let servo = ServoPrediction::of_tick(model, input, p);
+        // Near a singularity the Jacobian turns fast within a tick, so the tool's speed
+        // between the two checked ends of the tick can exceed both: a larger margin there.
+        let check_cap_m_s = if damping.near_singular {
+            cap_m_s * (1.0 - NEAR_SINGULAR_TCP_MARGIN)
+        } else {
+            cap_m_s
+        };
         sc.tcp_cap
-            .check(&data.jacobian_tip, servo, cap_m_s, &sc.bounds, out);
+            .check(&data.jacobian_tip, servo, check_cap_m_s, &sc.bounds, out);
 
         // ISO/TS 15066 speed and separation monitoring, then the status.
         let gain = p.uncertainty.ssm_sigma_gain;

@@ -1,14 +1,14 @@
 //! Eq. 5: inverse kinematics by damped least squares with the null-space term,
 //! saturating the joints that violate their braking bounds.
 
-use handover_robot::jjt;
+use handover_robot::jacobian_gram;
 use nalgebra::{DVector, Matrix6, Matrix6xX, Vector6};
 
 use super::joint_limits::JointSpeedBounds;
 
 /// `J Jᵀ + λ² I` (6 × 6) of the damped least squares.
 pub(super) fn damped_gram(jacobian: &Matrix6xX<f64>, lambda2: f64) -> Matrix6<f64> {
-    let mut m: Matrix6<f64> = jjt(jacobian);
+    let mut m: Matrix6<f64> = jacobian_gram(jacobian);
     for d in 0..6 {
         m[(d, d)] += lambda2;
     }

@@ -56,8 +56,16 @@ impl Loop {
         );
         let out = self.ctrl.step(&self.model, &mut self.data, &input).clone();
         let cmd: Vec<f64> = out.qd_cmd.iter().copied().collect();
-        self.servo
-            .step(&self.model, &mut self.q, &mut self.qd, &cmd, DT);
+        // While the controller brakes, the robot runs its own stop ramp (as the simulator's
+        // pipeline does); otherwise the servo follows the command.
+        if out.status.is_braking() {
+            let fallback = self.ctrl.params().joint_limits.fallback_acceleration_rad_s2;
+            self.servo
+                .brake(&self.model, &mut self.q, &mut self.qd, DT, fallback);
+        } else {
+            self.servo
+                .step(&self.model, &mut self.q, &mut self.qd, &cmd, DT);
+        }
         self.tick += 1;
         let after = self.tool();
         (out, (after - before).norm() / DT)
