@@ -352,3 +352,53 @@ fn body_behind_a_bent_arm_does_not_hold_the_tool_short_of_r_h() {
         }
     }
 }
+
+/// The phases after the declaration: braked to ≤ 5 mm/s within 0.2 s, held until the hold
+/// timeout, then back to the start pose at no more than the retreat speed; once home with the
+/// hand gone from the meeting spheres, the cycle starts again (approach).
+#[test]
+fn hold_times_out_into_a_gentle_retreat_to_the_start_pose() {
+    use handover_core::HandOverPhase;
+    let mut cfg = ControllerConfig::default();
+    cfg.phases.hold_timeout_s = 1.0;
+    let retreat_speed = cfg.phases.retreat_speed_m_s;
+    let hand = meeting_point(1);
+    let mut lp = Loop::new(controller(cfg), &PAPER_Q0_RAD);
+    let home = lp.tool();
+    let mut declared_at = None;
+    let mut retreat_started = None;
+    for k in 0..600 {
+        let (out, v) = lp.tick(Some(hand), &NO_BODY);
+        match out.phase {
+            HandOverPhase::HandOver | HandOverPhase::Hold => {
+                declared_at.get_or_insert(k);
+                if k >= declared_at.unwrap() + 6 {
+                    assert!(v <= 0.005, "tick {k}: {v} m/s in the hold");
+                }
+            }
+            HandOverPhase::Retreat => {
+                retreat_started.get_or_insert(k);
+                assert!(v <= retreat_speed * 1.01, "tick {k}: retreat at {v} m/s");
+                assert_eq!(out.status, ControlStatus::Retreating);
+            }
+            HandOverPhase::Approach => {
+                assert!(
+                    retreat_started.is_none(),
+                    "approach again with the hand still there"
+                )
+            }
+        }
+    }
+    let (d, r) = (
+        declared_at.expect("declared"),
+        retreat_started.expect("retreated"),
+    );
+    // The hold lasted the timeout (1 s = 30 ticks, ±1 tick).
+    assert!((r as i64 - d as i64 - 30).abs() <= 1, "hold {d}..{r}");
+    let back = (lp.tool() - home).norm();
+    assert!(back <= 0.01, "{back} m from the start pose");
+    // The hand leaves the zone: back to approach.
+    let away = Point3::new(0.3, 0.0, 1.1);
+    let (out, _) = lp.tick(Some(away), &NO_BODY);
+    assert_eq!(out.phase, HandOverPhase::Approach);
+}

@@ -99,7 +99,7 @@ fn opt(v: Option<f64>) -> String {
 /// `summary.csv`: one row per run.
 pub fn summary_csv(summary: &Summary) -> String {
     let mut s = String::from(
-        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,hand_over_sensed_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason\n",
+        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,hand_over_sensed_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason,hand_enters_os_time_s,min_hand_tool_distance_m,min_true_body_distance_m,max_stopping_distance_m,hand_over_hand_sigma_m,hand_too_close,body_too_close\n",
     );
     for r in &summary.runs {
         let m = &r.metrics;
@@ -135,6 +135,13 @@ pub fn summary_csv(summary: &Summary) -> String {
         }
         row.push(r.violations.total().to_string());
         row.push(format!("\"{}\"", m.no_hand_over_reason));
+        row.push(opt(m.hand_enters_os_time_s));
+        row.push(format!("{:.4}", m.min_hand_tool_distance_m));
+        row.push(format!("{:.4}", m.min_true_body_distance_m));
+        row.push(format!("{:.4}", m.max_stopping_distance_m));
+        row.push(opt(m.hand_over_hand_sigma_m));
+        row.push(r.violations.hand_too_close.to_string());
+        row.push(r.violations.body_too_close.to_string());
         s.push_str(&row.join(","));
         s.push('\n');
     }

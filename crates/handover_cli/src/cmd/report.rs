@@ -22,7 +22,15 @@ pub(crate) fn write_report(
         };
         let runs: Vec<&RunResult> = summary.runs_of_set(set).collect();
         let meta = ReportMeta {
-            title: format!("handover: {} — set '{set}'", prep.scenario.name),
+            title: format!(
+                "handover: {} — set '{set}'{}",
+                prep.scenario.name,
+                if prep.scenario.faults.is_empty() {
+                    ""
+                } else {
+                    " — with injected sensor faults (see [faults] in the scenario below)"
+                }
+            ),
             scenario_toml: scenario_toml.clone(),
             metrics: metrics_table(runs.iter().copied()),
             findings: findings.clone(),
