@@ -161,8 +161,14 @@ fn hand_over_unlatches_when_the_hand_leaves() {
         &NO_BODY,
     );
     assert_eq!(out.status, ControlStatus::HandOverReached);
-    // The hand leaves the sphere: released, the robot retreats to its start pose.
-    let (out, _) = lp.tick(Some(Point3::new(0.4, 0.0, 0.95)), &NO_BODY);
+    // The hand leaves the sphere: after 5 ticks outside (one frame is not enough) released,
+    // and the robot retreats to its start pose.
+    let away = Point3::new(0.4, 0.0, 0.95);
+    for _ in 0..4 {
+        let (out, _) = lp.tick(Some(away), &NO_BODY);
+        assert_eq!(out.status, ControlStatus::HandOverReached);
+    }
+    let (out, _) = lp.tick(Some(away), &NO_BODY);
     assert!(lp.ctrl.state.hand_over_latched.is_none());
     assert_eq!(out.status, ControlStatus::Retreating);
 }

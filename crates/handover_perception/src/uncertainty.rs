@@ -17,7 +17,8 @@
 //! σ_depth(z) = 0.807 √(σ_z(z)² + 2 σ_L(z)²),  σ_z = (1.5 − 0.5 z + 0.3 z²) mm,  σ_L = 1.6 px · z / 365.456 px
 //! ```
 //! (Fankhauser et al., ICAR 2015, Kinect v2 noise at incidence 0; z the joint's range from
-//! the sensor) plus the data's age: `σ_{m,j} += v_h · age_m` with `v_h = max_joint_speed_m_s`.
+//! the sensor; 1.6 px is `lateral_noise_px`, and the whole term is scaled by
+//! `depth_noise_scale`) plus the data's age: `σ_{m,j} += v_h · age_m` with `v_h = max_joint_speed_m_s`.
 //! Then, for the fused joint:
 //! - **both views**: `σ² = w_A² σ_A² + w_B² σ_B² + (κ d_AB)²`, with `d_AB = |p_A − p_B|` the
 //!   views' disagreement and κ = `disagreement_gain` (when one view is wrong the weighted
@@ -39,8 +40,6 @@ use crate::error::{Result, config_err};
 
 /// Kinect v2 depth focal length (px) of the noise model (the SDK's depth intrinsics).
 const FOCAL_LENGTH_PX: f64 = 365.456;
-/// Lateral noise (px) of the noise model (Fankhauser et al. 2015).
-const LATERAL_NOISE_PX: f64 = 1.6;
 /// σ (this module's meaning, half the 95 % radius) of an isotropic 3-D Gaussian per unit of
 /// its RMS radius √(3 s²): chi with 3 degrees of freedom, r₉₅ = 2.7955 s, so
 /// σ = 2.7955 / (2 √3) = 0.807 × RMS radius.
@@ -67,6 +66,12 @@ pub struct UncertaintyConfig {
     pub max_joint_speed_m_s: f64,
     /// Upper clamp of every σ (m), > 0. Default 1.
     pub max_sigma_m: f64,
+    /// Lateral noise of the sensors (px), ≥ 0: Fankhauser et al. 2015's 1.6 px by default;
+    /// the simulator sets it from its virtual sensors' model.
+    pub lateral_noise_px: f64,
+    /// Factor on the whole depth-noise model (dimensionless), ≥ 0; 1 by default, the
+    /// simulator's `noise_scale` when it runs its virtual sensors.
+    pub depth_noise_scale: f64,
 }
 
 impl Default for UncertaintyConfig {
@@ -79,6 +84,8 @@ impl Default for UncertaintyConfig {
             bone_shift_gain: 0.8,
             max_joint_speed_m_s: 1.6,
             max_sigma_m: 1.0,
+            lateral_noise_px: 1.6,
+            depth_noise_scale: 1.0,
         }
     }
 }
@@ -97,6 +104,8 @@ impl UncertaintyConfig {
             ("bone_shift_gain", self.bone_shift_gain, false),
             ("max_joint_speed_m_s", self.max_joint_speed_m_s, false),
             ("max_sigma_m", self.max_sigma_m, true),
+            ("lateral_noise_px", self.lateral_noise_px, false),
+            ("depth_noise_scale", self.depth_noise_scale, false),
         ] {
             let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
             if !ok {
@@ -109,13 +118,15 @@ impl UncertaintyConfig {
         Ok(())
     }
 
-    /// σ_depth (m) of a joint at `range_m` from the sensor: the Kinect v2 noise model in this
-    /// module's σ (half the 95 % radius).
-    pub fn depth_sigma_m(range_m: f64) -> f64 {
+    /// σ_depth (m) of a joint at `range_m` from the sensor: the Kinect v2 noise model (with
+    /// `lateral_noise_px` and `depth_noise_scale`) in this module's σ (half the 95 % radius).
+    pub fn depth_sigma_m(&self, range_m: f64) -> f64 {
         let z = range_m.max(0.0);
         let axial = (1.5 - 0.5 * z + 0.3 * z * z) * 1e-3;
-        let lateral = LATERAL_NOISE_PX * z / FOCAL_LENGTH_PX;
-        SIGMA_PER_RMS_RADIUS * (axial * axial + 2.0 * lateral * lateral).sqrt()
+        let lateral = self.lateral_noise_px * z / FOCAL_LENGTH_PX;
+        self.depth_noise_scale
+            * SIGMA_PER_RMS_RADIUS
+            * (axial * axial + 2.0 * lateral * lateral).sqrt()
     }
 
     /// σ_{m,j} (m) of one view's joint: its tracking state, its range from the sensor at
@@ -133,7 +144,7 @@ impl UncertaintyConfig {
             _ => self.inferred_sigma_m,
         };
         let s_depth =
-            sensor_in_world.map_or(0.0, |s| Self::depth_sigma_m((joint_in_world - s).norm()));
+            sensor_in_world.map_or(0.0, |s| self.depth_sigma_m((joint_in_world - s).norm()));
         (s_state * s_state + s_depth * s_depth + calibration_sigma_m * calibration_sigma_m).sqrt()
             + self.max_joint_speed_m_s * age_s.max(0.0)
     }
@@ -181,9 +192,9 @@ mod tests {
     fn depth_noise_matches_the_model_at_two_metres() {
         // At 2 m: σ_z = 1.5 − 1 + 1.2 = 1.7 mm, σ_L = 1.6 · 2 / 365.456 = 8.756 mm.
         let per_axis = ((1.7e-3f64).powi(2) + 2.0 * (3.2 / 365.456f64).powi(2)).sqrt();
-        let s = UncertaintyConfig::depth_sigma_m(2.0);
+        let s = UncertaintyConfig::default().depth_sigma_m(2.0);
         assert!((s - 0.806993 * per_axis).abs() < 1e-6, "{s}");
-        assert!(UncertaintyConfig::depth_sigma_m(3.0) > s);
+        assert!(UncertaintyConfig::default().depth_sigma_m(3.0) > s);
     }
 
     #[test]
@@ -194,7 +205,7 @@ mod tests {
         let tracked = c.view_sigma_m(TrackingState::Tracked, &p, Some(&o), 0.0, 0.0);
         let inferred = c.view_sigma_m(TrackingState::Inferred, &p, Some(&o), 0.0, 0.0);
         assert!(inferred > tracked && tracked > c.tracked_sigma_m);
-        let d = UncertaintyConfig::depth_sigma_m(2.0);
+        let d = UncertaintyConfig::default().depth_sigma_m(2.0);
         assert!((tracked - (0.006f64.powi(2) + d * d).sqrt()).abs() < 1e-12);
         let old = c.view_sigma_m(TrackingState::Tracked, &p, Some(&o), 0.0, 0.1);
         assert!((old - tracked - 0.16).abs() < 1e-12);

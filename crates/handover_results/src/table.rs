@@ -33,13 +33,17 @@ pub fn metrics_table<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Metri
         "waiting (s)",
         "waiting (T)",
         "hand–tool at hand-over (m)",
-        "min robot–body (m)",
+        "min robot–sensed body (m)",
+        "min robot–true body (m)",
+        "σ_hand at hand-over (m)",
+        "stopping distance (m)",
         "min SSM margin (m)",
         "tool path (m)",
         "max TCP speed (m/s)",
         "max joint speed / limit",
         "speed-capped ticks",
         "tool jerk RMS (m/s³)",
+        "violations (truth)",
     ];
     let rows = runs
         .into_iter()
@@ -62,12 +66,16 @@ pub fn metrics_table<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Metri
                 cell(m.waiting_time_t, 2),
                 cell(m.hand_over_distance_m, 3),
                 format!("{:.3}", m.min_body_distance_m),
+                format!("{:.3}", m.min_true_body_distance_m),
+                cell(m.hand_over_hand_sigma_m, 3),
+                format!("{:.3}", m.max_stopping_distance_m),
                 format!("{:.3}", m.min_ssm_margin_m),
                 format!("{:.3}", m.tool_path_length_m),
                 format!("{:.3}", m.max_tcp_speed_m_s),
                 format!("{:.2}", m.max_joint_speed_fraction),
                 format!("{:.0} %", m.speed_capped_share * 100.0),
                 format!("{:.2}", m.tool_jerk_rms_m_s3),
+                r.violations.total().to_string(),
             ]
         })
         .collect();

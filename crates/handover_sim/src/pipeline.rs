@@ -120,8 +120,15 @@ impl<'a> Pipeline<'a> {
         forward_kinematics(model, &mut data, &q);
         update_capsules(model, &mut data);
         let tool = Point3::from(data.base_from_tip.translation.vector);
+        // The uncertainty model knows the sensors' noise model (as a real cell's designer would).
+        let mut fusion_config = *fusion;
+        if let Some(rig) = sensors {
+            let kinect = &rig.kinects[0].model;
+            fusion_config.uncertainty.lateral_noise_px = kinect.lateral_noise_px;
+            fusion_config.uncertainty.depth_noise_scale = kinect.noise_scale;
+        }
         let mut fusion =
-            DuplexFusion::new(*fusion).map_err(|source| SimError::Sensors { source })?;
+            DuplexFusion::new(fusion_config).map_err(|source| SimError::Sensors { source })?;
         if let Some(rig) = sensors {
             let origin = |p: &Pose| Point3::from(p.translation.vector);
             fusion.set_sensors(

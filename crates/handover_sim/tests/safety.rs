@@ -48,6 +48,20 @@ fn assert_safe_on_the_truth(summary: &Summary, what: &str) {
     }
 }
 
+/// Share of ticks whose sensed hand lies within 2σ_hand of the true hand (the claim of the
+/// fusion's uncertainty, checked in the simulator pipeline, robot occlusion included).
+fn two_sigma_coverage(summary: &Summary) -> f64 {
+    let (mut inside, mut n) = (0usize, 0usize);
+    for t in summary.runs.iter().flat_map(|r| r.ticks.iter()) {
+        if let (Some(h), Some(s)) = (t.hand_in_world, t.hand_sigma_m) {
+            n += 1;
+            inside += usize::from((h - t.hand_true_in_world).norm() <= 2.0 * s);
+        }
+    }
+    assert!(n > 1000, "only {n} sensed ticks");
+    inside as f64 / n as f64
+}
+
 fn hand_overs(summary: &Summary) -> usize {
     summary
         .runs
@@ -99,6 +113,11 @@ fn a_noisy_recording_does_not_fool_the_stop_distance() {
         .collect();
     let summary = run(s);
     assert_safe_on_the_truth(&summary, "IIT right arm");
+    assert!(
+        hand_overs(&summary) >= 9,
+        "{} of 18 handed over",
+        hand_overs(&summary)
+    );
     for r in &summary.runs {
         if let Some(d) = r.metrics.hand_over_distance_m {
             assert!(
@@ -111,15 +130,35 @@ fn a_noisy_recording_does_not_fool_the_stop_distance() {
 }
 
 /// Was: noise ×5, 8 px lateral noise, 0.2 m inferred offsets: the TCP reached 0.2599 m/s
-/// on a tick with status `outside_operational_space` and `speed_capped = false`.
+/// on a tick with status `outside_operational_space` and `speed_capped = false`. Now the
+/// fusion knows the sensors' noise, its σ_hand is above the hold threshold, and the robot
+/// holds still (`uncertain_input`); at twice the noise it moves, inside the cap in every state.
 #[test]
-fn heavy_sensor_noise_keeps_the_cap_on_the_actual_motion_in_every_state() {
-    let mut s = Scenario::paper_protocol();
-    s.sensors.kinect.noise_scale = 5.0;
-    s.sensors.kinect.lateral_noise_px = 8.0;
-    s.sensors.kinect.inferred_offset_sigma_m = 0.2;
-    let summary = run(s);
-    assert_safe_on_the_truth(&summary, "noise x5");
+fn heavy_sensor_noise_holds_or_keeps_the_cap_on_the_actual_motion_in_every_state() {
+    for (scale, lateral_px, inferred_m) in [(5.0, 8.0, 0.2), (2.0, 3.2, 0.08)] {
+        let mut s = Scenario::paper_protocol();
+        s.sensors.kinect.noise_scale = scale;
+        s.sensors.kinect.lateral_noise_px = lateral_px;
+        s.sensors.kinect.inferred_offset_sigma_m = inferred_m;
+        let summary = run(s);
+        let what = format!("noise x{scale}");
+        assert_safe_on_the_truth(&summary, &what);
+        let coverage = two_sigma_coverage(&summary);
+        assert!(coverage >= 0.95, "{what}: 2σ coverage {coverage}");
+        let ticks = || summary.runs.iter().flat_map(|r| r.ticks.iter());
+        let fastest = ticks().map(|t| t.tcp_speed_m_s).fold(0.0, f64::max);
+        let uncertain = ticks()
+            .filter(|t| t.status == ControlStatus::UncertainInput)
+            .count();
+        if scale == 5.0 {
+            assert!(uncertain > 1000, "{what}: only {uncertain} uncertain ticks");
+            assert!(fastest < 0.05, "{what}: moved at {fastest} m/s");
+        } else {
+            // It moves at full speed, slows where σ grows, and leaves V_OS with the hand.
+            assert!(fastest > 0.2, "{what}: fastest {fastest} m/s");
+            assert!(ticks().any(|t| t.status == ControlStatus::OutsideOperationalSpace));
+        }
+    }
 }
 
 /// Was (default run, mj2_x0.8): the hand-over was declared on a single-sensor frame whose
@@ -130,6 +169,8 @@ fn heavy_sensor_noise_keeps_the_cap_on_the_actual_motion_in_every_state() {
 fn after_the_declaration_the_arm_stops_and_holds() {
     let summary = run(Scenario::paper_protocol());
     assert_safe_on_the_truth(&summary, "default");
+    let coverage = two_sigma_coverage(&summary);
+    assert!(coverage >= 0.95, "2σ coverage {coverage}");
     for r in &summary.runs {
         let k = r
             .ticks
@@ -261,4 +302,33 @@ fn stale_input_brakes_within_two_ticks() {
         );
     }
     assert!(braked >= 4, "the outage caught only {braked} moving runs");
+}
+
+/// Latency with a fusion that accepts old views (`fusion.max_age_s` = 0.1 s): each view's
+/// age enters σ (`max_joint_speed_m_s` × age), so the robot slows down or holds instead of
+/// trusting a 50–70 ms old hand; the true hand stays clear.
+#[test]
+fn late_views_are_used_with_their_age_in_sigma() {
+    let mut s = Scenario::paper_protocol();
+    s.fusion.max_age_s = 0.1;
+    for f in [&mut s.faults.sensor_a, &mut s.faults.sensor_b] {
+        f.latency_s = 0.05;
+        f.jitter_s = 0.02;
+    }
+    let summary = run(s);
+    assert_safe_on_the_truth(&summary, "latency 50 ms");
+    let sigmas: Vec<f64> = summary
+        .runs
+        .iter()
+        .flat_map(|r| r.ticks.iter().filter_map(|t| t.hand_sigma_m))
+        .collect();
+    assert!(sigmas.len() > 1000, "the late views were used");
+    // Every view is at least one tick (33 ms) old: σ ≥ 1.6 m/s × 33 ms ≈ 5 cm.
+    let smallest = sigmas.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        smallest >= 1.6 / 30.0 - 1e-9,
+        "σ_hand {smallest} m ignores the age"
+    );
+    let coverage = two_sigma_coverage(&summary);
+    assert!(coverage >= 0.95, "2σ coverage {coverage}");
 }

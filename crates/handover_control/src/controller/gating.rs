@@ -82,9 +82,11 @@ fn seconds_since(since: Option<TimeNs>, now: TimeNs) -> f64 {
 ///   `Brake(HandOverReached)`; else `Follow` the hand to `R_H + k σ_hand` at the cap
 ///   `v_max s(σ_hand)`;
 /// - **hand_over / hold**: `Brake(HandOverReached)`; `hand_over` becomes `hold` once the TCP
-///   speed is ≤ `hold_speed_m_s`; both end in the retreat when the hand leaves the sphere of
-///   the declaration or after `hold_timeout_s` from it;
-/// - **retreat**: no hand → `Brake(StaleInput)`; else `Follow` the start pose (stop
+///   speed is ≤ `hold_speed_m_s`; both end in the retreat when a certain hand has been outside
+///   the sphere of the declaration for `hand_over_confirm_ticks` ticks, or after
+///   `hold_timeout_s` from the declaration;
+/// - **retreat**: no hand → `Brake(StaleInput)`; σ_hand ≥ `hold_sigma_m` →
+///   `Brake(UncertainInput)`; else `Follow` the start pose (stop
 ///   distance 0) at `retreat_speed_m_s`; once there and with the hand outside every meeting
 ///   sphere, back to approach.
 pub(super) fn gate(
@@ -118,15 +120,28 @@ fn hold(
     input: &GateInput<'_>,
 ) -> Option<Gate> {
     let sphere = state.hand_over_latched.map(|(i, _)| i);
-    let left = match (input.hand, sphere) {
-        (Some(h), Some(i)) => !workspace
-            .meeting_spheres
-            .get(i)
-            .is_some_and(|s| s.contains(&h)),
+    // The hand has left only when a certain hand (σ below the declaration threshold) is
+    // outside the sphere for `hand_over_confirm_ticks` ticks in a row: one bad frame (a swap,
+    // an outlier, a jump) cannot end the hold.
+    let outside = match (input.hand, sphere) {
+        (Some(h), Some(i)) => {
+            input.sensing.hand_sigma_m <= params.uncertainty.max_hand_over_sigma_m
+                && !workspace
+                    .meeting_spheres
+                    .get(i)
+                    .is_some_and(|s| s.contains(&h))
+        }
         _ => false,
     };
+    state.hand_outside_ticks = if outside {
+        state.hand_outside_ticks + 1
+    } else {
+        0
+    };
+    let left = state.hand_outside_ticks >= params.hand_over_confirm_ticks;
     let declared_at = state.hand_over_latched_at.or(state.phase_since);
     if left || seconds_since(declared_at, input.now) >= params.phases.hold_timeout_s {
+        state.hand_outside_ticks = 0;
         state.hand_over_latched = None;
         enter(state, HandOverPhase::Retreat, input.now);
         return None;
@@ -147,6 +162,10 @@ fn retreat(
     let Some(hand) = input.hand else {
         return Gate::Brake(ControlStatus::StaleInput);
     };
+    // The retreat moves near the person too: it holds still on uncertain input.
+    if input.sensing.hand_sigma_m >= params.uncertainty.hold_sigma_m {
+        return Gate::Brake(ControlStatus::UncertainInput);
+    }
     let home = state.home_position.unwrap_or(*input.tool);
     let in_zone = workspace.meeting_spheres.iter().any(|s| s.contains(&hand));
     if (input.tool - home).norm() <= params.phases.home_tolerance_m && !in_zone {
@@ -171,12 +190,16 @@ fn approach(
     workspace: &Workspace,
     input: &GateInput<'_>,
 ) -> Gate {
+    // A missing or uncertain hand also breaks the declaration's streak: the confirm window
+    // holds consecutive ticks only.
     let Some(hand) = input.hand else {
+        state.hand_over_streak = 0;
         return Gate::Brake(ControlStatus::StaleInput);
     };
     let u = &params.uncertainty;
     let sigma = input.sensing.hand_sigma_m;
     if sigma >= u.hold_sigma_m {
+        state.hand_over_streak = 0;
         return Gate::Brake(ControlStatus::UncertainInput);
     }
     let stop_distance_m = workspace.hand_stop_distance_m + u.stop_sigma_gain * sigma;
@@ -197,6 +220,9 @@ fn approach(
         },
     );
     if !workspace.operational_sphere.contains(&hand) {
+        if declared {
+            state.hand_over_latched = None;
+        }
         return Gate::Brake(ControlStatus::OutsideOperationalSpace);
     }
     if declared {
@@ -299,4 +325,247 @@ fn median_streak_distance_m(state: &ControllerState, n: usize) -> Option<f64> {
     } else {
         0.5 * (window[n / 2 - 1] + window[n / 2])
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use handover_core::Vector3;
+
+    fn setup() -> (ControllerState, ControllerParams, Workspace) {
+        (
+            ControllerState::default(),
+            ControllerParams::default(),
+            Workspace::default(),
+        )
+    }
+
+    fn sensing(sigma: f64, fusion_status: FusionStatus) -> HumanSensing<'static> {
+        HumanSensing {
+            hand_sigma_m: sigma,
+            body_part_sigma_m: None,
+            fusion_status,
+        }
+    }
+
+    /// One gate call at tick `k` (30 Hz).
+    fn step(
+        state: &mut ControllerState,
+        params: &ControllerParams,
+        ws: &Workspace,
+        hand: Option<Point3>,
+        tool: &Point3,
+        sensing: &HumanSensing<'_>,
+        k: u64,
+    ) -> Gate {
+        let input = GateInput {
+            hand,
+            tool,
+            tcp_speed_m_s: 0.0,
+            sensing,
+            now: TimeNs::of_tick(k, 30.0),
+        };
+        gate(state, params, ws, &input)
+    }
+
+    #[test]
+    fn observe_hand_drops_non_finite_and_flags_the_zone() {
+        let ws = Workspace::default();
+        let mut out = ControllerOutput::zeroed(7, 8);
+        let tool = Point3::new(0.6, 0.22, 0.95);
+        let center = ws.meeting_spheres[0].center_m;
+        assert_eq!(
+            observe_hand(Some(center), &ws, &tool, &mut out),
+            Some(center)
+        );
+        assert!(out.in_hand_over_zone);
+        approx::assert_relative_eq!(out.hand_tool_distance_m.unwrap(), 0.3, epsilon = 1e-12);
+        let bad = Point3::new(f64::NAN, 0.0, 0.5);
+        assert_eq!(observe_hand(Some(bad), &ws, &tool, &mut out), None);
+        assert!(!out.in_hand_over_zone);
+    }
+
+    #[test]
+    fn the_gate_brakes_without_a_hand_on_uncertain_input_and_outside_v_os() {
+        let (mut state, params, ws) = setup();
+        let tool = Point3::new(0.5, 0.0, 0.8);
+        let exact = sensing(0.0, FusionStatus::Both);
+        let g = step(&mut state, &params, &ws, None, &tool, &exact, 0);
+        assert_eq!(g, Gate::Brake(ControlStatus::StaleInput));
+        let hand = Point3::new(0.6, 0.0, 0.6);
+        // σ_hand at the hold threshold (8 cm): hold still.
+        let uncertain = sensing(0.08, FusionStatus::Both);
+        let g = step(&mut state, &params, &ws, Some(hand), &tool, &uncertain, 1);
+        assert_eq!(g, Gate::Brake(ControlStatus::UncertainInput));
+        // V_OS: center (0, 0, 0.36), R_OS = 0.82: x = 0.83 is just outside.
+        let outside = Point3::new(0.83, 0.0, 0.36);
+        let g = step(&mut state, &params, &ws, Some(outside), &tool, &exact, 2);
+        assert_eq!(g, Gate::Brake(ControlStatus::OutsideOperationalSpace));
+    }
+
+    #[test]
+    fn sigma_widens_the_stop_distance_and_slows_the_approach() {
+        let (mut state, params, ws) = setup();
+        let tool = Point3::new(0.3, 0.0, 0.9);
+        let hand = Point3::new(0.6, 0.0, 0.9);
+        // σ = 0: R_H and the full cap.
+        let g = step(
+            &mut state,
+            &params,
+            &ws,
+            Some(hand),
+            &tool,
+            &sensing(0.0, FusionStatus::Both),
+            0,
+        );
+        assert_eq!(
+            g,
+            Gate::Follow {
+                target: hand,
+                stop_distance_m: 0.1,
+                cap_m_s: 0.25,
+                retreating: false
+            }
+        );
+        // σ = 5.5 cm: stop at R_H + 2σ = 0.21 m, cap 0.25 × (0.08 − 0.055)/(0.08 − 0.03) = 0.125.
+        let Gate::Follow {
+            stop_distance_m,
+            cap_m_s,
+            ..
+        } = step(
+            &mut state,
+            &params,
+            &ws,
+            Some(hand),
+            &tool,
+            &sensing(0.055, FusionStatus::Both),
+            1,
+        )
+        else {
+            panic!("not following");
+        };
+        approx::assert_relative_eq!(stop_distance_m, 0.21, epsilon = 1e-12);
+        approx::assert_relative_eq!(cap_m_s, 0.125, epsilon = 1e-12);
+    }
+
+    /// Feeds `d` (m) as the hand–tool distance of ticks `k0..`, the hand at a sphere's center
+    /// and the tool above it; returns the tick of the declaration, if any.
+    fn feed(
+        state: &mut ControllerState,
+        params: &ControllerParams,
+        ws: &Workspace,
+        distances: &[f64],
+        sensing: &HumanSensing<'_>,
+        k0: u64,
+    ) -> Option<u64> {
+        let hand = ws.meeting_spheres[1].center_m;
+        for (i, d) in distances.iter().enumerate() {
+            let tool = hand + Vector3::new(0.0, 0.0, *d);
+            let k = k0 + i as u64;
+            if step(state, params, ws, Some(hand), &tool, sensing, k)
+                == Gate::Brake(ControlStatus::HandOverReached)
+            {
+                return Some(k);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_declaration_takes_the_median_and_needs_a_certain_steady_hand() {
+        let ws = Workspace::default();
+        let params = ControllerParams::default();
+        let both = sensing(0.0, FusionStatus::Both);
+        // One far frame inside the 5-tick window (a mean of 0.116 m > R_H + 3 mm) does not
+        // move the median. (All inside the 0.2 m sphere, so the streak goes on.)
+        let mut state = ControllerState::default();
+        let k = feed(
+            &mut state,
+            &params,
+            &ws,
+            &[0.1, 0.1, 0.18, 0.1, 0.1],
+            &both,
+            0,
+        );
+        assert_eq!(k, Some(4));
+        assert_eq!(state.phase, HandOverPhase::HandOver);
+        // Three far frames out of five: the median is far, no declaration.
+        let mut state = ControllerState::default();
+        let k = feed(
+            &mut state,
+            &params,
+            &ws,
+            &[0.1, 0.18, 0.18, 0.18, 0.1],
+            &both,
+            0,
+        );
+        assert_eq!(k, None);
+        // σ_hand above 4 cm (but below the hold threshold): never declared.
+        let mut state = ControllerState::default();
+        let unsure = sensing(0.05, FusionStatus::Both);
+        // At σ = 5 cm the stop distance is 0.2 m: the tool sits there.
+        assert_eq!(feed(&mut state, &params, &ws, &[0.2; 30], &unsure, 0), None);
+        // One sensor only: declared once it has been alone for 0.5 s (15 ticks), not before.
+        let mut state = ControllerState::default();
+        let single = sensing(0.0, FusionStatus::OnlyB);
+        let k = feed(&mut state, &params, &ws, &[0.1; 30], &single, 0).unwrap();
+        assert_eq!(k, 15);
+        // A missing hand restarts the streak: the window holds consecutive ticks only.
+        let mut state = ControllerState::default();
+        assert_eq!(feed(&mut state, &params, &ws, &[0.1; 4], &both, 0), None);
+        let tool = Point3::new(0.3, 0.0, 0.9);
+        step(&mut state, &params, &ws, None, &tool, &both, 4);
+        assert_eq!(state.hand_over_streak, 0);
+        assert_eq!(feed(&mut state, &params, &ws, &[0.1; 4], &both, 5), None);
+        assert_eq!(feed(&mut state, &params, &ws, &[0.1], &both, 9), Some(9));
+    }
+
+    #[test]
+    fn one_bad_frame_does_not_end_the_hold_but_a_hand_that_left_does() {
+        let (mut state, params, ws) = setup();
+        let both = sensing(0.0, FusionStatus::Both);
+        feed(&mut state, &params, &ws, &[0.1; 5], &both, 0).unwrap();
+        let hand = ws.meeting_spheres[1].center_m;
+        let tool = hand + Vector3::new(0.0, 0.0, 0.1);
+        let away = hand + Vector3::new(0.0, 0.0, -0.3);
+        // One frame outside, then back: still holding.
+        let g = step(&mut state, &params, &ws, Some(away), &tool, &both, 5);
+        assert_eq!(g, Gate::Brake(ControlStatus::HandOverReached));
+        step(&mut state, &params, &ws, Some(hand), &tool, &both, 6);
+        // An uncertain hand outside does not count either.
+        for k in 7..20 {
+            let g = step(
+                &mut state,
+                &params,
+                &ws,
+                Some(away),
+                &tool,
+                &sensing(0.06, FusionStatus::Both),
+                k,
+            );
+            assert_eq!(g, Gate::Brake(ControlStatus::HandOverReached), "tick {k}");
+        }
+        // Five certain ticks outside: the retreat begins, toward the start pose.
+        state.home_position = Some(Point3::new(0.5, 0.0, 1.0));
+        let mut last = None;
+        for k in 20..25 {
+            last = Some(step(&mut state, &params, &ws, Some(away), &tool, &both, k));
+        }
+        assert_eq!(state.phase, HandOverPhase::Retreat);
+        assert!(
+            matches!(last, Some(Gate::Follow { retreating: true, stop_distance_m, cap_m_s, .. })
+            if stop_distance_m == 0.0 && cap_m_s == 0.1)
+        );
+        // The retreat holds still on uncertain input.
+        let g = step(
+            &mut state,
+            &params,
+            &ws,
+            Some(away),
+            &tool,
+            &sensing(0.09, FusionStatus::Both),
+            25,
+        );
+        assert_eq!(g, Gate::Brake(ControlStatus::UncertainInput));
+    }
 }

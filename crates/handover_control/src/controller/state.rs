@@ -26,6 +26,8 @@ pub struct ControllerState {
     pub hand_over_streak: usize,
     /// The sphere of the current streak.
     pub hand_over_streak_sphere: Option<usize>,
+    /// Consecutive ticks of the hold with a certain hand outside the declaration's sphere.
+    pub hand_outside_ticks: usize,
     /// When the hand-over was declared (the hold timeout counts from here).
     pub hand_over_latched_at: Option<TimeNs>,
     /// The hand-over phase.
@@ -34,7 +36,8 @@ pub struct ControllerState {
     pub phase_since: Option<TimeNs>,
     /// Since when a single sensor has been the only source (`None` with both or none).
     pub single_view_since: Option<TimeNs>,
-    /// The tool position at [`crate::Controller::reset`]: where the retreat goes.
+    /// The tool position at the first step after construction or [`crate::Controller::reset`]:
+    /// where the retreat goes.
     pub home_position: Option<Point3>,
 }
 
@@ -48,6 +51,7 @@ impl Default for ControllerState {
             hand_over_distances_m: [f64::INFINITY; MAX_HAND_OVER_CONFIRM_TICKS],
             hand_over_streak: 0,
             hand_over_streak_sphere: None,
+            hand_outside_ticks: 0,
             hand_over_latched_at: None,
             phase: HandOverPhase::Approach,
             phase_since: None,
