@@ -272,8 +272,9 @@ impl Default for DampingConfig {
 ///   `s(σ) = clamp((σ_hold − σ) / (σ_hold − σ_full), 0, 1)`: full speed up to `full_speed_sigma_m`,
 ///   zero at `hold_sigma_m`.
 /// - **Hold**: at `σ_hand ≥ hold_sigma_m` the robot brakes and holds (`uncertain_input`).
-/// - **Declaration**: the hand-over is declared only with `σ_hand ≤ max_hand_over_sigma_m`
-///   and, on a single sensor, after `single_view_steady_s` of that sensor alone.
+/// - **Declaration**: the hand-over is declared only with `σ_hand ≤ max_hand_over_sigma_m`,
+///   on two views that agree (hand points at most `max_view_disagreement_m` apart) or, on a
+///   single sensor, after `single_view_steady_s` of that sensor alone.
 /// - **Separation monitoring**: Z_d = `ssm_sigma_gain` σ of the body part closest to the
 ///   robot (instead of the constant `ssm.human_uncertainty_m`, which is used only when no σ
 ///   is given).
@@ -291,6 +292,11 @@ pub struct InputUncertaintyConfig {
     /// Time (s, ≥ 0) a single sensor must have been the only source before a hand-over is
     /// declared on it. Default 0.5.
     pub single_view_steady_s: f64,
+    /// Largest distance (m, > 0) between the two views' hand points with which a hand-over
+    /// may be declared on both views: the views must agree. Default 0.1 (2.5 × the 4 cm
+    /// per-axis offset of an inferred Kinect joint; 5 cm delayed hand-overs at the hip-level
+    /// meeting points, where one view often infers the hand).
+    pub max_view_disagreement_m: f64,
     /// k (dimensionless, ≥ 0) of the separation monitor's Z_d = k σ_part. Default 2.
     pub ssm_sigma_gain: f64,
 }
@@ -303,6 +309,7 @@ impl Default for InputUncertaintyConfig {
             hold_sigma_m: 0.08,
             max_hand_over_sigma_m: 0.04,
             single_view_steady_s: 0.5,
+            max_view_disagreement_m: 0.1,
             ssm_sigma_gain: 2.0,
         }
     }
@@ -578,6 +585,10 @@ impl TryFrom<ControllerConfig> for ControllerParams {
         )?;
         positive("uncertainty.max_hand_over_sigma_m", u.max_hand_over_sigma_m)?;
         non_negative("uncertainty.single_view_steady_s", u.single_view_steady_s)?;
+        positive(
+            "uncertainty.max_view_disagreement_m",
+            u.max_view_disagreement_m,
+        )?;
         non_negative("uncertainty.ssm_sigma_gain", u.ssm_sigma_gain)?;
         let ph = &c.phases;
         positive("phases.hold_speed_m_s", ph.hold_speed_m_s)?;

@@ -204,6 +204,9 @@ pub struct FusedSkeleton {
     /// Per-joint uncertainty σ (m): half the radius of the ball that holds the true joint in
     /// 95 % of frames ([`crate::uncertainty`]).
     pub sigma_m: [f64; NJ],
+    /// Per-joint distance (m) between the two views' positions, where both report the joint
+    /// usable this frame (after the left/right swap test); `None` otherwise.
+    pub view_disagreement_m: [Option<f64>; NJ],
     /// Which sensors contributed.
     pub status: FusionStatus,
     /// Whether the left/right labels of view A and view B were swapped back.
@@ -414,6 +417,7 @@ impl DuplexFusion {
                 skeleton: Skeleton::empty(now),
                 confidence: [0.0; NJ],
                 sigma_m: [u.max_sigma_m; NJ],
+                view_disagreement_m: [None; NJ],
                 status: FusionStatus::Stale,
                 swapped: self.swapped,
                 bone_residual_m: 0.0,
@@ -479,11 +483,12 @@ impl DuplexFusion {
         for j in 0..NJ {
             out.positions[j] = Point3::from(x[j]);
         }
-        let sigma_m = self.joint_sigmas(&views, &w, &mean, &x, now);
+        let (sigma_m, view_disagreement_m) = self.joint_sigmas(&views, &w, &mean, &x, now);
         let fused = FusedSkeleton {
             skeleton: out,
             confidence,
             sigma_m,
+            view_disagreement_m,
             status,
             swapped: self.swapped,
             bone_residual_m: residual,
@@ -502,9 +507,10 @@ impl DuplexFusion {
         mean: &[Vector3; NJ],
         x: &[Vector3; NJ],
         now: TimeNs,
-    ) -> [f64; NJ] {
+    ) -> ([f64; NJ], [Option<f64>; NJ]) {
         let u = self.config.uncertainty;
         let mut sigma = [u.max_sigma_m; NJ];
+        let mut disagreement = [None; NJ];
         for j in 0..NJ {
             let mut s = [0.0f64; 2];
             let mut p = [Point3::origin(); 2];
@@ -527,7 +533,9 @@ impl DuplexFusion {
             }
             let data_sigma = match usable {
                 [true, true] => {
-                    Some(u.two_view_sigma_m([w[0][j], w[1][j]], s, (p[0] - p[1]).norm()))
+                    let d = (p[0] - p[1]).norm();
+                    disagreement[j] = Some(d);
+                    Some(u.two_view_sigma_m([w[0][j], w[1][j]], s, d))
                 }
                 [true, false] => Some(u.one_view_sigma_m(s[0])),
                 [false, true] => Some(u.one_view_sigma_m(s[1])),
@@ -551,7 +559,7 @@ impl DuplexFusion {
                 }
             };
         }
-        sigma
+        (sigma, disagreement)
     }
 
     fn update_swaps(&mut self, raw: &[Option<Skeleton>; 2], now: TimeNs) {

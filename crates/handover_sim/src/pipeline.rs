@@ -190,15 +190,21 @@ impl<'a> Pipeline<'a> {
         // 2. Fusion in the world frame.
         let t1 = Instant::now();
         let mut views_in_world: SensorViews = [None, None];
-        let (fused, fusion_status, joint_sigma_m) = match (views, self.sensors) {
+        let (fused, fusion_status, joint_sigma_m, view_disagreement_m) = match (views, self.sensors)
+        {
             (Some([a, b]), Some(rig)) => {
                 let a = a.map(|s| view_in_world(&s, &rig.world_from_sensor_used[0]));
                 let b = b.map(|s| view_in_world(&s, &rig.world_from_sensor_used[1]));
                 let out = self.fusion.update(a.as_ref(), b.as_ref(), now);
                 views_in_world = [a, b];
-                (out.skeleton, out.status, Some(out.sigma_m))
+                (
+                    out.skeleton,
+                    out.status,
+                    Some(out.sigma_m),
+                    Some(out.view_disagreement_m),
+                )
             }
-            _ => (*truth_in_world, FusionStatus::Both, None),
+            _ => (*truth_in_world, FusionStatus::Both, None, None),
         };
         times.fusion_ns = t1.elapsed().as_nanos() as u64;
 
@@ -222,10 +228,15 @@ impl<'a> Pipeline<'a> {
             _ => 0.0,
         };
         let part_sigma_m = joint_sigma_m.as_ref().map(body_part_sigmas);
+        let hand_view_disagreement_m = match (hand_and_joint, &view_disagreement_m) {
+            (Some((_, j)), Some(d)) => d[j.index()],
+            _ => None,
+        };
         let sensing = HumanSensing {
             hand_sigma_m,
             body_part_sigma_m: part_sigma_m.as_ref(),
             fusion_status,
+            hand_view_disagreement_m,
         };
         times.human_ns = t2.elapsed().as_nanos() as u64;
 

@@ -217,6 +217,7 @@ fn approach(
             single_view_s: state
                 .single_view_since
                 .map(|t| seconds_since(Some(t), input.now)),
+            view_disagreement_m: input.sensing.hand_view_disagreement_m,
         },
     );
     if !workspace.operational_sphere.contains(&hand) {
@@ -253,6 +254,8 @@ pub(super) struct Evidence<'a> {
     pub sigma_m: f64,
     /// How long (s) a single sensor has been the only source, `None` with both.
     pub single_view_s: Option<f64>,
+    /// The two views' hand points' distance (m), when both report the hand.
+    pub view_disagreement_m: Option<f64>,
 }
 
 /// The declaration on robust evidence (`state.hand_over_latched`, `hand_over_distances_m`,
@@ -267,7 +270,8 @@ pub(super) struct Evidence<'a> {
 ///      least `n = hand_over_confirm_ticks` entries and their **median** (one bad frame
 ///      cannot pull it) is `≤ stop_distance + hand_over_tolerance_m`;
 ///    - `σ_hand ≤ max_hand_over_sigma_m`;
-///    - both sensors, or one sensor alone for at least `single_view_steady_s`.
+///    - both sensors whose hand points agree within `max_view_disagreement_m`, or one sensor
+///      alone for at least `single_view_steady_s`.
 pub(super) fn update_hand_over_latch(
     state: &mut ControllerState,
     params: &ControllerParams,
@@ -295,9 +299,13 @@ pub(super) fn update_hand_over_latch(
     let u = &params.uncertainty;
     let certain = e.sigma_m <= u.max_hand_over_sigma_m;
     let steady = e.single_view_s.is_none_or(|s| s >= u.single_view_steady_s);
+    let agreeing = e
+        .view_disagreement_m
+        .is_none_or(|d| d <= u.max_view_disagreement_m);
     if close_enough
         && certain
         && steady
+        && agreeing
         && let Some(i) = same
     {
         state.hand_over_latched = Some((i, *e.hand));
@@ -345,6 +353,7 @@ mod tests {
             hand_sigma_m: sigma,
             body_part_sigma_m: None,
             fusion_status,
+            hand_view_disagreement_m: None,
         }
     }
 
@@ -510,6 +519,18 @@ mod tests {
         let single = sensing(0.0, FusionStatus::OnlyB);
         let k = feed(&mut state, &params, &ws, &[0.1; 30], &single, 0).unwrap();
         assert_eq!(k, 15);
+        // Two views 12 cm apart do not agree: no declaration; 8 cm apart they do.
+        let mut state = ControllerState::default();
+        let apart = HumanSensing {
+            hand_view_disagreement_m: Some(0.12),
+            ..both
+        };
+        assert_eq!(feed(&mut state, &params, &ws, &[0.1; 10], &apart, 0), None);
+        let close = HumanSensing {
+            hand_view_disagreement_m: Some(0.08),
+            ..both
+        };
+        assert_eq!(feed(&mut state, &params, &ws, &[0.1], &close, 10), Some(10));
         // A missing hand restarts the streak: the window holds consecutive ticks only.
         let mut state = ControllerState::default();
         assert_eq!(feed(&mut state, &params, &ws, &[0.1; 4], &both, 0), None);

@@ -15,6 +15,9 @@ pub struct HumanSensing<'a> {
     pub body_part_sigma_m: Option<&'a [f64; BodyPart::COUNT]>,
     /// Which sensors the fused data came from.
     pub fusion_status: FusionStatus,
+    /// Distance (m) between the two views' hand points this tick, when both report it; `None`
+    /// with one view (or exact data).
+    pub hand_view_disagreement_m: Option<f64>,
 }
 
 impl HumanSensing<'_> {
@@ -23,6 +26,7 @@ impl HumanSensing<'_> {
         hand_sigma_m: 0.0,
         body_part_sigma_m: None,
         fusion_status: FusionStatus::Both,
+        hand_view_disagreement_m: None,
     };
 }
 
