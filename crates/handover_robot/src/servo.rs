@@ -76,18 +76,21 @@ impl FirstOrderServo {
                 if let Some(vmax) = lim.velocity {
                     v = v.clamp(-vmax, vmax);
                 }
-                let mut x = q[i] + h * v;
-                if x < lim.lower {
-                    x = lim.lower;
-                    v = 0.0;
-                } else if x > lim.upper {
-                    x = lim.upper;
-                    v = 0.0;
-                }
-                q[i] = x;
-                qd[i] = v;
+                (q[i], qd[i]) = stop_at_position_limits(lim, q[i] + h * v, v);
             }
         }
+    }
+}
+
+/// A joint that reached a position limit stops there: `(x, v)` clamped to `[lower, upper]`,
+/// with the velocity zeroed at a limit.
+fn stop_at_position_limits(lim: &crate::model::JointLimits, x: f64, v: f64) -> (f64, f64) {
+    if x < lim.lower {
+        (lim.lower, 0.0)
+    } else if x > lim.upper {
+        (lim.upper, 0.0)
+    } else {
+        (x, v)
     }
 }
 
@@ -138,18 +141,7 @@ impl FirstOrderServo {
             )
         };
         for (i, j) in model.joints.iter().enumerate() {
-            let lim = &j.limits;
-            let mut x = q[i] + qd[i] * travel;
-            let mut v = qd[i] * keep;
-            if x < lim.lower {
-                x = lim.lower;
-                v = 0.0;
-            } else if x > lim.upper {
-                x = lim.upper;
-                v = 0.0;
-            }
-            q[i] = x;
-            qd[i] = v;
+            (q[i], qd[i]) = stop_at_position_limits(&j.limits, q[i] + qd[i] * travel, qd[i] * keep);
         }
     }
 }
