@@ -5,20 +5,13 @@ use handover_core::{BodyJoint, FusionStatus, KINECT_V2_BONES, Point3, Skeleton, 
 use handover_perception::*;
 
 mod common;
-use common::{RECORDINGS, read};
+use common::{RECORDINGS, twin};
 
 #[test]
 fn fused_hand_error_and_bone_spread_beat_each_sensor_on_every_recording() {
     let layout = SensorLayout::default();
     for f in RECORDINGS {
-        let track = read(f);
-        let placed = layout
-            .person
-            .placement_for(&track)
-            .unwrap()
-            .apply(&track)
-            .unwrap();
-        let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), 7).unwrap();
+        let run = twin(f, &layout, 7);
         let e = run.evaluation;
         println!(
             "{f}: A {:.4}/{:.4} B {:.4}/{:.4} fused {:.4}/{:.4}  spread A {:.4} B {:.4} fused {:.4} ({} bones)",
@@ -215,14 +208,7 @@ fn a_sensor_behind_the_person_swaps_left_and_right_and_fusion_undoes_it() {
         },
         ..base
     };
-    let track = read("mocap_handover_kth/giver.csv");
-    let placed = layout
-        .person
-        .placement_for(&track)
-        .unwrap()
-        .apply(&track)
-        .unwrap();
-    let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), 11).unwrap();
+    let run = twin("mocap_handover_kth/giver.csv", &layout, 11);
     let both = run
         .fused
         .iter()
@@ -254,14 +240,7 @@ fn fusion_is_robust_over_seeds() {
     let layout = SensorLayout::default();
     for seed in 8..=12u64 {
         for f in RECORDINGS {
-            let track = read(f);
-            let placed = layout
-                .person
-                .placement_for(&track)
-                .unwrap()
-                .apply(&track)
-                .unwrap();
-            let run = run_twin(&placed, &layout, &[], &FusionConfig::default(), seed).unwrap();
+            let run = twin(f, &layout, seed);
             let e = run.evaluation;
             let best_mean = e.sensor_a.mean_m.min(e.sensor_b.mean_m);
             assert!(e.fused.mean_m < best_mean, "seed {seed} {f}: {e:?}");

@@ -8,7 +8,7 @@ use handover_core::{BodyJoint, FusionStatus};
 use handover_perception::*;
 
 mod common;
-use common::{RECORDINGS, read};
+use common::{RECORDINGS, twin};
 
 /// Coverage counts of one recording and seed: (inside 2σ, frames) per joint group, the
 /// single-sensor frames, and the σ and error sums for the mean ratio.
@@ -51,14 +51,7 @@ fn group(j: BodyJoint) -> usize {
 }
 
 fn coverage(file: &str, layout: &SensorLayout, seed: u64) -> Coverage {
-    let track = read(file);
-    let placed = layout
-        .person
-        .placement_for(&track)
-        .unwrap()
-        .apply(&track)
-        .unwrap();
-    let run = run_twin(&placed, layout, &[], &FusionConfig::default(), seed).unwrap();
+    let run = twin(file, layout, seed);
     let mut c = Coverage::default();
     for f in &run.fused {
         if f.status == FusionStatus::Stale {

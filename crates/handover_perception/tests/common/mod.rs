@@ -3,7 +3,9 @@
 
 use std::path::PathBuf;
 
-use handover_perception::{read_kinect_reader_csv, read_skeleton_track_csv};
+use handover_perception::{
+    FusionConfig, SensorLayout, TwinRun, read_kinect_reader_csv, read_skeleton_track_csv, run_twin,
+};
 
 pub fn data(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -31,4 +33,17 @@ pub fn read(f: &str) -> handover_core::SkeletonTrack {
     } else {
         read_skeleton_track_csv(&data(f)).unwrap()
     }
+}
+
+/// The recording `f` placed in the workspace by `layout`'s person placement, seen by the two
+/// virtual Kinects of `layout` and fused with the default configuration (seed `seed`).
+pub fn twin(f: &str, layout: &SensorLayout, seed: u64) -> TwinRun {
+    let track = read(f);
+    let placed = layout
+        .person
+        .placement_for(&track)
+        .unwrap()
+        .apply(&track)
+        .unwrap();
+    run_twin(&placed, layout, &[], &FusionConfig::default(), seed).unwrap()
 }
