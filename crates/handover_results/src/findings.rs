@@ -24,8 +24,23 @@ pub struct Finding {
 }
 
 /// Largest distance (m) from any point of path `a` to the polyline `b` (directed
-/// Hausdorff distance, point-to-segment).
+/// Hausdorff distance, point-to-segment): `max_{p ∈ a} min_{s ∈ segments(b)} ‖p − s‖`.
+///
+/// O((|a| + |b|) log |b|) through a bounding-volume hierarchy over `b`'s segments
+/// ([`crate::polyline`]), with the same value as the plain scan over every pair.
 pub fn path_deviation_m(a: &[Point3], b: &[Point3]) -> f64 {
+    if b.len() < 2 {
+        return a
+            .iter()
+            .map(|p| b.first().map(|q| (p - q).norm()).unwrap_or(0.0))
+            .fold(0.0, f64::max);
+    }
+    crate::polyline::directed_hausdorff_to_polyline_m(a, b)
+}
+
+/// The quadratic scan [`path_deviation_m`] replaced: the reference its tests compare with.
+#[cfg(test)]
+pub(crate) fn path_deviation_reference_m(a: &[Point3], b: &[Point3]) -> f64 {
     if b.len() < 2 {
         return a
             .iter()
@@ -270,5 +285,78 @@ mod tests {
         assert!((path_deviation_m(&line, &[p(0.0, 0.0), p(1.0, 0.0)]) - 1.0).abs() < 1e-12);
         // A one-point reference: plain distances.
         assert!((path_deviation_m(&[p(3.0, 4.0)], &[p(0.0, 0.0)]) - 5.0).abs() < 1e-12);
+    }
+
+    /// splitmix64: a seeded stream for the random paths (no dependency needed).
+    struct Stream(u64);
+    impl Stream {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A random walk of `n` points (steps up to `step_m`), or scattered points when
+    /// `step_m` is 0; some repeated points (degenerate segments) on the way.
+    fn random_path(s: &mut Stream, n: usize, step_m: f64) -> Vec<Point3> {
+        let mut p = Point3::new(s.next(), s.next(), s.next());
+        (0..n)
+            .map(|_| {
+                if step_m == 0.0 {
+                    p = Point3::new(s.next() * 2.0, s.next() - 0.5, s.next());
+                } else if s.next() > 0.1 {
+                    p += step_m
+                        * nalgebra::Vector3::new(s.next() - 0.5, s.next() - 0.5, s.next() - 0.5);
+                }
+                p
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fast_path_deviation_equals_the_quadratic_scan_on_random_paths() {
+        let mut s = Stream(2018);
+        for case in 0..300 {
+            let (n, m) = (1 + case % 97, 2 + (case * 7) % 131);
+            let step = [0.0, 0.001, 0.01, 0.2][case % 4];
+            let a = random_path(&mut s, n, step);
+            let b = random_path(&mut s, m, [0.0, 0.001, 0.01, 0.2][(case / 4) % 4]);
+            for (x, y) in [(&a, &b), (&b, &a), (&a, &a)] {
+                let fast = path_deviation_m(x, y);
+                let slow = path_deviation_reference_m(x, y);
+                assert_eq!(
+                    fast.to_bits(),
+                    slow.to_bits(),
+                    "case {case}: {fast} vs {slow}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_deviation_equals_the_scan_on_non_finite_and_tiny_inputs() {
+        let p = |x: f64, y: f64| Point3::new(x, y, 0.0);
+        let line = vec![
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(f64::NAN, 1.0),
+            p(1.0, 2.0),
+            p(1.0, 3.0),
+        ];
+        let pts = vec![p(0.5, 0.3), p(f64::INFINITY, 0.0), p(2.0, 2.5)];
+        let all_nan = vec![p(f64::NAN, 0.0), p(f64::NAN, 1.0)];
+        for (x, y) in [
+            (&pts, &line),
+            (&line, &pts),
+            (&pts, &all_nan),
+            (&vec![], &line),
+            (&pts, &vec![p(0.0, 0.0), p(0.0, 0.0)]),
+        ] {
+            let (fast, slow) = (path_deviation_m(x, y), path_deviation_reference_m(x, y));
+            assert_eq!(fast.to_bits(), slow.to_bits(), "{fast} vs {slow}");
+        }
     }
 }

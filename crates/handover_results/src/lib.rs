@@ -20,6 +20,7 @@ mod error;
 pub mod files;
 pub mod findings;
 pub mod metrics;
+mod polyline;
 pub mod run;
 pub mod table;
 pub mod test_support;
