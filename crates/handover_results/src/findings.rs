@@ -334,6 +334,13 @@ mod tests {
                 );
             }
         }
+        // Long paths: a deep hierarchy (3,000 segments, nine levels).
+        let a = random_path(&mut s, 3000, 0.004);
+        let b = random_path(&mut s, 3001, 0.004);
+        for (x, y) in [(&a, &b), (&b, &a)] {
+            let (fast, slow) = (path_deviation_m(x, y), path_deviation_reference_m(x, y));
+            assert_eq!(fast.to_bits(), slow.to_bits(), "long: {fast} vs {slow}");
+        }
     }
 
     #[test]
