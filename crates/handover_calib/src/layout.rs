@@ -138,7 +138,15 @@ impl MarkerLayout {
             path: path.to_owned(),
             reason: e.to_string(),
         })?;
-        layout.validate()?;
+        layout.validate().map_err(|e| match e {
+            CalibError::InvalidConfig { what, reason } if path != Path::new("<string>") => {
+                CalibError::InvalidConfig {
+                    what: format!("{what} {}", path.display()),
+                    reason,
+                }
+            }
+            other => other,
+        })?;
         Ok(layout)
     }
 
@@ -153,6 +161,9 @@ impl MarkerLayout {
             what: "marker layout".to_owned(),
             reason,
         };
+        // Every number finite and inside its range (`handover_core::bounds`, keys under
+        // `markers.`), named as in the layout file.
+        handover_core::bounds::check_all(self, "markers", "").map_err(|e| bad(e.to_string()))?;
         let r = self.marker_radius_m;
         if !(r.is_finite() && r > 0.0 && r <= 0.1) {
             return Err(bad(format!("marker_radius_m = {r} must be in (0, 0.1] m")));
@@ -182,7 +193,7 @@ impl MarkerLayout {
         let h2 = d13 * d13 - x3 * x3;
         if h2 < MIN_TRIANGLE_HEIGHT_M * MIN_TRIANGLE_HEIGHT_M {
             return Err(bad(format!(
-                "the distances give no triangle or a too flat one (height of marker 3 over side 1-2 \
+                "distances: they give no triangle or a too flat one (height of marker 3 over side 1-2 \
                  {:.4} m, at least {MIN_TRIANGLE_HEIGHT_M} m)",
                 h2.max(0.0).sqrt()
             )));

@@ -22,6 +22,7 @@
 
 pub mod body;
 pub mod body_capsules;
+pub mod bounds;
 pub mod geometry;
 pub mod math;
 pub mod messages;

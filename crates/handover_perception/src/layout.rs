@@ -107,6 +107,10 @@ impl SensorLayout {
     /// # Errors
     /// [`crate::PerceptionError::Config`].
     pub fn validate(&self) -> Result<()> {
+        // Every number finite and inside its range (`handover_core::bounds`, keys under
+        // `sensors.`), named as in the layout file.
+        handover_core::bounds::check_all(self, "sensors", "")
+            .map_err(|e| config_err(e.to_string()))?;
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
             return Err(config_err(format!(
                 "rate_hz must be > 0, got {}",
@@ -114,8 +118,14 @@ impl SensorLayout {
             )));
         }
         self.kinect.validate()?;
-        self.sensor_a.world_from_sensor()?;
-        self.sensor_b.world_from_sensor()?;
+        for (name, p) in [("sensor_a", &self.sensor_a), ("sensor_b", &self.sensor_b)] {
+            p.world_from_sensor().map_err(|e| match e {
+                crate::PerceptionError::Config { reason } => {
+                    config_err(format!("{name}: {reason}"))
+                }
+                other => other,
+            })?;
+        }
         Ok(())
     }
 

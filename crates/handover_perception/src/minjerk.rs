@@ -289,16 +289,34 @@ impl SyntheticReach {
         s
     }
 
+    /// Most frames [`SyntheticReach::track`] produces: 1 h at 30 Hz, as a run
+    /// (`handover_core::bounds::MAX_TICKS_PER_RUN`).
+    pub const MAX_FRAMES: u64 = handover_core::bounds::MAX_TICKS_PER_RUN;
+
     /// The whole track sampled at `rate_hz` from 0 to [`SyntheticReach::total_s`].
-    pub fn track(&self) -> SkeletonTrack {
-        let n = (self.total_s() * self.config.rate_hz + 1e-9).floor() as u64;
+    ///
+    /// # Errors
+    /// [`crate::PerceptionError::Config`] if it would have more than
+    /// [`SyntheticReach::MAX_FRAMES`] frames (or the duration × rate is not finite): a checked
+    /// count instead of an allocation that cannot succeed.
+    pub fn track(&self) -> Result<SkeletonTrack> {
+        let count = self.total_s() * self.config.rate_hz + 1e-9;
+        if !(count.is_finite() && count >= 0.0 && count < Self::MAX_FRAMES as f64) {
+            return Err(config_err(format!(
+                "synthetic reach: {:.3e} s at {} Hz is {count:.3e} frames, at most {} are allowed",
+                self.total_s(),
+                self.config.rate_hz,
+                Self::MAX_FRAMES
+            )));
+        }
+        let n = count.floor() as u64;
         let frames = (0..=n)
             .map(|k| {
                 let t = TimeNs::of_tick(k, self.config.rate_hz);
                 self.skeleton_at(t.as_secs_f64())
             })
             .collect();
-        SkeletonTrack {
+        Ok(SkeletonTrack {
             name: "synthetic_minimum_jerk".into(),
             metadata: vec![
                 (
@@ -319,7 +337,7 @@ impl SyntheticReach {
                 ),
             ],
             frames,
-        }
+        })
     }
 }
 
@@ -430,7 +448,7 @@ mod tests {
                 ..Default::default()
             })
             .unwrap();
-            let track = r.track();
+            let track = r.track().unwrap();
             assert_eq!(
                 track.frames.len(),
                 (r.total_s() * 30.0).round() as usize + 1

@@ -155,8 +155,16 @@ impl KinectModel {
 /// (see the module docs for the axes).
 ///
 /// # Errors
-/// [`crate::PerceptionError::Config`] if the points coincide or the view is vertical.
+/// [`crate::PerceptionError::Config`] if a coordinate is not finite, the points coincide or
+/// the view is vertical.
 pub fn look_at_pose(position: &Point3, look_at: &Point3) -> Result<Pose> {
+    if !(position.iter().all(|c| c.is_finite()) && look_at.iter().all(|c| c.is_finite())) {
+        return Err(config_err(format!(
+            "sensor position {:?} and look_at {:?} must be finite",
+            position.coords.as_slice(),
+            look_at.coords.as_slice()
+        )));
+    }
     if (look_at - position).norm() <= 1e-9 {
         return Err(config_err("sensor position and look_at coincide"));
     }

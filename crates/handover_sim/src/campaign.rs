@@ -28,7 +28,7 @@
 //! | `scenario` | — | `"embedded"` (default) or a path |
 //! | `seeds.start`, `seeds.count` | — | u64; `count` ≥ 1, `start + count − 1` ≤ 2⁶⁴ − 1; default `{ start = 0, count = 1 }` |
 //! | `tests` | — | names of tests of the scenario, unique; default `[]` (all) |
-//! | `speed_factors` | × T | finite, > 0, unique; default `[]` (the scenario's) |
+//! | `speed_factors` | × T | finite, in [0.1, 10] (`handover_core::bounds`), unique; default `[]` (the scenario's) |
 //! | `cells[i].name` | — | unique, non-empty, no path separator |
 //! | `cells[i].faults.sensor_a`, `.sensor_b` | — | [`crate::FaultsConfig`]; default: no fault |
 //! | `random.person_offset_m` | m | `[x, y]`, each finite in [0, [`MAX_OFFSET_M`]]; default `[0, 0]` |
@@ -92,7 +92,7 @@ use crate::error::SimError;
 use crate::experiment::{PreparedExperiment, RunPlan, RunVariant};
 use crate::human::HumanMotion;
 use crate::pipeline::SensorRig;
-use crate::prepare::prepare;
+use crate::prepare::prepare_from;
 use crate::scenario::{FaultsConfig, Scenario, Sensing};
 
 /// Most cases in one campaign.
@@ -251,12 +251,14 @@ impl CampaignSpec {
             }
         }
         for (i, f) in self.speed_factors.iter().enumerate() {
-            if !(f.is_finite() && *f > 0.0) {
-                return Err(spec_err(
-                    o,
-                    &format!("speed_factors[{i}]"),
-                    format!("must be finite and > 0, got {f}"),
-                ));
+            // The scenario's range of a speed factor (`handover_core::bounds`).
+            if let Err(e) =
+                handover_core::bounds::check("speed_factors[]", &format!("speed_factors[{i}]"), *f)
+            {
+                return Err(SimError::Spec {
+                    origin: o.to_owned(),
+                    reason: e.to_string(),
+                });
             }
             if self.speed_factors[..i].contains(f) {
                 return Err(spec_err(
@@ -337,7 +339,7 @@ impl CampaignSpec {
     /// # Errors
     /// As [`Campaign::new`], for everything but preparing.
     pub fn count_cases(&self, base_dir: Option<&Path>) -> Result<usize, SimError> {
-        self.resolve(base_dir).map(|(_, _, n)| n)
+        self.resolve(base_dir).map(|(_, _, n, _)| n)
     }
 
     /// Validates the spec, loads its scenario, selects its tests and speed factors and
@@ -345,11 +347,15 @@ impl CampaignSpec {
     fn resolve(
         &self,
         base_dir: Option<&Path>,
-    ) -> Result<(Scenario, Option<std::path::PathBuf>, usize), SimError> {
+    ) -> Result<(Scenario, Option<std::path::PathBuf>, usize, String), SimError> {
         self.validate()?;
         let o = self.origin.clone();
-        let (mut scenario, scenario_dir) = if self.scenario == "embedded" {
-            (Scenario::paper_protocol(), None)
+        let (mut scenario, scenario_dir, scenario_origin) = if self.scenario == "embedded" {
+            (
+                Scenario::paper_protocol(),
+                None,
+                "embedded default".to_owned(),
+            )
         } else {
             let path = match base_dir {
                 Some(d) if Path::new(&self.scenario).is_relative() => d.join(&self.scenario),
@@ -363,7 +369,11 @@ impl CampaignSpec {
                 )
             })?;
             let s = Scenario::from_toml_str(&text, &path.display().to_string())?;
-            (s, path.parent().map(Path::to_path_buf))
+            (
+                s,
+                path.parent().map(Path::to_path_buf),
+                path.display().to_string(),
+            )
         };
         if !self.tests.is_empty() {
             let mut tests = Vec::with_capacity(self.tests.len());
@@ -418,7 +428,7 @@ impl CampaignSpec {
                 ),
             ));
         }
-        Ok((scenario, scenario_dir, count as usize))
+        Ok((scenario, scenario_dir, count as usize, scenario_origin))
     }
 }
 
@@ -514,13 +524,13 @@ impl Campaign {
     /// [`SimError::Spec`] for a bad spec (naming its file and key), and whatever
     /// [`crate::prepare`] or building a motion returns.
     pub fn new(spec: CampaignSpec, base_dir: Option<&Path>) -> Result<Self, SimError> {
-        let (mut scenario, scenario_dir, count) = spec.resolve(base_dir)?;
+        let (mut scenario, scenario_dir, count, scenario_origin) = spec.resolve(base_dir)?;
         let n_tests = scenario.tests.len();
         let n_speeds = scenario.speed_factors.len();
         // The cells' faults replace the scenario's: prepare without any, so the sensor poses
         // are the calibration's estimate, then apply each cell's calibration error to them.
         scenario.faults = FaultsConfig::default();
-        let prepared = prepare(scenario, scenario_dir.as_deref())?;
+        let prepared = prepare_from(scenario, &scenario_origin, scenario_dir.as_deref())?;
         let cells = spec
             .cells
             .iter()

@@ -179,7 +179,29 @@ impl PreparedExperiment {
             hand_stop_distance_m: s.workspace.hand_stop_distance_m,
             min_body_clearance_m: MIN_BODY_CLEARANCE_M,
         };
-        let mut ticks = Vec::with_capacity(((end_by_s + 1.0) * s.rate_hz) as usize);
+        // Defence in depth (validation bounds this already, see `prepare_from`): a checked
+        // tick budget, so that a caller that skipped validation gets an error, not an
+        // allocation of terabytes or a run that never ends.
+        let max_ticks = ((end_by_s + s.after_hand_over_s) * s.rate_hz).ceil() + 1.0;
+        if !(max_ticks.is_finite()
+            && max_ticks >= 0.0
+            && max_ticks <= handover_core::bounds::MAX_TICKS_PER_RUN as f64)
+        {
+            return Err(SimError::Human {
+                test: test.name.clone(),
+                reason: format!(
+                    "a run at speed factor {factor} may last {max_ticks} ticks (rate_hz {}, hand stop at {} s, max_wait_after_hand_stop_s {}, after_hand_over_s {}): at most {} ticks per run",
+                    s.rate_hz,
+                    motion.hand_stop_time_s,
+                    s.max_wait_after_hand_stop_s,
+                    s.after_hand_over_s,
+                    handover_core::bounds::MAX_TICKS_PER_RUN
+                ),
+            });
+        }
+        let max_ticks = max_ticks as u64;
+        let mut ticks =
+            Vec::with_capacity(((end_by_s + 1.0) * s.rate_hz).min(max_ticks as f64) as usize);
         let mut sensor_views = Vec::with_capacity(ticks.capacity());
         let mut violations = Violations::default();
         let mut hand_over_at: Option<f64> = None;
@@ -208,7 +230,7 @@ impl PreparedExperiment {
                 Some(h) => t >= h + s.after_hand_over_s - 1e-9,
                 None => t >= end_by_s - 1e-9,
             };
-            if done {
+            if done || k + 1 >= max_ticks {
                 break;
             }
             k += 1;

@@ -261,6 +261,21 @@ pub fn recorded_motion(
     }
     let cut = SkeletonTrack { frames, ..cut };
     let placed = apply_pose(&cut, &prepared.world_from_recording);
+    // Defence in depth (validation bounds the factor and the rate): a checked frame count
+    // before time scaling and resampling compute and allocate it.
+    let scaled_s = placed.duration_secs() * factor;
+    let frames_needed = scaled_s * rate_hz;
+    if !(frames_needed.is_finite()
+        && frames_needed < handover_core::bounds::MAX_TICKS_PER_RUN as f64)
+    {
+        return Err(human_err(
+            test,
+            format!(
+                "resampling {scaled_s:.3e} s at {rate_hz} Hz (speed factor {factor}) would give {frames_needed:.3e} frames, at most {} are allowed",
+                handover_core::bounds::MAX_TICKS_PER_RUN
+            ),
+        ));
+    }
     let scaled = time_scale(&placed, factor).map_err(motion_err(test))?;
     let sampled = resample(&scaled, rate_hz).map_err(motion_err(test))?;
     let t0 = sampled.frames.first().map(|f| f.time.0).unwrap_or(0);
@@ -325,7 +340,7 @@ pub fn synthetic_motion(
         rate_hz,
     };
     let reach = SyntheticReach::new(&cfg).map_err(motion_err(test))?;
-    let track = reach.track();
+    let track = reach.track().map_err(motion_err(test))?;
     Ok(HumanMotion {
         frames: track.frames,
         arm: *arm,

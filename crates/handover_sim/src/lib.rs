@@ -47,7 +47,7 @@ pub use human::{
     recording_text, synthetic_motion, true_hand,
 };
 pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
-pub use prepare::prepare;
+pub use prepare::{longest_run_s, prepare, prepare_from};
 pub use scenario::{
     FaultsConfig, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing,
     ServoConfig, TestConfig,

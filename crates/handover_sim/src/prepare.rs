@@ -44,17 +44,44 @@ fn build_model(scenario: &Scenario, base_dir: Option<&Path>) -> Result<ArmModel,
     Ok(model)
 }
 
-/// Prepares an experiment from `scenario`; relative paths in it are resolved against
-/// `base_dir` (the scenario file's folder).
+/// Prepares an experiment from `scenario` (the embedded default's or a file's, named
+/// `scenario` in errors); relative paths in it are resolved against `base_dir`.
+/// [`prepare_from`] with the file's name.
 ///
 /// # Errors
-/// [`SimError`] naming what is wrong: the robot, the controller configuration, the sensors
-/// or calibration, or a test's recording.
+/// As [`prepare_from`].
 pub fn prepare(
     scenario: Scenario,
     base_dir: Option<&Path>,
 ) -> Result<PreparedExperiment, SimError> {
-    scenario.validate("scenario")?;
+    prepare_from(scenario, "scenario", base_dir)
+}
+
+/// The one validation of a scenario and the preparation of its experiment: what `handover
+/// config check` runs and what `handover run` and `handover sweep` run before any work.
+/// Relative paths in `scenario` are resolved against `base_dir` (the folder of the file
+/// `origin`).
+///
+/// In order: [`Scenario::validate`] (every number finite and inside its range, every key's
+/// own rules), the robot model, `controller.q0_rad` inside the arm's joint limits, each
+/// test's recording, then the length of every run against
+/// [`handover_core::bounds::MAX_TICKS_PER_RUN`] and of all of them together against
+/// [`handover_core::bounds::MAX_TICKS_PER_EXPERIMENT`] (so that memory and time are bounded
+/// before anything runs), and last the sensors and their start-up calibration.
+///
+/// # Errors
+/// [`SimError::Scenario`] naming `origin`, the key and the allowed range; or what building the
+/// robot, a recording or the calibration returns.
+pub fn prepare_from(
+    scenario: Scenario,
+    origin: &str,
+    base_dir: Option<&Path>,
+) -> Result<PreparedExperiment, SimError> {
+    scenario.validate(origin)?;
+    let bad = |reason: String| SimError::Scenario {
+        origin: origin.to_owned(),
+        reason,
+    };
     let model = build_model(&scenario, base_dir)?;
     let params = ControllerParams::try_from(scenario.controller.clone())?;
     if params.q0_rad.len() != model.dof() {
@@ -64,10 +91,27 @@ pub fn prepare(
             model.dof()
         )));
     }
+    for (i, (q, j)) in params.q0_rad.iter().zip(&model.joints).enumerate() {
+        if !(j.limits.lower..=j.limits.upper).contains(q) {
+            return Err(bad(format!(
+                "controller.q0_rad[{i}] = {q}: must be within the joint limits of joint '{}', [{}, {}]",
+                j.name, j.limits.lower, j.limits.upper
+            )));
+        }
+    }
     let servo = FirstOrderServo {
         time_constants_s: vec![scenario.servo.time_constant_s; model.dof()],
         substeps: scenario.servo.substeps,
     };
+    let mut recordings = Vec::with_capacity(scenario.tests.len());
+    for test in &scenario.tests {
+        let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
+        recordings.push(match test.human {
+            HumanSource::Recording { .. } => Some(prepare_recording(test, mp, base_dir)?),
+            HumanSource::MinimumJerk { .. } => None,
+        });
+    }
+    check_run_lengths(&scenario, &recordings, origin)?;
     let mut calibration = Vec::new();
     let rig = match scenario.sensing {
         Sensing::Ideal => None,
@@ -125,14 +169,6 @@ pub fn prepare(
             })
         }
     };
-    let mut recordings = Vec::with_capacity(scenario.tests.len());
-    for test in &scenario.tests {
-        let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
-        recordings.push(match test.human {
-            HumanSource::Recording { .. } => Some(prepare_recording(test, mp, base_dir)?),
-            HumanSource::MinimumJerk { .. } => None,
-        });
-    }
     Ok(PreparedExperiment {
         scenario,
         model,
@@ -142,4 +178,60 @@ pub fn prepare(
         calibration,
         recordings,
     })
+}
+
+/// The longest a run of `test` (reach duration `reach_s` at factor 1) at speed factor
+/// `factor` can last (s): the lead time, the scaled reach, the longest wait and the time
+/// after the hand-over, plus one tick.
+pub fn longest_run_s(scenario: &Scenario, reach_s: f64, factor: f64) -> f64 {
+    scenario.lead_time_s
+        + reach_s * factor
+        + scenario.max_wait_after_hand_stop_s
+        + scenario.after_hand_over_s
+        + 1.0 / scenario.rate_hz
+}
+
+/// Checks the longest run and the sum of all runs against the tick budgets
+/// ([`handover_core::bounds::MAX_TICKS_PER_RUN`], `MAX_TICKS_PER_EXPERIMENT`).
+fn check_run_lengths(
+    scenario: &Scenario,
+    recordings: &[Option<crate::human::PreparedRecording>],
+    origin: &str,
+) -> Result<(), SimError> {
+    use handover_core::bounds::{MAX_TICKS_PER_EXPERIMENT, MAX_TICKS_PER_RUN};
+    let mut total = 0.0f64;
+    for (test, rec) in scenario.tests.iter().zip(recordings) {
+        let reach_s = match (&test.human, rec) {
+            (HumanSource::MinimumJerk { duration_s, .. }, _) => *duration_s,
+            (_, Some(r)) => r.duration_s,
+            (_, None) => 0.0,
+        };
+        for &f in &scenario.speed_factors {
+            let run_s = longest_run_s(scenario, reach_s, f);
+            let ticks = (run_s * scenario.rate_hz).ceil();
+            if !(ticks <= MAX_TICKS_PER_RUN as f64) {
+                return Err(SimError::Scenario {
+                    origin: origin.to_owned(),
+                    reason: format!(
+                        "run {}_x{f} may last {run_s:.1} s (lead_time_s + T × speed factor + max_wait_after_hand_stop_s + after_hand_over_s, T = {reach_s:.2} s), {ticks} ticks at rate_hz = {}: at most {MAX_TICKS_PER_RUN} ticks per run are allowed",
+                        test.name, scenario.rate_hz
+                    ),
+                });
+            }
+            total += ticks;
+        }
+    }
+    if !(total <= MAX_TICKS_PER_EXPERIMENT as f64) {
+        return Err(SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: format!(
+                "the {} runs ({} tests × {} speed_factors) may last {total} ticks together at rate_hz = {}: at most {MAX_TICKS_PER_EXPERIMENT} are allowed (shorten max_wait_after_hand_stop_s or run fewer tests or speeds)",
+                scenario.tests.len() * scenario.speed_factors.len(),
+                scenario.tests.len(),
+                scenario.speed_factors.len(),
+                scenario.rate_hz
+            ),
+        });
+    }
+    Ok(())
 }

@@ -249,16 +249,25 @@ impl Scenario {
         })
     }
 
-    /// Checks the values that are this crate's own (the controller, sensors and markers
-    /// are checked by their crates when they are built).
+    /// Checks every key that does not need the robot model or the recordings: every number
+    /// finite and inside its range ([`handover_core::bounds::BOUNDS`]), then this crate's
+    /// rules, the workspace, the controller, the sensors, the markers and the faults. The
+    /// rest ([`crate::prepare_from`]: q0 inside the joint limits, the length of every run)
+    /// follows when the experiment is prepared; `handover config check` and `handover run`
+    /// both go through [`crate::prepare_from`].
     ///
     /// # Errors
-    /// [`SimError::Scenario`] naming the key and the reason.
+    /// [`SimError::Scenario`] naming `origin` (the file), the key (its full dotted path) and
+    /// the reason or the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), SimError> {
         let bad = |key: &str, why: String| SimError::Scenario {
             origin: origin.to_owned(),
             reason: format!("{key}: {why}"),
         };
+        handover_core::bounds::check_all(self, "", "").map_err(|e| SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: e.to_string(),
+        })?;
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
             return Err(bad("rate_hz", format!("must be > 0, got {}", self.rate_hz)));
         }
@@ -330,6 +339,32 @@ impl Scenario {
                     "faults are set but sensing is \"ideal\" (no sensors to fault); remove the [faults] table or use sensing = \"virtual_kinects\"".into(),
                 ));
             }
+        }
+        // The embedded configurations' own rules, named by their full key in this file.
+        handover_control::ControllerParams::try_from(self.controller.clone()).map_err(|e| {
+            SimError::Scenario {
+                origin: origin.to_owned(),
+                reason: format!("controller.{e}"),
+            }
+        })?;
+        let reason_of = |e: PerceptionError| match e {
+            PerceptionError::Config { reason } => reason,
+            other => other.to_string(),
+        };
+        if self.sensing == Sensing::VirtualKinects {
+            self.sensors.validate().map_err(|e| SimError::Scenario {
+                origin: origin.to_owned(),
+                reason: format!("sensors.{}", reason_of(e)),
+            })?;
+            self.markers.validate().map_err(|e| SimError::Scenario {
+                origin: origin.to_owned(),
+                reason: match e {
+                    handover_calib::CalibError::InvalidConfig { reason, .. } => {
+                        format!("markers.{reason}")
+                    }
+                    other => format!("markers: {other}"),
+                },
+            })?;
         }
         let n_mp = self.workspace.meeting_spheres.len();
         let mut names = std::collections::BTreeSet::new();

@@ -54,9 +54,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         Action::Check { file } => {
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("cannot read {}", file.display()))?;
-            let scenario =
-                handover_sim::Scenario::from_toml_str(&text, &file.display().to_string())?;
-            let prep = handover_sim::prepare(scenario, file.parent())?;
+            let origin = file.display().to_string();
+            let scenario = handover_sim::Scenario::from_toml_str(&text, &origin)?;
+            // The same validation and preparation `handover run` does before any work.
+            let prep = handover_sim::prepare_from(scenario, &origin, file.parent())?;
             println!(
                 "{}: ok ({} tests × {} speeds = {} runs)",
                 file.display(),

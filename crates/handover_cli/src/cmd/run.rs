@@ -30,16 +30,21 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
-    let (mut scenario, base_dir) = match &args.scenario {
+    let (mut scenario, base_dir, origin) = match &args.scenario {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read scenario {}", path.display()))?;
             (
                 handover_sim::Scenario::from_toml_str(&text, &path.display().to_string())?,
                 path.parent().map(|p| p.to_path_buf()),
+                path.display().to_string(),
             )
         }
-        None => (handover_sim::Scenario::paper_protocol(), None),
+        None => (
+            handover_sim::Scenario::paper_protocol(),
+            None,
+            "embedded default".to_owned(),
+        ),
     };
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -53,7 +58,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .build_global()
             .context("cannot set the thread count")?;
     }
-    let prep = handover_sim::prepare(scenario, base_dir.as_deref())?;
+    // The same validation and preparation `handover config check` does.
+    let prep = handover_sim::prepare_from(scenario, &origin, base_dir.as_deref())?;
     let n_runs = prep.plan().len();
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(n_runs as u64);
