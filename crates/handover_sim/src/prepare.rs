@@ -209,7 +209,7 @@ fn check_run_lengths(
         for &f in &scenario.speed_factors {
             let run_s = longest_run_s(scenario, reach_s, f);
             let ticks = (run_s * scenario.rate_hz).ceil();
-            if !(ticks <= MAX_TICKS_PER_RUN as f64) {
+            if ticks.is_nan() || ticks > MAX_TICKS_PER_RUN as f64 {
                 return Err(SimError::Scenario {
                     origin: origin.to_owned(),
                     reason: format!(
@@ -221,7 +221,7 @@ fn check_run_lengths(
             total += ticks;
         }
     }
-    if !(total <= MAX_TICKS_PER_EXPERIMENT as f64) {
+    if total.is_nan() || total > MAX_TICKS_PER_EXPERIMENT as f64 {
         return Err(SimError::Scenario {
             origin: origin.to_owned(),
             reason: format!(

@@ -274,3 +274,16 @@ fn the_allocation_sites_refuse_extreme_values_when_validation_is_bypassed() {
     // And an unchanged run still runs.
     assert!(prepared_then(|_| {}).starts_with("ok: "));
 }
+
+#[test]
+fn a_sweep_spec_with_an_extreme_speed_factor_is_refused() {
+    let e = handover_sim::CampaignSpec::from_toml_str(
+        "scenario = \"embedded\"\nspeed_factors = [1e308]\n[[cells]]\nname = \"none\"\n",
+        "sweep.toml",
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "campaign spec sweep.toml: speed_factors[0] = 1e308: must be finite and within [0.1, 10] (time-scaling factor of the reach duration T)"
+    );
+}
