@@ -16,6 +16,8 @@
 //!   used by every configuration and calibration file.
 //! - **Workspace.** [`Workspace`]: V_OS, the meeting spheres V_MP, R_H and the table, validated
 //!   once; [`Side`], the body side that reaches.
+//! - **Input checks.** [`names::check_file_name`] for every name that becomes a file name;
+//!   [`input_limits`] for the bounds readers apply to coordinates and times.
 //! - **Messages.** What one tick produces ([`messages`]): controller status and the tick record
 //!   that reports, plots and replays read.
 #![warn(missing_docs)]
@@ -23,8 +25,10 @@
 pub mod body;
 pub mod body_capsules;
 pub mod geometry;
+pub mod input_limits;
 pub mod math;
 pub mod messages;
+pub mod names;
 pub mod pose_toml;
 pub mod time;
 pub mod workspace;

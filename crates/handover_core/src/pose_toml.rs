@@ -70,7 +70,8 @@ impl PoseToml {
     }
 
     /// The pose, after checking that exactly one orientation is given (a quaternion and a
-    /// matching matrix count as one) and that all numbers are finite.
+    /// matching matrix count as one), that all numbers are finite and that `translation_m`
+    /// and `look_at_m` lie within ±[`crate::input_limits::MAX_ABS_COORDINATE_M`] (100 m).
     ///
     /// # Errors
     /// A message naming the problem (the caller adds the file and table).
@@ -78,6 +79,10 @@ impl PoseToml {
         let t = Vector3::from(self.translation_m);
         if !t.iter().all(|v| v.is_finite()) {
             return Err("translation_m must be finite".to_owned());
+        }
+        crate::input_limits::check_coordinates_m("translation_m", &self.translation_m)?;
+        if let Some(target) = &self.look_at_m {
+            crate::input_limits::check_coordinates_m("look_at_m", target)?;
         }
         let given = usize::from(self.quaternion_wxyz.is_some() || self.rotation_rowmajor.is_some())
             + usize::from(self.roll_pitch_yaw_deg.is_some())
@@ -176,6 +181,22 @@ mod tests {
             ..PoseToml::default()
         };
         assert!(unnormalised.to_pose().unwrap_err().contains("norm"));
+
+        let far = PoseToml {
+            translation_m: [1e308, 0.0, 0.0],
+            quaternion_wxyz: Some([1.0, 0.0, 0.0, 0.0]),
+            ..PoseToml::default()
+        };
+        assert_eq!(
+            far.to_pose().unwrap_err(),
+            "translation_m: 1e308 m is outside ±100 m (the largest coordinate accepted)"
+        );
+        let look = PoseToml {
+            translation_m: [1.0, 0.0, 0.0],
+            look_at_m: Some([0.0, -1e308, 0.0]),
+            ..PoseToml::default()
+        };
+        assert!(look.to_pose().unwrap_err().starts_with("look_at_m: "));
     }
 
     #[test]

@@ -11,12 +11,17 @@
 //! handled by a [`ValidationConfig`] (default: error), and the `*_with` variants return the
 //! [`ValidationReport`] with the counts.
 //!
+//! Bounds (`handover_core::input_limits`): a finite coordinate beyond ±100 m, a timestamp
+//! beyond ±30 days or a recording spanning more than 1 day is refused with the line, so that
+//! no later stage (resampling) allocates without bound.
+//!
 //! Time: KinectReader ticks are 100 ns (`t_ns = 100 × ticks`); the skeleton-track CSV holds
 //! seconds (`t_ns = round(1e9 × t_s)`); Azure JSON holds microseconds.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
+use handover_core::input_limits::{self, MAX_ABS_COORDINATE_M, MAX_TRACK_SPAN_S};
 use handover_core::{BodyJoint, Point3, Skeleton, SkeletonTrack, TimeNs, TrackingState};
 
 use crate::error::{PerceptionError, Result};
@@ -58,6 +63,50 @@ fn parse_f64(source: &str, line: usize, what: &str, field: &str) -> Result<f64> 
         .trim()
         .parse::<f64>()
         .map_err(|_| parse_err(source, line, format!("{what}: '{field}' is not a number")))
+}
+
+/// A coordinate read from a file: finite values must lie within
+/// ±[`MAX_ABS_COORDINATE_M`] (non-finite ones are left to the [`ValidationConfig`]).
+fn check_coordinate(source: &str, line: usize, what: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v.abs() > MAX_ABS_COORDINATE_M {
+        return Err(parse_err(
+            source,
+            line,
+            format!(
+                "{what}: {} m is outside ±{MAX_ABS_COORDINATE_M} m (the largest coordinate accepted)",
+                input_limits::show(v)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+/// A timestamp read from a file (s): finite and within ±[`input_limits::MAX_ABS_TIME_S`].
+fn check_time(source: &str, line: usize, what: &str, t_s: f64) -> Result<()> {
+    input_limits::check_time_s(what, t_s).map_err(|reason| parse_err(source, line, reason))
+}
+
+/// The recording spans at most [`MAX_TRACK_SPAN_S`] from its first to its last frame
+/// (`lines[k]` is the file line of frame `k`, when known).
+fn check_span(source: &str, frames: &[Skeleton], lines: Option<&[usize]>) -> Result<()> {
+    let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
+        return Ok(());
+    };
+    let span_s = (last.time.0 as f64 - first.time.0 as f64) * 1e-9;
+    if span_s.abs() > MAX_TRACK_SPAN_S {
+        let line = lines
+            .and_then(|l| l.last().copied())
+            .unwrap_or(frames.len());
+        return Err(parse_err(
+            source,
+            line,
+            format!(
+                "the recording spans {} s from its first frame to this one, more than {MAX_TRACK_SPAN_S} s (1 day, the longest recording accepted)",
+                input_limits::show(span_s)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn parse_state(source: &str, line: usize, what: &str, field: &str) -> Result<TrackingState> {
@@ -124,6 +173,12 @@ pub fn parse_kinect_reader_csv(
                 format!("timestamp: '{}' is not an integer tick count", fields[0]),
             )
         })?;
+        check_time(
+            source,
+            line,
+            &format!("timestamp {ticks} ticks of 100 ns"),
+            ticks as f64 * 1e-7,
+        )?;
         let time_ns = ticks.checked_mul(100).ok_or_else(|| {
             parse_err(
                 source,
@@ -134,9 +189,13 @@ pub fn parse_kinect_reader_csv(
         let mut s = Skeleton::empty(TimeNs(time_ns));
         for j in BodyJoint::ALL {
             let b = 1 + 4 * j.index();
-            let x = parse_f64(source, line, &format!("{} x", j.name()), fields[b])?;
-            let y = parse_f64(source, line, &format!("{} y", j.name()), fields[b + 1])?;
-            let z = parse_f64(source, line, &format!("{} z", j.name()), fields[b + 2])?;
+            let coord = |axis: &str, field: &str| {
+                let what = format!("{} {axis}", j.name());
+                check_coordinate(source, line, &what, parse_f64(source, line, &what, field)?)
+            };
+            let x = coord("x", fields[b])?;
+            let y = coord("y", fields[b + 1])?;
+            let z = coord("z", fields[b + 2])?;
             let st = parse_state(source, line, &format!("{} state", j.name()), fields[b + 3])?;
             s.set(j, Point3::new(x, y, z), st);
         }
@@ -148,6 +207,7 @@ pub fn parse_kinect_reader_csv(
             path: source.into(),
         });
     }
+    check_span(source, &frames, Some(&lines))?;
     let (frames, report) = validate_frames(source, frames, Some(&lines), config)?;
     Ok((
         SkeletonTrack {
@@ -252,12 +312,17 @@ pub fn parse_skeleton_track_csv(
                 format!("t_s: '{}' is not a finite time", fields[0]),
             ));
         }
+        check_time(source, line, "t_s", t_s)?;
         let mut s = Skeleton::empty(TimeNs::from_secs_f64(t_s));
         for (c, j) in joints.iter().enumerate() {
             let b = 1 + 4 * c;
-            let x = parse_f64(source, line, &format!("{}_x", j.name()), fields[b])?;
-            let y = parse_f64(source, line, &format!("{}_y", j.name()), fields[b + 1])?;
-            let z = parse_f64(source, line, &format!("{}_z", j.name()), fields[b + 2])?;
+            let coord = |axis: &str, field: &str| {
+                let what = format!("{}_{axis}", j.name());
+                check_coordinate(source, line, &what, parse_f64(source, line, &what, field)?)
+            };
+            let x = coord("x", fields[b])?;
+            let y = coord("y", fields[b + 1])?;
+            let z = coord("z", fields[b + 2])?;
             let st = parse_state(source, line, &format!("{}_state", j.name()), fields[b + 3])?;
             s.set(*j, Point3::new(x, y, z), st);
         }
@@ -269,6 +334,7 @@ pub fn parse_skeleton_track_csv(
             path: source.into(),
         });
     }
+    check_span(source, &frames, Some(&lines))?;
     let (frames, report) = validate_frames(source, frames, Some(&lines), config)?;
     Ok((
         SkeletonTrack {
@@ -587,6 +653,12 @@ pub fn parse_azure_kinect_json(
     }
     let mut frames = Vec::with_capacity(file.frames.len());
     for (k, f) in file.frames.iter().enumerate() {
+        check_time(
+            source,
+            0,
+            &format!("frame {k}: timestamp_usec {}", f.timestamp_usec),
+            f.timestamp_usec as f64 * 1e-6,
+        )?;
         let time_ns = f.timestamp_usec.checked_mul(1000).ok_or_else(|| {
             parse_err(
                 source,
@@ -620,6 +692,14 @@ pub fn parse_azure_kinect_json(
                         format!("frame {k}: joint {} is not finite", j.name()),
                     ));
                 }
+                for v in [x, y, z] {
+                    check_coordinate(
+                        source,
+                        0,
+                        &format!("frame {k}: joint {}", j.name()),
+                        v * 1e-3,
+                    )?;
+                }
                 s.set(
                     j,
                     Point3::new(x * 1e-3, y * 1e-3, z * 1e-3),
@@ -629,6 +709,7 @@ pub fn parse_azure_kinect_json(
         }
         frames.push(s);
     }
+    check_span(source, &frames, None)?;
     let (frames, _) = validate_frames(source, frames, None, &ValidationConfig::default())?;
     Ok(SkeletonTrack {
         name: source.to_string(),

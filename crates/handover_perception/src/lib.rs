@@ -89,7 +89,8 @@ pub use reach::{
     segment_reaches,
 };
 pub use resample::{
-    KINECT_RATE_HZ, PAPER_TIME_FACTORS, crop, interpolate_at, resample, time_scale,
+    KINECT_RATE_HZ, MAX_RESAMPLED_FRAMES, PAPER_TIME_FACTORS, crop, interpolate_at, resample,
+    time_scale,
 };
 pub use twin::{
     ErrorStats, FusionEvaluation, TwinRun, evaluate, fuse_views, fused_track, run_twin,

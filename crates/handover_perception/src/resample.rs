@@ -17,10 +17,15 @@
 
 use handover_core::{BodyJoint, Skeleton, SkeletonTrack, TimeNs, TrackingState};
 
+use handover_core::input_limits::MAX_TRACK_SPAN_S;
+
 use crate::error::{Result, config_err};
 
 /// The paper's speed factors on the reach's total time T (§2): 0.6 T is the fastest.
 pub const PAPER_TIME_FACTORS: [f64; 5] = [0.6, 0.8, 1.0, 1.3, 1.6];
+
+/// Most frames [`resample`] makes: one day at 30 Hz (2,592,000 frames of 640 bytes, ≈ 1.7 GB).
+pub const MAX_RESAMPLED_FRAMES: usize = 2_592_000;
 
 /// The Kinect v2 skeleton rate (Hz), the paper's resampling rate.
 pub const KINECT_RATE_HZ: f64 = 30.0;
@@ -30,7 +35,8 @@ pub const KINECT_RATE_HZ: f64 = 30.0;
 /// the same and every duration is multiplied by `factor` (factor < 1 is faster).
 ///
 /// # Errors
-/// [`crate::PerceptionError::Config`] if `factor` is not finite and > 0.
+/// [`crate::PerceptionError::Config`] if `factor` is not finite and > 0, or if the scaled
+/// track would span more than [`MAX_TRACK_SPAN_S`] (1 day).
 pub fn time_scale(track: &SkeletonTrack, factor: f64) -> Result<SkeletonTrack> {
     if !(factor.is_finite() && factor > 0.0) {
         return Err(config_err(format!(
@@ -40,7 +46,14 @@ pub fn time_scale(track: &SkeletonTrack, factor: f64) -> Result<SkeletonTrack> {
     let t0 = track.frames.first().map(|f| f.time.0).unwrap_or(0);
     let mut out = track.clone();
     for f in out.frames.iter_mut() {
-        f.time = TimeNs(t0 + ((f.time.0 - t0) as f64 * factor).round() as i64);
+        let scaled_s = (f.time.0 as f64 - t0 as f64) * 1e-9 * factor;
+        if scaled_s.abs() > MAX_TRACK_SPAN_S {
+            return Err(config_err(format!(
+                "time factor {factor}: the scaled track would span {} s, more than {MAX_TRACK_SPAN_S} s (1 day)",
+                handover_core::input_limits::show(scaled_s)
+            )));
+        }
+        f.time = TimeNs(t0 + (scaled_s * 1e9).round() as i64);
     }
     out.metadata
         .push(("time_factor".into(), format!("{factor}")));
@@ -96,8 +109,12 @@ pub fn interpolate_at(track: &SkeletonTrack, t: TimeNs) -> Option<Skeleton> {
 /// `track` resampled at `rate_hz` from its first frame: sample `k` is at
 /// `t_0 + TimeNs::of_tick(k, rate_hz)`, for every such time up to the last frame's.
 ///
+/// At most [`MAX_RESAMPLED_FRAMES`] frames are made (one day at 30 Hz, about 1.7 GB); a
+/// longer track or a higher rate is an error before anything is allocated.
+///
 /// # Errors
-/// [`crate::PerceptionError::Config`] if `rate_hz` is not finite and > 0.
+/// [`crate::PerceptionError::Config`] if `rate_hz` is not finite and > 0, or if the result
+/// would hold more than [`MAX_RESAMPLED_FRAMES`] frames.
 pub fn resample(track: &SkeletonTrack, rate_hz: f64) -> Result<SkeletonTrack> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(config_err(format!(
@@ -106,7 +123,18 @@ pub fn resample(track: &SkeletonTrack, rate_hz: f64) -> Result<SkeletonTrack> {
     }
     let mut frames = Vec::new();
     if let (Some(first), Some(last)) = (track.frames.first(), track.frames.last()) {
-        let n = ((last.time.0 - first.time.0) as f64 * 1e-9 * rate_hz + 1e-9).floor() as u64;
+        let span_s = (last.time.0 as f64 - first.time.0 as f64) * 1e-9;
+        let n_f = (span_s * rate_hz + 1e-9).floor();
+        if !(n_f < MAX_RESAMPLED_FRAMES as f64) {
+            return Err(config_err(format!(
+                "resampling {} s at {} Hz would make {} frames, more than {MAX_RESAMPLED_FRAMES} \
+                 (one day at 30 Hz)",
+                handover_core::input_limits::show(span_s),
+                handover_core::input_limits::show(rate_hz),
+                handover_core::input_limits::show(n_f + 1.0)
+            )));
+        }
+        let n = n_f as u64;
         frames.reserve(n as usize + 1);
         for k in 0..=n {
             let t = TimeNs(first.time.0 + TimeNs::of_tick(k, rate_hz).0);
@@ -216,5 +244,24 @@ mod tests {
         }
         assert!(time_scale(&track, 0.0).is_err());
         assert!(resample(&track, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn huge_spans_and_factors_are_errors_not_allocations() {
+        // The issue's cases: a track reaching t = 1e308 s (clamped to the i64 range here, as a
+        // reader without bounds would have stored it) and a speed factor of 1e308.
+        let mut track = track_of(&[0.0, 1.0]);
+        track.frames[1].time = TimeNs(i64::MAX);
+        let e = resample(&track, 30.0).unwrap_err().to_string();
+        assert!(e.contains("more than 2592000"), "{e}");
+        let track = track_of(&[0.0, 1.0]);
+        let e = time_scale(&track, 1e308).unwrap_err().to_string();
+        assert!(e.contains("would span 1e308 s, more than 86400 s"), "{e}");
+        let e = resample(&track, 1e308).unwrap_err().to_string();
+        assert!(e.contains("at 1e308 Hz"), "{e}");
+        // One day at 30 Hz is the limit, just inside.
+        let mut day = track_of(&[0.0, 1.0]);
+        day.frames[1].time = TimeNs::from_secs_f64(MAX_TRACK_SPAN_S);
+        assert!(resample(&day, 31.0).is_err());
     }
 }
