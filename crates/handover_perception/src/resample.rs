@@ -125,7 +125,7 @@ pub fn resample(track: &SkeletonTrack, rate_hz: f64) -> Result<SkeletonTrack> {
     if let (Some(first), Some(last)) = (track.frames.first(), track.frames.last()) {
         let span_s = (last.time.0 as f64 - first.time.0 as f64) * 1e-9;
         let n_f = (span_s * rate_hz + 1e-9).floor();
-        if !(n_f < MAX_RESAMPLED_FRAMES as f64) {
+        if n_f.is_nan() || n_f >= MAX_RESAMPLED_FRAMES as f64 {
             return Err(config_err(format!(
                 "resampling {} s at {} Hz would make {} frames, more than {MAX_RESAMPLED_FRAMES} \
                  (one day at 30 Hz)",
