@@ -109,8 +109,12 @@ pub fn write_calibration(
 /// Parses sensor poses (`[sensors.<name>.world_from_sensor]` tables) from TOML text; `name` is
 /// used in error messages.
 ///
+/// Sensor names become file names (`render-markers` writes `<name>_<frame>.ply`), so each is
+/// checked by [`handover_core::names::check_file_name`].
+///
 /// # Errors
-/// [`CalibError::Toml`] for syntax, shape or pose errors, or when no sensor is listed.
+/// [`CalibError::Toml`] for syntax, shape or pose errors, a sensor name that is not a plain
+/// file name (`../../escaped`), or when no sensor is listed.
 pub fn parse_sensor_poses(text: &str, name: &Path) -> Result<BTreeMap<String, Pose>, CalibError> {
     let err = |reason: String| CalibError::Toml {
         path: name.to_owned(),
@@ -123,6 +127,8 @@ pub fn parse_sensor_poses(text: &str, name: &Path) -> Result<BTreeMap<String, Po
     file.sensors
         .into_iter()
         .map(|(sensor, entry)| {
+            handover_core::names::check_file_name(&sensor)
+                .map_err(|e| err(format!("sensors.{sensor:?}: {e}")))?;
             let pose = entry
                 .world_from_sensor
                 .to_pose()

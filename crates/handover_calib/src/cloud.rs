@@ -5,8 +5,11 @@
 //! elements are read and ignored), through the `ply-rs-bw` crate (a maintained fork of
 //! `ply-rs`). Everything else is refused with [`CalibError::Ply`] naming the
 //! file and the reason: an empty file, a malformed header, big-endian payloads, missing or
-//! integer coordinates, a truncated payload, or no vertex at all. Non-finite points (NaN is how
-//! many depth cameras mark "no return") are dropped.
+//! integer coordinates, a truncated payload (more vertices declared than held), data after the
+//! declared elements (fewer declared than held), a `format` version other than 1.0, an
+//! infinite coordinate (also a `float` written as `1e308`, which overflows to infinity) or one
+//! beyond ±100 m (`handover_core::input_limits`), naming the vertex; or no vertex at all. NaN
+//! points (how many depth cameras mark "no return") are dropped.
 //!
 //! Writing produces a `vertex` element with `float` x/y/z, ASCII or binary little-endian.
 
@@ -22,6 +25,7 @@ use ply_rs_bw::writer::Writer;
 
 use crate::error::CalibError;
 use handover_core::Point3;
+use handover_core::input_limits::check_coordinates_m;
 
 /// An unorganised point cloud, positions in the frame of the sensor that measured it.
 ///
@@ -137,6 +141,12 @@ pub fn read_ply_from<R: Read>(source: R, name: &Path) -> Result<PointCloud, Cali
     let header = parser
         .read_header(&mut reader)
         .map_err(|e| err(format!("malformed header: {e}")))?;
+    if (header.version.major, header.version.minor) != (1, 0) {
+        return Err(err(format!(
+            "format version {}.{} is not supported (only PLY 1.0)",
+            header.version.major, header.version.minor
+        )));
+    }
     if header.encoding == Encoding::BinaryBigEndian {
         return Err(err(
             "binary_big_endian payloads are not supported (use ascii or binary_little_endian)"
@@ -159,6 +169,7 @@ pub fn read_ply_from<R: Read>(source: R, name: &Path) -> Result<PointCloud, Cali
             },
         }
     }
+    let vertex_count = vertex_def.count;
     let mut points = Vec::new();
     for (key, element_def) in &header.elements {
         let elements = parser
@@ -172,12 +183,44 @@ pub fn read_ply_from<R: Read>(source: R, name: &Path) -> Result<PointCloud, Cali
                 err(format!("{what} in element `{key}`: {e}"))
             })?;
         if key == "vertex" {
-            points = elements
-                .into_iter()
-                .map(|v| Point3::new(v.x, v.y, v.z))
-                .filter(|p| p.coords.iter().all(|c| c.is_finite()))
-                .collect();
+            points = Vec::with_capacity(elements.len());
+            for (i, v) in elements.into_iter().enumerate() {
+                let p = Point3::new(v.x, v.y, v.z);
+                if p.coords.iter().any(|c| c.is_nan()) {
+                    continue; // "no return"
+                }
+                if let Err(reason) = check_coordinates_m("x, y, z", p.coords.as_slice()) {
+                    return Err(err(format!(
+                        "vertex {i} (counted from 0): {reason}{}",
+                        if p.coords.iter().any(|c| c.is_infinite()) {
+                            " (a value too large for its type reads as infinite)"
+                        } else {
+                            ""
+                        }
+                    )));
+                }
+                points.push(p);
+            }
         }
+    }
+    // Data after the declared elements: the header declares fewer vertices (or other
+    // elements) than the file holds, so what the file means is unclear.
+    let mut rest = Vec::new();
+    reader
+        .get_mut()
+        .take(1 << 16)
+        .read_to_end(&mut rest)
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    let extra = match header.encoding {
+        Encoding::Ascii => rest.iter().any(|b| !b.is_ascii_whitespace()),
+        _ => !rest.is_empty(),
+    };
+    if extra {
+        let declared = vertex_count;
+        return Err(err(format!(
+            "data after the last declared element (the header declares {declared} vertices; \
+             does the file hold more?)"
+        )));
     }
     if points.is_empty() {
         return Err(err("the file holds no finite vertex".to_owned()));

@@ -193,10 +193,13 @@ impl SensorPoses {
     /// Parses a sensor-pose file.
     ///
     /// # Errors
-    /// [`crate::PerceptionError::Config`] for TOML errors or unknown keys.
+    /// [`crate::PerceptionError::Config`] for TOML errors, unknown keys, or a sensor name
+    /// that is not a plain file name ([`handover_core::names::check_file_name`]).
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let p: Self = toml::from_str(text).map_err(|e| config_err(format!("sensor poses: {e}")))?;
         for name in p.sensors.keys() {
+            handover_core::names::check_file_name(name)
+                .map_err(|e| config_err(format!("sensor poses: sensors.{name:?}: {e}")))?;
             p.pose(name)?;
         }
         Ok(p)

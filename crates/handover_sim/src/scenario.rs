@@ -352,6 +352,11 @@ impl Scenario {
                     ),
                 ));
             }
+            // Test and set names become folder names (`runs/<test>_x<speed>`, `<out>/<set>/`).
+            for (key, name) in [("name", &t.name), ("set", &t.set)] {
+                handover_core::names::check_file_name(name)
+                    .map_err(|e| bad(&format!("tests[{i}].{key}"), e))?;
+            }
             if let HumanSource::MinimumJerk { duration_s, .. } = &t.human
                 && !(duration_s.is_finite() && *duration_s > 0.0)
             {
