@@ -46,6 +46,9 @@
 //!   elements. The same pass checks every number of every joint's `<origin>`, `<axis>` and
 //!   `<limit>` first, so a bad number is reported with its joint, attribute and line
 //!   instead of as a generic parse error.
+//! - Bounds (`handover_core::input_limits`): every `<origin xyz>` and every prismatic
+//!   limit within ±100 m, and the offsets along the chain from base to tip summing to at most
+//!   [`MAX_CHAIN_LENGTH_M`] (100 m), so that no forward kinematics overflows to infinity.
 //! - XML that is not well-formed is reported with its line and column. A `<!DOCTYPE>` is
 //!   accepted (as `urdf-rs` accepts it).
 //! - Meshes, inertias, collisions and transmissions are ignored (no file is opened).
@@ -56,6 +59,10 @@
 
 use crate::error::RobotError;
 use crate::iiwa::pose_from_xyz_rpy;
+use handover_core::input_limits::{MAX_ABS_COORDINATE_M, show};
+
+/// Largest accepted sum of the joint-origin offsets along the chain from base to tip (m).
+pub const MAX_CHAIN_LENGTH_M: f64 = 100.0;
 use crate::model::{ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
 use handover_core::{Point3, Pose, Vector3};
 use nalgebra::Unit;
@@ -427,11 +434,27 @@ fn fold_chain(
 ) -> Result<(Vec<JointModel>, Pose), RobotError> {
     let mut joints = Vec::new();
     let mut pending = Pose::identity();
+    // Sum of the offsets along the chain (m): bounded, so that no product of origins grows
+    // without bound (a long chain of 100 m offsets).
+    let mut chain_length_m = 0.0;
     for &k in path {
         let j = &robot.joints[k];
         let found = scanned.get(&j.name);
         let line = found.map(|s| s.line);
         let origin = joint_origin(j, line)?;
+        chain_length_m += origin.translation.vector.norm();
+        if chain_length_m > MAX_CHAIN_LENGTH_M {
+            return Err(RobotError::BadNumber {
+                joint: j.name.clone(),
+                line,
+                attribute: "origin xyz".to_owned(),
+                value: format!(
+                    "{} {} {}",
+                    j.origin.xyz[0], j.origin.xyz[1], j.origin.xyz[2]
+                ),
+                expected: "offsets along the chain from the base summing to at most 100 m",
+            });
+        }
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => {
                 pending *= origin;
@@ -447,6 +470,8 @@ fn fold_chain(
             return Err(unsupported(j, line, &format!("mimic (of `{}`)", m.joint)));
         }
         let axis = finite3(&j.name, line, "axis xyz", j.axis.xyz.0)?;
+        // Scaled by its largest element first, so that `1e308 1e308 0` does not overflow.
+        let axis = axis / axis.amax().max(f64::MIN_POSITIVE);
         let norm = axis.norm();
         if norm < 1e-12 {
             return Err(RobotError::ZeroAxis {
@@ -573,6 +598,15 @@ fn finite3(
 
 fn joint_origin(j: &urdf_rs::Joint, line: Option<u32>) -> Result<Pose, RobotError> {
     let xyz = finite3(&j.name, line, "origin xyz", j.origin.xyz.0)?;
+    if xyz.amax() > MAX_ABS_COORDINATE_M {
+        return Err(RobotError::BadNumber {
+            joint: j.name.clone(),
+            line,
+            attribute: "origin xyz".to_owned(),
+            value: format!("{} {} {}", show(xyz.x), show(xyz.y), show(xyz.z)),
+            expected: "3 numbers within ±100 m",
+        });
+    }
     let rpy = finite3(&j.name, line, "origin rpy", j.origin.rpy.0)?;
     Ok(pose_from_xyz_rpy(xyz.into(), rpy.into()))
 }
@@ -612,6 +646,19 @@ fn joint_limits(
                 value: "NaN".into(),
                 expected: "a number",
             });
+        }
+    }
+    if kind_name == "prismatic" {
+        for (attribute, x) in [("limit lower", lower), ("limit upper", upper)] {
+            if x.is_finite() && x.abs() > MAX_ABS_COORDINATE_M {
+                return Err(RobotError::BadNumber {
+                    joint: j.name.clone(),
+                    line,
+                    attribute: attribute.to_owned(),
+                    value: show(x),
+                    expected: "a prismatic limit within ±100 m",
+                });
+            }
         }
     }
     if lower > upper {

@@ -70,7 +70,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let mut data = model.new_data();
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    for q in &configurations {
+    for (k, q) in configurations.iter().enumerate() {
         forward_kinematics(&model, &mut data, q);
         let p = data.base_from_tip.translation.vector;
         let r = data.base_from_tip.rotation.to_rotation_matrix();
@@ -85,6 +85,20 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         let rows = (0..6)
             .map(|i| (0..n).map(|k| jac[(i, k)]).collect())
             .collect();
+        // JSON has no infinity (serde_json writes `null`): refuse instead of printing it.
+        if !(p.iter().chain(rot.iter()).all(|v| v.is_finite()) && jac.iter().all(|v| v.is_finite()))
+        {
+            bail!(
+                "configuration {} ({}): forward kinematics is not finite (tip at {:?}); \
+                 the arm's offsets or q are too large",
+                k + 1,
+                q.iter()
+                    .map(|v| v.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                [p.x, p.y, p.z]
+            );
+        }
         let line = KinematicsLine {
             tip_position_m: [p.x, p.y, p.z],
             tip_rotation_rowmajor: rot,

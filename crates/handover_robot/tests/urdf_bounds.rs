@@ -1,0 +1,76 @@
+//! Issue #13: a URDF whose offsets are huge, or whose offsets sum beyond any arm, is refused
+//! naming the joint, attribute and line (it used to give forward kinematics of `inf`, printed
+//! as JSON `null` with exit 0).
+
+use handover_robot::{UrdfOptions, load_urdf_str};
+
+/// A chain of `n` revolute joints, each offset by `xyz` from its parent.
+fn chain(n: usize, xyz: &str, kind: &str, limits: &str) -> String {
+    let mut s = String::from("<robot name=\"r\">\n<link name=\"l0\"/>\n");
+    for i in 1..=n {
+        s.push_str(&format!(
+            "<link name=\"l{i}\"/>\n<joint name=\"j{i}\" type=\"{kind}\"><parent link=\"l{}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"{xyz}\"/><axis xyz=\"0 0 1\"/><limit {limits} effort=\"1\" velocity=\"1\"/></joint>\n",
+            i - 1
+        ));
+    }
+    s.push_str("</robot>\n");
+    s
+}
+
+fn err(text: &str) -> String {
+    load_urdf_str(text, &UrdfOptions::default())
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn huge_offsets_are_refused() {
+    assert_eq!(
+        err(&chain(
+            2,
+            "0 0 1e308",
+            "revolute",
+            "lower=\"-1\" upper=\"1\""
+        )),
+        "joint `j1` (line 4): attribute `origin xyz` = \"0 0 1e308\" is invalid: expected 3 numbers within ±100 m"
+    );
+}
+
+#[test]
+fn offsets_summing_beyond_100_m_are_refused() {
+    // Each offset is fine, the chain is not: 3 × 40 m.
+    assert_eq!(
+        err(&chain(3, "0 0 40", "revolute", "lower=\"-1\" upper=\"1\"")),
+        "joint `j3` (line 8): attribute `origin xyz` = \"0 0 40\" is invalid: expected offsets along the chain from the base summing to at most 100 m"
+    );
+    assert!(
+        load_urdf_str(
+            &chain(2, "0 0 40", "revolute", "lower=\"-1\" upper=\"1\""),
+            &UrdfOptions::default()
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn huge_prismatic_limits_and_axes() {
+    assert_eq!(
+        err(&chain(
+            1,
+            "0 0 0.1",
+            "prismatic",
+            "lower=\"0\" upper=\"1e308\""
+        )),
+        "joint `j1` (line 4): attribute `limit upper` = \"1e308\" is invalid: expected a prismatic limit within ±100 m"
+    );
+    // A huge but finite axis is normalised without overflow.
+    let text = chain(1, "0 0 0.1", "revolute", "lower=\"-1\" upper=\"1\"")
+        .replace("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"1e308 1e308 0\"/>");
+    let arm = load_urdf_str(&text, &UrdfOptions::default()).unwrap();
+    let a = arm.model.joints[0].axis;
+    assert!(
+        (a.x - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12,
+        "{a:?}"
+    );
+}
