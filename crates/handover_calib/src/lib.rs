@@ -89,5 +89,5 @@ pub use layout::{ConeGeometry, MarkerDistances, MarkerLayout, default_layout_tom
 pub use pose_toml::PoseToml;
 pub use render::{
     BoxParams, CylinderParams, DepthIntrinsics, NoiseParams, RenderParams, SceneParams,
-    TableParams, render_frames, render_marker_cloud,
+    TableParams, render_frames, render_frames_iter, render_marker_cloud,
 };

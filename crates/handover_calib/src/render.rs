@@ -589,11 +589,23 @@ pub fn render_frames(
     seed: u64,
     stream: u64,
 ) -> Vec<PointCloud> {
+    render_frames_iter(layout, world_from_sensor, params, frames, seed, stream).collect()
+}
+
+/// The frames of [`render_frames`] one at a time, made as they are asked for, so that a caller
+/// writing each to disk holds one frame in memory however many it renders. The same `seed`
+/// and `stream` give the same clouds as [`render_frames`].
+pub fn render_frames_iter<'a>(
+    layout: &'a MarkerLayout,
+    world_from_sensor: &'a Pose,
+    params: &'a RenderParams,
+    frames: usize,
+    seed: u64,
+    stream: u64,
+) -> impl Iterator<Item = PointCloud> + 'a {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
-    (0..frames)
-        .map(|_| render_marker_cloud(layout, world_from_sensor, params, &mut rng))
-        .collect()
+    (0..frames).map(move |_| render_marker_cloud(layout, world_from_sensor, params, &mut rng))
 }
 
 #[cfg(test)]

@@ -13,6 +13,15 @@ pub enum ResultsError {
         #[source]
         source: std::io::Error,
     },
+    /// An output path is refused before anything is written (non-empty without `--force`,
+    /// a file where a folder is expected, equal to an input).
+    #[error("output {}: {reason}", path.display())]
+    Output {
+        /// The output file or folder.
+        path: std::path::PathBuf,
+        /// Why it is refused.
+        reason: String,
+    },
 }
 
 impl ResultsError {

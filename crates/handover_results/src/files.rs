@@ -151,8 +151,11 @@ pub fn summary_csv(summary: &Summary) -> String {
 /// Writes `summary.json`, `summary.csv`, `resolved_scenario.toml` and
 /// `runs/<name>/ticks.csv` into `out_dir` (created if needed). Returns the paths written.
 ///
+/// Write into an [`crate::AtomicDir`] so that a failure leaves nothing behind.
+///
 /// # Errors
-/// [`ResultsError::Io`] naming the file.
+/// [`ResultsError::Io`] naming the file; [`ResultsError::Output`] for a run name that is not
+/// a plain file name.
 pub fn write_outputs(
     out_dir: &Path,
     summary: &Summary,
@@ -173,6 +176,10 @@ pub fn write_outputs(
     write(&p, resolved_scenario_toml)?;
     written.push(p);
     for r in &summary.runs {
+        handover_core::names::check_file_name(&r.name).map_err(|reason| ResultsError::Output {
+            path: out_dir.join("runs"),
+            reason: format!("run name: {reason}"),
+        })?;
         let d = out_dir.join("runs").join(&r.name);
         std::fs::create_dir_all(&d).map_err(|e| ResultsError::io(&d, e))?;
         let p = d.join("ticks.csv");

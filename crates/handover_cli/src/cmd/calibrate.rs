@@ -33,9 +33,12 @@ struct RawArgs {
     /// clouds before it.
     #[arg(long = "sensor", value_name = "NAME", required = true, action = clap::ArgAction::Append)]
     sensors: Vec<String>,
-    /// Output calibration file.
+    /// Output calibration file, written atomically; refused if it exists, unless --force.
     #[arg(long, value_name = "calib.toml")]
     out: PathBuf,
+    /// Replace an existing --out (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
     /// Seed of the RANSAC and Monte-Carlo draws.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -48,6 +51,7 @@ pub(crate) struct Args {
     /// Clouds per sensor, in command-line order.
     groups: BTreeMap<String, Vec<PathBuf>>,
     out: PathBuf,
+    force: bool,
     seed: u64,
 }
 
@@ -119,6 +123,7 @@ impl FromArgMatches for Args {
             layout: raw.layout,
             groups,
             out: raw.out,
+            force: raw.force,
             seed: raw.seed,
         })
     }
@@ -139,6 +144,15 @@ impl clap::Args for Args {
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs: Vec<(&str, &std::path::Path)> = args
+        .groups
+        .values()
+        .flatten()
+        .map(|p| ("--cloud", p.as_path()))
+        .collect();
+    inputs.extend(args.layout.as_deref().map(|p| ("--layout", p)));
+    handover_results::check_output_not_input(&args.out, &inputs)?;
+    let out = handover_results::AtomicFile::create(&args.out, args.force)?;
     let layout = match &args.layout {
         Some(path) => MarkerLayout::from_path(path)?,
         None => MarkerLayout::default(),
@@ -181,7 +195,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         );
         results.insert(sensor.clone(), calib);
     }
-    write_calibration(&args.out, &results)?;
+    write_calibration(out.path(), &results)?;
+    out.commit()?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

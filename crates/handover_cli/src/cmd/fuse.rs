@@ -25,12 +25,21 @@ pub(crate) struct Args {
     /// Name of sensor B's table in the calibration file.
     #[arg(long, default_value = "sensor_b")]
     name_b: String,
-    /// Output skeleton-track CSV (world frame).
+    /// Output skeleton-track CSV (world frame), written atomically (a temporary file beside
+    /// it, renamed at the end); refused if it exists, unless --force.
     #[arg(long)]
     out: PathBuf,
+    /// Replace an existing --out (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    handover_results::check_output_not_input(
+        &args.out,
+        &[("--a", &args.a), ("--b", &args.b), ("--calib", &args.calib)],
+    )?;
+    let out = handover_results::AtomicFile::create(&args.out, args.force)?;
     let a = hp::read_track(&args.a)?;
     let b = hp::read_track(&args.b)?;
     let text = std::fs::read_to_string(&args.calib)
@@ -47,11 +56,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         &hp::FusionConfig::default(),
     )?;
     let track = hp::fused_track("fused", &fused);
-    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
-    hp::write_skeleton_track_csv(&args.out, &track)?;
+    hp::write_skeleton_track_csv(out.path(), &track)?;
+    out.commit()?;
     println!(
         "fused {} frames ({}) -> {}",
         track.frames.len(),

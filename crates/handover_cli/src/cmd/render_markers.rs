@@ -11,9 +11,14 @@
 
 use std::path::PathBuf;
 
+use anyhow::bail;
 use handover_calib::{
-    MarkerLayout, PlyEncoding, RenderParams, read_sensor_poses, render_frames, write_ply,
+    MarkerLayout, PlyEncoding, RenderParams, read_sensor_poses, render_frames_iter, write_ply,
 };
+
+/// Most frames per sensor: 100,000 (a binary frame of the default scene is ≈ 0.3 MB, so at
+/// most ≈ 30 GB per sensor on disk; memory holds one frame whatever the count).
+pub(crate) const MAX_FRAMES: usize = 100_000;
 
 /// Arguments of `handover render-markers`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +29,7 @@ pub(crate) struct Args {
     /// Sensor poses (`[sensors.<name>.world_from_sensor]` tables).
     #[arg(long = "sensor-pose", value_name = "FILE.toml")]
     sensor_pose: PathBuf,
-    /// Frames per sensor (independent noise, static scene).
+    /// Frames per sensor (independent noise, static scene), 1 to 100000.
     #[arg(long, default_value_t = 1)]
     frames: usize,
     /// Seed of the noise.
@@ -33,19 +38,31 @@ pub(crate) struct Args {
     /// Write ASCII PLY instead of binary little-endian.
     #[arg(long)]
     ascii: bool,
-    /// Output directory (created if missing).
+    /// Output directory, written atomically (refused if not empty, unless --force).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// Replace a non-empty --out whole (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    if args.frames == 0 || args.frames > MAX_FRAMES {
+        bail!(
+            "--frames {} is outside 1..={MAX_FRAMES} (frames per sensor)",
+            args.frames
+        );
+    }
+    let mut inputs = vec![("--sensor-pose", args.sensor_pose.as_path())];
+    inputs.extend(args.layout.as_deref().map(|p| ("--layout", p)));
+    handover_results::check_output_not_input(&args.out, &inputs)?;
     let layout = match &args.layout {
         Some(path) => MarkerLayout::from_path(path)?,
         None => MarkerLayout::default(),
     };
+    // Sensor names are checked as file names by the reader (`../../escaped` is refused).
     let poses = read_sensor_poses(&args.sensor_pose)?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", args.out.display()))?;
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let params = RenderParams::default();
     let encoding = if args.ascii {
         PlyEncoding::Ascii
@@ -54,7 +71,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     };
     // One noise stream per sensor (in name order), so adding a sensor leaves the others' clouds unchanged.
     for (stream, (name, world_from_sensor)) in (0u64..).zip(&poses) {
-        let clouds = render_frames(
+        let clouds = render_frames_iter(
             &layout,
             world_from_sensor,
             &params,
@@ -62,11 +79,12 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             args.seed,
             stream,
         );
-        for (frame, cloud) in clouds.iter().enumerate() {
-            let path = args.out.join(format!("{name}_{frame:03}.ply"));
-            write_ply(&path, cloud, encoding)?;
-            println!("{}: {} points", path.display(), cloud.len());
+        for (frame, cloud) in clouds.enumerate() {
+            let file = format!("{name}_{frame:03}.ply");
+            write_ply(&out.path().join(&file), &cloud, encoding)?;
+            println!("{}: {} points", args.out.join(&file).display(), cloud.len());
         }
     }
+    out.commit()?;
     Ok(())
 }

@@ -12,9 +12,12 @@ pub(crate) struct Args {
     /// (`handover config print-default`).
     #[arg(long)]
     scenario: Option<PathBuf>,
-    /// Output folder.
+    /// Output folder, written atomically (a temporary folder beside it, renamed at the end).
     #[arg(long, default_value = "handover-out")]
     out: PathBuf,
+    /// Replace a non-empty --out whole (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
     /// Override the scenario's seed.
     #[arg(long)]
     seed: Option<u64>,
@@ -53,6 +56,12 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .build_global()
             .context("cannot set the thread count")?;
     }
+    if let Some(path) = &args.scenario {
+        handover_results::check_output_not_input(&args.out, &[("--scenario", path)])?;
+    }
+    // Refuse a non-empty --out before any work; everything goes into `out.path()` until the
+    // commit, so a failure leaves the destination as it was.
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let prep = handover_sim::prepare(scenario, base_dir.as_deref())?;
     let n_runs = prep.plan().len();
     let bar = if std::io::stderr().is_terminal() {
@@ -71,14 +80,15 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let summary = prep.run_summary(&|| bar.inc(1))?;
     bar.finish_and_clear();
     handover_results::write_outputs(
-        &args.out,
+        out.path(),
         &summary,
         &prep.scenario.to_toml_string()?,
         prep.model.dof(),
     )?;
     if !args.no_report {
-        crate::cmd::report::write_report(&args.out, &prep, &summary)?;
+        crate::cmd::report::write_report(out.path(), &prep, &summary)?;
     }
+    out.commit()?;
     print_summary(&args.out, &prep, &summary);
     if summary.violations.total() > 0 {
         anyhow::bail!(

@@ -27,9 +27,12 @@ pub(crate) struct Args {
     /// Seed of the sensor noise, occlusion offsets and dropped frames.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output directory (created if missing).
+    /// Output directory, written atomically (refused if not empty, unless --force).
     #[arg(long)]
     out: PathBuf,
+    /// Replace a non-empty --out whole (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
@@ -41,6 +44,11 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         }
         None => hp::SensorLayout::default(),
     };
+    let mut inputs = vec![("--track", args.track.as_path())];
+    inputs.extend(args.placement.as_deref().map(|p| ("--placement", p)));
+    inputs.extend(args.layout.as_deref().map(|p| ("--layout", p)));
+    handover_results::check_output_not_input(&args.out, &inputs)?;
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let track = hp::read_track(&args.track)?;
     let placement = match &args.placement {
         Some(p) => {
@@ -53,11 +61,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let placed = placement.apply(&track)?;
     let truth = hp::truth_at_sensor_rate(&placed, layout.rate_hz)?;
     let views = hp::simulate_views(&truth, &layout, &[], args.seed)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    hp::write_kinect_reader_csv(&args.out.join("sensor_a.csv"), &views[0])?;
-    hp::write_kinect_reader_csv(&args.out.join("sensor_b.csv"), &views[1])?;
-    hp::write_skeleton_track_csv(&args.out.join("truth.csv"), &truth)?;
+    let dir = out.path();
+    hp::write_kinect_reader_csv(&dir.join("sensor_a.csv"), &views[0])?;
+    hp::write_kinect_reader_csv(&dir.join("sensor_b.csv"), &views[1])?;
+    hp::write_skeleton_track_csv(&dir.join("truth.csv"), &truth)?;
     let mut poses = hp::SensorPoses::default();
     poses.insert("sensor_a", &layout.sensor_a.world_from_sensor()?);
     poses.insert("sensor_b", &layout.sensor_b.world_from_sensor()?);
@@ -69,9 +76,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         args.seed,
         placement.world_from_recording
     );
-    let sensors_toml = args.out.join("sensors.toml");
+    let sensors_toml = dir.join("sensors.toml");
     std::fs::write(&sensors_toml, format!("{header}{}", poses.to_toml_string()))
         .with_context(|| format!("writing {}", sensors_toml.display()))?;
+    out.commit()?;
     println!(
         "{}: {} truth frames at {} Hz; sensor_a {} frames, sensor_b {} frames -> {}",
         track.name,

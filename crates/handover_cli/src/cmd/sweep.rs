@@ -32,9 +32,12 @@ pub(crate) struct Args {
     /// Campaign spec (TOML), e.g. `configs/sweeps/faults.toml`.
     #[arg(long, required = true)]
     spec: Option<PathBuf>,
-    /// Output folder.
+    /// Output folder, written atomically (a temporary folder beside it, renamed at the end).
     #[arg(long, default_value = "handover-sweep")]
     out: PathBuf,
+    /// Replace a non-empty --out whole (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
     /// Run only shard `i` of `n` (1-based): the cases whose index k has k mod n = i − 1,
     /// e.g. `--shard $SLURM_ARRAY_TASK_ID/8`. Merge the shards with `handover sweep merge`.
     #[arg(long, value_parser = parse_shard)]
@@ -57,9 +60,12 @@ enum Action {
 /// Arguments of `handover sweep merge`.
 #[derive(Debug, clap::Args)]
 struct MergeArgs {
-    /// Output folder of the merged campaign.
+    /// Output folder of the merged campaign, written atomically.
     #[arg(long)]
     out: PathBuf,
+    /// Replace a non-empty --out whole (default: refuse it, exit 1).
+    #[arg(long)]
+    force: bool,
     /// The shards' output folders (each with `runs.csv`, `summary.json`, `spec.toml`).
     #[arg(required = true)]
     shards: Vec<PathBuf>,
@@ -119,6 +125,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .build_global()
             .context("cannot set the thread count")?;
     }
+    handover_results::check_output_not_input(&args.out, &[("--spec", &spec_path)])?;
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let started = Instant::now();
     let campaign = Campaign::new(spec, base_dir.as_deref())?;
     let todo = campaign.shard_cases(shard)?.len();
@@ -144,13 +152,14 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         "cases_per_s": rows.len() as f64 / elapsed_s.max(1e-9),
     });
     let summary = write_outputs(
-        &args.out,
+        out.path(),
         &rows,
         campaign.cases(),
         shard,
         &campaign.spec().to_toml_string()?,
         timing,
     )?;
+    out.commit()?;
     let s = &campaign.prepared().scenario;
     println!(
         "handover sweep: scenario '{}', {} cases ({} cells × {} seeds × {} tests × {} speeds){}, {:.1} s",
@@ -259,6 +268,13 @@ fn shard_info(dir: &Path) -> anyhow::Result<(usize, Option<f64>)> {
 }
 
 fn merge(args: &MergeArgs) -> anyhow::Result<()> {
+    let inputs: Vec<(&str, &Path)> = args
+        .shards
+        .iter()
+        .map(|s| ("shard folder", s.as_path()))
+        .collect();
+    handover_results::check_output_not_input(&args.out, &inputs)?;
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let mut rows: Vec<CaseRow> = Vec::new();
     let mut spec: Option<(String, &PathBuf)> = None;
     let mut total: Option<usize> = None;
@@ -323,7 +339,8 @@ fn merge(args: &MergeArgs) -> anyhow::Result<()> {
         "merged_shards": args.shards.len(),
         "elapsed_s_sum": elapsed,
     });
-    let summary = write_outputs(&args.out, &rows, total, None, &spec_toml, timing)?;
+    let summary = write_outputs(out.path(), &rows, total, None, &spec_toml, timing)?;
+    out.commit()?;
     println!(
         "handover sweep merge: {} shards, {} cases",
         args.shards.len(),
