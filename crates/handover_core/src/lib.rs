@@ -18,12 +18,14 @@
 //!   once; [`Side`], the body side that reaches.
 //! - **Input checks.** [`names::check_file_name`] for every name that becomes a file name;
 //!   [`input_limits`] for the bounds readers apply to coordinates and times.
+//! - **Fuzzing.** [`fuzz`]: the seeded mutational fuzzer of the readers' `tests/fuzz_*.rs`.
 //! - **Messages.** What one tick produces ([`messages`]): controller status and the tick record
 //!   that reports, plots and replays read.
 #![warn(missing_docs)]
 
 pub mod body;
 pub mod body_capsules;
+pub mod fuzz;
 pub mod geometry;
 pub mod input_limits;
 pub mod math;
