@@ -137,7 +137,7 @@ impl Mutator {
                 }
                 format!("{len} bytes at {i} copied {times}× to {at}")
             }
-            4 | 5 | 6 => self.replace_number(v),
+            4..=6 => self.replace_number(v),
             7 if n > 0 => {
                 let i = self.rng.below(n);
                 v.truncate(i);

@@ -51,3 +51,42 @@ fn urdf_reader_survives_mutants() {
     eprintln!("urdf: {r:?}");
     assert_eq!(r.mutants, 1200);
 }
+
+/// The memory bound holds: a "reader" that allocates 1 GiB aborts its test binary (run as a
+/// child process so that this test can see the abort).
+#[test]
+fn a_parse_over_the_memory_limit_aborts() {
+    if std::env::var_os("HANDOVER_FUZZ_MEMORY_SELFTEST").is_some() {
+        let lim = FuzzLimits {
+            deadline: Duration::from_secs(10),
+            memory: Some(MemoryLimit {
+                allocated: || ALLOC.allocated(),
+                set_limit: |n| {
+                    let _ = ALLOC.set_limit(n);
+                },
+                max_parse_bytes: 256 << 20,
+            }),
+        };
+        let seeds = vec![("s".to_owned(), b"x".to_vec())];
+        fuzz("greedy", &seeds, 1, 1, lim, |_| {
+            let v = vec![1u8; 1 << 30];
+            Err(format!("{}", v[12345]))
+        });
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "a_parse_over_the_memory_limit_aborts",
+            "--nocapture",
+        ])
+        .env("HANDOVER_FUZZ_MEMORY_SELFTEST", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("memory allocation of 1073741824 bytes failed"),
+        "{stderr}"
+    );
+}
