@@ -279,7 +279,7 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
         }
     }
     s.push_str(&format!(
-        "<h2>Replay</h2>\n<p><a href=\"{f}\">{f}</a>: open it in Foxglove (3D panel; topics <code>/robot</code>, <code>/human/fused</code>, <code>/volumes</code>, <code>/targets</code>, <code>/tf</code>; plots of <code>/controller/status</code>). Runs follow one another on the replay clock, 1 s apart.</p>\n",
+        "<h2>Replay</h2>\n<p><a href=\"{f}\">{f}</a>: open it in Foxglove (3D panel; topics <code>/robot</code>, <code>/skeleton/fused</code>, <code>/skeleton/sensor_a</code>, <code>/skeleton/sensor_b</code>, <code>/workspace</code>, <code>/target</code>, <code>/tf</code>; plots of <code>/status</code>; see docs/foxglove.md). Runs follow one another on the replay clock, 1 s apart.</p>\n",
         f = escape(input.replay_file)
     ));
     s.push_str(SCRIPT);

@@ -22,7 +22,7 @@
 //! | `table2_timing.{png,svg}` | per-stage processing times next to the paper's Table 2 |
 //! | `anim_test{n}.gif` | animated 3-D scene of each test at the original speed |
 //! | `report.html` | the one-page offline report (images embedded) |
-//! | `replay.mcap` | the Foxglove replay of all runs ([`write_replay`]) |
+//! | `replay.mcap` | the Foxglove replay of all runs ([`write_replay`], through `handover_viz` and the Foxglove SDK) |
 //! | `report_files.json` | the [`ReportFiles`] manifest |
 //!
 //! Every piece is also a public function, for reuse on its own.
@@ -46,7 +46,6 @@ pub mod palette;
 mod replay;
 mod runs;
 mod scene3d;
-pub mod schemas;
 pub mod synthetic;
 mod types;
 

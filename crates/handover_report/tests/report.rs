@@ -277,6 +277,8 @@ fn relative_mode_references_files_beside_the_page() {
 
 #[test]
 fn replay_reads_back_with_topics_schemas_and_counts() {
+    use foxglove::Decode;
+    use foxglove::messages as fg;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("replay.mcap");
     let ws = Workspace::default();
@@ -292,8 +294,8 @@ fn replay_reads_back_with_topics_schemas_and_counts() {
     let bytes = std::fs::read(&path).unwrap();
     let mut counts: BTreeMap<String, (String, String, String, u64)> = BTreeMap::new();
     let mut last_log_time = 0;
-    let mut first_robot: Option<serde_json::Value> = None;
-    let mut scene_schema: Option<serde_json::Value> = None;
+    let mut first_robot: Option<(u64, fg::SceneUpdate)> = None;
+    let mut first_status: Option<(u64, Vec<u8>)> = None;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let schema = m
@@ -314,70 +316,73 @@ fn replay_reads_back_with_topics_schemas_and_counts() {
         assert!(m.log_time >= last_log_time, "messages in time order");
         last_log_time = m.log_time;
         if m.channel.topic == "/robot" && first_robot.is_none() {
-            first_robot = Some(serde_json::from_slice(&m.data).unwrap());
-            scene_schema = Some(serde_json::from_slice(&schema.data).unwrap());
+            first_robot = Some((m.log_time, fg::SceneUpdate::decode(&m.data[..]).unwrap()));
+        }
+        if m.channel.topic == "/status" && first_status.is_none() {
+            first_status = Some((m.log_time, m.data.to_vec()));
         }
     }
     for topic in REPLAY_TOPICS {
         assert!(counts.contains_key(topic), "missing {topic}");
     }
-    assert!(counts.contains_key("/human/sensor_a") && counts.contains_key("/human/sensor_b"));
+    assert!(counts.contains_key("/skeleton/sensor_a") && counts.contains_key("/skeleton/sensor_b"));
     for (topic, (schema, enc, menc, n)) in &counts {
-        assert_eq!(enc, "jsonschema", "{topic}");
-        assert_eq!(menc, "json", "{topic}");
-        let per_tick = !matches!(topic.as_str(), "/run" | "/volumes");
+        // Foxglove's built-in schemas, protobuf-encoded (the SDK's own descriptors).
+        assert_eq!(enc, "protobuf", "{topic}");
+        assert_eq!(menc, "protobuf", "{topic}");
+        let per_tick = !matches!(topic.as_str(), "/log" | "/workspace");
         if per_tick {
             assert_eq!(*n, ticks, "{topic} has one message per tick");
         }
         let want = match topic.as_str() {
             "/tf" => "foxglove.FrameTransforms",
-            "/joint_states" => "handover.JointState",
-            "/controller/status" => "handover.ControllerStatus",
-            "/run" => "handover.RunInfo",
+            "/joint_states" => "foxglove.JointStates",
+            "/status" => "handoverstatus.HandoverStatus",
+            "/log" => "foxglove.Log",
             _ => "foxglove.SceneUpdate",
         };
         assert_eq!(schema, want, "{topic}");
     }
-    assert_eq!(counts["/run"].3, 2);
-    assert!(counts["/volumes"].3 >= 2);
+    assert_eq!(counts["/log"].3, 2, "one /log line per run");
+    assert!(counts["/workspace"].3 >= 2);
     assert_eq!(summary.messages, counts.values().map(|c| c.3).sum::<u64>());
+    for (topic, schema, n) in &summary.topics {
+        assert_eq!((schema, *n), (&counts[topic].0, counts[topic].3), "{topic}");
+    }
     assert_eq!(summary.run_offsets_ns.len(), 2);
     assert!(summary.run_offsets_ns[1].1 > summary.run_offsets_ns[0].1);
+    let meta = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(meta.metadata_indexes.len(), 1);
+    assert_eq!(meta.metadata_indexes[0].name, "handover.runs");
 
-    // The robot is drawn as Foxglove cylinders in the world frame.
-    let robot = first_robot.unwrap();
-    let entity = &robot["entities"][0];
-    assert_eq!(entity["frame_id"], "world");
-    assert_eq!(
-        entity["cylinders"].as_array().unwrap().len(),
-        runs[0].ticks[0].link_origins_in_world.len() - 1
+    // The robot is a line strip through the link origins in the world frame, logged at the
+    // simulated time of the first tick, with that time in its timestamp.
+    let (log_time, robot) = first_robot.unwrap();
+    let t0 = &runs[0].ticks[0];
+    assert_eq!(log_time, (t0.t_s * 1e9).round() as u64);
+    let entity = &robot.entities[0];
+    assert_eq!(entity.frame_id, "world");
+    assert_eq!(entity.timestamp.unwrap().total_nanos(), log_time);
+    let pts: Vec<[f64; 3]> = entity.lines[0]
+        .points
+        .iter()
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    let links: Vec<[f64; 3]> = t0
+        .link_origins_in_world
+        .iter()
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    assert_eq!(pts, links);
+    assert_eq!(entity.spheres.len(), links.len(), "one sphere per joint");
+    // The status carries the tick's status and phase as text.
+    let (status_time, status) = first_status.unwrap();
+    assert_eq!(status_time, log_time);
+    let text = String::from_utf8_lossy(&status);
+    assert!(
+        text.contains(t0.status.name()) && text.contains(t0.phase.name()),
+        "{text}"
     );
-    assert!(entity["timestamp"]["sec"].is_u64() && entity["timestamp"]["nsec"].is_u64());
-    // The schema names the fields Foxglove reads.
-    let schema = scene_schema.unwrap();
-    assert_eq!(schema["title"], "foxglove.SceneUpdate");
-    let props = &schema["properties"]["entities"]["items"]["properties"];
-    for key in [
-        "timestamp",
-        "frame_id",
-        "id",
-        "lifetime",
-        "frame_locked",
-        "spheres",
-        "cylinders",
-        "lines",
-        "cubes",
-        "texts",
-    ] {
-        assert!(props.get(key).is_some(), "SceneEntity schema lacks {key}");
-    }
-    let sphere = &props["spheres"]["items"]["properties"];
-    for key in ["pose", "size", "color"] {
-        assert!(
-            sphere.get(key).is_some(),
-            "SpherePrimitive schema lacks {key}"
-        );
-    }
 }
 
 #[test]
