@@ -36,6 +36,8 @@
 //! shared tokio runtime. [`LiveViz::close`] (or dropping it) stops the server, closing its
 //! port, and finishes the MCAP file.
 
+#![warn(missing_docs)]
+
 mod error;
 pub mod scene;
 

@@ -167,8 +167,8 @@ pub fn robot_entity(
 }
 
 /// A skeleton in F_R: its bones ([`KINECT_V2_BONES`] whose two joints are usable and
-/// finite) as one line list (2.5 cm), a 3 cm sphere at every usable joint, larger spheres
-/// at the head (18 cm) and the hands (5 cm).
+/// finite) as one line list (2.5 cm) through every usable joint, and spheres at the head
+/// (18 cm) and the hands (5 cm).
 pub fn skeleton_entity(
     id: &str,
     timestamp: fg::Timestamp,
@@ -190,7 +190,9 @@ pub fn skeleton_entity(
             let d = match j {
                 BodyJoint::Head => 0.18,
                 BodyJoint::HandLeft | BodyJoint::HandRight => 0.05,
-                _ => 0.03,
+                // The other joints are the line list's vertices: spheres there would triple
+                // the size of a recording for little gain.
+                _ => continue,
             };
             e.spheres.push(sphere(xyz(j), d, c, 0.8));
         }

@@ -289,6 +289,7 @@ fn the_mcap_holds_the_same_channels_and_messages_at_the_stamped_time() {
                 let line = &u.entities[0].lines[0];
                 assert_eq!(line.indices.len(), 2 * handover_core::KINECT_V2_BONES.len());
                 assert_eq!(line.points.len(), BodyJoint::COUNT);
+                assert_eq!(u.entities[0].spheres.len(), 3, "head and hands");
             }
             "/workspace" => {
                 let u = fg::SceneUpdate::decode(&m.data[..]).unwrap();
@@ -348,4 +349,31 @@ fn a_port_in_use_is_a_clear_error() {
     })
     .unwrap_err();
     assert!(bad.to_string().contains("/nonexistent-dir/x.mcap"), "{bad}");
+}
+
+#[test]
+fn an_untracked_joint_takes_its_bones_with_it() {
+    use handover_viz::scene;
+    let mut s = skeleton(0.0);
+    let ts = fg::Timestamp::new(1, 0);
+    let full = scene::skeleton_entity("x", ts, &s, scene::palette::HUMAN);
+    s.states[BodyJoint::ElbowRight.index()] = TrackingState::NotTracked;
+    s.positions[BodyJoint::HandLeft.index()].x = f64::NAN;
+    let cut = scene::skeleton_entity("x", ts, &s, scene::palette::HUMAN);
+    let incident = |j: BodyJoint| {
+        handover_core::KINECT_V2_BONES
+            .iter()
+            .filter(|(a, b)| *a == j || *b == j)
+            .count()
+    };
+    let bones = |e: &fg::SceneEntity| e.lines[0].indices.len() / 2;
+    assert_eq!(
+        bones(&full) - bones(&cut),
+        incident(BodyJoint::ElbowRight) + incident(BodyJoint::HandLeft)
+    );
+    assert_eq!(cut.lines[0].points.len(), BodyJoint::COUNT - 2);
+    assert_eq!(cut.spheres.len(), 2, "head and the right hand");
+    // Every index points at a vertex.
+    let n = cut.lines[0].points.len() as u32;
+    assert!(cut.lines[0].indices.iter().all(|i| *i < n));
 }
