@@ -232,6 +232,21 @@ fn two_instances_in_one_process_do_not_share_channels() {
     assert!(!advertised(&texts).contains_key("/skeleton/only_in_one"));
     assert_eq!(one.topics().iter().map(|t| t.messages).sum::<u64>(), 5);
     assert!(two.topics().is_empty());
+    // Dropping (without close) stops that server too, and leaves the other one running.
+    let port_one = one.websocket_port().unwrap();
+    drop(one);
+    assert!(
+        TcpStream::connect(("127.0.0.1", port_one)).is_err(),
+        "dropped server still open"
+    );
+    two.publish_tick(&VizTick::default());
+    assert_eq!(two.topics().len(), 4, "tf, robot, target, status");
+}
+
+#[test]
+fn live_viz_can_be_shared_between_threads() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<LiveViz>();
 }
 
 #[test]
