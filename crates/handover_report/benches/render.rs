@@ -31,6 +31,8 @@ fn render(c: &mut Criterion) {
         ..synthetic_meta(&workspace, &spec, &runs, RenderOptions::default())
     };
     let dir = std::env::temp_dir().join("handover_report_bench");
+    // Also when `render_all` (which creates it) is filtered out: `-- write_replay`.
+    std::fs::create_dir_all(&dir).expect("bench output directory");
     let mut group = c.benchmark_group("report");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(60));
@@ -39,7 +41,13 @@ fn render(c: &mut Criterion) {
     });
     let mcap = dir.join("bench_replay.mcap");
     group.bench_function("write_replay_4x5", |b| {
-        b.iter(|| black_box(write_replay(&workspace, &views, &mcap).map(|s| s.messages)))
+        b.iter(|| {
+            black_box(
+                write_replay(&workspace, &views, &mcap)
+                    .expect("replay")
+                    .messages,
+            )
+        })
     });
     group.finish();
 }

@@ -288,6 +288,8 @@ fn replay_reads_back_with_topics_schemas_and_counts() {
         synthetic_run(&ws, 3, 1.6, &spec),
     ];
     let v = refs(&runs);
+    write_replay(&ws, &v[..1], &path).unwrap();
+    // A second replay into the same file replaces it (a re-run into the same directory).
     let summary = write_replay(&ws, &v, &path).unwrap();
     let ticks: u64 = runs.iter().map(|r| r.ticks.len() as u64).sum();
 

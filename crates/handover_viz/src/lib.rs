@@ -300,13 +300,17 @@ impl LiveViz {
                 let options = McapWriteOptions::new()
                     .compression(None)
                     .library(concat!("handover_viz ", env!("CARGO_PKG_VERSION")));
+                let err = |message: String| VizError::Mcap {
+                    path: path.clone(),
+                    message,
+                };
+                // File::create, not the SDK's create_new_buffered_file: an existing file (a
+                // second run into the same directory) is replaced, not an error.
+                let file = File::create(path).map_err(|e| err(e.to_string()))?;
                 let handle = context
                     .mcap_writer_with_options(options)
-                    .create_new_buffered_file(path)
-                    .map_err(|e| VizError::Mcap {
-                        path: path.clone(),
-                        message: e.to_string(),
-                    })?;
+                    .create(BufWriter::new(file))
+                    .map_err(|e| err(e.to_string()))?;
                 Some((path.clone(), handle))
             }
             None => None,

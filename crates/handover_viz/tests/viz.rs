@@ -271,6 +271,39 @@ fn the_mcap_holds_the_same_channels_and_messages_at_the_stamped_time() {
         .unwrap();
     let counts = viz.topics();
     viz.close().unwrap();
+    // A second recording to the same path replaces the first.
+    let again = LiveViz::start(VizOptions {
+        mcap_path: Some(path.clone()),
+        clock: VizClock::Stamp { epoch_ns: 0 },
+        ..Default::default()
+    })
+    .unwrap();
+    again.close().unwrap();
+    let empty = std::fs::read(&path).unwrap();
+    assert_eq!(
+        mcap::Summary::read(&empty)
+            .unwrap()
+            .unwrap()
+            .stats
+            .unwrap()
+            .message_count,
+        0
+    );
+    // …and the first one, written again, is what the rest of the test reads.
+    let viz = LiveViz::start(VizOptions {
+        mcap_path: Some(path.clone()),
+        clock: VizClock::Stamp {
+            epoch_ns: 5_000_000_000,
+        },
+        ..Default::default()
+    })
+    .unwrap();
+    viz.publish_workspace_at(&Workspace::default(), 0.0, Some(2));
+    for k in 0..3 {
+        publish(&viz, 0.5 * f64::from(k), &a, &b, &f);
+    }
+    viz.log_text(1.0, "done");
+    viz.close().unwrap();
 
     let bytes = std::fs::read(&path).unwrap();
     let mut seen: BTreeMap<String, (String, String, u64)> = BTreeMap::new();
