@@ -46,8 +46,11 @@ pub use human::{
     HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
     recording_text, synthetic_motion, true_hand,
 };
-pub use pipeline::{Clock, Pipeline, SensorRig, SimClock};
-pub use prepare::prepare;
+pub use pipeline::{
+    Clock, Pipeline, Sensed, SensedControl, SensorRig, SensorSetup, SimClock, TickCore,
+    true_min_body_distance_m,
+};
+pub use prepare::{prepare, prepare_robot};
 pub use scenario::{
     FaultsConfig, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing,
     ServoConfig, TestConfig,

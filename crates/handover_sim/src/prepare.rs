@@ -44,18 +44,16 @@ fn build_model(scenario: &Scenario, base_dir: Option<&Path>) -> Result<ArmModel,
     Ok(model)
 }
 
-/// Prepares an experiment from `scenario`; relative paths in it are resolved against
-/// `base_dir` (the scenario file's folder).
+/// The robot side of `scenario` (validated beforehand): the arm, its validated controller
+/// parameters and its servo model; shared by [`prepare`] and the live loop.
 ///
 /// # Errors
-/// [`SimError`] naming what is wrong: the robot, the controller configuration, the sensors
-/// or calibration, or a test's recording.
-pub fn prepare(
-    scenario: Scenario,
+/// [`SimError`] naming the robot or controller configuration that does not fit.
+pub fn prepare_robot(
+    scenario: &Scenario,
     base_dir: Option<&Path>,
-) -> Result<PreparedExperiment, SimError> {
-    scenario.validate("scenario")?;
-    let model = build_model(&scenario, base_dir)?;
+) -> Result<(ArmModel, ControllerParams, FirstOrderServo), SimError> {
+    let model = build_model(scenario, base_dir)?;
     let params = ControllerParams::try_from(scenario.controller.clone())?;
     if params.q0_rad.len() != model.dof() {
         return Err(SimError::ControllerUnfit(format!(
@@ -68,6 +66,21 @@ pub fn prepare(
         time_constants_s: vec![scenario.servo.time_constant_s; model.dof()],
         substeps: scenario.servo.substeps,
     };
+    Ok((model, params, servo))
+}
+
+/// Prepares an experiment from `scenario`; relative paths in it are resolved against
+/// `base_dir` (the scenario file's folder).
+///
+/// # Errors
+/// [`SimError`] naming what is wrong: the robot, the controller configuration, the sensors
+/// or calibration, or a test's recording.
+pub fn prepare(
+    scenario: Scenario,
+    base_dir: Option<&Path>,
+) -> Result<PreparedExperiment, SimError> {
+    scenario.validate("scenario")?;
+    let (model, params, servo) = prepare_robot(&scenario, base_dir)?;
     let mut calibration = Vec::new();
     let rig = match scenario.sensing {
         Sensing::Ideal => None,

@@ -1,0 +1,1557 @@
+//! The live loop: sensor frames in, the offline pipeline's fusion and controller
+//! ([`handover_sim::TickCore`]), commands out at the robot rate.
+//!
+//! # Sensor ticks
+//! A sensor tick (fusion → hand target and body capsules → controller → servo model) runs
+//! when new frames are in (`T` = the sensor period, `1 / rate_hz` of the scenario):
+//! - as soon as every *live* sensor (one that delivered a frame within `2 T`) has a new
+//!   frame, but not sooner than `T/2` after the previous tick (a burst is merged: the newest
+//!   frame of each sensor is used, the older ones count as `late`);
+//! - or `T/2` after the oldest new frame, with the frames there are (one sensor lost or
+//!   late: single-sensor fusion, with its larger σ);
+//! - or, with no new frame at all, `1.25 T` after the previous tick (a timer tick: the
+//!   fusion has nothing fresh, its status is `stale`, the controller brakes with
+//!   `stale_input`). The watchdog's "no fresh frame for 2 periods" is thus met early: the
+//!   first braking tick comes `1.25 T` after the last frames, and the stop ramp brings the
+//!   tool to ≤ 0.05 m/s within two ticks.
+//!
+//! A tick's time is the receive time of the newest frame it uses (the timer tick's: now).
+//! A frame's time of validity is its receive time on this loop's clock; the sender's
+//! `stamp_s` only enters the latency statistics and the `late` test (sender clocks are not
+//! assumed to be synchronised: a frame is late when its `receive − stamp` exceeds the
+//! smallest one seen from that sensor by more than `late_after_s`).
+//!
+//! # The robot
+//! Each tick the servo model ([`handover_robot::FirstOrderServo`], its stop ramp while
+//! braking) predicts the arm one period ahead, from `(q_k, q̇_k)` to `(q_{k+1}, q̇_{k+1})`.
+//! The command stream (`robot_rate_hz`, default 250 Hz) follows the cubic Hermite curve
+//! between the two (positions and velocities match at both ends), each command holding the
+//! setpoint one robot period ahead of its send time; past the end the setpoint holds
+//! `q_{k+1}` at rest. A tick's first command is sent at once (it is what
+//! `receive_to_command_us` measures), the others on the fixed schedule (what the period
+//! jitter measures). Without `--robot-state-listen` the model is the robot: `q_k` is the
+//! previous prediction's end, exactly as the offline pipeline advances its servo. With it,
+//! `q_k` is the latest measured position and `q̇_k` the commanded velocity at that time.
+//!
+//! # Hot path
+//! Frames are parsed into fixed arrays, commands formatted into a reused buffer, latencies
+//! go into fixed histograms, tick samples into a vector preallocated for `duration_s` (or
+//! one hour), observer snapshots through a bounded channel with `try_send`.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+
+use handover_control::ControllerParams;
+use handover_core::{
+    ControlStatus, FusionStatus, HandOverPhase, Point3, Pose, Side, Skeleton, TickRecord, TimeNs,
+    Workspace, messages::StageTimesNs,
+};
+use handover_perception::{KinectModel, view_in_world};
+use handover_results::{MetricsContext, RunMetrics, compute_metrics};
+use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics};
+use handover_sim::{Clock, Scenario, Sensed, SensorSetup, TickCore};
+use serde::{Deserialize, Serialize};
+
+use crate::datagram::{
+    MAX_DATAGRAM_BYTES, ROBOT_DOF, RobotStateMsg, SensorFrameMsg, format_robot_command,
+};
+use crate::error::{LiveError, Result};
+use crate::stats::{Histogram, Percentiles};
+
+/// Largest number of sensors (the duplex fusion takes two).
+pub const MAX_SENSORS: usize = 2;
+/// Link origins in a [`TickSnapshot`]: the base, the 7 joint frames and the tool.
+pub const LINK_ORIGINS: usize = ROBOT_DOF + 2;
+/// Capacity of the observer's channel (snapshots); a full channel drops snapshots.
+pub const OBSERVER_CHANNEL_CAPACITY: usize = 64;
+/// A tick fires no sooner than this fraction of the sensor period after the previous one.
+pub const MIN_TICK_SPACING_PERIODS: f64 = 0.5;
+/// With frames from only some live sensors, a tick waits this long (periods) for the rest.
+pub const WAIT_FOR_SENSORS_PERIODS: f64 = 0.5;
+/// With no new frame, a timer tick fires this long (periods) after the previous tick.
+pub const TIMER_TICK_PERIODS: f64 = 1.25;
+/// A sensor with no frame for this long (periods) is lost (single-sensor fusion).
+pub const SENSOR_LOST_PERIODS: f64 = 2.0;
+/// At shutdown the arm counts as stopped below this joint speed (rad/s) on every joint.
+pub const STOPPED_JOINT_SPEED_RAD_S: f64 = 1e-3;
+
+/// The options of `handover live` (see `docs/live.md`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveOptions {
+    /// Address the sensor frames arrive at (several sensors may share it).
+    pub listen: SocketAddr,
+    /// Where robot commands go (`None`: no robot; the servo model is the robot).
+    pub robot_udp: Option<SocketAddr>,
+    /// Command rate (Hz); default 250, up to 1000 (FRI) and more.
+    pub robot_rate_hz: f64,
+    /// Where the robot's measured joint positions arrive (`None`: not used).
+    pub robot_state_listen: Option<SocketAddr>,
+    /// Robot state older than this (s) counts as lost: commanding stops. Default 0.1.
+    pub robot_state_timeout_s: f64,
+    /// Stop after this long (s); `None` runs until stopped (Ctrl-C).
+    pub duration_s: Option<f64>,
+    /// Output folder of `summary.json` (`None`: not written).
+    pub out: Option<PathBuf>,
+    /// Port of the Foxglove WebSocket server (`None`: off); passed through, not used here.
+    pub foxglove_port: Option<u16>,
+    /// The receiving (and reaching) arm of the person.
+    pub arm: Side,
+    /// A frame whose `receive − stamp` exceeds the smallest seen from its sensor by more
+    /// than this (s) is dropped as `late`. Default 0.1.
+    pub late_after_s: f64,
+}
+
+impl LiveOptions {
+    /// The defaults with sensor input at `listen`.
+    pub fn new(listen: SocketAddr) -> Self {
+        Self {
+            listen,
+            robot_udp: None,
+            robot_rate_hz: 250.0,
+            robot_state_listen: None,
+            robot_state_timeout_s: 0.1,
+            duration_s: None,
+            out: None,
+            foxglove_port: Some(8765),
+            arm: Side::Right,
+            late_after_s: 0.1,
+        }
+    }
+
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// [`LiveError::Config`] naming the option.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(LiveError::Config(format!("{name}: must be > 0, got {v}")))
+            }
+        };
+        positive("robot_rate_hz", self.robot_rate_hz)?;
+        positive("robot_state_timeout_s", self.robot_state_timeout_s)?;
+        positive("late_after_s", self.late_after_s)?;
+        if let Some(d) = self.duration_s {
+            positive("duration_s", d)?;
+        }
+        Ok(())
+    }
+}
+
+/// Everything prepared once: the scenario's robot, controller, servo, workspace and
+/// fusion, and the sensors of the calibration file.
+#[derive(Debug, Clone)]
+pub struct LiveSetup {
+    /// The scenario (controller gains, workspace, fusion, rate; its tests are not used).
+    pub scenario: Scenario,
+    /// The arm (7 joints).
+    pub model: ArmModel,
+    /// Validated controller parameters.
+    pub params: ControllerParams,
+    /// The servo model (the robot, without one; the command generator, with one).
+    pub servo: FirstOrderServo,
+    /// Sensor name → `world_from_sensor`, in the calibration file's (name) order.
+    pub sensors: Vec<(String, Pose)>,
+    /// The sensors' noise model (the scenario's), for the fusion's σ.
+    pub kinect: KinectModel,
+}
+
+impl LiveSetup {
+    /// Prepares the robot side of `scenario` (paths relative to `base_dir`) for the sensors
+    /// `world_from_sensor` (name → pose, one or two).
+    ///
+    /// # Errors
+    /// [`LiveError::Config`] for a number of sensors other than 1 or 2 or an arm without 7
+    /// joints; the scenario's own errors.
+    pub fn new(
+        scenario: Scenario,
+        base_dir: Option<&Path>,
+        world_from_sensor: impl IntoIterator<Item = (String, Pose)>,
+    ) -> Result<Self> {
+        scenario.validate("scenario")?;
+        let sensors: Vec<(String, Pose)> = world_from_sensor.into_iter().collect();
+        if sensors.is_empty() || sensors.len() > MAX_SENSORS {
+            return Err(LiveError::Config(format!(
+                "the calibration names {} sensors; live mode fuses 1 or 2",
+                sensors.len()
+            )));
+        }
+        let (model, params, servo) = handover_sim::prepare_robot(&scenario, base_dir)?;
+        if model.dof() != ROBOT_DOF {
+            return Err(LiveError::Config(format!(
+                "the arm has {} joints; live mode commands 7 (q_rad has 7 values)",
+                model.dof()
+            )));
+        }
+        let kinect = scenario.sensors.kinect;
+        Ok(Self {
+            scenario,
+            model,
+            params,
+            servo,
+            sensors,
+            kinect,
+        })
+    }
+
+    /// As [`LiveSetup::new`] with the sensors of a `calib.toml` (written by `handover
+    /// calibrate` or `handover sensors`).
+    ///
+    /// # Errors
+    /// The calibration file's errors (path, table and reason), and those of
+    /// [`LiveSetup::new`].
+    pub fn from_calib_file(scenario: Scenario, base_dir: Option<&Path>, calib: &Path) -> Result<Self> {
+        let poses = handover_calib::read_calibration(calib)?;
+        Self::new(scenario, base_dir, poses)
+    }
+}
+
+/// Why a datagram was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DropReason {
+    /// Not a sensor frame (bad JSON, field, type, joint count, non-finite value).
+    Malformed,
+    /// Larger than [`MAX_DATAGRAM_BYTES`].
+    Oversized,
+    /// A sensor name not in the calibration.
+    UnknownSensor,
+    /// The same frame number as the sensor's last accepted frame.
+    Duplicated,
+    /// A frame number below the sensor's last accepted frame.
+    Reordered,
+    /// Too old by its stamp, or superseded by a newer frame before a tick used it.
+    Late,
+}
+
+/// Counts of dropped datagrams, by reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct DropCounts {
+    /// See [`DropReason::Malformed`].
+    pub malformed: u64,
+    /// See [`DropReason::Oversized`].
+    pub oversized: u64,
+    /// See [`DropReason::UnknownSensor`].
+    pub unknown_sensor: u64,
+    /// See [`DropReason::Duplicated`].
+    pub duplicated: u64,
+    /// See [`DropReason::Reordered`].
+    pub reordered: u64,
+    /// See [`DropReason::Late`].
+    pub late: u64,
+}
+
+impl DropCounts {
+    fn add(&mut self, r: DropReason) {
+        match r {
+            DropReason::Malformed => self.malformed += 1,
+            DropReason::Oversized => self.oversized += 1,
+            DropReason::UnknownSensor => self.unknown_sensor += 1,
+            DropReason::Duplicated => self.duplicated += 1,
+            DropReason::Reordered => self.reordered += 1,
+            DropReason::Late => self.late += 1,
+        }
+    }
+
+    /// The total.
+    pub fn total(&self) -> u64 {
+        self.malformed
+            + self.oversized
+            + self.unknown_sensor
+            + self.duplicated
+            + self.reordered
+            + self.late
+    }
+}
+
+/// What the observer sees of one tick (cloned off the loop's state; no allocation).
+#[derive(Debug, Clone)]
+pub struct TickSnapshot {
+    /// Tick time (s, the loop's clock).
+    pub stamp_s: f64,
+    /// Joint positions at the end of the tick's prediction (rad).
+    pub q_rad: [f64; ROBOT_DOF],
+    /// Tool (flange) position (m, F_R).
+    pub tool_m: [f64; 3],
+    /// Origins of the base, the 7 joint frames and the tool (m, F_R), by the model's FK.
+    pub link_origins_m: [[f64; 3]; LINK_ORIGINS],
+    /// The fused skeleton (F_R).
+    pub fused: Skeleton,
+    /// Which views the fusion used.
+    pub fusion_status: FusionStatus,
+    /// Each sensor's skeleton of this tick in F_R (`None`: no new frame), in the order of
+    /// `sensor_names`.
+    pub sensors: [Option<Skeleton>; MAX_SENSORS],
+    /// Names of the sensors.
+    pub sensor_names: Arc<[String]>,
+    /// The hand target p_h (m, F_R), if any.
+    pub target_m: Option<[f64; 3]>,
+    /// The controller's status.
+    pub status: ControlStatus,
+    /// The hand-over phase.
+    pub phase: HandOverPhase,
+    /// Receive → command latency of this tick (µs; `None` for a timer tick).
+    pub receive_to_command_us: Option<f64>,
+}
+
+/// A visualisation or logging hook, run on its own thread, fed through a bounded channel.
+pub trait LiveObserver: Send {
+    /// Called once, before the first tick, with the static workspace (V_OS, V_MP).
+    fn on_start(&mut self, workspace: &Workspace);
+    /// Called for each tick the channel did not drop.
+    fn on_tick(&mut self, snap: &TickSnapshot);
+}
+
+/// One hand-over event.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LiveEvent {
+    /// Time since the loop started (s).
+    pub t_s: f64,
+    /// What happened: `phase:<name>` on a phase change, `hand_over_reached` on the first
+    /// tick with that status, `robot_state_lost`, `shutdown`.
+    pub event: String,
+}
+
+/// An event as the loop keeps it (no allocation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum EventKind {
+    Phase(HandOverPhase),
+    HandOverReached,
+    RobotStateLost,
+    Shutdown,
+}
+
+impl EventKind {
+    fn to_event(self, t_s: f64) -> LiveEvent {
+        let event = match self {
+            EventKind::Phase(p) => format!("phase:{}", p.name()),
+            EventKind::HandOverReached => "hand_over_reached".into(),
+            EventKind::RobotStateLost => "robot_state_lost".into(),
+            EventKind::Shutdown => "shutdown".into(),
+        };
+        LiveEvent { t_s, event }
+    }
+}
+
+/// One tick's numbers, fixed size, kept for the summary.
+#[derive(Debug, Clone, Copy)]
+struct TickSample {
+    t_s: f64,
+    hand: Option<Point3>,
+    hand_sigma_m: f64,
+    tool: Point3,
+    tool_rotation: handover_core::UnitQuaternion,
+    tcp_speed_m_s: f64,
+    min_body_distance_m: f64,
+    ssm_margin_m: f64,
+    status: ControlStatus,
+    phase: HandOverPhase,
+    speed_capped: bool,
+    fusion_status: FusionStatus,
+    q: [f64; ROBOT_DOF],
+    qd: [f64; ROBOT_DOF],
+}
+
+/// Per-sensor frame counts.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SensorCounts {
+    /// Sensor name.
+    pub name: String,
+    /// Frames accepted.
+    pub accepted: u64,
+    /// Frames of this sensor dropped, by reason (unknown and malformed have no sensor).
+    pub dropped: DropCounts,
+    /// Times the sensor was lost (no frame for 2 periods after having delivered).
+    pub lost: u64,
+}
+
+/// The latency statistics of a session (µs).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LatencySummary {
+    /// Sender stamp → received (meaningful when both clocks agree, e.g. one machine).
+    pub sender_to_received_us: Percentiles,
+    /// Received (the newest frame of a tick) → fused.
+    pub received_to_fused_us: Percentiles,
+    /// Received (the newest frame of a tick) → the tick's first command sent.
+    pub receive_to_command_us: Percentiles,
+    /// |period − 1/robot_rate_hz| of the scheduled commands.
+    pub command_period_jitter_us: Percentiles,
+}
+
+/// `summary.json` of a live session (`docs/live.md` lists every field).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LiveSummary {
+    /// Format tag: `handover.live.summary/1`.
+    pub schema: String,
+    /// Session length (s, first to last loop time).
+    pub duration_s: f64,
+    /// Sensor rate of the scenario (Hz).
+    pub sensor_rate_hz: f64,
+    /// Command rate (Hz).
+    pub robot_rate_hz: f64,
+    /// Datagrams received on the sensor port.
+    pub frames_received: u64,
+    /// Frames accepted.
+    pub frames_accepted: u64,
+    /// Datagrams dropped, by reason.
+    pub dropped: DropCounts,
+    /// Per sensor.
+    pub sensors: Vec<SensorCounts>,
+    /// Sensor ticks.
+    pub ticks: u64,
+    /// Ticks whose fusion had no fresh view (`stale`; the controller brakes).
+    pub stale_ticks: u64,
+    /// Ticks fused from one view only.
+    pub single_sensor_ticks: u64,
+    /// Timer ticks (no new frame).
+    pub timer_ticks: u64,
+    /// Ticks not kept for the metrics (beyond the preallocated capacity).
+    pub ticks_not_recorded: u64,
+    /// Commands produced (sent with `--robot-udp`).
+    pub commands: u64,
+    /// Commands the socket refused.
+    pub command_send_errors: u64,
+    /// Scheduled command slots skipped because the loop was late by more than a period.
+    pub command_slots_missed: u64,
+    /// Snapshots the observer's full channel dropped.
+    pub observer_dropped: u64,
+    /// Robot state datagrams accepted (with `--robot-state-listen`).
+    pub robot_states_received: u64,
+    /// Robot state datagrams dropped as malformed.
+    pub robot_states_malformed: u64,
+    /// True if the robot state was lost (commanding stopped; the exit status is 1).
+    pub robot_state_lost: bool,
+    /// Hand-over events in time order.
+    pub events: Vec<LiveEvent>,
+    /// The offline metrics that apply, computed by `handover_results` on the live ticks
+    /// with the **sensed** (fused) hand in place of the truth; `reach_duration_s` is 0
+    /// (unknown) and the hand-stop time is estimated (see `docs/live.md`).
+    pub metrics: Option<RunMetrics>,
+    /// Latency percentiles.
+    pub latency: LatencySummary,
+    /// The arm was at rest when the loop ended.
+    pub stopped: bool,
+    /// False if the session should exit non-zero (robot state lost).
+    pub ok: bool,
+}
+
+/// The interpolation segment of one tick.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    t0: TimeNs,
+    q0: [f64; ROBOT_DOF],
+    qd0: [f64; ROBOT_DOF],
+    q1: [f64; ROBOT_DOF],
+    qd1: [f64; ROBOT_DOF],
+}
+
+impl Segment {
+    fn at_rest(q: [f64; ROBOT_DOF]) -> Self {
+        Self {
+            t0: TimeNs(0),
+            q0: q,
+            qd0: [0.0; ROBOT_DOF],
+            q1: q,
+            qd1: [0.0; ROBOT_DOF],
+        }
+    }
+
+    /// Cubic Hermite at `t` over a segment of `period_s`; past the end, `q1` at rest.
+    fn eval(&self, t: TimeNs, period_s: f64, q: &mut [f64; ROBOT_DOF], qd: &mut [f64; ROBOT_DOF]) {
+        let s = (t.0 - self.t0.0) as f64 * 1e-9 / period_s;
+        if s >= 1.0 {
+            *q = self.q1;
+            *qd = if s > 1.0 + 1e-9 { [0.0; ROBOT_DOF] } else { self.qd1 };
+            return;
+        }
+        let s = s.max(0.0);
+        let (s2, s3) = (s * s, s * s * s);
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        let d00 = 6.0 * s2 - 6.0 * s;
+        let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+        let d01 = -6.0 * s2 + 6.0 * s;
+        let d11 = 3.0 * s2 - 2.0 * s;
+        for i in 0..ROBOT_DOF {
+            let (p0, v0, p1, v1) = (self.q0[i], self.qd0[i], self.q1[i], self.qd1[i]);
+            q[i] = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1;
+            qd[i] = (d00 * p0 + d01 * p1) / period_s + d10 * v0 + d11 * v1;
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    view_in_world: Skeleton,
+    received: TimeNs,
+}
+
+#[derive(Debug, Clone)]
+struct SensorSlot {
+    world_from_sensor: Pose,
+    pending: Option<Pending>,
+    last_frame: Option<u64>,
+    last_received: Option<TimeNs>,
+    min_delay_s: f64,
+    was_alive: bool,
+    counts: SensorCounts,
+}
+
+/// The live loop's state; driven by [`LiveRunner`] (sockets) or directly by tests and the
+/// benchmark through [`LiveLoop::on_datagram`] and [`LiveLoop::poll`].
+#[derive(Debug)]
+pub struct LiveLoop {
+    model: ArmModel,
+    servo: FirstOrderServo,
+    core: TickCore,
+    workspace: Workspace,
+    slots: Vec<SensorSlot>,
+    names: Arc<[String]>,
+    rate_hz: f64,
+    period_s: f64,
+    period_ns: i64,
+    robot_period_ns: i64,
+    robot_rate_hz: f64,
+    late_after_s: f64,
+    start: TimeNs,
+    last_tick_at: Option<TimeNs>,
+    // Arm state.
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    q1: Vec<f64>,
+    qd1: Vec<f64>,
+    qd_cmd: Vec<f64>,
+    segment: Segment,
+    status: ControlStatus,
+    phase: HandOverPhase,
+    tool_prev: Point3,
+    cmd_data: ArmData,
+    cmd_q: [f64; ROBOT_DOF],
+    cmd_qd: [f64; ROBOT_DOF],
+    // Robot link.
+    robot: Option<UdpSocket>,
+    cmd_buf: Vec<u8>,
+    next_command_at: TimeNs,
+    last_scheduled_at: Option<TimeNs>,
+    commanding: bool,
+    // Robot state.
+    robot_state_used: bool,
+    robot_state_timeout_ns: i64,
+    measured_q: Option<[f64; ROBOT_DOF]>,
+    last_state_at: Option<TimeNs>,
+    // Shutdown.
+    stopping: bool,
+    // Statistics.
+    frames_received: u64,
+    frames_accepted: u64,
+    dropped: DropCounts,
+    ticks: u64,
+    stale_ticks: u64,
+    single_sensor_ticks: u64,
+    timer_ticks: u64,
+    ticks_not_recorded: u64,
+    commands: u64,
+    command_send_errors: u64,
+    command_slots_missed: u64,
+    robot_states_received: u64,
+    robot_states_malformed: u64,
+    robot_state_lost: bool,
+    hand_over_seen: bool,
+    events: Vec<(f64, EventKind)>,
+    samples: Vec<TickSample>,
+    sender_to_received: Histogram,
+    received_to_fused: Histogram,
+    receive_to_command: Histogram,
+    period_jitter: Histogram,
+    last_receive_to_command_us: Option<f64>,
+    // Observer.
+    observer_tx: Option<SyncSender<TickSnapshot>>,
+    observer_thread: Option<JoinHandle<()>>,
+    observer_dropped: u64,
+}
+
+/// Most events kept (phase changes and the like).
+const MAX_EVENTS: usize = 256;
+
+impl LiveLoop {
+    /// A loop starting at `start` (the clock's time), with the arm at rest at the
+    /// controller's `q0`. `robot` is the connected command socket, if any; `observer`
+    /// runs on its own thread from here on.
+    ///
+    /// # Errors
+    /// [`LiveError::Config`] for invalid options; the core's errors (controller, fusion).
+    pub fn new(
+        setup: &LiveSetup,
+        options: &LiveOptions,
+        robot: Option<UdpSocket>,
+        observer: Option<Box<dyn LiveObserver>>,
+        start: TimeNs,
+    ) -> Result<Self> {
+        options.validate()?;
+        let s = &setup.scenario;
+        let origin = |p: &Pose| Point3::from(p.translation.vector);
+        let mut sensor_in_world = [Point3::origin(); 2];
+        for (i, (_, pose)) in setup.sensors.iter().enumerate() {
+            sensor_in_world[i] = origin(pose);
+        }
+        let core = TickCore::new(
+            &setup.model,
+            &setup.params,
+            &s.workspace,
+            &s.fusion,
+            Some(SensorSetup {
+                kinect: &setup.kinect,
+                sensor_in_world,
+                calibration_sigma_m: [0.0; 2],
+            }),
+            options.arm,
+        )?;
+        let n = setup.model.dof();
+        let q0: Vec<f64> = setup.params.q0_rad.clone();
+        let mut q0a = [0.0; ROBOT_DOF];
+        q0a.copy_from_slice(&q0[..ROBOT_DOF]);
+        let tool_prev = Point3::from(core.data().base_from_tip.translation.vector);
+        let rate_hz = s.rate_hz;
+        let capacity_s = options.duration_s.unwrap_or(3600.0) + 5.0;
+        let samples_cap = (capacity_s * rate_hz * 1.3) as usize + 64;
+        let names: Arc<[String]> = setup.sensors.iter().map(|(n, _)| n.clone()).collect();
+        let slots = setup
+            .sensors
+            .iter()
+            .map(|(name, pose)| SensorSlot {
+                world_from_sensor: *pose,
+                pending: None,
+                last_frame: None,
+                last_received: None,
+                min_delay_s: f64::INFINITY,
+                was_alive: false,
+                counts: SensorCounts {
+                    name: name.clone(),
+                    ..SensorCounts::default()
+                },
+            })
+            .collect();
+        let (observer_tx, observer_thread) = match observer {
+            Some(mut obs) => {
+                let (tx, rx): (SyncSender<TickSnapshot>, Receiver<TickSnapshot>) =
+                    sync_channel(OBSERVER_CHANNEL_CAPACITY);
+                let workspace = s.workspace.clone();
+                let handle = std::thread::Builder::new()
+                    .name("live-observer".into())
+                    .spawn(move || {
+                        obs.on_start(&workspace);
+                        while let Ok(snap) = rx.recv() {
+                            obs.on_tick(&snap);
+                        }
+                    })
+                    .map_err(|e| LiveError::io("starting the observer thread", e))?;
+                (Some(tx), Some(handle))
+            }
+            None => (None, None),
+        };
+        let robot_period_ns = (1e9 / options.robot_rate_hz).round() as i64;
+        Ok(Self {
+            cmd_data: setup.model.new_data(),
+            model: setup.model.clone(),
+            servo: setup.servo.clone(),
+            core,
+            workspace: s.workspace.clone(),
+            slots,
+            names,
+            rate_hz,
+            period_s: 1.0 / rate_hz,
+            period_ns: (1e9 / rate_hz).round() as i64,
+            robot_period_ns,
+            robot_rate_hz: options.robot_rate_hz,
+            late_after_s: options.late_after_s,
+            start,
+            last_tick_at: None,
+            q: q0.clone(),
+            qd: vec![0.0; n],
+            q1: q0.clone(),
+            qd1: vec![0.0; n],
+            qd_cmd: vec![0.0; n],
+            segment: Segment::at_rest(q0a),
+            status: ControlStatus::StaleInput,
+            phase: HandOverPhase::Approach,
+            tool_prev,
+            cmd_q: q0a,
+            cmd_qd: [0.0; ROBOT_DOF],
+            robot,
+            cmd_buf: Vec::with_capacity(1024),
+            next_command_at: start,
+            last_scheduled_at: None,
+            commanding: options.robot_state_listen.is_none(),
+            robot_state_used: options.robot_state_listen.is_some(),
+            robot_state_timeout_ns: (options.robot_state_timeout_s * 1e9) as i64,
+            measured_q: None,
+            last_state_at: None,
+            stopping: false,
+            frames_received: 0,
+            frames_accepted: 0,
+            dropped: DropCounts::default(),
+            ticks: 0,
+            stale_ticks: 0,
+            single_sensor_ticks: 0,
+            timer_ticks: 0,
+            ticks_not_recorded: 0,
+            commands: 0,
+            command_send_errors: 0,
+            command_slots_missed: 0,
+            robot_states_received: 0,
+            robot_states_malformed: 0,
+            robot_state_lost: false,
+            hand_over_seen: false,
+            events: Vec::with_capacity(MAX_EVENTS),
+            samples: Vec::with_capacity(samples_cap),
+            sender_to_received: Histogram::new(),
+            received_to_fused: Histogram::new(),
+            receive_to_command: Histogram::new(),
+            period_jitter: Histogram::new(),
+            last_receive_to_command_us: None,
+            observer_tx,
+            observer_thread,
+            observer_dropped: 0,
+        })
+    }
+
+    /// The sensor period (s).
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The controller's current status.
+    pub fn status(&self) -> ControlStatus {
+        self.status
+    }
+
+    /// The current hand-over phase.
+    pub fn phase(&self) -> HandOverPhase {
+        self.phase
+    }
+
+    /// Sensor ticks so far.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// Time of the first tick whose status was `hand_over_reached` (s since start).
+    pub fn hand_over_time_s(&self) -> Option<f64> {
+        self.events
+            .iter()
+            .find(|e| e.1 == EventKind::HandOverReached)
+            .map(|e| e.0)
+    }
+
+    /// The arm's joint positions and velocities at the end of the last prediction.
+    pub fn predicted_state(&self) -> (&[f64], &[f64]) {
+        (&self.q1, &self.qd1)
+    }
+
+    /// The TCP speed (m/s) of the last tick (tool travel over one period).
+    pub fn last_tcp_speed_m_s(&self) -> f64 {
+        self.samples.last().map(|s| s.tcp_speed_m_s).unwrap_or(0.0)
+    }
+
+    /// True once the robot state was lost.
+    pub fn robot_state_lost(&self) -> bool {
+        self.robot_state_lost
+    }
+
+    /// Asks the loop to stop: from now on every tick brakes (the servo's stop ramp).
+    pub fn begin_stop(&mut self, now: TimeNs) {
+        if !self.stopping {
+            self.stopping = true;
+            self.push_event(now, EventKind::Shutdown);
+        }
+    }
+
+    /// True when stopping and the arm is at rest (every joint below
+    /// [`STOPPED_JOINT_SPEED_RAD_S`]).
+    pub fn is_stopped(&self) -> bool {
+        self.stopping && self.arm_at_rest()
+    }
+
+    fn arm_at_rest(&self) -> bool {
+        self.qd1.iter().all(|v| v.abs() < STOPPED_JOINT_SPEED_RAD_S)
+    }
+
+    fn push_event(&mut self, now: TimeNs, event: EventKind) {
+        if self.events.len() < MAX_EVENTS {
+            self.events.push((self.rel_s(now), event));
+        }
+    }
+
+    fn rel_s(&self, t: TimeNs) -> f64 {
+        (t.0 - self.start.0) as f64 * 1e-9
+    }
+
+    /// Handles one datagram from the sensor port, received at `now`: checks it, keeps it
+    /// as its sensor's newest frame or counts why it is dropped, then runs a tick if one is
+    /// due. Never fails.
+    pub fn on_datagram(&mut self, bytes: &[u8], clock: &dyn Clock) {
+        let now = clock.now();
+        self.frames_received += 1;
+        match self.accept(bytes, now) {
+            Ok(()) => self.frames_accepted += 1,
+            Err((reason, slot)) => {
+                self.dropped.add(reason);
+                if let Some(i) = slot {
+                    self.slots[i].counts.dropped.add(reason);
+                }
+            }
+        }
+        self.maybe_tick(clock);
+    }
+
+    fn accept(
+        &mut self,
+        bytes: &[u8],
+        now: TimeNs,
+    ) -> std::result::Result<(), (DropReason, Option<usize>)> {
+        if bytes.len() > MAX_DATAGRAM_BYTES {
+            return Err((DropReason::Oversized, None));
+        }
+        let msg = SensorFrameMsg::parse(bytes).map_err(|_| (DropReason::Malformed, None))?;
+        if !msg.is_finite() {
+            return Err((DropReason::Malformed, None));
+        }
+        let i = self
+            .slots
+            .iter()
+            .position(|s| s.counts.name == msg.sensor)
+            .ok_or((DropReason::UnknownSensor, None))?;
+        let late_after_s = self.late_after_s;
+        let slot = &mut self.slots[i];
+        match slot.last_frame {
+            Some(f) if msg.frame == f => return Err((DropReason::Duplicated, Some(i))),
+            Some(f) if msg.frame < f => return Err((DropReason::Reordered, Some(i))),
+            _ => {}
+        }
+        let delay_s = now.as_secs_f64() - msg.stamp_s;
+        slot.min_delay_s = slot.min_delay_s.min(delay_s);
+        if delay_s - slot.min_delay_s > late_after_s {
+            return Err((DropReason::Late, Some(i)));
+        }
+        self.sender_to_received.record_us(delay_s * 1e6);
+        let skeleton = msg.skeleton(now);
+        let slot = &mut self.slots[i];
+        if slot.pending.is_some() {
+            // A burst: the older frame is superseded before any tick used it.
+            self.dropped.add(DropReason::Late);
+            slot.counts.dropped.add(DropReason::Late);
+        }
+        slot.pending = Some(Pending {
+            view_in_world: view_in_world(&skeleton, &slot.world_from_sensor),
+            received: now,
+        });
+        slot.last_frame = Some(msg.frame);
+        slot.last_received = Some(now);
+        slot.was_alive = true;
+        slot.counts.accepted += 1;
+        Ok(())
+    }
+
+    /// Handles one datagram from the robot-state port.
+    pub fn on_robot_state(&mut self, bytes: &[u8], now: TimeNs) {
+        match RobotStateMsg::parse(bytes) {
+            Some(m) if !self.robot_state_lost => {
+                self.measured_q = Some(m.q_rad);
+                self.last_state_at = Some(now);
+                self.robot_states_received += 1;
+                if !self.commanding && !self.stopping {
+                    self.commanding = true;
+                }
+            }
+            Some(_) => self.robot_states_received += 1,
+            None => self.robot_states_malformed += 1,
+        }
+    }
+
+    /// The next time the loop has something to do (a command slot, a tick deadline).
+    pub fn next_wakeup(&self) -> TimeNs {
+        let mut t = self.next_command_at;
+        let last = self.last_tick_at.unwrap_or(self.start);
+        let timer = TimeNs(last.0 + (TIMER_TICK_PERIODS * self.period_ns as f64) as i64);
+        t = t.min(timer);
+        if let Some(oldest) = self
+            .slots
+            .iter()
+            .filter_map(|s| s.pending.map(|p| p.received))
+            .min()
+        {
+            let wait = TimeNs(oldest.0 + (WAIT_FOR_SENSORS_PERIODS * self.period_ns as f64) as i64);
+            let spacing =
+                TimeNs(last.0 + (MIN_TICK_SPACING_PERIODS * self.period_ns as f64) as i64);
+            t = t.min(wait.max(spacing));
+        }
+        t
+    }
+
+    /// Runs what is due at the clock's time: a tick (deadline or timer), the robot-state
+    /// watchdog, and the scheduled commands.
+    pub fn poll(&mut self, clock: &dyn Clock) {
+        self.maybe_tick(clock);
+        let now = clock.now();
+        if self.robot_state_used && !self.robot_state_lost {
+            let since = self.last_state_at.unwrap_or(self.start);
+            if now.0 - since.0 > self.robot_state_timeout_ns {
+                self.robot_state_lost = true;
+                self.commanding = false;
+                tracing::error!(
+                    "robot state lost: no state for {:.3} s; commands stopped",
+                    (now.0 - since.0) as f64 * 1e-9
+                );
+                self.push_event(now, EventKind::RobotStateLost);
+            }
+        }
+        while now >= self.next_command_at {
+            if now.0 - self.next_command_at.0 > self.robot_period_ns {
+                // Late by more than a period: skip the missed slots.
+                let missed = (now.0 - self.next_command_at.0) / self.robot_period_ns;
+                self.command_slots_missed += missed as u64;
+                self.next_command_at.0 += missed * self.robot_period_ns;
+                self.last_scheduled_at = None;
+            }
+            if let Some(prev) = self.last_scheduled_at {
+                let jitter_us = ((now.0 - prev.0) - self.robot_period_ns).abs() as f64 * 1e-3;
+                self.period_jitter.record_us(jitter_us);
+            }
+            self.last_scheduled_at = Some(now);
+            self.send_command(now);
+            self.next_command_at.0 += self.robot_period_ns;
+        }
+    }
+
+    fn sensor_alive(&self, slot: &SensorSlot, now: TimeNs) -> bool {
+        slot.last_received
+            .is_some_and(|t| (now.0 - t.0) as f64 <= SENSOR_LOST_PERIODS * self.period_ns as f64)
+    }
+
+    fn maybe_tick(&mut self, clock: &dyn Clock) {
+        let now = clock.now();
+        // Sensors lost since the last check.
+        for i in 0..self.slots.len() {
+            let alive = self.sensor_alive(&self.slots[i], now);
+            let slot = &mut self.slots[i];
+            if slot.was_alive && !alive {
+                slot.was_alive = false;
+                slot.counts.lost += 1;
+                tracing::warn!("sensor {} lost", slot.counts.name);
+            }
+        }
+        let last = self.last_tick_at.unwrap_or(self.start);
+        let since_ns = (now.0 - last.0) as f64;
+        let period = self.period_ns as f64;
+        let oldest = self
+            .slots
+            .iter()
+            .filter_map(|s| s.pending.map(|p| p.received))
+            .min();
+        match oldest {
+            Some(oldest) => {
+                if self.last_tick_at.is_some() && since_ns < MIN_TICK_SPACING_PERIODS * period {
+                    return;
+                }
+                let complete = self
+                    .slots
+                    .iter()
+                    .all(|s| s.pending.is_some() || !self.sensor_alive(s, now));
+                let waited = (now.0 - oldest.0) as f64 >= WAIT_FOR_SENSORS_PERIODS * period;
+                if complete || waited {
+                    self.tick(clock, true);
+                }
+            }
+            None => {
+                if since_ns >= TIMER_TICK_PERIODS * period {
+                    self.tick(clock, false);
+                }
+            }
+        }
+    }
+
+    fn tick(&mut self, clock: &dyn Clock, with_frames: bool) {
+        let started = clock.now();
+        let mut views: [Option<Skeleton>; MAX_SENSORS] = [None; MAX_SENSORS];
+        let mut t_data = started;
+        if with_frames {
+            t_data = TimeNs(i64::MIN);
+            for (v, slot) in views.iter_mut().zip(self.slots.iter_mut()) {
+                if let Some(p) = slot.pending.take() {
+                    t_data = t_data.max(p.received);
+                    *v = Some(p.view_in_world);
+                }
+            }
+        } else {
+            self.timer_ticks += 1;
+        }
+        // The arm's state at the tick.
+        match (self.robot_state_used, self.measured_q) {
+            (true, Some(mq)) => {
+                let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
+                self.segment.eval(started, self.period_s, &mut cq, &mut cqd);
+                self.q.copy_from_slice(&mq);
+                self.qd.copy_from_slice(&cqd);
+            }
+            _ => {
+                self.q.copy_from_slice(&self.q1);
+                self.qd.copy_from_slice(&self.qd1);
+            }
+        }
+        let c = self.core.sense_and_control(
+            &self.model,
+            Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
+            &self.q,
+            &self.qd,
+            t_data,
+            self.period_s,
+            &mut self.qd_cmd,
+        );
+        if with_frames {
+            let fused_us = (started.0 - t_data.0) as f64 * 1e-3 + c.fusion_ns as f64 * 1e-3;
+            self.received_to_fused.record_us(fused_us);
+        }
+        // Prediction one period ahead by the servo model (its stop ramp while braking).
+        let servo_status = if self.stopping {
+            ControlStatus::StaleInput
+        } else {
+            c.status
+        };
+        self.q1.copy_from_slice(&self.q);
+        self.qd1.copy_from_slice(&self.qd);
+        self.core.servo_step(
+            &self.model,
+            &self.servo,
+            servo_status,
+            &mut self.q1,
+            &mut self.qd1,
+            &self.qd_cmd,
+            self.period_s,
+        );
+        let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
+        seg.t0 = started;
+        seg.q0.copy_from_slice(&self.q);
+        seg.qd0.copy_from_slice(&self.qd);
+        seg.q1.copy_from_slice(&self.q1);
+        seg.qd1.copy_from_slice(&self.qd1);
+        self.segment = seg;
+        let prev_phase = self.phase;
+        self.status = c.status;
+        self.phase = c.phase;
+        // The tick's first command, at once.
+        self.send_command(started);
+        let sent = clock.now();
+        let r2c_us = with_frames.then(|| (sent.0 - t_data.0) as f64 * 1e-3);
+        if let Some(us) = r2c_us {
+            self.receive_to_command.record_us(us);
+        }
+        self.last_receive_to_command_us = r2c_us;
+        self.last_tick_at = Some(started);
+        self.ticks += 1;
+        match c.fusion_status {
+            FusionStatus::Stale => self.stale_ticks += 1,
+            FusionStatus::OnlyA | FusionStatus::OnlyB => self.single_sensor_ticks += 1,
+            FusionStatus::Both => {}
+        }
+        // Record (off the latency path).
+        if prev_phase != c.phase || self.ticks == 1 {
+            self.push_event(t_data, EventKind::Phase(c.phase));
+        }
+        if c.status == ControlStatus::HandOverReached && !self.hand_over_seen {
+            self.hand_over_seen = true;
+            self.push_event(t_data, EventKind::HandOverReached);
+        }
+        let data = self.core.data();
+        let tool = Point3::from(data.base_from_tip.translation.vector);
+        let tcp_speed_m_s = (tool - self.tool_prev).norm() / self.period_s;
+        self.tool_prev = tool;
+        let mut q = [0.0; ROBOT_DOF];
+        let mut qd = [0.0; ROBOT_DOF];
+        q.copy_from_slice(&self.q1);
+        qd.copy_from_slice(&self.qd1);
+        if self.samples.len() < self.samples.capacity() {
+            self.samples.push(TickSample {
+                t_s: self.rel_s(t_data),
+                hand: c.hand,
+                hand_sigma_m: c.hand_sigma_m,
+                tool,
+                tool_rotation: data.base_from_tip.rotation,
+                tcp_speed_m_s,
+                min_body_distance_m: c.min_body_distance_m,
+                ssm_margin_m: c.ssm_margin_m,
+                status: c.status,
+                phase: c.phase,
+                speed_capped: c.speed_capped,
+                fusion_status: c.fusion_status,
+                q,
+                qd,
+            });
+        } else {
+            self.ticks_not_recorded += 1;
+        }
+        if let Some(tx) = &self.observer_tx {
+            let mut links = [[0.0; 3]; LINK_ORIGINS];
+            for (dst, p) in links[1..].iter_mut().zip(data.origins_in_base.iter()) {
+                *dst = [p.x, p.y, p.z];
+            }
+            links[LINK_ORIGINS - 1] = [tool.x, tool.y, tool.z];
+            let snap = TickSnapshot {
+                stamp_s: t_data.as_secs_f64(),
+                q_rad: q,
+                tool_m: [tool.x, tool.y, tool.z],
+                link_origins_m: links,
+                fused: c.fused,
+                fusion_status: c.fusion_status,
+                sensors: views,
+                sensor_names: Arc::clone(&self.names),
+                target_m: c.hand.map(|h| [h.x, h.y, h.z]),
+                status: c.status,
+                phase: c.phase,
+                receive_to_command_us: r2c_us,
+            };
+            match tx.try_send(snap) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                    self.observer_dropped += 1
+                }
+            }
+        }
+    }
+
+    fn send_command(&mut self, now: TimeNs) {
+        let target = TimeNs(now.0 + self.robot_period_ns);
+        self.segment
+            .eval(target, self.period_s, &mut self.cmd_q, &mut self.cmd_qd);
+        forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+        let tool = self.cmd_data.base_from_tip.translation.vector;
+        let status = if self.stopping {
+            "shutdown"
+        } else {
+            self.status.name()
+        };
+        format_robot_command(
+            &mut self.cmd_buf,
+            target.as_secs_f64(),
+            &self.cmd_q,
+            &self.cmd_qd,
+            &[tool.x, tool.y, tool.z],
+            status,
+            self.phase.name(),
+        );
+        if !self.commanding {
+            return;
+        }
+        self.commands += 1;
+        if let Some(sock) = &self.robot
+            && sock.send(&self.cmd_buf).is_err()
+        {
+            self.command_send_errors += 1;
+        }
+    }
+
+    /// Ends the session at `now`: stops the observer thread and computes the summary.
+    pub fn finish(mut self, now: TimeNs) -> LiveSummary {
+        drop(self.observer_tx.take());
+        if let Some(h) = self.observer_thread.take() {
+            let _ = h.join();
+        }
+        let metrics = self.metrics();
+        LiveSummary {
+            schema: "handover.live.summary/1".into(),
+            duration_s: self.rel_s(now),
+            sensor_rate_hz: self.rate_hz,
+            robot_rate_hz: self.robot_rate_hz,
+            frames_received: self.frames_received,
+            frames_accepted: self.frames_accepted,
+            dropped: self.dropped,
+            sensors: self.slots.iter().map(|s| s.counts.clone()).collect(),
+            ticks: self.ticks,
+            stale_ticks: self.stale_ticks,
+            single_sensor_ticks: self.single_sensor_ticks,
+            timer_ticks: self.timer_ticks,
+            ticks_not_recorded: self.ticks_not_recorded,
+            commands: self.commands,
+            command_send_errors: self.command_send_errors,
+            command_slots_missed: self.command_slots_missed,
+            observer_dropped: self.observer_dropped,
+            robot_states_received: self.robot_states_received,
+            robot_states_malformed: self.robot_states_malformed,
+            robot_state_lost: self.robot_state_lost,
+            events: self.events.iter().map(|(t, e)| e.to_event(*t)).collect(),
+            metrics,
+            latency: LatencySummary {
+                sender_to_received_us: self.sender_to_received.percentiles(),
+                received_to_fused_us: self.received_to_fused.percentiles(),
+                receive_to_command_us: self.receive_to_command.percentiles(),
+                command_period_jitter_us: self.period_jitter.percentiles(),
+            },
+            stopped: self.arm_at_rest(),
+            ok: !self.robot_state_lost,
+        }
+    }
+
+    /// The offline metrics on the live ticks (sensed hand in place of the truth).
+    fn metrics(&self) -> Option<RunMetrics> {
+        if self.samples.is_empty() {
+            return None;
+        }
+        let ticks: Vec<TickRecord> = self
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let hand = s.hand.unwrap_or(s.tool);
+                TickRecord {
+                    tick: k as u64,
+                    t_s: s.t_s,
+                    hand_true_in_world: hand,
+                    hand_in_world: s.hand,
+                    tool_in_world: s.tool,
+                    tool_rotation_in_world: s.tool_rotation,
+                    distance_m: s.hand.map(|h| (h - s.tool).norm()).unwrap_or(f64::NAN),
+                    sensed_distance_m: s.hand.map(|h| (h - s.tool).norm()),
+                    hand_sigma_m: s.hand.map(|_| s.hand_sigma_m),
+                    q: s.q.to_vec(),
+                    qd: s.qd.to_vec(),
+                    link_origins_in_world: Vec::new(),
+                    tcp_speed_m_s: s.tcp_speed_m_s,
+                    min_body_distance_m: s.min_body_distance_m,
+                    true_min_body_distance_m: s.min_body_distance_m,
+                    true_hand_in_zone: false,
+                    ssm_margin_m: s.ssm_margin_m,
+                    status: s.status,
+                    phase: s.phase,
+                    speed_capped: s.speed_capped,
+                    fused: Skeleton::empty(TimeNs(0)),
+                    fusion_status: s.fusion_status,
+                    stage_times: StageTimesNs::default(),
+                }
+            })
+            .collect();
+        // The meeting sphere: the one holding the sensed hand at the hand-over (or the
+        // hand's last position), else the first.
+        let ho = ticks
+            .iter()
+            .find(|t| t.status == ControlStatus::HandOverReached)
+            .or(ticks.iter().rev().find(|t| t.hand_in_world.is_some()));
+        let spheres = &self.workspace.meeting_spheres;
+        let meeting_sphere = ho
+            .and_then(|t| t.hand_in_world)
+            .and_then(|h| {
+                spheres.iter().min_by(|a, b| {
+                    (a.center_m - h)
+                        .norm()
+                        .total_cmp(&(b.center_m - h).norm())
+                })
+            })
+            .or(spheres.first())
+            .copied()?;
+        let hand_stop_time_s = estimate_hand_stop_s(&ticks, &meeting_sphere, self.period_s);
+        let ctx = MetricsContext {
+            operational_sphere: self.workspace.operational_sphere,
+            meeting_sphere,
+            reach_duration_s: 0.0,
+            hand_stop_time_s,
+            joint_speed_limits: self.model.joints.iter().map(|j| j.limits.velocity).collect(),
+            dt_s: self.period_s,
+        };
+        let mut m = compute_metrics(&ticks, &ctx);
+        m.waiting_time_t = None;
+        Some(m)
+    }
+}
+
+/// Below this speed (m/s) the sensed hand counts as at rest for the hand-stop estimate.
+pub const HAND_REST_SPEED_M_S: f64 = 0.05;
+
+/// The estimated time the hand stopped (s): the first tick with the sensed hand inside
+/// `sphere` and moving slower than [`HAND_REST_SPEED_M_S`] (backward difference over one
+/// tick); the hand-over time, or the last tick, when there is none.
+fn estimate_hand_stop_s(ticks: &[TickRecord], sphere: &handover_core::Sphere, dt_s: f64) -> f64 {
+    for w in ticks.windows(2) {
+        if let (Some(a), Some(b)) = (w[0].hand_in_world, w[1].hand_in_world)
+            && sphere.contains(&b)
+            && (b - a).norm() / dt_s < HAND_REST_SPEED_M_S
+        {
+            return w[1].t_s;
+        }
+    }
+    ticks
+        .iter()
+        .find(|t| t.status == ControlStatus::HandOverReached)
+        .or(ticks.last())
+        .map(|t| t.t_s)
+        .unwrap_or(0.0)
+}
+
+/// Owns the sockets and drives a [`LiveLoop`].
+#[derive(Debug)]
+pub struct LiveRunner {
+    live: LiveLoop,
+    sensor_socket: UdpSocket,
+    state_socket: Option<UdpSocket>,
+    buf: Box<[u8]>,
+    nonblocking: bool,
+    duration_s: Option<f64>,
+    start: TimeNs,
+}
+
+fn bind(addr: SocketAddr, what: &str) -> Result<UdpSocket> {
+    UdpSocket::bind(addr).map_err(|e| LiveError::io(format!("binding {what} {addr}"), e))
+}
+
+impl LiveRunner {
+    /// Binds the sensor port (and the robot-state port), connects the robot command
+    /// socket, and builds the loop at the clock's time.
+    ///
+    /// # Errors
+    /// Socket errors (naming the address), the loop's errors.
+    pub fn bind(
+        setup: &LiveSetup,
+        options: &LiveOptions,
+        observer: Option<Box<dyn LiveObserver>>,
+        clock: &dyn Clock,
+    ) -> Result<Self> {
+        options.validate()?;
+        let sensor_socket = bind(options.listen, "the sensor port")?;
+        let state_socket = match options.robot_state_listen {
+            Some(a) => {
+                let s = bind(a, "the robot-state port")?;
+                s.set_nonblocking(true)
+                    .map_err(|e| LiveError::io("configuring the robot-state port", e))?;
+                Some(s)
+            }
+            None => None,
+        };
+        let robot = match options.robot_udp {
+            Some(a) => {
+                let local: SocketAddr = if a.is_ipv4() {
+                    ([0, 0, 0, 0], 0).into()
+                } else {
+                    (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+                };
+                let s = bind(local, "the robot command socket")?;
+                s.connect(a)
+                    .map_err(|e| LiveError::io(format!("connecting to the robot at {a}"), e))?;
+                s.set_nonblocking(true)
+                    .map_err(|e| LiveError::io("configuring the robot command socket", e))?;
+                Some(s)
+            }
+            None => None,
+        };
+        let start = clock.now();
+        let live = LiveLoop::new(setup, options, robot, observer, start)?;
+        Ok(Self {
+            live,
+            sensor_socket,
+            state_socket,
+            buf: vec![0u8; 65_536].into_boxed_slice(),
+            nonblocking: false,
+            duration_s: options.duration_s,
+            start,
+        })
+    }
+
+    /// The bound sensor address (the port, when bound to port 0).
+    ///
+    /// # Errors
+    /// The socket's error.
+    pub fn sensor_addr(&self) -> Result<SocketAddr> {
+        self.sensor_socket
+            .local_addr()
+            .map_err(|e| LiveError::io("reading the sensor port", e))
+    }
+
+    /// The bound robot-state address, if any.
+    pub fn robot_state_addr(&self) -> Option<SocketAddr> {
+        self.state_socket.as_ref().and_then(|s| s.local_addr().ok())
+    }
+
+    /// The loop.
+    pub fn live(&self) -> &LiveLoop {
+        &self.live
+    }
+
+    /// The loop, mutably (tests: `begin_stop`).
+    pub fn live_mut(&mut self) -> &mut LiveLoop {
+        &mut self.live
+    }
+
+    fn drain_state(&mut self, now: TimeNs) {
+        if let Some(s) = &self.state_socket {
+            while let Ok(n) = s.recv(&mut self.buf) {
+                self.live.on_robot_state(&self.buf[..n], now);
+            }
+        }
+    }
+
+    /// Virtual-time step (tests, faster than real time): handles every datagram waiting on
+    /// the sockets (non-blocking), then what is due at the clock's time.
+    pub fn pump(&mut self, clock: &dyn Clock) {
+        if !self.nonblocking {
+            let _ = self.sensor_socket.set_nonblocking(true);
+            self.nonblocking = true;
+        }
+        self.drain_state(clock.now());
+        while let Ok(n) = self.sensor_socket.recv(&mut self.buf) {
+            let n = n.min(self.buf.len());
+            let (live, buf) = (&mut self.live, &self.buf);
+            live.on_datagram(&buf[..n], clock);
+        }
+        self.live.poll(clock);
+    }
+
+    /// Runs in real time until `--duration-s` has passed or `stop` is set, then brakes the
+    /// arm to rest (at most 5 s more), receiving frames as they come (blocking with a
+    /// timeout up to the next thing due).
+    ///
+    /// # Errors
+    /// A socket error other than a timeout.
+    pub fn run(&mut self, clock: &dyn Clock, stop: &AtomicBool) -> Result<()> {
+        let mut stop_deadline: Option<TimeNs> = None;
+        loop {
+            let now = clock.now();
+            let end_due = self
+                .duration_s
+                .is_some_and(|d| (now.0 - self.start.0) as f64 * 1e-9 >= d);
+            if (end_due || stop.load(Ordering::Relaxed)) && stop_deadline.is_none() {
+                self.live.begin_stop(now);
+                stop_deadline = Some(TimeNs(now.0 + 5_000_000_000));
+            }
+            if let Some(d) = stop_deadline
+                && (self.live.is_stopped() || now >= d)
+            {
+                return Ok(());
+            }
+            let wake = self.live.next_wakeup();
+            let wait_ns = (wake.0 - now.0).clamp(20_000, 50_000_000);
+            self.sensor_socket
+                .set_read_timeout(Some(std::time::Duration::from_nanos(wait_ns as u64)))
+                .map_err(|e| LiveError::io("configuring the sensor port", e))?;
+            match self.sensor_socket.recv(&mut self.buf) {
+                Ok(n) => {
+                    let (live, buf) = (&mut self.live, &self.buf);
+                    live.on_datagram(&buf[..n], clock);
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::Interrupted
+                    ) => {}
+                // A previous send's ICMP error on some systems; not fatal.
+                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => {}
+                Err(e) => return Err(LiveError::io("receiving on the sensor port", e)),
+            }
+            self.drain_state(clock.now());
+            self.live.poll(clock);
+        }
+    }
+
+    /// Ends the session and returns its summary.
+    pub fn finish(self, clock: &dyn Clock) -> LiveSummary {
+        self.live.finish(clock.now())
+    }
+}
+
+/// Writes `summary.json` into `dir` atomically: into a fresh temporary sibling folder
+/// renamed to `dir` when `dir` does not exist yet, else as a temporary file renamed over
+/// `dir/summary.json`.
+///
+/// # Errors
+/// [`LiveError::Write`] naming the path.
+pub fn write_summary(dir: &Path, summary: &LiveSummary) -> Result<PathBuf> {
+    let text = serde_json::to_string_pretty(summary).map_err(|e| LiveError::Write {
+        path: dir.join("summary.json"),
+        source: std::io::Error::other(e),
+    })?;
+    let werr = |path: &Path| {
+        let path = path.to_owned();
+        move |source| LiveError::Write { path, source }
+    };
+    let target = dir.join("summary.json");
+    if dir.exists() {
+        let tmp = dir.join(format!(".summary.json.tmp-{}", std::process::id()));
+        std::fs::write(&tmp, &text).map_err(werr(&tmp))?;
+        std::fs::rename(&tmp, &target).map_err(werr(&target))?;
+    } else {
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        let parent = dir.parent().filter(|p| !p.as_os_str().is_empty());
+        if let Some(p) = parent {
+            std::fs::create_dir_all(p).map_err(werr(p))?;
+        }
+        let tmp = parent
+            .unwrap_or(Path::new("."))
+            .join(format!(".{name}.tmp-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).map_err(werr(&tmp))?;
+        std::fs::write(tmp.join("summary.json"), &text).map_err(werr(&tmp))?;
+        std::fs::rename(&tmp, dir).map_err(werr(dir))?;
+    }
+    Ok(target)
+}
+
+/// `handover live`: binds, runs in real time on the wall clock until `duration_s` or
+/// `stop`, brakes, and writes `summary.json` into `options.out`.
+///
+/// # Errors
+/// Socket and output errors.
+pub fn run_live(
+    setup: &LiveSetup,
+    options: &LiveOptions,
+    observer: Option<Box<dyn LiveObserver>>,
+    stop: &AtomicBool,
+) -> Result<LiveSummary> {
+    let clock = crate::clock::WallClock::new();
+    let mut runner = LiveRunner::bind(setup, options, observer, &clock)?;
+    tracing::info!("listening for sensor frames on {}", runner.sensor_addr()?);
+    runner.run(&clock, stop)?;
+    let summary = runner.finish(&clock);
+    if let Some(dir) = &options.out {
+        write_summary(dir, &summary)?;
+    }
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hermite_segment_matches_its_ends_and_holds_after() {
+        let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
+        seg.t0 = TimeNs(0);
+        seg.q0 = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        seg.qd0 = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        seg.q1 = [0.1, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        seg.qd1 = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let (mut q, mut qd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
+        let p = 0.1;
+        seg.eval(TimeNs(0), p, &mut q, &mut qd);
+        assert!((q[0] - 0.0).abs() < 1e-12 && (qd[0] - 1.0).abs() < 1e-12);
+        seg.eval(TimeNs::from_secs_f64(p), p, &mut q, &mut qd);
+        assert!((q[0] - 0.1).abs() < 1e-12 && (qd[0] - 2.0).abs() < 1e-9);
+        // The velocity is the derivative of the position (central difference).
+        let h = 1e-6;
+        let mut qa = [0.0; ROBOT_DOF];
+        let mut qb = [0.0; ROBOT_DOF];
+        let mut tmp = [0.0; ROBOT_DOF];
+        seg.eval(TimeNs::from_secs_f64(0.04 - h), p, &mut qa, &mut tmp);
+        seg.eval(TimeNs::from_secs_f64(0.04 + h), p, &mut qb, &mut tmp);
+        seg.eval(TimeNs::from_secs_f64(0.04), p, &mut q, &mut qd);
+        assert!(((qb[0] - qa[0]) / (2.0 * h) - qd[0]).abs() < 1e-3);
+        seg.eval(TimeNs::from_secs_f64(0.5), p, &mut q, &mut qd);
+        assert_eq!((q[0], qd[0]), (0.1, 0.0));
+        assert_eq!(q[1], 1.0);
+    }
+}
