@@ -103,7 +103,10 @@ mod tests {
         let a = c.now();
         let b = c.now();
         assert!(b >= a);
-        let unix = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64();
+        let unix = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64();
         assert!((a.as_secs_f64() - unix).abs() < 1.0);
     }
 }

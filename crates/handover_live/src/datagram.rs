@@ -230,7 +230,11 @@ mod tests {
                 1 => TrackingState::Inferred,
                 _ => TrackingState::NotTracked,
             };
-            s.set(*j, Point3::new(0.1 * i as f64, -0.25, 2.0 + 1e-3 * i as f64), state);
+            s.set(
+                *j,
+                Point3::new(0.1 * i as f64, -0.25, 2.0 + 1e-3 * i as f64),
+                state,
+            );
         }
         s
     }
@@ -247,7 +251,11 @@ mod tests {
         assert_eq!(m.stamp_s, 12.345);
         assert_eq!(m.frame, 17);
         let back = m.skeleton(TimeNs(5));
-        assert_eq!(back.positions, s.positions);
+        // serde_json parses to within an ulp or so (its fast path is not exactly
+        // round-trip).
+        for (a, b) in back.positions.iter().zip(&s.positions) {
+            assert!((a - b).norm() < 1e-12);
+        }
         assert_eq!(back.states, s.states);
         assert_eq!(back.time, TimeNs(5));
     }
@@ -256,7 +264,9 @@ mod tests {
     fn the_issue_example_fields_parse_and_wrong_frames_do_not() {
         let joint = r#"{"x_m": 0.1, "y_m": 0.2, "z_m": 2.0, "state": "tracked"}"#;
         let joints = vec![joint; 25].join(",");
-        let ok = format!(r#"{{"sensor": "sensor_a", "stamp_s": 12.345, "frame": 17, "joints": [{joints}]}}"#);
+        let ok = format!(
+            r#"{{"sensor": "sensor_a", "stamp_s": 12.345, "frame": 17, "joints": [{joints}]}}"#
+        );
         assert!(SensorFrameMsg::parse(ok.as_bytes()).is_ok());
         let short = vec![joint; 24].join(",");
         let bad = format!(r#"{{"sensor": "a", "stamp_s": 1, "frame": 1, "joints": [{short}]}}"#);
@@ -273,14 +283,33 @@ mod tests {
         let mut buf = Vec::new();
         let q = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7];
         let qd = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.5];
-        format_robot_command(&mut buf, 3.5, &q, &qd, &[0.5, 0.0, 1.0], "following", "approach");
+        format_robot_command(
+            &mut buf,
+            3.5,
+            &q,
+            &qd,
+            &[0.5, 0.0, 1.0],
+            "following",
+            "approach",
+        );
         let m: RobotCommandMsg = serde_json::from_slice(&buf).unwrap();
         assert_eq!(m.q_rad, q);
         assert_eq!(m.qd_rad_s, qd);
         assert_eq!(m.tool_m, [0.5, 0.0, 1.0]);
-        assert_eq!((m.status.as_str(), m.phase.as_str()), ("following", "approach"));
+        assert_eq!(
+            (m.status.as_str(), m.phase.as_str()),
+            ("following", "approach")
+        );
         let cap = buf.capacity();
-        format_robot_command(&mut buf, 3.5, &q, &qd, &[0.5, 0.0, 1.0], "following", "approach");
+        format_robot_command(
+            &mut buf,
+            3.5,
+            &q,
+            &qd,
+            &[0.5, 0.0, 1.0],
+            "following",
+            "approach",
+        );
         assert_eq!(buf.capacity(), cap, "the buffer is reused");
     }
 

@@ -206,7 +206,11 @@ impl LiveSetup {
     /// # Errors
     /// The calibration file's errors (path, table and reason), and those of
     /// [`LiveSetup::new`].
-    pub fn from_calib_file(scenario: Scenario, base_dir: Option<&Path>, calib: &Path) -> Result<Self> {
+    pub fn from_calib_file(
+        scenario: Scenario,
+        base_dir: Option<&Path>,
+        calib: &Path,
+    ) -> Result<Self> {
         let poses = handover_calib::read_calibration(calib)?;
         Self::new(scenario, base_dir, poses)
     }
@@ -342,6 +346,7 @@ impl EventKind {
 #[derive(Debug, Clone, Copy)]
 struct TickSample {
     t_s: f64,
+    fired_s: f64,
     hand: Option<Point3>,
     hand_sigma_m: f64,
     tool: Point3,
@@ -355,6 +360,27 @@ struct TickSample {
     fusion_status: FusionStatus,
     q: [f64; ROBOT_DOF],
     qd: [f64; ROBOT_DOF],
+}
+
+/// What one tick decided ([`LiveLoop::last_tick`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickInfo {
+    /// Tick time since the loop started (s): the receive time of its newest frame.
+    pub t_s: f64,
+    /// When the tick ran, since the loop started (s).
+    pub fired_s: f64,
+    /// The controller's status.
+    pub status: ControlStatus,
+    /// The hand-over phase.
+    pub phase: HandOverPhase,
+    /// Which views the fusion used.
+    pub fusion_status: FusionStatus,
+    /// Tool speed over the tick's prediction (m/s): |p_{k+1} − p_k| / T.
+    pub tcp_speed_m_s: f64,
+    /// Sensed hand–tool distance (m), with a hand.
+    pub sensed_distance_m: Option<f64>,
+    /// σ of the sensed hand (m), with a hand.
+    pub hand_sigma_m: Option<f64>,
 }
 
 /// Per-sensor frame counts.
@@ -440,6 +466,10 @@ pub struct LiveSummary {
     pub ok: bool,
 }
 
+/// How long (periods) past its end a segment goes on at its end velocity: up to the timer
+/// tick, which comes [`TIMER_TICK_PERIODS`] after the tick.
+pub const EXTRAPOLATE_PERIODS: f64 = TIMER_TICK_PERIODS - 1.0;
+
 /// The interpolation segment of one tick.
 #[derive(Debug, Clone, Copy)]
 struct Segment {
@@ -461,12 +491,21 @@ impl Segment {
         }
     }
 
-    /// Cubic Hermite at `t` over a segment of `period_s`; past the end, `q1` at rest.
+    /// Cubic Hermite at `t` over a segment of `period_s`; past the end, `q1` continued at
+    /// `q̇1` for up to [`EXTRAPOLATE_PERIODS`] periods (until the timer tick), then held at
+    /// rest.
     fn eval(&self, t: TimeNs, period_s: f64, q: &mut [f64; ROBOT_DOF], qd: &mut [f64; ROBOT_DOF]) {
         let s = (t.0 - self.t0.0) as f64 * 1e-9 / period_s;
         if s >= 1.0 {
-            *q = self.q1;
-            *qd = if s > 1.0 + 1e-9 { [0.0; ROBOT_DOF] } else { self.qd1 };
+            let past_s = (s.min(1.0 + EXTRAPOLATE_PERIODS) - 1.0) * period_s;
+            for i in 0..ROBOT_DOF {
+                q[i] = self.q1[i] + self.qd1[i] * past_s;
+            }
+            *qd = if s > 1.0 + EXTRAPOLATE_PERIODS {
+                [0.0; ROBOT_DOF]
+            } else {
+                self.qd1
+            };
             return;
         }
         let s = s.max(0.0);
@@ -755,9 +794,18 @@ impl LiveLoop {
         (&self.q1, &self.qd1)
     }
 
-    /// The TCP speed (m/s) of the last tick (tool travel over one period).
-    pub fn last_tcp_speed_m_s(&self) -> f64 {
-        self.samples.last().map(|s| s.tcp_speed_m_s).unwrap_or(0.0)
+    /// What the last recorded tick decided, if any.
+    pub fn last_tick(&self) -> Option<TickInfo> {
+        self.samples.last().map(|s| TickInfo {
+            t_s: s.t_s,
+            fired_s: s.fired_s,
+            status: s.status,
+            phase: s.phase,
+            fusion_status: s.fusion_status,
+            tcp_speed_m_s: s.tcp_speed_m_s,
+            sensed_distance_m: s.hand.map(|h| (h - s.tool).norm()),
+            hand_sigma_m: s.hand.map(|_| s.hand_sigma_m),
+        })
     }
 
     /// True once the robot state was lost.
@@ -844,9 +892,12 @@ impl LiveLoop {
         let skeleton = msg.skeleton(now);
         let slot = &mut self.slots[i];
         if slot.pending.is_some() {
-            // A burst: the older frame is superseded before any tick used it.
+            // A burst: the older frame is superseded before any tick used it (it was
+            // counted as accepted; now it is late).
             self.dropped.add(DropReason::Late);
             slot.counts.dropped.add(DropReason::Late);
+            slot.counts.accepted -= 1;
+            self.frames_accepted -= 1;
         }
         slot.pending = Some(Pending {
             view_in_world: view_in_world(&skeleton, &slot.world_from_sensor),
@@ -930,9 +981,11 @@ impl LiveLoop {
         }
     }
 
+    /// Delivered within [`SENSOR_LOST_PERIODS`]; a sensor that never delivered counts as
+    /// alive for that long after the start (so the first tick waits for every sensor).
     fn sensor_alive(&self, slot: &SensorSlot, now: TimeNs) -> bool {
-        slot.last_received
-            .is_some_and(|t| (now.0 - t.0) as f64 <= SENSOR_LOST_PERIODS * self.period_ns as f64)
+        let since = slot.last_received.unwrap_or(self.start);
+        (now.0 - since.0) as f64 <= SENSOR_LOST_PERIODS * self.period_ns as f64
     }
 
     fn maybe_tick(&mut self, clock: &dyn Clock) {
@@ -993,18 +1046,22 @@ impl LiveLoop {
             self.timer_ticks += 1;
         }
         // The arm's state at the tick.
-        match (self.robot_state_used, self.measured_q) {
+        // With a measured robot, the controller sees the measured q (and the commanded
+        // q̇ at this time); the command curve continues from the current setpoint.
+        let measured = match (self.robot_state_used, self.measured_q) {
             (true, Some(mq)) => {
                 let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
                 self.segment.eval(started, self.period_s, &mut cq, &mut cqd);
                 self.q.copy_from_slice(&mq);
                 self.qd.copy_from_slice(&cqd);
+                Some((cq, cqd))
             }
             _ => {
                 self.q.copy_from_slice(&self.q1);
                 self.qd.copy_from_slice(&self.qd1);
+                None
             }
-        }
+        };
         let c = self.core.sense_and_control(
             &self.model,
             Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
@@ -1024,8 +1081,17 @@ impl LiveLoop {
         } else {
             c.status
         };
-        self.q1.copy_from_slice(&self.q);
-        self.qd1.copy_from_slice(&self.qd);
+        if let Some((cq, cqd)) = measured {
+            self.q1.copy_from_slice(&cq);
+            self.qd1.copy_from_slice(&cqd);
+        } else {
+            self.q1.copy_from_slice(&self.q);
+            self.qd1.copy_from_slice(&self.qd);
+        }
+        let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
+        seg.t0 = started;
+        seg.q0.copy_from_slice(&self.q1);
+        seg.qd0.copy_from_slice(&self.qd1);
         self.core.servo_step(
             &self.model,
             &self.servo,
@@ -1035,10 +1101,6 @@ impl LiveLoop {
             &self.qd_cmd,
             self.period_s,
         );
-        let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
-        seg.t0 = started;
-        seg.q0.copy_from_slice(&self.q);
-        seg.qd0.copy_from_slice(&self.qd);
         seg.q1.copy_from_slice(&self.q1);
         seg.qd1.copy_from_slice(&self.qd1);
         self.segment = seg;
@@ -1079,6 +1141,7 @@ impl LiveLoop {
         if self.samples.len() < self.samples.capacity() {
             self.samples.push(TickSample {
                 t_s: self.rel_s(t_data),
+                fired_s: self.rel_s(started),
                 hand: c.hand,
                 hand_sigma_m: c.hand_sigma_m,
                 tool,
@@ -1245,11 +1308,9 @@ impl LiveLoop {
         let meeting_sphere = ho
             .and_then(|t| t.hand_in_world)
             .and_then(|h| {
-                spheres.iter().min_by(|a, b| {
-                    (a.center_m - h)
-                        .norm()
-                        .total_cmp(&(b.center_m - h).norm())
-                })
+                spheres
+                    .iter()
+                    .min_by(|a, b| (a.center_m - h).norm().total_cmp(&(b.center_m - h).norm()))
             })
             .or(spheres.first())
             .copied()?;
@@ -1259,7 +1320,12 @@ impl LiveLoop {
             meeting_sphere,
             reach_duration_s: 0.0,
             hand_stop_time_s,
-            joint_speed_limits: self.model.joints.iter().map(|j| j.limits.velocity).collect(),
+            joint_speed_limits: self
+                .model
+                .joints
+                .iter()
+                .map(|j| j.limits.velocity)
+                .collect(),
             dt_s: self.period_s,
         };
         let mut m = compute_metrics(&ticks, &ctx);
@@ -1550,8 +1616,11 @@ mod tests {
         seg.eval(TimeNs::from_secs_f64(0.04 + h), p, &mut qb, &mut tmp);
         seg.eval(TimeNs::from_secs_f64(0.04), p, &mut q, &mut qd);
         assert!(((qb[0] - qa[0]) / (2.0 * h) - qd[0]).abs() < 1e-3);
+        // Past the end: on at q̇1 for a quarter period, then held.
+        seg.eval(TimeNs::from_secs_f64(0.11), p, &mut q, &mut qd);
+        assert!((q[0] - (0.1 + 2.0 * 0.01)).abs() < 1e-9 && qd[0] == 2.0);
         seg.eval(TimeNs::from_secs_f64(0.5), p, &mut q, &mut qd);
-        assert_eq!((q[0], qd[0]), (0.1, 0.0));
+        assert!((q[0] - (0.1 + 2.0 * 0.025)).abs() < 1e-9 && qd[0] == 0.0);
         assert_eq!(q[1], 1.0);
     }
 }

@@ -49,7 +49,11 @@ impl Histogram {
 
     /// Adds one sample (µs; negative values count as 0). Does not allocate.
     pub fn record_us(&mut self, us: f64) {
-        let us = if us.is_finite() { us.max(0.0) } else { f64::MAX };
+        let us = if us.is_finite() {
+            us.max(0.0)
+        } else {
+            f64::MAX
+        };
         let u = us as u64;
         let bin = if u < FINE_BINS as u64 {
             Some(u as usize)
@@ -110,7 +114,9 @@ mod tests {
     #[test]
     fn quantiles_match_a_sorted_reference() {
         let mut h = Histogram::new();
-        let mut xs: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 1000) as f64 * 3.0).collect();
+        let mut xs: Vec<f64> = (0..1000)
+            .map(|i| ((i * 7919) % 1000) as f64 * 3.0)
+            .collect();
         for x in &xs {
             h.record_us(*x);
         }

@@ -206,7 +206,10 @@ impl StreamFaults {
     pub fn validate(&self) -> Result<()> {
         let bad = |name: &str, why: String| Err(LiveError::Config(format!("--{name}: {why}")));
         if !(0.0..=1.0).contains(&self.drop_prob) {
-            return bad("drop-prob", format!("must be in [0, 1], got {}", self.drop_prob));
+            return bad(
+                "drop-prob",
+                format!("must be in [0, 1], got {}", self.drop_prob),
+            );
         }
         for (name, v) in [
             ("delay-s", self.delay_s),
@@ -221,7 +224,10 @@ impl StreamFaults {
         if let Some(s) = self.outage_start_s
             && !(s.is_finite() && s >= 0.0)
         {
-            return bad("outage-start-s", format!("must be finite and >= 0, got {s}"));
+            return bad(
+                "outage-start-s",
+                format!("must be finite and >= 0, got {s}"),
+            );
         }
         Ok(())
     }
@@ -278,7 +284,12 @@ impl Streamer {
     ///
     /// # Errors
     /// Invalid faults, socket errors.
-    pub fn new(plan: StreamPlan, faults: &StreamFaults, to: SocketAddr, start: TimeNs) -> Result<Self> {
+    pub fn new(
+        plan: StreamPlan,
+        faults: &StreamFaults,
+        to: SocketAddr,
+        start: TimeNs,
+    ) -> Result<Self> {
         faults.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(faults.seed);
         let mut report = StreamReport::default();
@@ -418,11 +429,14 @@ impl Streamer {
                         let cut = self.buf.len() / 2;
                         self.buf.truncate(cut);
                     }
-                    2 => format_sensor_frame(&mut self.buf, "no_such_sensor", 0.0, u64::from(k), &sk),
+                    2 => {
+                        format_sensor_frame(&mut self.buf, "no_such_sensor", 0.0, u64::from(k), &sk)
+                    }
                     3 => {
                         format_sensor_frame(&mut self.buf, "sensor_a", 0.0, u64::MAX, &sk);
                         self.buf.pop();
-                        self.buf.extend(std::iter::repeat_n(b' ', MAX_DATAGRAM_BYTES));
+                        self.buf
+                            .extend(std::iter::repeat_n(b' ', MAX_DATAGRAM_BYTES));
                         self.buf.push(b'}');
                     }
                     _ => {
