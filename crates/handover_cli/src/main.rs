@@ -34,6 +34,10 @@ enum Command {
     Config(cmd::config::Args),
     /// Run a fault campaign (cells × seeds × tests × speeds) from a spec, or merge shards.
     Sweep(cmd::sweep::Args),
+    /// Live mode: sensor frames over UDP in, robot commands over UDP out, on a wall clock.
+    Live(cmd::live::Args),
+    /// Send sensor frames in real time (a recording, views or a scenario test), with faults.
+    Stream(cmd::stream::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -54,6 +58,8 @@ fn main() -> std::process::ExitCode {
         Command::RenderMarkers(a) => cmd::render_markers::run(a),
         Command::Config(a) => cmd::config::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Live(a) => cmd::live::run(a),
+        Command::Stream(a) => cmd::stream::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,1 +1,167 @@
-fn main() {}
+//! The live loop at 30 Hz × 2 sensors with a 250 Hz command stream.
+//!
+//! 1. criterion: one sensor tick's work as the loop does it on a frame pair — parse both
+//!    datagrams, fuse, control, predict, format and send the tick's first command (to a UDP
+//!    sink on 127.0.0.1).
+//! 2. A real-time session on the wall clock (`LiveRunner::run`, its receiver thread and
+//!    command schedule): a sender thread streams test1 of the embedded protocol as two
+//!    sensors, commands go to a UDP sink at 250 Hz; prints the summary's
+//!    `receive_to_command_us` and `command_period_jitter_us` percentiles (the targets:
+//!    p99 ≤ 100 µs and ≤ 1 ms). Length `HANDOVER_LIVE_BENCH_S` seconds (default 10).
+
+use std::hint::black_box;
+use std::net::UdpSocket;
+use std::sync::atomic::AtomicBool;
+
+use criterion::{Criterion, criterion_group};
+use handover_core::TimeNs;
+use handover_live::datagram::format_sensor_frame;
+use handover_live::{
+    Clock, LiveLoop, LiveOptions, LiveRunner, LiveSetup, ManualClock, StreamFaults, StreamPlan,
+    WallClock,
+};
+use handover_sim::{RunPlan, Scenario};
+
+fn setup() -> (LiveSetup, StreamPlan) {
+    let mut scenario = Scenario::paper_protocol();
+    scenario.calibrate_sensors = false;
+    let exp = handover_sim::prepare(scenario, None).unwrap();
+    let motion = exp.motion(RunPlan { test: 0, factor: 2 }).unwrap();
+    let kinects = exp.scenario.sensors.sensors().unwrap();
+    let plan = StreamPlan::from_motion(&motion, &kinects, exp.scenario.rate_hz, 12.0, 7);
+    let poses = kinects
+        .iter()
+        .map(|k| (k.name.clone(), k.world_from_sensor))
+        .collect::<Vec<_>>();
+    (
+        LiveSetup::new(exp.scenario.clone(), None, poses).unwrap(),
+        plan,
+    )
+}
+
+fn bench_tick(c: &mut Criterion) {
+    let (setup, plan) = setup();
+    let sink = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sink.set_nonblocking(true).unwrap();
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot.connect(sink.local_addr().unwrap()).unwrap();
+    let mut opts = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+    opts.foxglove_port = None;
+    let clock = ManualClock::at(TimeNs(0));
+    let mut live = LiveLoop::new(&setup, &opts, Some(robot), None, clock.now()).unwrap();
+    // The datagrams of the whole plan, formatted once per lap (later laps shifted in time
+    // and frame number, so that frames stay fresh and in order).
+    let format_lap = |lap: u64, shift_s: f64| -> Vec<(f64, Vec<u8>)> {
+        let mut buf = Vec::new();
+        plan.frames
+            .iter()
+            .map(|f| {
+                let frame = f.frame + lap * 100_000;
+                format_sensor_frame(
+                    &mut buf,
+                    &plan.names[f.sensor],
+                    f.t_s + shift_s,
+                    frame,
+                    &f.skeleton_in_sensor,
+                );
+                (f.t_s, buf.clone())
+            })
+            .collect()
+    };
+    let mut datagrams = format_lap(0, 0.0);
+    let mut i = 0usize;
+    let mut drain = vec![0u8; 65536];
+    let mut lap = 0.0;
+    let mut lap_index = 0u64;
+    c.bench_function("live_tick_two_frames", |b| {
+        b.iter(|| {
+            // One tick: the next pair of frames (the plan replayed lap after lap; the
+            // reformatting once per lap of 360 ticks is inside the measurement, < 1 %).
+            if i + 1 >= datagrams.len() {
+                i = 0;
+                lap += plan.duration_s() + 1.0;
+                lap_index += 1;
+                datagrams = format_lap(lap_index, lap);
+            }
+            let t = datagrams[i].0 + lap;
+            clock.set(TimeNs::from_secs_f64(t));
+            while i < datagrams.len() && (datagrams[i].0 + lap - t).abs() < 1e-6 {
+                live.on_datagram(black_box(&datagrams[i].1), &clock);
+                i += 1;
+            }
+            while sink.recv(&mut drain).is_ok() {}
+        })
+    });
+}
+
+fn realtime_session() {
+    let seconds: f64 = std::env::var("HANDOVER_LIVE_BENCH_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0);
+    let (setup, mut plan) = setup();
+    plan.truncate_s(seconds);
+    let sink = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut opts = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+    opts.foxglove_port = None;
+    opts.robot_udp = Some(sink.local_addr().unwrap());
+    opts.robot_rate_hz = 250.0;
+    opts.duration_s = Some(seconds + 0.2);
+    let clock = WallClock::new();
+    let mut runner = LiveRunner::bind(&setup, &opts, None, &clock).unwrap();
+    let addr = runner.sensor_addr().unwrap();
+    let stop = AtomicBool::new(false);
+    let sink_thread = std::thread::spawn(move || {
+        sink.set_read_timeout(Some(std::time::Duration::from_millis(500)))
+            .unwrap();
+        let mut buf = vec![0u8; 65536];
+        let mut n = 0u64;
+        while sink.recv(&mut buf).is_ok() {
+            n += 1;
+        }
+        n
+    });
+    let sender = std::thread::spawn(move || {
+        let stop = AtomicBool::new(false);
+        handover_live::stream(plan, &StreamFaults::default(), addr, &stop).unwrap()
+    });
+    runner.run(&clock, &stop).unwrap();
+    let summary = runner.finish(&clock);
+    let sent = sender.join().unwrap();
+    let received_by_robot = sink_thread.join().unwrap();
+    let l = &summary.latency;
+    let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
+    println!(
+        "live session {seconds} s: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
+        sent.frames_sent,
+        summary.frames_received,
+        summary.ticks,
+        summary.commands,
+        received_by_robot,
+        summary.command_slots_missed
+    );
+    for (name, p) in [
+        ("sender_to_received_us", l.sender_to_received_us),
+        ("received_to_fused_us", l.received_to_fused_us),
+        ("receive_to_command_us", l.receive_to_command_us),
+        ("command_period_jitter_us", l.command_period_jitter_us),
+    ] {
+        println!(
+            "  {name}: n {} p50 {} p99 {} max {}",
+            p.count,
+            f(p.p50),
+            f(p.p99),
+            f(p.max)
+        );
+    }
+}
+
+criterion_group!(benches, bench_tick);
+
+fn main() {
+    benches();
+    realtime_session();
+    criterion::Criterion::default()
+        .configure_from_args()
+        .final_summary();
+}

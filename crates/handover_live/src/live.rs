@@ -41,8 +41,8 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
 use handover_control::ControllerParams;
@@ -56,6 +56,7 @@ use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics};
 use handover_sim::{Clock, Scenario, Sensed, SensorSetup, TickCore};
 use serde::{Deserialize, Serialize};
 
+use crate::clock::WallClock;
 use crate::datagram::{
     MAX_DATAGRAM_BYTES, ROBOT_DOF, RobotStateMsg, SensorFrameMsg, format_robot_command,
 };
@@ -446,6 +447,8 @@ pub struct LiveSummary {
     pub command_slots_missed: u64,
     /// Snapshots the observer's full channel dropped.
     pub observer_dropped: u64,
+    /// Datagrams the receiver thread dropped because its queue was full.
+    pub receiver_queue_full: u64,
     /// Robot state datagrams accepted (with `--robot-state-listen`).
     pub robot_states_received: u64,
     /// Robot state datagrams dropped as malformed.
@@ -498,8 +501,8 @@ impl Segment {
         let s = (t.0 - self.t0.0) as f64 * 1e-9 / period_s;
         if s >= 1.0 {
             let past_s = (s.min(1.0 + EXTRAPOLATE_PERIODS) - 1.0) * period_s;
-            for i in 0..ROBOT_DOF {
-                q[i] = self.q1[i] + self.qd1[i] * past_s;
+            for ((q, p), v) in q.iter_mut().zip(&self.q1).zip(&self.qd1) {
+                *q = p + v * past_s;
             }
             *qd = if s > 1.0 + EXTRAPOLATE_PERIODS {
                 [0.0; ROBOT_DOF]
@@ -614,6 +617,7 @@ pub struct LiveLoop {
     observer_tx: Option<SyncSender<TickSnapshot>>,
     observer_thread: Option<JoinHandle<()>>,
     observer_dropped: u64,
+    receiver_queue_full: u64,
 }
 
 /// Most events kept (phase changes and the like).
@@ -758,6 +762,7 @@ impl LiveLoop {
             observer_tx,
             observer_thread,
             observer_dropped: 0,
+            receiver_queue_full: 0,
         })
     }
 
@@ -845,7 +850,13 @@ impl LiveLoop {
     /// as its sensor's newest frame or counts why it is dropped, then runs a tick if one is
     /// due. Never fails.
     pub fn on_datagram(&mut self, bytes: &[u8], clock: &dyn Clock) {
-        let now = clock.now();
+        self.on_datagram_at(bytes, clock.now(), clock);
+    }
+
+    /// As [`LiveLoop::on_datagram`] for a datagram received (by a receiver thread) at
+    /// `received`, on the same clock.
+    pub fn on_datagram_at(&mut self, bytes: &[u8], received: TimeNs, clock: &dyn Clock) {
+        let now = received;
         self.frames_received += 1;
         match self.accept(bytes, now) {
             Ok(()) => self.frames_accepted += 1,
@@ -1244,6 +1255,7 @@ impl LiveLoop {
             command_send_errors: self.command_send_errors,
             command_slots_missed: self.command_slots_missed,
             observer_dropped: self.observer_dropped,
+            receiver_queue_full: self.receiver_queue_full,
             robot_states_received: self.robot_states_received,
             robot_states_malformed: self.robot_states_malformed,
             robot_state_lost: self.robot_state_lost,
@@ -1355,6 +1367,22 @@ fn estimate_hand_stop_s(ticks: &[TickRecord], sphere: &handover_core::Sphere, dt
         .or(ticks.last())
         .map(|t| t.t_s)
         .unwrap_or(0.0)
+}
+
+/// Capacity of the receiver thread's queue (datagrams).
+pub const RECEIVER_QUEUE: usize = 256;
+
+/// One datagram as the receiver thread passes it on: fixed size, no allocation. A
+/// datagram longer than [`MAX_DATAGRAM_BYTES`] keeps its first `MAX_DATAGRAM_BYTES + 1`
+/// bytes (enough to be dropped as `oversized`).
+#[derive(Debug, Clone, Copy)]
+pub struct RawDatagram {
+    /// Bytes kept.
+    pub len: usize,
+    /// Receive time (the loop's clock).
+    pub received: TimeNs,
+    /// The bytes.
+    pub bytes: [u8; MAX_DATAGRAM_BYTES + 1],
 }
 
 /// Owns the sockets and drives a [`LiveLoop`].
@@ -1475,12 +1503,73 @@ impl LiveRunner {
     }
 
     /// Runs in real time until `--duration-s` has passed or `stop` is set, then brakes the
-    /// arm to rest (at most 5 s more), receiving frames as they come (blocking with a
-    /// timeout up to the next thing due).
+    /// arm to rest (at most 5 s more). A receiver thread blocks on the sensor port, stamps
+    /// each datagram with the clock and passes it as a fixed-size [`RawDatagram`] through a
+    /// bounded channel ([`RECEIVER_QUEUE`] frames; a full queue drops and counts); this
+    /// thread waits on the channel until the next thing due (a futex wait with a timeout,
+    /// tens of µs late at most on an idle machine).
     ///
     /// # Errors
     /// A socket error other than a timeout.
-    pub fn run(&mut self, clock: &dyn Clock, stop: &AtomicBool) -> Result<()> {
+    pub fn run(&mut self, clock: &WallClock, stop: &AtomicBool) -> Result<()> {
+        let socket = self
+            .sensor_socket
+            .try_clone()
+            .map_err(|e| LiveError::io("cloning the sensor socket", e))?;
+        socket
+            .set_read_timeout(Some(std::time::Duration::from_millis(50)))
+            .map_err(|e| LiveError::io("configuring the sensor port", e))?;
+        let done = AtomicBool::new(false);
+        let queue_full = AtomicU64::new(0);
+        let (tx, rx) = sync_channel::<RawDatagram>(RECEIVER_QUEUE);
+        let clock_rx = *clock;
+        std::thread::scope(|scope| {
+            let receiver = scope.spawn(|| -> Result<()> {
+                let mut buf = vec![0u8; 65_536];
+                while !done.load(Ordering::Relaxed) {
+                    match socket.recv(&mut buf) {
+                        Ok(n) => {
+                            let received = clock_rx.now();
+                            let len = n.min(MAX_DATAGRAM_BYTES + 1);
+                            let mut d = RawDatagram {
+                                len,
+                                received,
+                                bytes: [0u8; MAX_DATAGRAM_BYTES + 1],
+                            };
+                            d.bytes[..len].copy_from_slice(&buf[..len]);
+                            if let Err(TrySendError::Full(_)) = tx.try_send(d) {
+                                queue_full.fetch_add(1, Ordering::Relaxed);
+                            }
+                        }
+                        Err(e)
+                            if matches!(
+                                e.kind(),
+                                std::io::ErrorKind::WouldBlock
+                                    | std::io::ErrorKind::TimedOut
+                                    | std::io::ErrorKind::Interrupted
+                                    | std::io::ErrorKind::ConnectionRefused
+                            ) => {}
+                        Err(e) => return Err(LiveError::io("receiving on the sensor port", e)),
+                    }
+                }
+                Ok(())
+            });
+            let result = self.run_loop(clock, stop, &rx);
+            done.store(true, Ordering::Relaxed);
+            let received = receiver
+                .join()
+                .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
+            self.live.receiver_queue_full += queue_full.load(Ordering::Relaxed);
+            result.and(received)
+        })
+    }
+
+    fn run_loop(
+        &mut self,
+        clock: &WallClock,
+        stop: &AtomicBool,
+        rx: &Receiver<RawDatagram>,
+    ) -> Result<()> {
         let mut stop_deadline: Option<TimeNs> = None;
         loop {
             let now = clock.now();
@@ -1497,25 +1586,16 @@ impl LiveRunner {
                 return Ok(());
             }
             let wake = self.live.next_wakeup();
-            let wait_ns = (wake.0 - now.0).clamp(20_000, 50_000_000);
-            self.sensor_socket
-                .set_read_timeout(Some(std::time::Duration::from_nanos(wait_ns as u64)))
-                .map_err(|e| LiveError::io("configuring the sensor port", e))?;
-            match self.sensor_socket.recv(&mut self.buf) {
-                Ok(n) => {
-                    let (live, buf) = (&mut self.live, &self.buf);
-                    live.on_datagram(&buf[..n], clock);
+            let wait_ns = (wake.0 - now.0).clamp(0, 50_000_000);
+            match rx.recv_timeout(std::time::Duration::from_nanos(wait_ns as u64)) {
+                Ok(d) => {
+                    let (live, d) = (&mut self.live, &d);
+                    live.on_datagram_at(&d.bytes[..d.len], d.received, clock);
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock
-                            | std::io::ErrorKind::TimedOut
-                            | std::io::ErrorKind::Interrupted
-                    ) => {}
-                // A previous send's ICMP error on some systems; not fatal.
-                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => {}
-                Err(e) => return Err(LiveError::io("receiving on the sensor port", e)),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(LiveError::Config("the receiver thread stopped".into()));
+                }
             }
             self.drain_state(clock.now());
             self.live.poll(clock);

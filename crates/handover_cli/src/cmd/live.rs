@@ -1,0 +1,168 @@
+//! `handover live --listen ADDR:PORT --calib calib.toml [--scenario FILE] [--out DIR]
+//! [--duration-s S] [--robot-udp HOST:PORT] [--robot-rate-hz HZ]
+//! [--robot-state-listen ADDR:PORT] [--foxglove-port PORT|off]`: the pipeline on a wall
+//! clock, fed by sensor frames over UDP (`docs/live.md`).
+
+use std::net::{SocketAddr, ToSocketAddrs};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use handover_live as hl;
+
+/// Arguments of `handover live`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct Args {
+    /// Address the sensor frames arrive at (one UDP datagram per frame; several sensors may
+    /// share it), e.g. 0.0.0.0:5005.
+    #[arg(long, value_parser = parse_addr)]
+    listen: SocketAddr,
+    /// Calibration file: one `[sensors.<name>.world_from_sensor]` table per sensor (1 or 2),
+    /// as `handover calibrate` or `handover sensors` write it.
+    #[arg(long)]
+    calib: PathBuf,
+    /// Scenario TOML (robot, controller, workspace, fusion, rate); default: the embedded one.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Output folder of summary.json (written atomically at the end).
+    #[arg(long, default_value = "handover-live")]
+    out: PathBuf,
+    /// Stop after this long (s); default: run until Ctrl-C.
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Send one JSON command per robot period to this address (HOST:PORT).
+    #[arg(long, value_parser = parse_addr)]
+    robot_udp: Option<SocketAddr>,
+    /// Command rate (Hz): commands are interpolated between the sensor ticks.
+    #[arg(long, default_value_t = 250.0)]
+    robot_rate_hz: f64,
+    /// Receive the robot's measured joint positions here (`{"stamp_s", "q_rad"}`); the
+    /// controller uses them as its state.
+    #[arg(long, value_parser = parse_addr)]
+    robot_state_listen: Option<SocketAddr>,
+    /// With --robot-state-listen: state older than this (s) is lost: commanding stops and
+    /// the program exits with status 1 at the end.
+    #[arg(long, default_value_t = 0.1)]
+    robot_state_timeout_s: f64,
+    /// Port of the Foxglove WebSocket server, or `off`.
+    #[arg(long, default_value = "8765", value_parser = parse_port_or_off)]
+    foxglove_port: PortOrOff,
+    /// The person's receiving arm.
+    #[arg(long, value_enum, default_value_t = Arm::Right)]
+    arm: Arm,
+    /// Drop a frame as late when its receive − stamp exceeds the smallest seen from its
+    /// sensor by more than this (s).
+    #[arg(long, default_value_t = 0.1)]
+    late_after_s: f64,
+}
+
+/// A port number or `off`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PortOrOff(Option<u16>);
+
+fn parse_port_or_off(s: &str) -> Result<PortOrOff, String> {
+    if s.eq_ignore_ascii_case("off") {
+        return Ok(PortOrOff(None));
+    }
+    s.parse::<u16>()
+        .map(|p| PortOrOff(Some(p)))
+        .map_err(|_| format!("'{s}' is neither a port number (0-65535) nor 'off'"))
+}
+
+/// `HOST:PORT`, resolved (first address).
+pub(crate) fn parse_addr(s: &str) -> Result<SocketAddr, String> {
+    s.to_socket_addrs()
+        .map_err(|e| format!("'{s}' is not HOST:PORT: {e}"))?
+        .next()
+        .ok_or_else(|| format!("'{s}' resolves to no address"))
+}
+
+/// The receiving arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Arm {
+    /// The person's right arm.
+    Right,
+    /// The person's left arm.
+    Left,
+}
+
+pub(crate) fn load_scenario(
+    path: Option<&PathBuf>,
+) -> anyhow::Result<(handover_sim::Scenario, Option<PathBuf>)> {
+    Ok(match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read scenario {}", path.display()))?;
+            (
+                handover_sim::Scenario::from_toml_str(&text, &path.display().to_string())?,
+                path.parent().map(|p| p.to_path_buf()),
+            )
+        }
+        None => (handover_sim::Scenario::paper_protocol(), None),
+    })
+}
+
+pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    let (scenario, base_dir) = load_scenario(args.scenario.as_ref())?;
+    let setup = hl::LiveSetup::from_calib_file(scenario, base_dir.as_deref(), &args.calib)
+        .with_context(|| format!("setting up from {}", args.calib.display()))?;
+    let mut options = hl::LiveOptions::new(args.listen);
+    options.robot_udp = args.robot_udp;
+    options.robot_rate_hz = args.robot_rate_hz;
+    options.robot_state_listen = args.robot_state_listen;
+    options.robot_state_timeout_s = args.robot_state_timeout_s;
+    options.duration_s = args.duration_s;
+    options.out = Some(args.out.clone());
+    options.foxglove_port = args.foxglove_port.0;
+    options.arm = match args.arm {
+        Arm::Right => handover_core::Side::Right,
+        Arm::Left => handover_core::Side::Left,
+    };
+    options.late_after_s = args.late_after_s;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let names: Vec<&str> = setup.sensors.iter().map(|(n, _)| n.as_str()).collect();
+    eprintln!(
+        "handover live: sensors {names:?} on {}, {} Hz commands{}; Ctrl-C stops",
+        args.listen,
+        args.robot_rate_hz,
+        match args.robot_udp {
+            Some(a) => format!(" to {a}"),
+            None => " to the built-in servo model".into(),
+        }
+    );
+    let summary = hl::run_live(&setup, &options, None, &stop)?;
+    let p = |x: Option<f64>| x.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
+    let lat = &summary.latency.receive_to_command_us;
+    println!(
+        "{:.1} s: {} frames ({} dropped), {} ticks ({} stale), {} commands; receive->command p50 {} us p99 {} us max {} us; hand-over {} -> {}",
+        summary.duration_s,
+        summary.frames_received,
+        summary.dropped.total(),
+        summary.ticks,
+        summary.stale_ticks,
+        summary.commands,
+        p(lat.p50),
+        p(lat.p99),
+        p(lat.max),
+        summary
+            .metrics
+            .as_ref()
+            .and_then(|m| m.hand_over_time_s)
+            .map(|t| format!("at {t:.2} s"))
+            .unwrap_or_else(|| "none".into()),
+        args.out.join("summary.json").display()
+    );
+    if !summary.ok {
+        anyhow::bail!(
+            "the robot state was lost during the session (commands stopped); see {}",
+            args.out.join("summary.json").display()
+        );
+    }
+    Ok(())
+}

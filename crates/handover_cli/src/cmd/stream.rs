@@ -1,0 +1,165 @@
+//! `handover stream --to HOST:PORT (--track FILE | --views DIR | --test NAME) [faults]`:
+//! sends sensor frames in real time, as a cell's sensors would (`docs/live.md`).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use handover_live as hl;
+use handover_perception as hp;
+
+/// Arguments of `handover stream`.
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["track", "views", "test"])))]
+pub(crate) struct Args {
+    /// Where to send the frames (the `--listen` address of `handover live`).
+    #[arg(long, value_parser = super::live::parse_addr)]
+    to: SocketAddr,
+    /// A recording (KinectReader CSV, skeleton-track CSV or Azure Kinect JSON), placed by the
+    /// layout's `[person]` rule and seen by the virtual Kinects, as `handover sensors` does.
+    #[arg(long)]
+    track: Option<PathBuf>,
+    /// Views written by `handover sensors` (sensors.toml and <name>.csv per sensor).
+    #[arg(long)]
+    views: Option<PathBuf>,
+    /// A test of the scenario (its person, at --speed-factor), seen by the scenario's
+    /// virtual Kinects.
+    #[arg(long)]
+    test: Option<String>,
+    /// Scenario TOML for --test; default: the embedded one.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Speed factor of --test.
+    #[arg(long, default_value_t = 1.0)]
+    speed_factor: f64,
+    /// Sensor layout TOML for --track; default: the embedded layout.
+    #[arg(long)]
+    layout: Option<PathBuf>,
+    /// Number of virtual sensors for --track and --test (1 or 2).
+    #[arg(long, default_value_t = 2)]
+    sensors: usize,
+    /// Stop after this long (s of the recording); default: all of it (--test: hand stop
+    /// + 6 s).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Seed of the virtual sensors and of the faults.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Probability (0..1) that a frame is dropped.
+    #[arg(long, default_value_t = 0.0)]
+    drop_prob: f64,
+    /// Constant delay added to every frame (s).
+    #[arg(long, default_value_t = 0.0)]
+    delay_s: f64,
+    /// Extra random delay, uniform in [0, jitter) (s); above one period it reorders frames.
+    #[arg(long, default_value_t = 0.0)]
+    jitter_s: f64,
+    /// Start of an outage (s from the start).
+    #[arg(long)]
+    outage_start_s: Option<f64>,
+    /// Length of the outage (s).
+    #[arg(long, default_value_t = 0.0)]
+    outage_duration_s: f64,
+    /// The sensor the outage silences (default: every sensor).
+    #[arg(long)]
+    outage_sensor: Option<String>,
+    /// Junk datagrams per second (garbage, truncated, unknown sensor, oversized, 24 joints).
+    #[arg(long, default_value_t = 0.0)]
+    junk_rate_hz: f64,
+}
+
+/// Seed offset of the faults' stream (apart from the sensors').
+const FAULT_SEED_SALT: u64 = 0x5EED_0000;
+
+pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    let mut plan = if let Some(dir) = &args.views {
+        hl::StreamPlan::from_views_dir(dir).with_context(|| format!("reading {}", dir.display()))?
+    } else if let Some(track) = &args.track {
+        let layout = match &args.layout {
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                hp::SensorLayout::from_toml_str(&text)
+                    .with_context(|| format!("in {}", p.display()))?
+            }
+            None => hp::SensorLayout::default(),
+        };
+        hl::StreamPlan::from_track(track, &layout, args.sensors, args.seed)
+            .with_context(|| format!("playing {}", track.display()))?
+    } else {
+        let name = args.test.as_deref().unwrap_or_default();
+        let (mut scenario, base_dir) = super::live::load_scenario(args.scenario.as_ref())?;
+        scenario.calibrate_sensors = false;
+        let exp = handover_sim::prepare(scenario, base_dir.as_deref())?;
+        let s = &exp.scenario;
+        let test = s
+            .tests
+            .iter()
+            .position(|t| t.name == name)
+            .with_context(|| {
+                let names: Vec<&str> = s.tests.iter().map(|t| t.name.as_str()).collect();
+                format!("--test: no test named '{name}' (tests: {names:?})")
+            })?;
+        let factor = s
+            .speed_factors
+            .iter()
+            .position(|f| (*f - args.speed_factor).abs() < 1e-9)
+            .with_context(|| {
+                format!(
+                    "--speed-factor: {} is not one of the scenario's {:?}",
+                    args.speed_factor, s.speed_factors
+                )
+            })?;
+        let motion = exp.motion(handover_sim::RunPlan { test, factor })?;
+        let kinects = s.sensors.sensors()?;
+        if !(1..=2).contains(&args.sensors) {
+            anyhow::bail!("--sensors: 1 or 2, got {}", args.sensors);
+        }
+        let duration = args.duration_s.unwrap_or(motion.hand_stop_time_s + 6.0);
+        hl::StreamPlan::from_motion(
+            &motion,
+            &kinects[..args.sensors],
+            s.rate_hz,
+            duration,
+            args.seed,
+        )
+    };
+    if let Some(d) = args.duration_s {
+        plan.truncate_s(d);
+    }
+    let faults = hl::StreamFaults {
+        drop_prob: args.drop_prob,
+        delay_s: args.delay_s,
+        jitter_s: args.jitter_s,
+        outage_start_s: args.outage_start_s,
+        outage_duration_s: args.outage_duration_s,
+        outage_sensor: args.outage_sensor.clone(),
+        junk_rate_hz: args.junk_rate_hz,
+        seed: args.seed ^ FAULT_SEED_SALT,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("installing the Ctrl-C handler")?;
+    }
+    eprintln!(
+        "handover stream: {} frames of {:?} over {:.1} s to {}",
+        plan.frames.len(),
+        plan.names,
+        plan.duration_s(),
+        args.to
+    );
+    let report = hl::stream(plan, &faults, args.to, &stop)?;
+    println!(
+        "sent {} frames ({} dropped, {} in the outage), {} junk datagrams, {} send errors",
+        report.frames_sent,
+        report.frames_dropped,
+        report.frames_in_outage,
+        report.junk_sent,
+        report.send_errors
+    );
+    Ok(())
+}
