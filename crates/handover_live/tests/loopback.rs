@@ -4,7 +4,11 @@
 mod common;
 
 use handover_core::ControlStatus;
-use handover_live::StreamFaults;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use handover_core::Workspace;
+use handover_live::{LINK_ORIGINS, LiveObserver, StreamFaults, TickSnapshot};
 
 #[test]
 fn streamed_recording_reaches_the_hand_over_like_the_offline_pipeline() {
@@ -65,4 +69,61 @@ fn streamed_recording_reaches_the_hand_over_like_the_offline_pipeline() {
     assert_eq!(summary.frames_accepted, summary.frames_received);
     assert!(summary.stopped, "braked to rest at the end");
     assert!(summary.ok);
+}
+
+/// Counts what it is given; slow on purpose so that the bounded channel fills.
+struct Counting {
+    started: Arc<AtomicBool>,
+    ticks: Arc<AtomicU64>,
+    bad: Arc<AtomicU64>,
+}
+
+impl LiveObserver for Counting {
+    fn on_start(&mut self, workspace: &Workspace) {
+        assert!(!workspace.meeting_spheres.is_empty());
+        self.started.store(true, Ordering::SeqCst);
+    }
+    fn on_tick(&mut self, snap: &TickSnapshot) {
+        if !self.started.load(Ordering::SeqCst) {
+            self.bad.fetch_add(1, Ordering::SeqCst);
+        }
+        // The tool is the last link origin; the names match the calibration.
+        let tool = snap.link_origins_m[LINK_ORIGINS - 1];
+        if tool != snap.tool_m || snap.link_origins_m[0] != [0.0; 3] || snap.sensor_names.len() != 2
+        {
+            self.bad.fetch_add(1, Ordering::SeqCst);
+        }
+        self.ticks.fetch_add(1, Ordering::SeqCst);
+        std::thread::sleep(std::time::Duration::from_micros(500));
+    }
+}
+
+#[test]
+fn the_observer_runs_on_its_own_thread_and_full_channels_drop_and_count() {
+    let case = common::case(0, 5.0);
+    let started = Arc::new(AtomicBool::new(false));
+    let ticks = Arc::new(AtomicU64::new(0));
+    let bad = Arc::new(AtomicU64::new(0));
+    let obs = Counting {
+        started: Arc::clone(&started),
+        ticks: Arc::clone(&ticks),
+        bad: Arc::clone(&bad),
+    };
+    let (summary, _) = common::run_virtual_with(
+        &case,
+        case.plan.clone(),
+        &StreamFaults::default(),
+        &common::options(&case),
+        4.0,
+        Some(Box::new(obs)),
+        |_, _, _| {},
+    );
+    // finish() joined the observer: every tick was either seen or dropped and counted.
+    assert!(started.load(Ordering::SeqCst));
+    assert_eq!(bad.load(Ordering::SeqCst), 0);
+    assert_eq!(
+        ticks.load(Ordering::SeqCst) + summary.observer_dropped,
+        summary.ticks
+    );
+    assert!(ticks.load(Ordering::SeqCst) > 0);
 }

@@ -8,8 +8,8 @@ use std::net::SocketAddr;
 
 use handover_core::{Skeleton, TimeNs};
 use handover_live::{
-    LiveOptions, LiveRunner, LiveSetup, LiveSummary, ManualClock, StreamFaults, StreamPlan,
-    Streamer, TickInfo,
+    LiveObserver, LiveOptions, LiveRunner, LiveSetup, LiveSummary, ManualClock, StreamFaults,
+    StreamPlan, Streamer, TickInfo,
 };
 use handover_perception::VirtualKinect;
 use handover_sim::{Clock, HumanMotion, PreparedExperiment, RunPlan, Scenario};
@@ -78,10 +78,23 @@ pub fn run_virtual(
     faults: &StreamFaults,
     opts: &LiveOptions,
     until_s: f64,
+    hook: impl FnMut(&mut LiveRunner, &ManualClock, SocketAddr),
+) -> (LiveSummary, Vec<Row>) {
+    run_virtual_with(case, plan, faults, opts, until_s, None, hook)
+}
+
+/// As [`run_virtual`] with an observer.
+pub fn run_virtual_with(
+    case: &Case,
+    plan: StreamPlan,
+    faults: &StreamFaults,
+    opts: &LiveOptions,
+    until_s: f64,
+    observer: Option<Box<dyn LiveObserver>>,
     mut hook: impl FnMut(&mut LiveRunner, &ManualClock, SocketAddr),
 ) -> (LiveSummary, Vec<Row>) {
     let clock = ManualClock::at(T0);
-    let mut runner = LiveRunner::bind(&case.setup, opts, None, &clock).expect("bind");
+    let mut runner = LiveRunner::bind(&case.setup, opts, observer, &clock).expect("bind");
     let addr = runner.sensor_addr().unwrap();
     let mut streamer = Streamer::new(plan, faults, addr, T0).expect("streamer");
     let mut rows = Vec::new();
