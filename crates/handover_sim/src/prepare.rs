@@ -44,6 +44,59 @@ fn build_model(scenario: &Scenario, base_dir: Option<&Path>) -> Result<ArmModel,
     Ok(model)
 }
 
+/// The robot side of `scenario` (validated beforehand): the arm, its validated controller
+/// parameters and its servo model; shared by [`prepare`] and the live loop.
+/// [`prepare_robot_from`] with the name `scenario` in errors.
+///
+/// # Errors
+/// As [`prepare_robot_from`].
+pub fn prepare_robot(
+    scenario: &Scenario,
+    base_dir: Option<&Path>,
+) -> Result<(ArmModel, ControllerParams, FirstOrderServo), SimError> {
+    prepare_robot_from(scenario, "scenario", base_dir)
+}
+
+/// The robot side of `scenario` read from `origin` (validated beforehand): the arm, its
+/// validated controller parameters (with `controller.q0_rad` inside the arm's joint limits)
+/// and its servo model.
+///
+/// # Errors
+/// [`SimError`] naming the robot or controller configuration that does not fit; a `q0_rad`
+/// outside the limits as [`SimError::Scenario`] naming `origin`, the key and the range.
+pub fn prepare_robot_from(
+    scenario: &Scenario,
+    origin: &str,
+    base_dir: Option<&Path>,
+) -> Result<(ArmModel, ControllerParams, FirstOrderServo), SimError> {
+    let bad = |reason: String| SimError::Scenario {
+        origin: origin.to_owned(),
+        reason,
+    };
+    let model = build_model(scenario, base_dir)?;
+    let params = ControllerParams::try_from(scenario.controller.clone())?;
+    if params.q0_rad.len() != model.dof() {
+        return Err(SimError::ControllerUnfit(format!(
+            "q0_rad has {} values but the arm has {} joints",
+            params.q0_rad.len(),
+            model.dof()
+        )));
+    }
+    for (i, (q, j)) in params.q0_rad.iter().zip(&model.joints).enumerate() {
+        if !(j.limits.lower..=j.limits.upper).contains(q) {
+            return Err(bad(format!(
+                "controller.q0_rad[{i}] = {q}: must be within the joint limits of joint '{}', [{}, {}]",
+                j.name, j.limits.lower, j.limits.upper
+            )));
+        }
+    }
+    let servo = FirstOrderServo {
+        time_constants_s: vec![scenario.servo.time_constant_s; model.dof()],
+        substeps: scenario.servo.substeps,
+    };
+    Ok((model, params, servo))
+}
+
 /// Prepares an experiment from `scenario` (the embedded default's or a file's, named
 /// `scenario` in errors); relative paths in it are resolved against `base_dir`.
 /// [`prepare_from`] with the file's name.
@@ -78,31 +131,7 @@ pub fn prepare_from(
     base_dir: Option<&Path>,
 ) -> Result<PreparedExperiment, SimError> {
     scenario.validate(origin)?;
-    let bad = |reason: String| SimError::Scenario {
-        origin: origin.to_owned(),
-        reason,
-    };
-    let model = build_model(&scenario, base_dir)?;
-    let params = ControllerParams::try_from(scenario.controller.clone())?;
-    if params.q0_rad.len() != model.dof() {
-        return Err(SimError::ControllerUnfit(format!(
-            "q0_rad has {} values but the arm has {} joints",
-            params.q0_rad.len(),
-            model.dof()
-        )));
-    }
-    for (i, (q, j)) in params.q0_rad.iter().zip(&model.joints).enumerate() {
-        if !(j.limits.lower..=j.limits.upper).contains(q) {
-            return Err(bad(format!(
-                "controller.q0_rad[{i}] = {q}: must be within the joint limits of joint '{}', [{}, {}]",
-                j.name, j.limits.lower, j.limits.upper
-            )));
-        }
-    }
-    let servo = FirstOrderServo {
-        time_constants_s: vec![scenario.servo.time_constant_s; model.dof()],
-        substeps: scenario.servo.substeps,
-    };
+    let (model, params, servo) = prepare_robot_from(&scenario, origin, base_dir)?;
     let mut recordings = Vec::with_capacity(scenario.tests.len());
     for test in &scenario.tests {
         let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
