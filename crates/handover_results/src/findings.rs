@@ -27,7 +27,7 @@ pub struct Finding {
 /// Hausdorff distance, point-to-segment): `max_{p ∈ a} min_{s ∈ segments(b)} ‖p − s‖`.
 ///
 /// O((|a| + |b|) log |b|) through a bounding-volume hierarchy over `b`'s segments
-/// ([`crate::polyline`]), with the same value as the plain scan over every pair.
+/// (the private module `polyline`), with the same value as the plain scan over every pair.
 pub fn path_deviation_m(a: &[Point3], b: &[Point3]) -> f64 {
     if b.len() < 2 {
         return a
