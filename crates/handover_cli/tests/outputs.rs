@@ -89,21 +89,15 @@ fn run_refuses_a_non_empty_out_and_force_replaces_it_whole() {
     // --force: replaced whole, so only the new run's folder is there.
     let o = handover(
         d,
-        &[
-            "run",
-            "--scenario",
-            "one.toml",
-            "--no-report",
-            "--out",
-            "out",
-            "--force",
-        ],
+        &["run", "--scenario", "one.toml", "--out", "out", "--force"],
     );
     assert_eq!(code(&o), 0, "{}", stderr(&o));
-    assert_eq!(
-        entries(&d.join("out/runs")),
-        vec!["mj_only_x1".to_owned()]
-    );
+    assert_eq!(entries(&d.join("out/runs")), vec!["mj_only_x1".to_owned()]);
+    // No file names the temporary folder the outputs were written in.
+    for f in ["report_files.json", "report.html", "summary.json"] {
+        let text = std::fs::read_to_string(d.join("out").join(f)).unwrap();
+        assert!(!text.contains(".tmp-"), "{f} names the temporary folder");
+    }
     assert_eq!(entries(d), vec!["one.toml".to_owned(), "out".to_owned()]);
 }
 
@@ -282,6 +276,32 @@ fn render_markers_refuses_path_names_and_unbounded_frame_counts() {
         vec!["a_000.ply".to_owned(), "a_001.ply".to_owned()]
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("clouds/a_001.ply: "));
+}
+
+#[test]
+fn kinematics_of_an_arm_too_long_is_refused_not_printed_as_null() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let mut urdf = String::from("<robot name=\"long\">\n<link name=\"l0\"/>\n");
+    for i in 1..=3 {
+        urdf.push_str(&format!(
+            "<link name=\"l{i}\"/>\n<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"0 0 60\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n",
+            i - 1
+        ));
+    }
+    urdf.push_str("</robot>\n");
+    std::fs::write(d.join("long.urdf"), urdf).unwrap();
+    let o = handover(d, &["kinematics", "--robot", "long.urdf", "--q", "0,0,0"]);
+    assert_eq!(code(&o), 1);
+    assert!(o.stdout.is_empty());
+    assert!(
+        stderr(&o).contains(
+            "joint `j2` (line 6): attribute `origin xyz` = \"0 0 60\" is invalid: expected offsets along the chain from the base summing to at most 100 m"
+        ),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -23,7 +23,7 @@
 //! | `anim_test{n}.gif` | animated 3-D scene of each test at the original speed |
 //! | `report.html` | the one-page offline report (images embedded) |
 //! | `replay.mcap` | the Foxglove replay of all runs ([`write_replay`]) |
-//! | `report_files.json` | the [`ReportFiles`] manifest |
+//! | `report_files.json` | the [`ReportFiles`] manifest, paths relative to its folder |
 //!
 //! Every piece is also a public function, for reuse on its own.
 //!
@@ -304,7 +304,18 @@ pub fn render_all(
         replay,
     };
     let manifest = out_dir.join("report_files.json");
-    let json = serde_json::to_string_pretty(&files)
+    // The manifest names its files relative to its own folder, so the folder can be moved
+    // (and renamed into place by an atomic write) without the manifest going stale.
+    let rel = |p: &Path| p.strip_prefix(out_dir).unwrap_or(p).to_path_buf();
+    let mut relative = files.clone();
+    relative.out_dir = PathBuf::from(".");
+    for f in &mut relative.figures {
+        f.raster = rel(&f.raster);
+        f.svg = f.svg.as_deref().map(rel);
+    }
+    relative.html = rel(&relative.html);
+    relative.mcap = rel(&relative.mcap);
+    let json = serde_json::to_string_pretty(&relative)
         .map_err(|e| ReportError::invalid(&manifest, e.to_string()))?;
     std::fs::write(&manifest, json).map_err(|e| ReportError::io(&manifest, e))?;
     Ok(files)
