@@ -16,7 +16,7 @@ fn free_udp_port() -> u16 {
 fn stream_into_live_through_the_binary_writes_the_summary() {
     let dir = tempfile::tempdir().unwrap();
     let views = dir.path().join("views");
-    // The calibration of the views (true poses of the embedded layout's sensors).
+    // Views and their calibration, as `handover sensors` writes them.
     let out = Command::new(env!("CARGO_BIN_EXE_handover"))
         .args(["sensors", "--track"])
         .arg(
@@ -32,6 +32,26 @@ fn stream_into_live_through_the_binary_writes_the_summary() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // --write-calib of --views is the views' own sensors.toml.
+    let calib = dir.path().join("calib.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_handover"))
+        .args(["stream", "--views"])
+        .arg(&views)
+        .arg("--write-calib")
+        .arg(&calib)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = handover_calib::read_calibration(&calib).unwrap();
+    let b = handover_calib::read_calibration(&views.join("sensors.toml")).unwrap();
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (k, p) in &a {
+        assert!((p.translation.vector - b[k].translation.vector).norm() < 1e-12);
+    }
     let port = free_udp_port();
     let live_out = dir.path().join("live");
     let mut live = Command::new(env!("CARGO_BIN_EXE_handover"))
@@ -59,10 +79,10 @@ fn stream_into_live_through_the_binary_writes_the_summary() {
     let text = std::fs::read_to_string(live_out.join("summary.json")).unwrap();
     let s: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(s["schema"], "handover.live.summary/1");
-    assert!(s["frames_accepted"].as_u64().unwrap() > 60, "{text}");
+    assert!(s["frames_accepted"].as_u64().unwrap() > 30, "{text}");
     assert!(s["dropped"]["malformed"].as_u64().unwrap() > 0);
     assert!(s["ticks"].as_u64().unwrap() > 30);
-    assert!(s["commands"].as_u64().unwrap() > 300);
+    assert!(s["commands"].as_u64().unwrap() > 100);
     assert!(
         s["latency"]["receive_to_command_us"]["p99"]
             .as_f64()

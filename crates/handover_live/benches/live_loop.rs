@@ -69,6 +69,13 @@ fn bench_tick(c: &mut Criterion) {
             .collect()
     };
     let mut datagrams = format_lap(0, 0.0);
+    c.bench_function("parse_sensor_frame", |b| {
+        b.iter(|| {
+            let m =
+                handover_live::datagram::SensorFrameMsg::parse(black_box(&datagrams[0].1)).unwrap();
+            black_box(m.skeleton(TimeNs(0)))
+        })
+    });
     let mut i = 0usize;
     let mut drain = vec![0u8; 65536];
     let mut lap = 0.0;
@@ -139,6 +146,16 @@ fn realtime_session() {
         summary.commands,
         received_by_robot,
         summary.command_slots_missed
+    );
+    println!(
+        "  hand-over at {:?} s (sensed distance {:?} m), {} stale ticks, {} dropped",
+        summary.metrics.as_ref().and_then(|m| m.hand_over_time_s),
+        summary
+            .metrics
+            .as_ref()
+            .and_then(|m| m.hand_over_sensed_distance_m),
+        summary.stale_ticks,
+        summary.dropped.total()
     );
     for (name, p) in [
         ("sender_to_received_us", l.sender_to_received_us),

@@ -1597,6 +1597,12 @@ impl LiveRunner {
                     return Err(LiveError::Config("the receiver thread stopped".into()));
                 }
             }
+            // Everything already received goes in before the deadlines are looked at (a
+            // late wake-up must not turn waiting frames into a timer tick).
+            while let Ok(d) = rx.try_recv() {
+                let (live, d) = (&mut self.live, &d);
+                live.on_datagram_at(&d.bytes[..d.len], d.received, clock);
+            }
             self.drain_state(clock.now());
             self.live.poll(clock);
         }

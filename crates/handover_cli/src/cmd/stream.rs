@@ -14,9 +14,14 @@ use handover_perception as hp;
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("source").required(true).args(["track", "views", "test"])))]
 pub(crate) struct Args {
-    /// Where to send the frames (the `--listen` address of `handover live`).
-    #[arg(long, value_parser = super::live::parse_addr)]
-    to: SocketAddr,
+    /// Where to send the frames (the `--listen` address of `handover live`); required
+    /// unless --write-calib is given.
+    #[arg(long, value_parser = super::live::parse_addr, required_unless_present = "write_calib")]
+    to: Option<SocketAddr>,
+    /// Write the sensors' true poses (a calib.toml for `handover live --calib`); without
+    /// --to, only that.
+    #[arg(long)]
+    write_calib: Option<PathBuf>,
     /// A recording (KinectReader CSV, skeleton-track CSV or Azure Kinect JSON), placed by the
     /// layout's `[person]` rule and seen by the virtual Kinects, as `handover sensors` does.
     #[arg(long)]
@@ -74,7 +79,12 @@ pub(crate) struct Args {
 const FAULT_SEED_SALT: u64 = 0x5EED_0000;
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    let mut poses = hp::SensorPoses::default();
     let mut plan = if let Some(dir) = &args.views {
+        let calib = dir.join("sensors.toml");
+        for (name, pose) in handover_calib::read_calibration(&calib)? {
+            poses.insert(&name, &pose);
+        }
         hl::StreamPlan::from_views_dir(dir).with_context(|| format!("reading {}", dir.display()))?
     } else if let Some(track) = &args.track {
         let layout = match &args.layout {
@@ -86,6 +96,9 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             }
             None => hp::SensorLayout::default(),
         };
+        for k in layout.sensors()?.iter().take(args.sensors) {
+            poses.insert(&k.name, &k.world_from_sensor);
+        }
         hl::StreamPlan::from_track(track, &layout, args.sensors, args.seed)
             .with_context(|| format!("playing {}", track.display()))?
     } else {
@@ -117,6 +130,9 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         if !(1..=2).contains(&args.sensors) {
             anyhow::bail!("--sensors: 1 or 2, got {}", args.sensors);
         }
+        for k in kinects.iter().take(args.sensors) {
+            poses.insert(&k.name, &k.world_from_sensor);
+        }
         let duration = args.duration_s.unwrap_or(motion.hand_stop_time_s + 6.0);
         hl::StreamPlan::from_motion(
             &motion,
@@ -129,6 +145,15 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     if let Some(d) = args.duration_s {
         plan.truncate_s(d);
     }
+    if let Some(path) = &args.write_calib {
+        let header = "# The true world_from_sensor of each sensor `handover stream` plays (for `handover live --calib`).\n";
+        std::fs::write(path, format!("{header}{}", poses.to_toml_string()))
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    let Some(to) = args.to else {
+        return Ok(());
+    };
     let faults = hl::StreamFaults {
         drop_prob: args.drop_prob,
         delay_s: args.delay_s,
@@ -150,9 +175,9 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         plan.frames.len(),
         plan.names,
         plan.duration_s(),
-        args.to
+        to
     );
-    let report = hl::stream(plan, &faults, args.to, &stop)?;
+    let report = hl::stream(plan, &faults, to, &stop)?;
     println!(
         "sent {} frames ({} dropped, {} in the outage), {} junk datagrams, {} send errors",
         report.frames_sent,
