@@ -47,28 +47,22 @@ fn bench_tick(c: &mut Criterion) {
     robot.connect(sink.local_addr().unwrap()).unwrap();
     let mut opts = LiveOptions::new("127.0.0.1:0".parse().unwrap());
     opts.foxglove_port = None;
-    let clock = ManualClock::at(TimeNs(0));
-    let mut live = LiveLoop::new(&setup, &opts, Some(robot), None, clock.now()).unwrap();
-    // The datagrams of the whole plan, formatted once per lap (later laps shifted in time
-    // and frame number, so that frames stay fresh and in order).
-    let format_lap = |lap: u64, shift_s: f64| -> Vec<(f64, Vec<u8>)> {
-        let mut buf = Vec::new();
-        plan.frames
-            .iter()
-            .map(|f| {
-                let frame = f.frame + lap * 100_000;
-                format_sensor_frame(
-                    &mut buf,
-                    &plan.names[f.sensor],
-                    f.t_s + shift_s,
-                    frame,
-                    &f.skeleton_in_sensor,
-                );
-                (f.t_s, buf.clone())
-            })
-            .collect()
-    };
-    let mut datagrams = format_lap(0, 0.0);
+    // The datagrams of the whole plan (12 s of test1, two sensors), formatted once.
+    let mut buf = Vec::new();
+    let datagrams: Vec<(f64, Vec<u8>)> = plan
+        .frames
+        .iter()
+        .map(|f| {
+            format_sensor_frame(
+                &mut buf,
+                &plan.names[f.sensor],
+                f.t_s,
+                f.frame,
+                &f.skeleton_in_sensor,
+            );
+            (f.t_s, buf.clone())
+        })
+        .collect();
     c.bench_function("parse_sensor_frame", |b| {
         b.iter(|| {
             let m =
@@ -76,27 +70,42 @@ fn bench_tick(c: &mut Criterion) {
             black_box(m.skeleton(TimeNs(0)))
         })
     });
+    let clock = ManualClock::at(TimeNs(0));
+    let new_loop = || {
+        LiveLoop::new(
+            &setup,
+            &opts,
+            Some(robot.try_clone().unwrap()),
+            None,
+            TimeNs(0),
+        )
+        .unwrap()
+    };
+    let mut live = new_loop();
     let mut i = 0usize;
     let mut drain = vec![0u8; 65536];
-    let mut lap = 0.0;
-    let mut lap_index = 0u64;
     c.bench_function("live_tick_two_frames", |b| {
-        b.iter(|| {
-            // One tick: the next pair of frames (the plan replayed lap after lap; the
-            // reformatting once per lap of 360 ticks is inside the measurement, < 1 %).
-            if i + 1 >= datagrams.len() {
-                i = 0;
-                lap += plan.duration_s() + 1.0;
-                lap_index += 1;
-                datagrams = format_lap(lap_index, lap);
+        // Timed: one tick's frames handed to the loop (parse, checks, fusion, controller,
+        // prediction, the first command formatted and sent). Not timed: a fresh loop when
+        // the 12 s plan has been played (its first 30 ticks learn bone lengths again).
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                if i + 1 >= datagrams.len() {
+                    i = 0;
+                    live = new_loop();
+                }
+                let t = datagrams[i].0;
+                clock.set(TimeNs::from_secs_f64(t));
+                let start = std::time::Instant::now();
+                while i < datagrams.len() && (datagrams[i].0 - t).abs() < 1e-6 {
+                    live.on_datagram(black_box(&datagrams[i].1), &clock);
+                    i += 1;
+                }
+                total += start.elapsed();
+                while sink.recv(&mut drain).is_ok() {}
             }
-            let t = datagrams[i].0 + lap;
-            clock.set(TimeNs::from_secs_f64(t));
-            while i < datagrams.len() && (datagrams[i].0 + lap - t).abs() < 1e-6 {
-                live.on_datagram(black_box(&datagrams[i].1), &clock);
-                i += 1;
-            }
-            while sink.recv(&mut drain).is_ok() {}
+            total
         })
     });
 }
@@ -161,6 +170,7 @@ fn realtime_session() {
         ("sender_to_received_us", l.sender_to_received_us),
         ("received_to_fused_us", l.received_to_fused_us),
         ("receive_to_command_us", l.receive_to_command_us),
+        ("waited_receive_to_command_us", l.waited_receive_to_command_us),
         ("command_period_jitter_us", l.command_period_jitter_us),
     ] {
         println!(

@@ -404,8 +404,12 @@ pub struct LatencySummary {
     pub sender_to_received_us: Percentiles,
     /// Received (the newest frame of a tick) → fused.
     pub received_to_fused_us: Percentiles,
-    /// Received (the newest frame of a tick) → the tick's first command sent.
+    /// Received (the frame that completed a tick's set) → the tick's first command sent,
+    /// over the ticks fired by their frames.
     pub receive_to_command_us: Percentiles,
+    /// The same over the ticks fired by the wait deadline (a live sensor's frame missing):
+    /// it includes the wait of up to `T/2`.
+    pub waited_receive_to_command_us: Percentiles,
     /// |period − 1/robot_rate_hz| of the scheduled commands.
     pub command_period_jitter_us: Percentiles,
 }
@@ -437,6 +441,8 @@ pub struct LiveSummary {
     pub single_sensor_ticks: u64,
     /// Timer ticks (no new frame).
     pub timer_ticks: u64,
+    /// Ticks fired by the wait deadline (some live sensor's frame missing).
+    pub deadline_ticks: u64,
     /// Ticks not kept for the metrics (beyond the preallocated capacity).
     pub ticks_not_recorded: u64,
     /// Commands produced (sent with `--robot-udp`).
@@ -611,6 +617,8 @@ pub struct LiveLoop {
     sender_to_received: Histogram,
     received_to_fused: Histogram,
     receive_to_command: Histogram,
+    waited_receive_to_command: Histogram,
+    deadline_ticks: u64,
     period_jitter: Histogram,
     last_receive_to_command_us: Option<f64>,
     // Observer.
@@ -757,6 +765,8 @@ impl LiveLoop {
             sender_to_received: Histogram::new(),
             received_to_fused: Histogram::new(),
             receive_to_command: Histogram::new(),
+            waited_receive_to_command: Histogram::new(),
+            deadline_ticks: 0,
             period_jitter: Histogram::new(),
             last_receive_to_command_us: None,
             observer_tx,
@@ -1029,19 +1039,23 @@ impl LiveLoop {
                     .iter()
                     .all(|s| s.pending.is_some() || !self.sensor_alive(s, now));
                 let waited = (now.0 - oldest.0) as f64 >= WAIT_FOR_SENSORS_PERIODS * period;
-                if complete || waited {
-                    self.tick(clock, true);
+                if complete {
+                    self.tick(clock, true, false);
+                } else if waited {
+                    self.tick(clock, true, true);
                 }
             }
             None => {
                 if since_ns >= TIMER_TICK_PERIODS * period {
-                    self.tick(clock, false);
+                    self.tick(clock, false, false);
                 }
             }
         }
     }
 
-    fn tick(&mut self, clock: &dyn Clock, with_frames: bool) {
+    /// One sensor tick: `with_frames` uses the pending frames (else a timer tick);
+    /// `after_wait` marks a tick fired by the wait deadline (a live sensor's frame missing).
+    fn tick(&mut self, clock: &dyn Clock, with_frames: bool, after_wait: bool) {
         let started = clock.now();
         let mut views: [Option<Skeleton>; MAX_SENSORS] = [None; MAX_SENSORS];
         let mut t_data = started;
@@ -1123,7 +1137,12 @@ impl LiveLoop {
         let sent = clock.now();
         let r2c_us = with_frames.then(|| (sent.0 - t_data.0) as f64 * 1e-3);
         if let Some(us) = r2c_us {
-            self.receive_to_command.record_us(us);
+            if after_wait {
+                self.deadline_ticks += 1;
+                self.waited_receive_to_command.record_us(us);
+            } else {
+                self.receive_to_command.record_us(us);
+            }
         }
         self.last_receive_to_command_us = r2c_us;
         self.last_tick_at = Some(started);
@@ -1250,6 +1269,7 @@ impl LiveLoop {
             stale_ticks: self.stale_ticks,
             single_sensor_ticks: self.single_sensor_ticks,
             timer_ticks: self.timer_ticks,
+            deadline_ticks: self.deadline_ticks,
             ticks_not_recorded: self.ticks_not_recorded,
             commands: self.commands,
             command_send_errors: self.command_send_errors,
@@ -1265,6 +1285,7 @@ impl LiveLoop {
                 sender_to_received_us: self.sender_to_received.percentiles(),
                 received_to_fused_us: self.received_to_fused.percentiles(),
                 receive_to_command_us: self.receive_to_command.percentiles(),
+                waited_receive_to_command_us: self.waited_receive_to_command.percentiles(),
                 command_period_jitter_us: self.period_jitter.percentiles(),
             },
             stopped: self.arm_at_rest(),
