@@ -22,13 +22,13 @@ use handover_live::{
 };
 use handover_sim::{RunPlan, Scenario};
 
-fn setup() -> (LiveSetup, StreamPlan) {
+fn setup(plan_s: f64) -> (LiveSetup, StreamPlan) {
     let mut scenario = Scenario::paper_protocol();
     scenario.calibrate_sensors = false;
     let exp = handover_sim::prepare(scenario, None).unwrap();
     let motion = exp.motion(RunPlan { test: 0, factor: 2 }).unwrap();
     let kinects = exp.scenario.sensors.sensors().unwrap();
-    let plan = StreamPlan::from_motion(&motion, &kinects, exp.scenario.rate_hz, 12.0, 7);
+    let plan = StreamPlan::from_motion(&motion, &kinects, exp.scenario.rate_hz, plan_s, 7);
     let poses = kinects
         .iter()
         .map(|k| (k.name.clone(), k.world_from_sensor))
@@ -40,7 +40,7 @@ fn setup() -> (LiveSetup, StreamPlan) {
 }
 
 fn bench_tick(c: &mut Criterion) {
-    let (setup, plan) = setup();
+    let (setup, plan) = setup(12.0);
     let sink = UdpSocket::bind("127.0.0.1:0").unwrap();
     sink.set_nonblocking(true).unwrap();
     let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -115,8 +115,7 @@ fn realtime_session() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10.0);
-    let (setup, mut plan) = setup();
-    plan.truncate_s(seconds);
+    let (setup, plan) = setup(seconds);
     let sink = UdpSocket::bind("127.0.0.1:0").unwrap();
     let mut opts = LiveOptions::new("127.0.0.1:0".parse().unwrap());
     opts.foxglove_port = None;
@@ -170,7 +169,10 @@ fn realtime_session() {
         ("sender_to_received_us", l.sender_to_received_us),
         ("received_to_fused_us", l.received_to_fused_us),
         ("receive_to_command_us", l.receive_to_command_us),
-        ("waited_receive_to_command_us", l.waited_receive_to_command_us),
+        (
+            "waited_receive_to_command_us",
+            l.waited_receive_to_command_us,
+        ),
         ("command_period_jitter_us", l.command_period_jitter_us),
     ] {
         println!(
