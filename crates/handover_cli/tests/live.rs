@@ -57,7 +57,8 @@ fn stream_into_live_through_the_binary_writes_the_summary() {
     let mut live = Command::new(env!("CARGO_BIN_EXE_handover"))
         .args(["live", "--listen", &format!("127.0.0.1:{port}"), "--calib"])
         .arg(views.join("sensors.toml"))
-        .args(["--duration-s", "2.5", "--foxglove-port", "off", "--out"])
+        // Port 0: the Foxglove server on an ephemeral port (tests run in parallel).
+        .args(["--duration-s", "2.5", "--foxglove-port", "0", "--out"])
         .arg(&live_out)
         .spawn()
         .unwrap();
@@ -90,6 +91,22 @@ fn stream_into_live_through_the_binary_writes_the_summary() {
     );
     assert_eq!(s["ok"], true);
     assert_eq!(s["stopped"], true);
+    // The live view recorded the same channels to live.mcap: the workspace once, and the
+    // robot, the fused skeleton and the status on the ticks the observer saw.
+    let bytes = std::fs::read(live_out.join("live.mcap")).unwrap();
+    let mut per_topic = std::collections::BTreeMap::<String, usize>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        *per_topic
+            .entry(m.unwrap().channel.topic.clone())
+            .or_default() += 1;
+    }
+    for topic in ["/workspace", "/robot", "/skeleton/fused", "/status"] {
+        assert!(
+            per_topic.get(topic).copied().unwrap_or(0) > 0,
+            "{topic} missing: {per_topic:?}"
+        );
+    }
+    assert!(per_topic["/status"] > 30, "{per_topic:?}");
     // No temporary folder left behind.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

@@ -25,9 +25,13 @@ pub(crate) struct Args {
     /// Scenario TOML (robot, controller, workspace, fusion, rate); default: the embedded one.
     #[arg(long)]
     scenario: Option<PathBuf>,
-    /// Output folder of summary.json (written atomically at the end).
+    /// Output folder of summary.json and live.mcap (written beside it and renamed into place
+    /// at the end; a non-empty folder is refused unless --force).
     #[arg(long, default_value = "handover-live")]
     out: PathBuf,
+    /// Replace a non-empty --out whole.
+    #[arg(long)]
+    force: bool,
     /// Stop after this long (s); default: run until Ctrl-C.
     #[arg(long)]
     duration_s: Option<f64>,
@@ -113,7 +117,16 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     options.robot_state_listen = args.robot_state_listen;
     options.robot_state_timeout_s = args.robot_state_timeout_s;
     options.duration_s = args.duration_s;
-    options.out = Some(args.out.clone());
+    // Everything goes into `out.path()` (beside --out) until the end of the session.
+    handover_results::check_output_not_input(
+        &args.out,
+        &[("--calib", args.calib.as_path())]
+            .into_iter()
+            .chain(args.scenario.as_deref().map(|p| ("--scenario", p)))
+            .collect::<Vec<_>>(),
+    )?;
+    let out = handover_results::AtomicDir::create(&args.out, args.force)?;
+    options.out = Some(out.path().to_path_buf());
     options.foxglove_port = args.foxglove_port.0;
     options.arm = match args.arm {
         Arm::Right => handover_core::Side::Right,
@@ -136,7 +149,21 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             None => " to the built-in servo model".into(),
         }
     );
-    let summary = hl::run_live(&setup, &options, None, &stop)?;
+    // The Foxglove live view (WebSocket server and DIR/live.mcap), on the observer's thread.
+    let viz = handover_viz::LiveViz::start(handover_viz::VizOptions {
+        websocket_port: args.foxglove_port.0,
+        mcap_path: Some(out.path().join("live.mcap")),
+        server_name: "handover live".into(),
+        ..Default::default()
+    })
+    .context("starting the Foxglove live view")?;
+    if let Some(port) = viz.websocket_port() {
+        eprintln!("handover live: Foxglove live view on ws://localhost:{port}");
+    }
+    let observer: Box<dyn hl::LiveObserver> =
+        Box::new(super::live_view::FoxgloveObserver::new(viz));
+    let summary = hl::run_live(&setup, &options, Some(observer), &stop)?;
+    out.commit()?;
     let p = |x: Option<f64>| x.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     let lat = &summary.latency.receive_to_command_us;
     println!(
