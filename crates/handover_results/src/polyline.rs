@@ -39,7 +39,8 @@ struct Node {
 pub(crate) struct SegmentTree {
     segments: Vec<Segment>,
     nodes: Vec<Node>,
-    /// Rounding margin (m) a box's distance must exceed the best by to be pruned.
+    /// Rounding margin (m) a box's distance must exceed the best by to be pruned: 10⁻⁹ of
+    /// the largest coordinate (the rounding of a distance is about 10⁻¹⁶ of it).
     margin_m: f64,
 }
 
@@ -121,9 +122,11 @@ impl SegmentTree {
         if best.0 <= enough_m {
             return best;
         }
+        // The rounding margin grows with the point's own size, too.
+        let margin_m = self.margin_m + 1e-9 * p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
         let mut stack = vec![0usize];
         while let Some(n) = stack.pop() {
-            if self.box_distance(n, p) > best.0 + self.margin_m {
+            if self.box_distance(n, p) > best.0 + margin_m {
                 continue;
             }
             let node = self.nodes[n];
