@@ -5,6 +5,7 @@ use std::path::PathBuf;
 /// An error of the live loop or the sender. Malformed datagrams are never errors: they are
 /// counted and dropped.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum LiveError {
     /// A socket or file operation failed.
     #[error("{what}: {source}")]

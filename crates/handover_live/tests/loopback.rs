@@ -127,3 +127,23 @@ fn the_observer_runs_on_its_own_thread_and_full_channels_drop_and_count() {
     );
     assert!(ticks.load(Ordering::SeqCst) > 0);
 }
+
+#[test]
+fn a_recording_plays_through_one_or_two_virtual_kinects() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/recordings/kinect_v2_kinectreader/Ges05_demopoint.csv");
+    let layout = handover_perception::SensorLayout::default();
+    let one = handover_live::StreamPlan::from_track(&path, &layout, 1, 3).unwrap();
+    assert_eq!(one.names, vec!["sensor_a".to_owned()]);
+    assert!(one.frames.len() > 100 && one.frames.iter().all(|f| f.sensor == 0));
+    let two = handover_live::StreamPlan::from_track(&path, &layout, 2, 3).unwrap();
+    assert_eq!(two.names.len(), 2);
+    assert!(two.frames.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+    // Sensor A's frames are the same with one or two sensors (same seed, same draws).
+    let a: Vec<_> = two.frames.iter().filter(|f| f.sensor == 0).collect();
+    assert_eq!(a.len(), one.frames.len());
+    assert!(handover_live::StreamPlan::from_track(&path, &layout, 3, 3).is_err());
+    assert!(
+        handover_live::StreamPlan::from_track(&path.with_extension("nope"), &layout, 1, 3).is_err()
+    );
+}
