@@ -17,8 +17,7 @@ use criterion::{Criterion, criterion_group};
 use handover_core::TimeNs;
 use handover_live::datagram::format_sensor_frame;
 use handover_live::{
-    Clock, LiveLoop, LiveOptions, LiveRunner, LiveSetup, ManualClock, StreamFaults, StreamPlan,
-    WallClock,
+    LiveLoop, LiveOptions, LiveRunner, LiveSetup, ManualClock, StreamFaults, StreamPlan, WallClock,
 };
 use handover_sim::{RunPlan, Scenario};
 

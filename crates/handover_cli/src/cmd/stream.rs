@@ -26,7 +26,7 @@ pub(crate) struct Args {
     /// layout's `[person]` rule and seen by the virtual Kinects, as `handover sensors` does.
     #[arg(long)]
     track: Option<PathBuf>,
-    /// Views written by `handover sensors` (sensors.toml and <name>.csv per sensor).
+    /// Views written by `handover sensors` (`sensors.toml` and `<name>.csv` per sensor).
     #[arg(long)]
     views: Option<PathBuf>,
     /// A test of the scenario (its person, at --speed-factor), seen by the scenario's
