@@ -350,6 +350,106 @@ impl Default for PhaseConfig {
     }
 }
 
+/// Which controller runs (scenario key `[controller] mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerMode {
+    /// Default: the paper's law, which reacts to the sensed hand only (Melchiorre et al.
+    /// 2018): the tool starts at q0, brakes while the hand is outside V_OS and follows it
+    /// inside.
+    #[default]
+    Reactive,
+    /// Anticipation (the paper's future work): the tool waits at the ready point
+    /// (`predictive.ready_point_m`, the ready pose replaces q0), predicts the reach online
+    /// ([`crate::ReachPredictor`]) and moves toward the predicted hand-over point once the
+    /// prediction's confidence reaches `predictive.min_confidence`; inside V_MP it follows
+    /// the sensed hand as the reactive law does. Every limit of the reactive mode stays.
+    Predictive,
+}
+
+impl ControllerMode {
+    /// The scenario's name of the mode (`reactive`, `predictive`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerMode::Reactive => "reactive",
+            ControllerMode::Predictive => "predictive",
+        }
+    }
+}
+
+/// The tool's speed profile toward its target (scenario key `[controller] speed_profile`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeedProfile {
+    /// Default: the paper's `v = C e_p`, capped at `max_tcp_speed_m_s` (a plateau at the cap
+    /// and an exponential tail with time constant 1/C).
+    #[default]
+    Paper,
+    /// A human-like bell-shaped profile: every tick the linear velocity is that of the
+    /// minimum-jerk quintic (Flash & Hogan 1985) from the tool's position, the last commanded
+    /// velocity and acceleration to the stop point at rest, over
+    /// `D = max(0.2 s, 1.875 |Δ| / v_max)` (the quintic's peak speed
+    /// `1.875 |Δ| / D` from rest is then at most the cap), re-planned each tick (Hoff &
+    /// Arbib 1993), then capped at `max_tcp_speed_m_s` like the paper's.
+    MinimumJerk,
+}
+
+/// The predictive mode (TOML `[controller.predictive]`); read only with `mode = "predictive"`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PredictiveConfig {
+    /// The ready (standby) point of the tool (m, world): where it waits while the person is
+    /// in view but not reaching, and where the retreat returns; the ready pose
+    /// ([`crate::ready_configuration`]) puts the tool there. Default (0.50, 0.0, 0.45): on the
+    /// robot's side of the four default meeting spheres, 0.31 m from each center (between
+    /// them in y and z, 0.10 m nearer the robot than their plane x = 0.6 m) and outside all
+    /// of them, so that a person standing with the hand at rest is farther from it than the
+    /// protective separation distance at rest (`handover_sim`'s tests check the SSM margin
+    /// of the waiting ticks).
+    pub ready_point_m: [f64; 3],
+    /// Confidence (0–1) of the predicted meeting sphere from which the tool moves toward
+    /// the predicted hand-over point. Default 0.6.
+    pub min_confidence: f64,
+    /// Extra stop distance (m, ≥ 0) from a **predicted** hand-over point, added to
+    /// `R_H + k σ_hand`: the tool waits a little farther out until the sensed hand is there.
+    /// Default 0.02.
+    pub prediction_margin_m: f64,
+    /// When the sensed hand comes within `stop distance + guard_m` (m, ≥ 0) of the tool, the
+    /// tool follows the sensed hand whatever the prediction says (a wrong prediction cannot
+    /// hold the tool in the hand's way). Default 0.10.
+    pub guard_m: f64,
+    /// Hand speed (m/s, > 0) above which the predictor declares a reach onset (two ticks in
+    /// a row). Default 0.15.
+    pub onset_speed_m_s: f64,
+    /// Distance (m, > 0) from the resting hand beyond which a fast hand counts as a reach
+    /// onset; the onset is traced back to the last sample within half of it. Default 0.04.
+    pub onset_distance_m: f64,
+    /// Hand speed (m/s, > 0, < `onset_speed_m_s`) at which a reach has ended (four ticks in
+    /// a row). Default 0.05.
+    pub rest_speed_m_s: f64,
+    /// σ (m, > 0) of one hand sample about the minimum-jerk model, for the meeting-sphere
+    /// likelihoods. Default 0.03.
+    pub sample_sigma_m: f64,
+    /// TCP speed cap (m/s, > 0) on the way to the ready point. Default 0.1.
+    pub ready_speed_m_s: f64,
+}
+
+impl Default for PredictiveConfig {
+    fn default() -> Self {
+        Self {
+            ready_point_m: [0.50, 0.0, 0.45],
+            min_confidence: 0.6,
+            prediction_margin_m: 0.02,
+            guard_m: 0.10,
+            onset_speed_m_s: 0.15,
+            onset_distance_m: 0.03,
+            rest_speed_m_s: 0.05,
+            sample_sigma_m: 0.03,
+            ready_speed_m_s: 0.1,
+        }
+    }
+}
+
 /// The whole controller configuration (TOML `controller.toml`). `Default` = Table 2.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -389,6 +489,12 @@ pub struct ControllerConfig {
     pub uncertainty: InputUncertaintyConfig,
     /// The hold and retreat phases.
     pub phases: PhaseConfig,
+    /// `reactive` (default, the paper) or `predictive` ([`ControllerMode`]).
+    pub mode: ControllerMode,
+    /// `paper` (default) or `minimum_jerk` ([`SpeedProfile`]), in either mode.
+    pub speed_profile: SpeedProfile,
+    /// The predictive mode's ready point, prediction and thresholds.
+    pub predictive: PredictiveConfig,
 }
 
 impl Default for ControllerConfig {
@@ -408,6 +514,9 @@ impl Default for ControllerConfig {
             joint_limits: JointLimitConfig::default(),
             uncertainty: InputUncertaintyConfig::default(),
             phases: PhaseConfig::default(),
+            mode: ControllerMode::default(),
+            speed_profile: SpeedProfile::default(),
+            predictive: PredictiveConfig::default(),
         }
     }
 }
@@ -444,6 +553,12 @@ pub struct ControllerParams {
     pub uncertainty: InputUncertaintyConfig,
     /// Phases.
     pub phases: PhaseConfig,
+    /// Controller mode.
+    pub mode: ControllerMode,
+    /// Speed profile.
+    pub speed_profile: SpeedProfile,
+    /// Predictive mode.
+    pub predictive: PredictiveConfig,
 }
 
 impl Default for ControllerParams {
@@ -494,6 +609,9 @@ impl ControllerParams {
             joint_limits: c.joint_limits,
             uncertainty: c.uncertainty,
             phases: c.phases,
+            mode: c.mode,
+            speed_profile: c.speed_profile,
+            predictive: c.predictive,
         }
     }
 }
@@ -595,6 +713,28 @@ impl TryFrom<ControllerConfig> for ControllerParams {
         positive("phases.hold_timeout_s", ph.hold_timeout_s)?;
         positive("phases.retreat_speed_m_s", ph.retreat_speed_m_s)?;
         positive("phases.home_tolerance_m", ph.home_tolerance_m)?;
+        let pr = &c.predictive;
+        for (i, x) in pr.ready_point_m.iter().enumerate() {
+            finite(&format!("predictive.ready_point_m[{i}]"), *x)?;
+        }
+        check(
+            "predictive.min_confidence",
+            pr.min_confidence,
+            (0.0..=1.0).contains(&pr.min_confidence),
+            "finite and in [0, 1]",
+        )?;
+        non_negative("predictive.prediction_margin_m", pr.prediction_margin_m)?;
+        non_negative("predictive.guard_m", pr.guard_m)?;
+        positive("predictive.onset_speed_m_s", pr.onset_speed_m_s)?;
+        positive("predictive.onset_distance_m", pr.onset_distance_m)?;
+        check(
+            "predictive.rest_speed_m_s",
+            pr.rest_speed_m_s,
+            pr.rest_speed_m_s > 0.0 && pr.rest_speed_m_s < pr.onset_speed_m_s,
+            "finite, > 0 and < predictive.onset_speed_m_s",
+        )?;
+        positive("predictive.sample_sigma_m", pr.sample_sigma_m)?;
+        positive("predictive.ready_speed_m_s", pr.ready_speed_m_s)?;
         Ok(Self::from_valid(c))
     }
 }

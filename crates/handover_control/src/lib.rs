@@ -114,19 +114,24 @@
 
 mod config;
 mod controller;
+pub mod predict;
+mod ready;
 mod terms;
 #[doc(hidden)]
 pub mod test_support;
 
 pub use config::{
-    AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerParams,
-    DampingConfig, HandOverRule, InputUncertaintyConfig, JointLimitConfig,
-    MAX_HAND_OVER_CONFIRM_TICKS, PhaseConfig, RepulsionLaw, SsmConfig, SsmMode,
+    AvoidanceConfig, AvoidanceMode, ControlError, ControllerConfig, ControllerMode,
+    ControllerParams, DampingConfig, HandOverRule, InputUncertaintyConfig, JointLimitConfig,
+    MAX_HAND_OVER_CONFIRM_TICKS, PhaseConfig, PredictiveConfig, RepulsionLaw, SpeedProfile,
+    SsmConfig, SsmMode,
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
     HumanSensing, LinkTerm, SsmReport, TCP_CAP_MARGIN,
 };
+pub use ready::{READY_POSE_ITERATIONS, READY_POSE_TOLERANCE_M, ready_configuration};
+pub use predict::{ReachPrediction, ReachPredictor, minimum_jerk_fraction};
 pub use terms::{
     cap_norm, protective_distance_affine, protective_distance_m, quaternion_error, ssm_speed_scale,
     stop_offset_error,

@@ -1,9 +1,10 @@
 //! Table 1 line 6 (eqs. 3–4): the hand-following twist with the R_H stop.
 
-use handover_core::{Point3, Twist};
+use handover_core::{Point3, Twist, Vector3};
 
 use super::kinematics::ToolPose;
 use super::output::ControlTerms;
+use super::state::ControllerState;
 use crate::config::ControllerParams;
 use crate::terms::{cap_norm, stop_offset_error};
 
@@ -28,6 +29,61 @@ pub(super) fn hand_following(
     let angular = tool.orientation_error * params.gain_c_per_s;
     terms.follow_twist = Twist { linear, angular };
     scale
+}
+
+/// Shortest duration (s) of the minimum-jerk profile's re-planned quintic.
+pub const MINIMUM_JERK_MIN_DURATION_S: f64 = 0.2;
+
+/// The minimum-jerk quintic's velocity `h` seconds into a movement of displacement `delta`
+/// (m) over `duration` (s) that starts with velocity `v0` (m/s) and acceleration `a0` (m/s²)
+/// and ends at rest (zero velocity and acceleration):
+///
+/// ```text
+/// x(t) = v0 t + a0 t²/2 + c3 t³ + c4 t⁴ + c5 t⁵,
+/// c3 = (20 Δ − 12 v0 D − 3 a0 D²) / (2 D³),
+/// c4 = (−30 Δ + 16 v0 D + 3 a0 D²) / (2 D⁴),
+/// c5 = (12 Δ − 6 v0 D − a0 D²) / (2 D⁵)
+/// ```
+///
+/// (from rest, `Δ (10 τ³ − 15 τ⁴ + 6 τ⁵)`, Flash & Hogan 1985).
+pub fn minimum_jerk_velocity(
+    delta: &Vector3,
+    v0: &Vector3,
+    a0: &Vector3,
+    duration: f64,
+    h: f64,
+) -> Vector3 {
+    let d = duration;
+    let c3 = (delta * 20.0 - v0 * (12.0 * d) - a0 * (3.0 * d * d)) / (2.0 * d.powi(3));
+    let c4 = (delta * -30.0 + v0 * (16.0 * d) + a0 * (3.0 * d * d)) / (2.0 * d.powi(4));
+    let c5 = (delta * 12.0 - v0 * (6.0 * d) - a0 * (d * d)) / (2.0 * d.powi(5));
+    v0 + a0 * h + c3 * (3.0 * h * h) + c4 * (4.0 * h.powi(3)) + c5 * (5.0 * h.powi(4))
+}
+
+/// The `minimum_jerk` speed profile ([`crate::SpeedProfile::MinimumJerk`]): replaces the
+/// linear part of `terms.follow_twist` by the velocity, one tick `dt_s` ahead, of the
+/// minimum-jerk quintic ([`minimum_jerk_velocity`]) from the tool, with the last commanded
+/// velocity and acceleration (`state.profile_*`), to the stop point `target − R ĥ` at rest,
+/// over `D = max(0.2 s, 1.875 |Δ| / cap)`, capped at `cap_m_s`; remembers the new velocity
+/// and acceleration.
+pub(super) fn minimum_jerk_profile(
+    state: &mut ControllerState,
+    stop_distance_m: f64,
+    cap_m_s: f64,
+    target: &Point3,
+    tool: &Point3,
+    dt_s: f64,
+    terms: &mut ControlTerms,
+) {
+    let delta = stop_offset_error(target, tool, stop_distance_m);
+    let duration = (1.875 * delta.norm() / cap_m_s).max(MINIMUM_JERK_MIN_DURATION_S);
+    let v0 = state.profile_velocity_m_s;
+    let a0 = state.profile_acceleration_m_s2;
+    let v = minimum_jerk_velocity(&delta, &v0, &a0, duration, dt_s);
+    let (v, _) = cap_norm(&v, cap_m_s);
+    state.profile_acceleration_m_s2 = (v - v0) / dt_s;
+    state.profile_velocity_m_s = v;
+    terms.follow_twist.linear = v;
 }
 
 #[cfg(test)]
@@ -65,5 +121,71 @@ mod tests {
         assert_relative_eq!(s, 0.25 / 9.0, epsilon = 1e-15);
         // The angular part is never capped.
         assert_relative_eq!(v.angular, Vector3::new(0.0, 0.0, 0.1), epsilon = 1e-15);
+    }
+
+    #[test]
+    fn the_quintic_from_rest_is_minimum_jerk_and_meets_its_boundary_conditions() {
+        let delta = Vector3::new(0.3, -0.1, 0.2);
+        let z = Vector3::zeros();
+        let d = 1.2;
+        // From rest: v(t) = Δ (30 τ² − 60 τ³ + 30 τ⁴) / D.
+        for k in 0..=10 {
+            let t = d * k as f64 / 10.0;
+            let tau = t / d;
+            let expected =
+                delta * ((30.0 * tau * tau - 60.0 * tau.powi(3) + 30.0 * tau.powi(4)) / d);
+            assert_relative_eq!(
+                minimum_jerk_velocity(&delta, &z, &z, d, t),
+                expected,
+                epsilon = 1e-12
+            );
+        }
+        // With initial velocity and acceleration: v(0) = v0, v(D) = 0, and the position
+        // (integrated numerically) reaches Δ.
+        let (v0, a0) = (Vector3::new(0.1, 0.05, 0.0), Vector3::new(-0.2, 0.0, 0.3));
+        assert_relative_eq!(
+            minimum_jerk_velocity(&delta, &v0, &a0, d, 0.0),
+            v0,
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            minimum_jerk_velocity(&delta, &v0, &a0, d, d),
+            z,
+            epsilon = 1e-12
+        );
+        let h = 1e-5;
+        let a_num = (minimum_jerk_velocity(&delta, &v0, &a0, d, h)
+            - minimum_jerk_velocity(&delta, &v0, &a0, d, 0.0))
+            / h;
+        assert_relative_eq!(a_num, a0, epsilon = 1e-3);
+        let n = 20_000;
+        let x: Vector3 = (0..n)
+            .map(|i| {
+                minimum_jerk_velocity(&delta, &v0, &a0, d, (i as f64 + 0.5) * d / n as f64)
+                    * (d / n as f64)
+            })
+            .sum();
+        assert_relative_eq!(x, delta, epsilon = 1e-8);
+    }
+
+    #[test]
+    fn the_profile_starts_gently_peaks_near_the_cap_and_stays_under_it() {
+        let mut state = ControllerState::default();
+        let mut terms = ControllerOutput::zeroed(7, 8).terms;
+        let target = Point3::new(0.6, 0.0, 0.0);
+        let mut tool = Point3::new(0.0, 0.0, 0.0);
+        let dt = 1.0 / 30.0;
+        let mut speeds = Vec::new();
+        for _ in 0..150 {
+            minimum_jerk_profile(&mut state, 0.1, 0.25, &target, &tool, dt, &mut terms);
+            let v = terms.follow_twist.linear;
+            tool += v * dt;
+            speeds.push(v.norm());
+        }
+        assert!(speeds[0] < 0.02, "{}", speeds[0]);
+        let peak = speeds.iter().copied().fold(0.0, f64::max);
+        assert!(peak <= 0.25 + 1e-12 && peak > 0.2, "{peak}");
+        assert!((tool.x - 0.5).abs() < 0.005, "{}", tool.x);
+        assert!(*speeds.last().unwrap() < 0.01);
     }
 }

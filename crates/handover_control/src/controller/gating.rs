@@ -5,10 +5,11 @@
 
 use handover_core::{ControlStatus, FusionStatus, HandOverPhase, Point3, TimeNs, Workspace};
 
+use super::anticipation;
 use super::input::HumanSensing;
 use super::output::ControllerOutput;
 use super::state::ControllerState;
-use crate::config::{ControllerParams, HandOverRule, MAX_HAND_OVER_CONFIRM_TICKS};
+use crate::config::{ControllerMode, ControllerParams, HandOverRule, MAX_HAND_OVER_CONFIRM_TICKS};
 
 /// The hand target of this tick, if usable: `hand_in_world` when all its coordinates are
 /// finite, else `None` (a non-finite hand counts as missing).
@@ -47,6 +48,9 @@ pub(super) enum Gate {
         cap_m_s: f64,
         /// True in the retreat phase.
         retreating: bool,
+        /// True when `target` is the predicted hand-over point or the ready point
+        /// (predictive mode), not the sensed hand or the retreat's home.
+        predicted: bool,
     },
 }
 
@@ -181,6 +185,7 @@ fn retreat(
             .retreat_speed_m_s
             .min(params.max_tcp_speed_m_s),
         retreating: true,
+        predicted: false,
     }
 }
 
@@ -220,23 +225,45 @@ fn approach(
             view_disagreement_m: input.sensing.hand_view_disagreement_m,
         },
     );
-    if !workspace.operational_sphere.contains(&hand) {
+    let cap_m_s = params.max_tcp_speed_m_s * u.speed_factor(sigma);
+    let predictive = params.mode == ControllerMode::Predictive;
+    let in_operational_space = workspace.operational_sphere.contains(&hand);
+    if !in_operational_space {
         if declared {
             state.hand_over_latched = None;
         }
-        return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+        if !predictive {
+            return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+        }
     }
-    if declared {
+    if declared && in_operational_space {
         state.hand_over_latched_at = Some(input.now);
         enter(state, HandOverPhase::HandOver, input.now);
         return Gate::Brake(ControlStatus::HandOverReached);
     }
-    Gate::Follow {
+    let follow_hand = Gate::Follow {
         target: hand,
         stop_distance_m,
-        cap_m_s: params.max_tcp_speed_m_s * u.speed_factor(sigma),
+        cap_m_s,
         retreating: false,
+        predicted: false,
+    };
+    if predictive {
+        return anticipation::anticipate(
+            &state.predictor,
+            params,
+            workspace,
+            &anticipation::AnticipationInput {
+                hand: &hand,
+                tool: input.tool,
+                stop_distance_m,
+                cap_m_s,
+                in_operational_space,
+            },
+            follow_hand,
+        );
     }
+    follow_hand
 }
 
 /// The evidence of one tick for the declaration.
@@ -433,7 +460,8 @@ mod tests {
                 target: hand,
                 stop_distance_m: 0.1,
                 cap_m_s: 0.25,
-                retreating: false
+                retreating: false,
+                predicted: false,
             }
         );
         // σ = 5.5 cm: stop at R_H + 2σ = 0.21 m, cap 0.25 × (0.08 − 0.055)/(0.08 − 0.03) = 0.125.

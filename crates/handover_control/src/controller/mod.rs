@@ -29,6 +29,7 @@
 //! The state between ticks is `state.rs`, the output (the command and every term) is
 //! `output.rs`; the stages share nothing else.
 
+mod anticipation;
 mod avoidance;
 mod braking;
 mod damping;
@@ -57,7 +58,7 @@ use handover_core::{ControlStatus, Workspace};
 use handover_robot::{ArmData, ArmModel, forward_kinematics, jacobian_at_tip};
 use nalgebra::DVector;
 
-use crate::config::{ControlError, ControllerParams};
+use crate::config::{ControlError, ControllerMode, ControllerParams, SpeedProfile};
 use gating::{Gate, GateInput};
 use joint_limits::JointSpeedBounds;
 use solve::{DlsTask, Solver};
@@ -231,6 +232,14 @@ impl Controller {
             &sc.closest_per_link,
             &mut out.terms.links,
         );
+        // Predictive mode: the reach prediction from the sensed hand (module `predict`).
+        if p.mode == ControllerMode::Predictive {
+            let t_s = input.time.as_secs_f64();
+            out.prediction = state
+                .predictor
+                .observe(t_s, hand, &ws.meeting_spheres, &p.predictive)
+                .copied();
+        }
         ssm::human_speeds(state, input, hand, p.ssm.assumed_human_speed_m_s, out);
         ssm::remember_human(state, input, hand);
 
@@ -252,8 +261,14 @@ impl Controller {
                 stop_distance_m,
                 cap_m_s,
                 retreating,
-            } => (target, stop_distance_m, cap_m_s, retreating),
+                predicted,
+            } => {
+                out.following_prediction = predicted;
+                (target, stop_distance_m, cap_m_s, retreating)
+            }
             Gate::Brake(status) => {
+                state.profile_velocity_m_s = handover_core::Vector3::zeros();
+                state.profile_acceleration_m_s2 = handover_core::Vector3::zeros();
                 let fallback = p.joint_limits.fallback_acceleration_rad_s2;
                 braking::brake(model, input.qd, fallback, input.dt_s, &mut out.qd_cmd);
                 out.status = status;
@@ -266,6 +281,17 @@ impl Controller {
         // Line 6: hand following.
         let follow_scale =
             following::hand_following(p, stop_distance_m, cap_m_s, &target, &tool, &mut out.terms);
+        if p.speed_profile == SpeedProfile::MinimumJerk {
+            following::minimum_jerk_profile(
+                state,
+                stop_distance_m,
+                cap_m_s,
+                &target,
+                &tool.position,
+                input.dt_s,
+                &mut out.terms,
+            );
+        }
         // Line 7: collision avoidance at the tool.
         let avoid = avoidance::tool_avoidance_velocity(
             &p.avoidance,

@@ -5,6 +5,8 @@ use handover_core::{
 };
 use nalgebra::DVector;
 
+use crate::predict::ReachPrediction;
+
 /// The closest robot-link / body-part pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClosestPair {
@@ -128,6 +130,10 @@ pub struct ControllerOutput {
     /// The stop distance of this tick (m): `R_H + k σ_hand` while following, 0 in the
     /// retreat, NaN while braking.
     pub stop_distance_m: f64,
+    /// The reach prediction of this tick (predictive mode only; `None` otherwise).
+    pub prediction: Option<ReachPrediction>,
+    /// True when the tool followed the prediction (not the sensed hand) this tick.
+    pub following_prediction: bool,
 }
 
 impl ControllerOutput {
@@ -165,6 +171,8 @@ impl ControllerOutput {
             in_hand_over_zone: false,
             phase: HandOverPhase::Approach,
             stop_distance_m: f64::NAN,
+            prediction: None,
+            following_prediction: false,
         }
     }
 
@@ -199,6 +207,8 @@ impl ControllerOutput {
         self.orientation_error_norm = 0.0;
         self.in_hand_over_zone = false;
         self.stop_distance_m = f64::NAN;
+        self.prediction = None;
+        self.following_prediction = false;
     }
 }
 

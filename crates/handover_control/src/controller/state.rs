@@ -1,8 +1,9 @@
 //! The controller's memory between ticks, explicit so that a step can be replayed.
 
-use handover_core::{BodyPart, Capsule, HandOverPhase, Point3, TimeNs, UnitQuaternion};
+use handover_core::{BodyPart, Capsule, HandOverPhase, Point3, TimeNs, UnitQuaternion, Vector3};
 
 use crate::config::MAX_HAND_OVER_CONFIRM_TICKS;
+use crate::predict::ReachPredictor;
 
 /// Memory carried from tick to tick (explicit, so a step can be replayed).
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +40,13 @@ pub struct ControllerState {
     /// The tool position at the first step after construction or [`crate::Controller::reset`]:
     /// where the retreat goes.
     pub home_position: Option<Point3>,
+    /// The online reach predictor (predictive mode only).
+    pub predictor: ReachPredictor,
+    /// The minimum-jerk speed profile's last commanded linear velocity (m/s) and its
+    /// change per second (m/s²); zero after a brake.
+    pub profile_velocity_m_s: Vector3,
+    /// See `profile_velocity_m_s`.
+    pub profile_acceleration_m_s2: Vector3,
 }
 
 impl Default for ControllerState {
@@ -57,6 +65,9 @@ impl Default for ControllerState {
             phase_since: None,
             single_view_since: None,
             home_position: None,
+            predictor: ReachPredictor::default(),
+            profile_velocity_m_s: Vector3::zeros(),
+            profile_acceleration_m_s2: Vector3::zeros(),
         }
     }
 }
