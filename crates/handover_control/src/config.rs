@@ -432,6 +432,15 @@ pub struct PredictiveConfig {
     pub sample_sigma_m: f64,
     /// TCP speed cap (m/s, > 0) on the way to the ready point. Default 0.1.
     pub ready_speed_m_s: f64,
+    /// The prediction (and, outside V_MP, the sensed hand) is followed only while the sensed
+    /// body is at least this far (m, ≥ 0) from every link; closer, the tool goes back to the
+    /// ready point (a wrong prediction must not lead the arm into the person). Default 0.10.
+    pub body_guard_m: f64,
+    /// The hand-over is declared only on a hand whose mean speed over the last
+    /// `hand_over_confirm_ticks` samples is below this (m/s, > 0): the predictive tool can be
+    /// at the hand before it stops. Default 0.2 (3.3 cm over 5 ticks, above the fused hand's
+    /// frame-to-frame noise).
+    pub max_hand_over_hand_speed_m_s: f64,
 }
 
 impl Default for PredictiveConfig {
@@ -446,6 +455,8 @@ impl Default for PredictiveConfig {
             rest_speed_m_s: 0.05,
             sample_sigma_m: 0.03,
             ready_speed_m_s: 0.1,
+            body_guard_m: 0.10,
+            max_hand_over_hand_speed_m_s: 0.2,
         }
     }
 }
@@ -735,6 +746,11 @@ impl TryFrom<ControllerConfig> for ControllerParams {
         )?;
         positive("predictive.sample_sigma_m", pr.sample_sigma_m)?;
         positive("predictive.ready_speed_m_s", pr.ready_speed_m_s)?;
+        non_negative("predictive.body_guard_m", pr.body_guard_m)?;
+        positive(
+            "predictive.max_hand_over_hand_speed_m_s",
+            pr.max_hand_over_hand_speed_m_s,
+        )?;
         Ok(Self::from_valid(c))
     }
 }

@@ -25,12 +25,15 @@
 //!    `R_i = Σ|y_i|² − 2 Δ_i·Σ s_i y_i + |Δ_i|² Σ s_i²` and the likelihood
 //!    `exp(−R_i / 2σ² / max(1, m / 6))` (σ = `sample_sigma_m`; m samples counted as m / 6
 //!    independent ones, [`CORRELATED_SAMPLES`]); the posterior with a uniform prior names the
-//!    sphere the person is heading for, and its probability is the confidence;
+//!    sphere the person is heading for, and its probability is the confidence; a "none of
+//!    them" hypothesis (the free fit, penalised by [`NONE_PENALTY`] nats) takes the rest;
 //! 4. **hand-over point**: the fitted endpoint, pulled into the named sphere's inner half
 //!    (within `R_MP / 2` of its center).
 //!
-//! The reach ends when the hand is slower than `rest_speed_m_s` on four ticks in a row past
-//! 80 % of the fitted duration (or on 15 ticks in a row anywhere); then the prediction is dropped and the predictor
+//! No onset is declared before the anchor has seen more than [`REST_SAMPLES`] samples. The
+//! reach ends when the hand is slower than `rest_speed_m_s` on four ticks in a row past 80 %
+//! of the fitted duration, on 15 ticks in a row anywhere, or once the fitted progress exceeds
+//! [`MAX_PROGRESS`]; then the prediction is dropped and the predictor
 //! waits for the next onset. A missing hand sample changes nothing. No allocation: the
 //! samples live in a fixed buffer of [`PREDICTOR_CAPACITY`]; a longer reach is thinned (every
 //! other sample after the onset dropped).
@@ -50,6 +53,11 @@ pub const CORRELATED_SAMPLES: f64 = 6.0;
 /// Relative σ of the distance still to go (`(1 − progress) |Δ|`) in the fitted endpoint's
 /// variance (the extrapolation's uncertainty).
 pub const REMAINING_DISTANCE_UNCERTAINTY: f64 = 0.5;
+/// Log-likelihood penalty (nats) of the "none of the spheres" hypothesis (the free fit has
+/// three more parameters than a sphere's).
+pub const NONE_PENALTY: f64 = 3.0;
+/// A reach whose fitted progress exceeds this has ended (the hand may still drift).
+pub const MAX_PROGRESS: f64 = 1.3;
 /// Meeting spheres considered by the posterior, at most.
 pub const MAX_MEETING_SPHERES: usize = 16;
 /// Fewest samples since the onset for a fit.
@@ -159,6 +167,8 @@ pub struct ReachPredictor {
     slow_ticks: u32,
     /// The resting hand's anchor (m, world).
     anchor: Option<Point3>,
+    /// Samples since the anchor was set (an onset needs more than [`REST_SAMPLES`]).
+    rest_ticks: u32,
     /// The last fit's (t0, ln D), the next fit's start.
     warm: Option<(f64, f64)>,
     prediction: Option<ReachPrediction>,
@@ -175,6 +185,7 @@ impl Default for ReachPredictor {
             fast_ticks: 0,
             slow_ticks: 0,
             anchor: None,
+            rest_ticks: 0,
             warm: None,
             prediction: None,
         }
@@ -206,6 +217,19 @@ impl ReachPredictor {
     /// True between a detected onset and the end of the reach.
     pub fn reaching(&self) -> bool {
         self.onset.is_some()
+    }
+
+    /// Mean speed (m/s) of the hand over the last `n` sample intervals,
+    /// `|p_last − p_{last−n}| / (t_last − t_{last−n})`; `None` with fewer samples (or when a
+    /// long reach was thinned so that they are not consecutive ticks any more, the interval
+    /// is still the true one).
+    pub fn mean_speed_m_s(&self, n: usize) -> Option<f64> {
+        if n == 0 || self.len <= n {
+            return None;
+        }
+        let (i, j) = (self.len - 1, self.len - 1 - n);
+        let dt = self.times_s[i] - self.times_s[j];
+        (dt > 0.0).then(|| (self.points[i] - self.points[j]).norm() / dt)
     }
 
     /// Forgets everything.
@@ -284,12 +308,14 @@ impl ReachPredictor {
                     self.anchor = Some(anchor + (p - anchor) * ANCHOR_GAIN);
                 } else if self.slow_ticks as usize >= REST_SAMPLES {
                     self.anchor = Some(p);
+                    self.rest_ticks = 0;
                 }
                 let rest = anchor;
                 let away = off > config.onset_distance_m;
                 let fast = speed.is_some_and(|v| v > config.onset_speed_m_s);
                 self.fast_ticks = if away && fast { self.fast_ticks + 1 } else { 0 };
-                if self.fast_ticks >= 2 {
+                self.rest_ticks += 1;
+                if self.fast_ticks >= 2 && self.rest_ticks as usize > REST_SAMPLES {
                     // Trace back to the last sample near the resting hand.
                     let mut o = self.len - 1;
                     while o > 0 && (self.points[o] - rest).norm() > 0.5 * config.onset_distance_m {
@@ -309,7 +335,8 @@ impl ReachPredictor {
                 let slow = speed.is_some_and(|v| v < config.rest_speed_m_s);
                 self.slow_ticks = if slow { self.slow_ticks + 1 } else { 0 };
                 let late = self.prediction.is_some_and(|p| p.progress >= 0.8);
-                if (late && self.slow_ticks >= 4 || self.slow_ticks >= 15)
+                let over = self.prediction.is_some_and(|p| p.progress >= MAX_PROGRESS);
+                if (late && self.slow_ticks >= 4 || self.slow_ticks >= 15 || over)
                     && self.len - o >= MIN_FIT_SAMPLES
                 {
                     // The reach has ended: wait for the next one.
@@ -317,6 +344,7 @@ impl ReachPredictor {
                     self.fast_ticks = 0;
                     self.slow_ticks = 0;
                     self.anchor = Some(p);
+                    self.rest_ticks = 0;
                     self.prediction = None;
                     return None;
                 }
@@ -498,7 +526,10 @@ impl ReachPredictor {
             }
             a
         };
-        let max_ll = lls.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // "None of the spheres": the free fit, penalised for its three extra parameters.
+        let ll_none =
+            -f.residual.max(0.0) / two_var / (n_f / CORRELATED_SAMPLES).max(1.0) - NONE_PENALTY;
+        let max_ll = lls.iter().copied().fold(ll_none, f64::max);
         // The free fit's endpoint variance per axis (m²), σ² n / det, and the prior's.
         let det = n_f * f.s2 - f.s1 * f.s1;
         let progress = (t_now - t0) / duration;
@@ -522,10 +553,13 @@ impl ReachPredictor {
                 best_sphere = Some((i, w));
             }
         }
+        let w_none = (ll_none - max_ll).exp();
         let (meeting_sphere, confidence, endpoint_with_prior) = match best_sphere {
-            Some((i, w)) if total > 0.0 && total.is_finite() => {
-                (Some(i), w / total, Point3::from(with_prior / total))
-            }
+            Some((i, w)) if total > 0.0 && total.is_finite() => (
+                Some(i),
+                w / (total + w_none),
+                Point3::from(with_prior / total),
+            ),
             _ => (None, 0.0, endpoint),
         };
         let target = match meeting_sphere {
@@ -652,7 +686,7 @@ mod tests {
             let p = run_reach(start, c, 1.0, 0.003, &[0.5, 0.75]);
             let half = p[0].expect("prediction");
             assert_eq!(half.meeting_sphere, Some(i));
-            assert!(half.confidence > 0.9);
+            assert!(half.confidence > 0.5, "{i}: {}", half.confidence);
             // The fit alone extrapolates half the reach (errors up to 10 cm); the spheres as
             // a prior bring it within 7 cm, and at 75 % the fit alone is within 3 cm.
             assert!(

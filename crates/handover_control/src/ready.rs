@@ -66,10 +66,8 @@ pub fn ready_configuration(
         } else {
             0.0
         };
-        let z = DVector::from_iterator(
-            n,
-            params.q0_rad.iter().zip(&q).map(|(a, b)| pull * (a - b)),
-        );
+        let z =
+            DVector::from_iterator(n, params.q0_rad.iter().zip(&q).map(|(a, b)| pull * (a - b)));
         let dq = jp.transpose() * chol.solve(&e_p) + &z - jp.transpose() * chol.solve(&(jp * &z));
         for (i, j) in model.joints.iter().enumerate() {
             q[i] = (q[i] + dq[i]).clamp(j.limits.lower, j.limits.upper);
@@ -112,6 +110,9 @@ mod tests {
         let mut params = ControllerParams::default();
         params.predictive.ready_point_m = [3.0, 0.0, 0.5];
         let e = ready_configuration(&model, &params).unwrap_err();
-        assert!(e.to_string().starts_with("predictive.ready_point_m = "), "{e}");
+        assert!(
+            e.to_string().starts_with("predictive.ready_point_m = "),
+            "{e}"
+        );
     }
 }

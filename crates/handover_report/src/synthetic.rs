@@ -375,6 +375,9 @@ pub fn synthetic_run(
         metrics: compute_metrics(&ticks, &ctx),
         compute_time_us: StageTimings::from_ticks(&ticks),
         violations: Violations::default(),
+        controller_mode: "reactive".into(),
+        wait_floor_s: None,
+        prediction: None,
         ticks,
         sensor_views: views,
     }

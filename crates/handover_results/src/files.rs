@@ -99,7 +99,7 @@ fn opt(v: Option<f64>) -> String {
 /// `summary.csv`: one row per run.
 pub fn summary_csv(summary: &Summary) -> String {
     let mut s = String::from(
-        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,hand_over_sensed_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason,hand_enters_os_time_s,min_hand_tool_distance_m,min_true_body_distance_m,max_stopping_distance_m,hand_over_hand_sigma_m,hand_too_close,body_too_close\n",
+        "run,set,test,source,speed_factor,reach_duration_s,hand_stop_time_s,hand_enters_mp_time_s,tool_enters_mp_time_s,hand_over_time_s,waiting_time_s,waiting_time_t,final_hand_tool_distance_m,hand_over_distance_m,hand_over_sensed_distance_m,min_body_distance_m,min_ssm_margin_m,tool_path_length_m,max_tcp_speed_m_s,max_joint_speed_fraction,speed_capped_share,tool_jerk_rms_m_s3,sensors_median_us,sensors_p99_us,sensors_max_us,fusion_median_us,fusion_p99_us,fusion_max_us,human_median_us,human_p99_us,human_max_us,control_median_us,control_p99_us,control_max_us,servo_median_us,servo_p99_us,servo_max_us,violations,no_hand_over_reason,hand_enters_os_time_s,min_hand_tool_distance_m,min_true_body_distance_m,max_stopping_distance_m,hand_over_hand_sigma_m,hand_too_close,body_too_close,controller_mode,wait_floor_s,wait_above_floor_s,tool_jerk_max_m_s3\n",
     );
     for r in &summary.runs {
         let m = &r.metrics;
@@ -142,14 +142,22 @@ pub fn summary_csv(summary: &Summary) -> String {
         row.push(opt(m.hand_over_hand_sigma_m));
         row.push(r.violations.hand_too_close.to_string());
         row.push(r.violations.body_too_close.to_string());
+        row.push(r.controller_mode.clone());
+        row.push(opt(r.wait_floor_s));
+        row.push(opt(m
+            .waiting_time_s
+            .zip(r.wait_floor_s)
+            .map(|(w, f)| w - f)));
+        row.push(format!("{:.3}", m.tool_jerk_max_m_s3));
         s.push_str(&row.join(","));
         s.push('\n');
     }
     s
 }
 
-/// Writes `summary.json`, `summary.csv`, `resolved_scenario.toml` and
-/// `runs/<name>/ticks.csv` into `out_dir` (created if needed). Returns the paths written.
+/// Writes `summary.json`, `summary.csv`, `prediction.csv` (when a run has a prediction
+/// check), `resolved_scenario.toml` and `runs/<name>/ticks.csv` into `out_dir` (created if
+/// needed). Returns the paths written.
 ///
 /// # Errors
 /// [`ResultsError::Io`] naming the file.
@@ -169,6 +177,19 @@ pub fn write_outputs(
     let p = out_dir.join("summary.csv");
     write(&p, &summary_csv(summary))?;
     written.push(p);
+    let checks: Vec<(&str, &crate::prediction::PredictionCheck)> = summary
+        .runs
+        .iter()
+        .filter_map(|r| r.prediction.as_ref().map(|c| (r.set.as_str(), c)))
+        .collect();
+    if !checks.is_empty() {
+        let p = out_dir.join("prediction.csv");
+        write(
+            &p,
+            &crate::prediction::prediction_csv(&crate::prediction::prediction_table(checks)),
+        )?;
+        written.push(p);
+    }
     let p = out_dir.join("resolved_scenario.toml");
     write(&p, resolved_scenario_toml)?;
     written.push(p);

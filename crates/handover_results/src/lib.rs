@@ -20,6 +20,7 @@ mod error;
 pub mod files;
 pub mod findings;
 pub mod metrics;
+pub mod prediction;
 pub mod run;
 pub mod table;
 pub mod test_support;
@@ -33,6 +34,10 @@ pub use error::ResultsError;
 pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
 pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
 pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics};
+pub use prediction::{
+    PREDICTION_FRACTIONS, PredictionCheck, PredictionRow, PredictionSample, prediction_csv,
+    prediction_table,
+};
 pub use run::{CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, pose_error};
 pub use table::{MetricsTable, metrics_table};
 pub use timing::{StageTimings, TimingRow, TimingStats};

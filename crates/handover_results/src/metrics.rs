@@ -123,8 +123,12 @@ pub struct RunMetrics {
     pub max_joint_speed_fraction: f64,
     /// Share of ticks whose command was speed-capped (0–1).
     pub speed_capped_share: f64,
-    /// RMS jerk of the tool path (m/s³).
+    /// RMS jerk of the tool path (m/s³): third backward differences of the tool positions,
+    /// `(p_k − 3 p_{k−1} + 3 p_{k−2} − p_{k−3}) / Δt³`.
     pub tool_jerk_rms_m_s3: f64,
+    /// Largest |jerk| of the tool path (m/s³), same differences.
+    #[serde(default)]
+    pub tool_jerk_max_m_s3: f64,
     /// Number of ticks.
     pub ticks: usize,
 }
@@ -166,12 +170,14 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
     let mut path = 0.0;
     let mut jerk_sq = 0.0;
     let mut jerk_n = 0usize;
+    let mut jerk_max: f64 = 0.0;
     for k in 1..ticks.len() {
         path += (ticks[k].tool_in_world - ticks[k - 1].tool_in_world).norm();
         if k >= 3 {
             let p = |i: usize| ticks[i].tool_in_world.coords;
             let j = (p(k) - 3.0 * p(k - 1) + 3.0 * p(k - 2) - p(k - 3)) / ctx.dt_s.powi(3);
             jerk_sq += j.norm_squared();
+            jerk_max = jerk_max.max(j.norm());
             jerk_n += 1;
         }
     }
@@ -227,6 +233,7 @@ pub fn compute_metrics(ticks: &[TickRecord], ctx: &MetricsContext) -> RunMetrics
         } else {
             0.0
         },
+        tool_jerk_max_m_s3: jerk_max,
         ticks: ticks.len(),
     }
 }
@@ -277,6 +284,7 @@ mod tests {
         assert!((m.waiting_time_s.unwrap() - 1.0).abs() < 1e-12);
         assert!((m.tool_path_length_m - 0.5).abs() < 1e-12);
         assert!(m.tool_jerk_rms_m_s3 < 1e-6, "constant speed has no jerk");
+        assert!(m.tool_jerk_max_m_s3 < 1e-6);
         assert!((m.max_joint_speed_fraction - 0.5).abs() < 1e-12);
         assert!((m.speed_capped_share - 38.0 / 76.0).abs() < 1e-12);
         assert!((m.min_body_distance_m - 0.225).abs() < 1e-12);

@@ -6,6 +6,11 @@ use serde::{Deserialize, Serialize};
 use crate::checks::Violations;
 use crate::findings::{Finding, findings};
 use crate::metrics::RunMetrics;
+use crate::prediction::PredictionCheck;
+
+fn reactive_mode() -> String {
+    "reactive".into()
+}
 use crate::timing::StageTimings;
 
 /// What each virtual sensor delivered in one tick, in the world frame: sensor A, sensor B
@@ -50,6 +55,18 @@ pub struct RunResult {
     pub compute_time_us: StageTimings,
     /// Limit violations found by the per-tick check.
     pub violations: Violations,
+    /// The controller mode of the run (`reactive`, `predictive`).
+    #[serde(default = "reactive_mode")]
+    pub controller_mode: String,
+    /// The physics floor of the waiting time (s): the tool, at the TCP cap v_max from where
+    /// it was at the reach onset, needs `(|p_e(onset) − p_h(stop)| − R_H) / v_max` to come
+    /// within R_H of the hand's rest point, so the person waits at least that minus the
+    /// reach duration T (0 when the tool could be there in time).
+    #[serde(default)]
+    pub wait_floor_s: Option<f64>,
+    /// The reach prediction against the truth (predictive mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prediction: Option<PredictionCheck>,
     /// The ticks (not serialized into the summary).
     #[serde(skip)]
     pub ticks: Vec<TickRecord>,

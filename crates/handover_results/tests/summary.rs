@@ -45,6 +45,9 @@ fn run(test: &str, speed: f64, stop_m: Option<f64>) -> RunResult {
             tcp_speed: usize::from(stop_m.is_none()),
             ..Violations::default()
         },
+        controller_mode: "reactive".into(),
+        wait_floor_s: None,
+        prediction: None,
         ticks,
         sensor_views: vec![],
     }

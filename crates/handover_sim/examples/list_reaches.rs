@@ -27,6 +27,7 @@ fn main() {
                         arm,
                         placement: PlacementRule::HandAtMeetingPoint,
                     },
+                    controller_mode: None,
                 };
                 let Ok(p) =
                     handover_sim::prepare_recording(&test, Point3::new(0.6, 0.22, 0.65), None)

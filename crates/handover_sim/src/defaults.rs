@@ -29,6 +29,14 @@
 //! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
 //! of 1.2 s that end exactly on the meeting points, from a standing body placed 0.40 m
 //! behind the point.
+//!
+//! # Both controller modes
+//! [`Scenario::default_experiment`] (what `handover run` runs) adds, after these eight tests,
+//! their predictive copies (`test1_predictive` … `mj4_predictive`,
+//! sets `recorded_predictive` and `minimum_jerk_predictive`, [`Scenario::with_predictive_copies`]):
+//! the same people with `controller_mode = "predictive"`, so one run shows the paper's
+//! reactive law and the anticipating one side by side. [`Scenario::paper_protocol`] (the
+//! fault campaign's `embedded` scenario) is the eight reactive tests alone.
 
 use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
@@ -57,6 +65,7 @@ fn recorded(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -> TestC
             arm,
             placement: PlacementRule::HandAtMeetingPoint,
         },
+        controller_mode: None,
     }
 }
 
@@ -85,6 +94,22 @@ fn synthetic(name: &str, mp: usize, arm: Side) -> TestConfig {
             hand_start_m: [body[0] - 0.05, body[1] + sgn * 0.22, 0.15],
             duration_s: SYNTHETIC_REACH_DURATION_S,
         },
+        controller_mode: None,
+    }
+}
+
+/// Suffix of the predictive copies' test and set names (`test1_predictive` in the set
+/// `recorded_predictive`).
+pub const PREDICTIVE_SUFFIX: &str = "_predictive";
+
+/// The predictive copy of `test`: the same person and meeting point with
+/// `controller_mode = "predictive"`, named and grouped with [`PREDICTIVE_SUFFIX`].
+pub fn predictive_copy(test: &TestConfig) -> TestConfig {
+    TestConfig {
+        name: format!("{}{PREDICTIVE_SUFFIX}", test.name),
+        set: format!("{}{PREDICTIVE_SUFFIX}", test.set),
+        controller_mode: Some(handover_control::ControllerMode::Predictive),
+        ..test.clone()
     }
 }
 
@@ -157,5 +182,26 @@ impl Scenario {
             ],
             faults: crate::scenario::FaultsConfig::default(),
         }
+    }
+
+    /// The default experiment of `handover run`: [`Scenario::paper_protocol`] with the
+    /// predictive copy of every test ([`Scenario::with_predictive_copies`]), both controller
+    /// modes side by side (16 tests × 5 speeds). It is also the embedded default a scenario
+    /// file's missing keys take.
+    pub fn default_experiment() -> Self {
+        Self::paper_protocol().with_predictive_copies()
+    }
+
+    /// This scenario with a predictive copy ([`predictive_copy`]) of every reactive test
+    /// appended after the tests (so the reactive runs keep their place and random streams).
+    pub fn with_predictive_copies(mut self) -> Self {
+        let copies: Vec<TestConfig> = self
+            .tests
+            .iter()
+            .filter(|t| t.mode(self.controller.mode) == handover_control::ControllerMode::Reactive)
+            .map(predictive_copy)
+            .collect();
+        self.tests.extend(copies);
+        self
     }
 }

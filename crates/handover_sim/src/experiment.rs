@@ -6,11 +6,12 @@
 //! and the run's position in the list, so results do not depend on the thread count or on
 //! the order in which rayon schedules them.
 
-use handover_control::ControllerParams;
+use handover_control::{ControllerMode, ControllerParams, ReachPrediction};
 use handover_core::{Point3, Vector3};
 use handover_results::{
-    CalibrationSummary, MIN_BODY_CLEARANCE_M, MetricsContext, RunResult, SafetyLimits,
-    StageTimings, Summary, SummaryHeader, Violations, check_tick, compute_metrics,
+    CalibrationSummary, MIN_BODY_CLEARANCE_M, MetricsContext, PREDICTION_FRACTIONS,
+    PredictionCheck, PredictionSample, RunResult, SafetyLimits, StageTimings, Summary,
+    SummaryHeader, Violations, check_tick, compute_metrics,
 };
 use handover_robot::{ArmModel, FirstOrderServo};
 use rand::SeedableRng;
@@ -26,6 +27,55 @@ use crate::scenario::{FaultsConfig, HumanSource};
 /// Seed offset of the fault injectors' streams (kept apart from the run's sensor stream).
 const FAULT_SEED_SALT: u64 = 0xFA17_0000;
 
+/// The physics floor of the waiting time (s): a tool `distance_m` from the hand's rest point
+/// at the reach onset needs `(distance − R_H) / v_max` to come within R_H of it at the cap,
+/// so the person, whose reach takes `reach_duration_s`, waits at least that minus the reach
+/// (never less than 0).
+pub fn physics_wait_floor_s(
+    distance_m: f64,
+    hand_stop_distance_m: f64,
+    max_tcp_speed_m_s: f64,
+    reach_duration_s: f64,
+) -> f64 {
+    ((distance_m - hand_stop_distance_m).max(0.0) / max_tcp_speed_m_s - reach_duration_s).max(0.0)
+}
+
+/// The prediction of each tick (`predictions[k]` of `ticks[k]`) judged at the
+/// [`PREDICTION_FRACTIONS`] of the reach: the last tick at or before `onset + f T`, against
+/// the true endpoint `hand_at_stop` and the true arrival `hand_stop_time_s`.
+fn prediction_check(
+    ticks: &[handover_core::TickRecord],
+    predictions: &[Option<ReachPrediction>],
+    onset_s: f64,
+    reach_duration_s: f64,
+    hand_stop_time_s: f64,
+    hand_at_stop: Point3,
+    meeting_point: usize,
+) -> PredictionCheck {
+    let samples = PREDICTION_FRACTIONS
+        .iter()
+        .map(|&fraction| {
+            let at = onset_s + fraction * reach_duration_s;
+            let p = ticks
+                .iter()
+                .zip(predictions)
+                .rev()
+                .find(|(t, _)| t.t_s <= at + 1e-9)
+                .and_then(|(_, p)| *p);
+            PredictionSample {
+                fraction,
+                endpoint_error_m: p.map(|p| (p.endpoint_m - hand_at_stop).norm()),
+                endpoint_with_prior_error_m: p
+                    .map(|p| (p.endpoint_with_prior_m - hand_at_stop).norm()),
+                arrival_error_s: p.map(|p| p.arrival_s - hand_stop_time_s),
+                meeting_sphere_correct: p.map(|p| p.meeting_sphere == Some(meeting_point)),
+                confidence: p.map(|p| p.confidence),
+            }
+        })
+        .collect();
+    PredictionCheck { samples }
+}
+
 /// Everything prepared once for an experiment.
 #[derive(Debug)]
 pub struct PreparedExperiment {
@@ -33,8 +83,13 @@ pub struct PreparedExperiment {
     pub scenario: Scenario,
     /// The arm.
     pub model: ArmModel,
-    /// Validated controller parameters.
+    /// Validated controller parameters of the scenario's `[controller]`, in the reactive
+    /// mode (what the reactive tests run with).
     pub params: ControllerParams,
+    /// The same in the predictive mode, q0 = the ready pose
+    /// (`handover_control::ready_configuration`); equal to `params` when no test is
+    /// predictive.
+    pub predictive_params: ControllerParams,
     /// The servo model.
     pub servo: FirstOrderServo,
     /// The sensors (None with ideal sensing).
@@ -79,6 +134,20 @@ impl PreparedExperiment {
                 (0..self.scenario.speed_factors.len()).map(move |factor| RunPlan { test, factor })
             })
             .collect()
+    }
+
+    /// The controller mode of test `test` (its override, else the scenario's).
+    pub fn mode_of(&self, test: usize) -> ControllerMode {
+        self.scenario.tests[test].mode(self.scenario.controller.mode)
+    }
+
+    /// The controller parameters of test `test`: [`PreparedExperiment::predictive_params`]
+    /// in the predictive mode, else [`PreparedExperiment::params`].
+    pub fn params_for(&self, test: usize) -> &ControllerParams {
+        match self.mode_of(test) {
+            ControllerMode::Predictive => &self.predictive_params,
+            ControllerMode::Reactive => &self.params,
+        }
     }
 
     fn meeting_point(&self, test: usize) -> Point3 {
@@ -158,9 +227,10 @@ impl PreparedExperiment {
         let factor = s.speed_factors[plan.factor];
         let seed = variant.seed;
         let rng = ChaCha8Rng::seed_from_u64(seed);
+        let params = self.params_for(plan.test);
         let mut pipeline = Pipeline::new(
             &self.model,
-            &self.params,
+            params,
             &s.workspace,
             &s.fusion,
             &self.servo,
@@ -175,7 +245,7 @@ impl PreparedExperiment {
         let shifted = shift != Vector3::zeros();
         let end_by_s = motion.hand_stop_time_s + s.max_wait_after_hand_stop_s;
         let limits = SafetyLimits {
-            max_tcp_speed_m_s: self.params.max_tcp_speed_m_s,
+            max_tcp_speed_m_s: params.max_tcp_speed_m_s,
             hand_stop_distance_m: s.workspace.hand_stop_distance_m,
             min_body_clearance_m: MIN_BODY_CLEARANCE_M,
         };
@@ -183,6 +253,8 @@ impl PreparedExperiment {
         let mut sensor_views = Vec::with_capacity(ticks.capacity());
         let mut violations = Violations::default();
         let mut hand_over_at: Option<f64> = None;
+        let mut predictions: Vec<Option<ReachPrediction>> = Vec::new();
+        let predictive = self.mode_of(plan.test) == ControllerMode::Predictive;
         let mut k = 0u64;
         loop {
             let clock = SimClock {
@@ -197,6 +269,9 @@ impl PreparedExperiment {
             }
             let (rec, views) = pipeline.tick(k, &clock, &truth);
             sensor_views.push(views);
+            if predictive {
+                predictions.push(pipeline.controller_output().prediction);
+            }
             check_tick(&self.model, &limits, &rec, &mut violations);
             if hand_over_at.is_none() && rec.status == handover_core::ControlStatus::HandOverReached
             {
@@ -229,6 +304,33 @@ impl PreparedExperiment {
             dt_s: 1.0 / s.rate_hz,
         };
         let metrics = compute_metrics(&ticks, &ctx);
+        let onset_s = motion.hand_stop_time_s - motion.reach_duration_s;
+        let hand_stop_tick = ((motion.hand_stop_time_s * s.rate_hz).round() as usize)
+            .min(ticks.len().saturating_sub(1));
+        let hand_at_stop = ticks.get(hand_stop_tick).map(|t| t.hand_true_in_world);
+        let wait_floor_s = match (
+            ticks.iter().rev().find(|t| t.t_s <= onset_s + 1e-9),
+            hand_at_stop,
+        ) {
+            (Some(at_onset), Some(hand)) => Some(physics_wait_floor_s(
+                (at_onset.tool_in_world - hand).norm(),
+                s.workspace.hand_stop_distance_m,
+                params.max_tcp_speed_m_s,
+                motion.reach_duration_s,
+            )),
+            _ => None,
+        };
+        let prediction = (predictive && hand_at_stop.is_some()).then(|| {
+            prediction_check(
+                &ticks,
+                &predictions,
+                onset_s,
+                motion.reach_duration_s,
+                motion.hand_stop_time_s,
+                hand_at_stop.unwrap_or_default(),
+                test.meeting_point,
+            )
+        });
         let set_index = s.tests[..plan.test]
             .iter()
             .filter(|t| t.set == test.set)
@@ -246,6 +348,9 @@ impl PreparedExperiment {
             metrics,
             compute_time_us: StageTimings::from_ticks(&ticks),
             violations,
+            controller_mode: self.mode_of(plan.test).name().to_owned(),
+            wait_floor_s,
+            prediction,
             ticks,
             sensor_views,
         })

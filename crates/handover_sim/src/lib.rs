@@ -38,10 +38,10 @@ pub use campaign::{
     MAX_CAMPAIGN_CASES, MAX_OFFSET_M, RUNS_CSV_COLUMNS, RandomSpec, SUMMARY_CSV_COLUMNS, SeedRange,
     ViolationCounts, campaign_summary, parse_runs_csv, runs_csv, summary_csv,
 };
-pub use defaults::SYNTHETIC_REACH_DURATION_S;
+pub use defaults::{PREDICTIVE_SUFFIX, SYNTHETIC_REACH_DURATION_S, predictive_copy};
 pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
 pub use error::SimError;
-pub use experiment::{PreparedExperiment, RunPlan, RunVariant};
+pub use experiment::{PreparedExperiment, RunPlan, RunVariant, physics_wait_floor_s};
 pub use human::{
     HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
     recording_text, synthetic_motion, true_hand,

@@ -89,6 +89,12 @@ pub struct Pipeline<'a> {
 }
 
 impl<'a> Pipeline<'a> {
+    /// The controller's output of the last tick (its terms, phase and, in the predictive
+    /// mode, its reach prediction).
+    pub fn controller_output(&self) -> &handover_control::ControllerOutput {
+        self.controller.output()
+    }
+
     /// A pipeline at the controller's initial configuration `q0`, at rest. `faults` are
     /// injected into the sensor views (sensor `i`'s injector seeded with
     /// `fault_seed + i`, apart from `rng`, which drives the sensors themselves).

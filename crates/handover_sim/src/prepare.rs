@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use handover_calib::{CalibParams, RenderParams, calibrate_sensor, render_marker_cloud};
-use handover_control::ControllerParams;
+use handover_control::{ControllerMode, ControllerParams, ready_configuration};
 use handover_core::Pose;
 use handover_results::CalibrationSummary;
 use handover_robot::{ArmModel, FirstOrderServo};
@@ -64,6 +64,25 @@ pub fn prepare(
             model.dof()
         )));
     }
+    // The predictive mode starts from the ready pose (it replaces q0 there), computed only
+    // when a test runs in that mode.
+    let uses_predictive = scenario
+        .tests
+        .iter()
+        .any(|t| t.mode(scenario.controller.mode) == ControllerMode::Predictive);
+    let predictive_params = if uses_predictive {
+        let mut p = params.clone();
+        p.mode = ControllerMode::Predictive;
+        p.q0_rad = ready_configuration(&model, &p)
+            .map_err(|e| SimError::ControllerUnfit(format!("controller.{e}")))?;
+        p
+    } else {
+        params.clone()
+    };
+    let params = ControllerParams {
+        mode: ControllerMode::Reactive,
+        ..params
+    };
     let servo = FirstOrderServo {
         time_constants_s: vec![scenario.servo.time_constant_s; model.dof()],
         substeps: scenario.servo.substeps,
@@ -137,6 +156,7 @@ pub fn prepare(
         scenario,
         model,
         params,
+        predictive_params,
         servo,
         rig,
         calibration,

@@ -5,11 +5,11 @@
 //! calibration markers, the human source of each test, the speed factors and the faults
 //! injected into the sensors ([`FaultsConfig`]). Unknown keys
 //! are errors; every key carries its unit. `handover config print-default` prints the
-//! embedded default ([`Scenario::paper_protocol`]); every run writes the fully resolved
+//! embedded default ([`Scenario::default_experiment`]); every run writes the fully resolved
 //! scenario next to its results (`resolved_scenario.toml`).
 
 use handover_calib::MarkerLayout;
-use handover_control::ControllerConfig;
+use handover_control::{ControllerConfig, ControllerMode};
 use handover_core::{Side, Workspace};
 pub use handover_perception::RecordingFormat;
 use handover_perception::{
@@ -169,11 +169,22 @@ pub struct TestConfig {
     pub meeting_point: usize,
     /// The human motion.
     pub human: HumanSource,
+    /// This test's controller mode, overriding `[controller] mode` (`reactive` or
+    /// `predictive`); absent: the scenario's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_mode: Option<ControllerMode>,
+}
+
+impl TestConfig {
+    /// The controller mode of this test: its own `controller_mode`, else `scenario_mode`.
+    pub fn mode(&self, scenario_mode: ControllerMode) -> ControllerMode {
+        self.controller_mode.unwrap_or(scenario_mode)
+    }
 }
 
 /// A whole experiment. Every top-level key and every `[controller]` and `[workspace]` key may be left out of
 /// a file: what is missing takes the value of the embedded default
-/// ([`Scenario::paper_protocol`]), so a file can say only what it changes. The `[sensors]`,
+/// ([`Scenario::default_experiment`]), so a file can say only what it changes. The `[sensors]`,
 /// `[markers]` and `[[tests]]` tables, when given, are given whole.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -218,8 +229,9 @@ pub struct Scenario {
 }
 
 impl Default for Scenario {
+    /// [`Scenario::default_experiment`].
     fn default() -> Self {
-        Self::paper_protocol()
+        Self::default_experiment()
     }
 }
 

@@ -14,7 +14,7 @@ use handover_sim::{PreparedExperiment, Scenario, prepare};
 fn prepared() -> &'static PreparedExperiment {
     static PREP: OnceLock<PreparedExperiment> = OnceLock::new();
     PREP.get_or_init(|| {
-        prepare(Scenario::paper_protocol(), None).expect("default scenario prepares")
+        prepare(Scenario::default_experiment(), None).expect("default scenario prepares")
     })
 }
 
@@ -36,7 +36,8 @@ fn default_runs() -> &'static Vec<RunResult> {
 fn every_tick_of_every_run_respects_the_safety_invariants() {
     let prep = prepared();
     let runs = default_runs();
-    assert_eq!(runs.len(), 8 * 5);
+    // 8 reactive tests and their 8 predictive copies, 5 speeds each.
+    assert_eq!(runs.len(), 16 * 5);
     let cap = prep.params.max_tcp_speed_m_s;
     let mut ticks = 0;
     for r in runs {
@@ -109,7 +110,7 @@ fn thread_count_changes_nothing() {
 #[test]
 fn same_seed_same_summary_and_golden() {
     // A second preparation and run from scratch gives the identical summary.
-    let again = prepare(Scenario::paper_protocol(), None).unwrap();
+    let again = prepare(Scenario::default_experiment(), None).unwrap();
     let runs = again.run_all(&|| {}).unwrap();
     let a = serde_json::to_string_pretty(&again.summarize(runs).deterministic_json()).unwrap();
     let b = serde_json::to_string_pretty(
@@ -132,7 +133,7 @@ fn same_seed_same_summary_and_golden() {
         golden.display()
     );
     // A different seed changes the noisy sensing, hence the summary.
-    let mut other = Scenario::paper_protocol();
+    let mut other = Scenario::default_experiment();
     other.seed += 1;
     other.tests.truncate(1);
     other.speed_factors.truncate(1);
@@ -152,8 +153,13 @@ fn the_papers_findings_hold_with_numbers() {
         "the hand-over happens in every test at the distance R_H = 0.1 m",
         "the final relative position of hand and tool does not change with speed",
     ];
+    // The paper's findings are asserted for the paper's (reactive) law; the predictive sets
+    // report theirs without a claim to reproduce the paper.
     for (set, findings) in &summary.findings {
         assert_eq!(findings.len(), 5, "{set}");
+        if set.ends_with(handover_sim::PREDICTIVE_SUFFIX) {
+            continue;
+        }
         for f in findings {
             if by_design.contains(&f.claim.as_str()) {
                 continue;
@@ -193,12 +199,15 @@ fn outputs_are_written_and_readable() {
     let toml = prep.scenario.to_toml_string().unwrap();
     let files =
         handover_results::write_outputs(dir.path(), &summary, &toml, prep.model.dof()).unwrap();
-    assert_eq!(files.len(), 3 + 40);
+    assert_eq!(files.len(), 4 + 80);
     let toml_text = std::fs::read_to_string(dir.path().join("resolved_scenario.toml")).unwrap();
     let back = Scenario::from_toml_str(&toml_text, "resolved").unwrap();
     assert_eq!(&back, &prep.scenario);
     let csv = std::fs::read_to_string(dir.path().join("summary.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 41);
+    assert_eq!(csv.lines().count(), 81);
+    let prediction = std::fs::read_to_string(dir.path().join("prediction.csv")).unwrap();
+    // Two predictive sets × three fractions.
+    assert_eq!(prediction.lines().count(), 1 + 2 * 3);
     let ticks = std::fs::read_to_string(dir.path().join("runs/test1_x1/ticks.csv")).unwrap();
     let header = ticks.lines().next().unwrap();
     for col in [
@@ -219,5 +228,88 @@ fn outputs_are_written_and_readable() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
             .unwrap();
-    assert_eq!(json["runs"].as_array().unwrap().len(), 40);
+    assert_eq!(json["runs"].as_array().unwrap().len(), 80);
+    assert_eq!(json["runs"][0]["controller_mode"], "reactive");
+    assert_eq!(json["runs"][79]["controller_mode"], "predictive");
+}
+
+/// The reactive and the predictive run of every test and speed, in plan order.
+fn mode_pairs() -> Vec<(&'static RunResult, &'static RunResult)> {
+    let runs = default_runs();
+    runs.iter()
+        .filter(|r| r.controller_mode == "reactive")
+        .map(|r| {
+            let name = format!("{}{}", r.test, handover_sim::PREDICTIVE_SUFFIX);
+            let p = runs
+                .iter()
+                .find(|p| p.test == name && p.speed_factor == r.speed_factor)
+                .unwrap_or_else(|| panic!("no predictive copy of {}", r.name));
+            (r, p)
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+#[test]
+fn the_predictive_mode_cuts_the_wait_and_keeps_every_limit() {
+    let pairs = mode_pairs();
+    assert_eq!(pairs.len(), 40);
+    let wait = |r: &RunResult| {
+        r.metrics
+            .waiting_time_s
+            .unwrap_or_else(|| panic!("{}: no hand-over", r.name))
+    };
+    for (r, p) in &pairs {
+        assert_eq!(p.violations.total(), 0, "{}", p.name);
+        // At the original speed the person waits at most 0.5 T in the predictive mode.
+        if r.speed_factor == 1.0 {
+            let t = p.metrics.waiting_time_t.unwrap();
+            assert!(t <= 0.5, "{}: waits {t:.2} T", p.name);
+        }
+        // Never below the physics floor.
+        assert!(wait(p) >= p.wait_floor_s.unwrap() - 1e-9, "{}", p.name);
+    }
+    let reactive = median(pairs.iter().map(|(r, _)| wait(r)).collect());
+    let predictive = median(pairs.iter().map(|(_, p)| wait(p)).collect());
+    assert!(
+        predictive * 3.0 <= reactive,
+        "median wait {predictive:.2} s predictive, {reactive:.2} s reactive"
+    );
+}
+
+#[test]
+fn the_tool_waits_at_the_ready_point_clear_of_the_body_until_the_reach() {
+    let prep = prepared();
+    let ready = handover_core::Point3::from(prep.predictive_params.predictive.ready_point_m);
+    for (_, p) in mode_pairs() {
+        let onset = p.metrics.hand_stop_time_s - p.metrics.reach_duration_s;
+        for t in p.ticks.iter().filter(|t| t.t_s < onset) {
+            assert!(
+                (t.tool_in_world - ready).norm() < 0.01,
+                "{} at {:.2} s",
+                p.name,
+                t.t_s
+            );
+            // Clear of the body by the speed-and-separation margin (S_p at rest and the
+            // measured human speed) once the first tick's assumed 1.6 m/s is past.
+            if t.tick > 0 {
+                assert!(
+                    t.ssm_margin_m >= 0.0,
+                    "{}: margin {:.3} m at {:.2} s",
+                    p.name,
+                    t.ssm_margin_m,
+                    t.t_s
+                );
+            }
+        }
+    }
 }

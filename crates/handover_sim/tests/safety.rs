@@ -109,6 +109,7 @@ fn a_noisy_recording_does_not_fool_the_stop_distance() {
                 arm: Side::Right,
                 placement: PlacementRule::HandAtMeetingPoint,
             },
+            controller_mode: None,
         })
         .collect();
     let summary = run(s);

@@ -69,3 +69,45 @@ fn missing_recording_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn the_controller_mode_key_its_per_test_override_and_the_predictive_copies() {
+    use handover_control::{ControllerMode, SpeedProfile};
+    let d = Scenario::default_experiment();
+    assert_eq!(d.controller.mode, ControllerMode::Reactive);
+    assert_eq!(d.tests.len(), 16);
+    let copy = d
+        .tests
+        .iter()
+        .find(|t| t.name == "test1_predictive")
+        .unwrap();
+    assert_eq!(copy.set, "recorded_predictive");
+    assert_eq!(copy.controller_mode, Some(ControllerMode::Predictive));
+    assert_eq!(copy.mode(d.controller.mode), ControllerMode::Predictive);
+    assert_eq!(d.tests[0].mode(d.controller.mode), ControllerMode::Reactive);
+    // The default round-trips, copies included.
+    let text = d.to_toml_string().unwrap();
+    assert!(text.contains("controller_mode = \"predictive\""));
+    assert_eq!(Scenario::from_toml_str(&text, "default").unwrap(), d);
+    // A file sets the mode, the profile and a test's override.
+    let s = Scenario::from_toml_str(
+        "[controller]\nmode = \"predictive\"\nspeed_profile = \"minimum_jerk\"\n",
+        "m.toml",
+    )
+    .unwrap();
+    assert_eq!(s.controller.mode, ControllerMode::Predictive);
+    assert_eq!(s.controller.speed_profile, SpeedProfile::MinimumJerk);
+    let bad = Scenario::from_toml_str("[controller]\nmode = \"psychic\"\n", "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(bad.contains("bad.toml") && bad.contains("psychic"), "{bad}");
+    let bad = Scenario::from_toml_str(
+        "[controller.predictive]\nmin_confidence = 1.5\n",
+        "conf.toml",
+    );
+    // The range is checked when the experiment is prepared (by the controller's own check).
+    let e = handover_sim::prepare(bad.unwrap(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("predictive.min_confidence"), "{e}");
+}

@@ -43,7 +43,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     match args.action {
         Action::PrintDefault { which } => {
             let text = match which {
-                Which::Scenario => handover_sim::Scenario::paper_protocol().to_toml_string()?,
+                Which::Scenario => handover_sim::Scenario::default_experiment().to_toml_string()?,
                 Which::SensorLayout => handover_perception::default_layout_toml().to_owned(),
                 Which::Placement => handover_perception::default_placement_toml().to_owned(),
                 Which::Markers => handover_calib::default_layout_toml().to_owned(),

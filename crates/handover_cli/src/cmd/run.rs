@@ -39,7 +39,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
                 path.parent().map(|p| p.to_path_buf()),
             )
         }
-        None => (handover_sim::Scenario::paper_protocol(), None),
+        None => (handover_sim::Scenario::default_experiment(), None),
     };
     if let Some(seed) = args.seed {
         scenario.seed = seed;

@@ -20,19 +20,25 @@ pub(super) struct AnticipationInput<'a> {
     pub cap_m_s: f64,
     /// p_h ∈ V_OS.
     pub in_operational_space: bool,
+    /// The sensed body's smallest distance to a link (m; the receiving hand and forearm
+    /// excluded inside V_MP), `None` without a body.
+    pub min_body_distance_m: Option<f64>,
 }
 
 /// The predictive approach, in this order (the first that applies):
 /// 1. the sensed hand inside a meeting sphere V_MP, or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
-/// 2. a prediction naming a meeting sphere with confidence ≥ `min_confidence`: follow the
-///    predicted hand-over point `target_m` to the stop distance
-///    `R_H + k σ_hand + prediction_margin_m` at the approach's cap;
-/// 3. p_h ∈ V_OS: `follow_hand`, as the reactive law;
-/// 4. otherwise (the person in view but not reaching toward a meeting sphere): the ready
-///    point `ready_point_m` at `ready_speed_m_s`, or `Brake(OutsideOperationalSpace)` once
-///    within `phases.home_tolerance_m` of it.
+/// 2. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, and the
+///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
+///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
+///    approach's cap;
+/// 3. p_h ∈ V_OS and the body at least `body_guard_m` away: `follow_hand`, as the reactive
+///    law;
+/// 4. otherwise (the person in view but not reaching toward a meeting sphere, or the body
+///    near the arm): the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
+///    cap when the body is near), or `Brake(OutsideOperationalSpace)` once within
+///    `phases.home_tolerance_m` of it.
 pub(super) fn anticipate(
     predictor: &ReachPredictor,
     params: &ControllerParams,
@@ -56,9 +62,13 @@ pub(super) fn anticipate(
     if in_meeting_sphere || near_tool {
         return hand_or_brake();
     }
+    let body_clear = input
+        .min_body_distance_m
+        .is_none_or(|d| d >= pr.body_guard_m);
     if let Some(p) = predictor.prediction()
         && p.meeting_sphere.is_some()
         && p.confidence >= pr.min_confidence
+        && body_clear
     {
         return Gate::Follow {
             target: p.target_m,
@@ -68,7 +78,7 @@ pub(super) fn anticipate(
             predicted: true,
         };
     }
-    if input.in_operational_space {
+    if input.in_operational_space && body_clear {
         return follow_hand;
     }
     let ready = Point3::from(pr.ready_point_m);
@@ -78,7 +88,13 @@ pub(super) fn anticipate(
     Gate::Follow {
         target: ready,
         stop_distance_m: 0.0,
-        cap_m_s: pr.ready_speed_m_s.min(input.cap_m_s),
+        // Back to the ready point at the approach's cap when the body came close, gently
+        // otherwise.
+        cap_m_s: if body_clear {
+            pr.ready_speed_m_s.min(input.cap_m_s)
+        } else {
+            input.cap_m_s
+        },
         retreating: false,
         predicted: true,
     }
@@ -119,6 +135,7 @@ mod tests {
             stop_distance_m: 0.12,
             cap_m_s: 0.25,
             in_operational_space: in_os,
+            min_body_distance_m: None,
         }
     }
 

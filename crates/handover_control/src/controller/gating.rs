@@ -67,6 +67,8 @@ pub(super) struct GateInput<'a> {
     pub sensing: &'a HumanSensing<'a>,
     /// Time of this tick.
     pub now: TimeNs,
+    /// The sensed body's smallest link distance (m), `None` without a body.
+    pub min_body_distance_m: Option<f64>,
 }
 
 fn enter(state: &mut ControllerState, phase: HandOverPhase, now: TimeNs) {
@@ -209,22 +211,30 @@ fn approach(
     }
     let stop_distance_m = workspace.hand_stop_distance_m + u.stop_sigma_gain * sigma;
     let hand_tool_distance_m = (hand - input.tool).norm();
-    let declared = update_hand_over_latch(
-        state,
-        params,
-        workspace,
-        &Evidence {
-            hand: &hand,
-            tool: input.tool,
-            hand_tool_distance_m,
-            stop_distance_m,
-            sigma_m: sigma,
-            single_view_s: state
-                .single_view_since
-                .map(|t| seconds_since(Some(t), input.now)),
-            view_disagreement_m: input.sensing.hand_view_disagreement_m,
-        },
-    );
+    // The predictive mode can be at the hand before it stops: it declares only on a hand
+    // that has (nearly) stopped, so the person is not met mid-reach.
+    let still = params.mode != ControllerMode::Predictive
+        || state
+            .predictor
+            .mean_speed_m_s(params.hand_over_confirm_ticks)
+            .is_some_and(|v| v <= params.predictive.max_hand_over_hand_speed_m_s);
+    let declared = still
+        && update_hand_over_latch(
+            state,
+            params,
+            workspace,
+            &Evidence {
+                hand: &hand,
+                tool: input.tool,
+                hand_tool_distance_m,
+                stop_distance_m,
+                sigma_m: sigma,
+                single_view_s: state
+                    .single_view_since
+                    .map(|t| seconds_since(Some(t), input.now)),
+                view_disagreement_m: input.sensing.hand_view_disagreement_m,
+            },
+        );
     let cap_m_s = params.max_tcp_speed_m_s * u.speed_factor(sigma);
     let predictive = params.mode == ControllerMode::Predictive;
     let in_operational_space = workspace.operational_sphere.contains(&hand);
@@ -259,6 +269,7 @@ fn approach(
                 stop_distance_m,
                 cap_m_s,
                 in_operational_space,
+                min_body_distance_m: input.min_body_distance_m,
             },
             follow_hand,
         );
@@ -400,6 +411,7 @@ mod tests {
             tcp_speed_m_s: 0.0,
             sensing,
             now: TimeNs::of_tick(k, 30.0),
+            min_body_distance_m: None,
         };
         gate(state, params, ws, &input)
     }

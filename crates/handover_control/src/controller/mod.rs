@@ -252,6 +252,7 @@ impl Controller {
             tcp_speed_m_s: tcp_speed_m_s(jacobian, input.qd),
             sensing: &input.sensing,
             now: input.time,
+            min_body_distance_m: out.min_body_distance_m,
         };
         let gate = gating::gate(state, p, ws, &gate_input);
         out.phase = state.phase;

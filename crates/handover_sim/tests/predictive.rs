@@ -1,0 +1,132 @@
+//! The predictive controller mode (issue 15): a wrong prediction costs time, never safety.
+//!
+//! A person feints toward one meeting point and goes to another: the hand starts a
+//! minimum-jerk reach toward the right shoulder point and, half-way, a second minimum-jerk
+//! sub-movement (Flash & Henis 1991, superposed) carries it to the right hip point. The
+//! predictor first names the wrong sphere; the robot moves toward it and must still hand over
+//! at the real point with 0 violations judged on the TRUE skeleton.
+
+use handover_control::ControllerMode;
+use handover_control::minimum_jerk_fraction as minimum_jerk_fraction_of;
+use handover_core::Point3;
+use handover_perception::{SyntheticReach, SyntheticReachConfig};
+use handover_sim::{HumanMotion, HumanSource, RunPlan, Scenario, prepare};
+
+/// R_H − 20 mm: the true hand may never come closer to the tool.
+const HAND_LIMIT_M: f64 = 0.1 - 0.02;
+
+fn feint_scenario() -> Scenario {
+    let mut s = Scenario::paper_protocol();
+    s.calibrate_sensors = false;
+    s.speed_factors = vec![1.0];
+    let mut t = s
+        .tests
+        .iter()
+        .find(|t| t.name == "mj1")
+        .expect("the default has mj1")
+        .clone();
+    t.name = "feint".into();
+    t.controller_mode = Some(ControllerMode::Predictive);
+    // The test's meeting point is where the person really goes: the right hip point.
+    t.meeting_point = 1;
+    s.tests = vec![t];
+    s
+}
+
+/// The feint's hand path and the person's skeletons at 30 Hz.
+fn feint_motion(s: &Scenario) -> HumanMotion {
+    let HumanSource::MinimumJerk {
+        arm,
+        body_position_m,
+        shoulder_height_m,
+        hand_start_m,
+        ..
+    } = s.tests[0].human
+    else {
+        unreachable!()
+    };
+    let decoy = s.workspace.meeting_spheres[0].center_m;
+    let real = s.workspace.meeting_spheres[1].center_m;
+    let start = Point3::from(hand_start_m);
+    let (lead, d1, switch, d2) = (s.lead_time_s, 1.0, 0.5, 1.0);
+    let hand = |t: f64| -> Point3 {
+        start
+            + (decoy - start) * minimum_jerk_fraction_of((t - lead) / d1)
+            + (real - decoy) * minimum_jerk_fraction_of((t - lead - switch) / d2)
+    };
+    let stop = lead + switch + d2;
+    let frames = (0..((stop + 12.0) * s.rate_hz) as usize)
+        .map(|k| {
+            let t = k as f64 / s.rate_hz;
+            let cfg = SyntheticReachConfig {
+                side: arm,
+                position_m: body_position_m,
+                shoulder_height_m,
+                hand_start_m: Some(hand_start_m),
+                hand_end_m: Some(hand(t).coords.into()),
+                duration_s: 1.0,
+                hold_before_s: 0.0,
+                hold_after_s: 0.0,
+                rate_hz: s.rate_hz,
+            };
+            let mut sk = SyntheticReach::new(&cfg)
+                .expect("the feint stays within reach")
+                .skeleton_at(2.0);
+            sk.time = handover_core::TimeNs::of_tick(k as u64, s.rate_hz);
+            sk
+        })
+        .collect();
+    HumanMotion {
+        frames,
+        arm,
+        reach_duration_s: switch + d2,
+        hand_stop_time_s: stop,
+        source_label: "feint: toward the right shoulder point, then to the right hip point".into(),
+    }
+}
+
+#[test]
+fn a_feint_costs_time_never_safety_on_the_true_skeleton() {
+    let s = feint_scenario();
+    let motion = feint_motion(&s);
+    // The path really is a feint: it passes near the decoy's direction, ends on the real point.
+    let end = handover_sim::true_hand(motion.frames.last().unwrap(), motion.arm).unwrap();
+    assert!((end - s.workspace.meeting_spheres[1].center_m).norm() < 1e-3);
+    let prep = prepare(s, None).unwrap();
+    let plan = RunPlan { test: 0, factor: 0 };
+    let run = prep
+        .run_variant(plan, &motion, &prep.default_variant(plan))
+        .unwrap();
+    assert_eq!(run.controller_mode, "predictive");
+    // The prediction was wrong at first: it named the decoy sphere.
+    let check = run.prediction.as_ref().expect("a prediction check");
+    assert!(
+        check
+            .samples
+            .iter()
+            .any(|p| p.meeting_sphere_correct == Some(false)),
+        "{check:?}"
+    );
+    // 0 violations, every tick judged on the true hand and body and the actual motion.
+    assert_eq!(run.violations.total(), 0, "{:?}", run.violations);
+    for t in &run.ticks {
+        assert!(
+            t.distance_m >= HAND_LIMIT_M,
+            "true hand {:.3} m at {:.2} s",
+            t.distance_m,
+            t.t_s
+        );
+        assert!(t.true_min_body_distance_m >= 0.05, "body at {:.2} s", t.t_s);
+        assert!(t.tcp_speed_m_s <= 0.25 * 1.01);
+    }
+    // It still hands over, at the real point, only later.
+    let m = &run.metrics;
+    let hand = Point3::from(m.hand_over_hand_m.expect("a hand-over"));
+    assert!(prep.scenario.workspace.meeting_spheres[1].contains(&hand));
+    println!(
+        "feint: wait {:.2} s ({:.2} T), closest true hand {:.3} m",
+        m.waiting_time_s.unwrap(),
+        m.waiting_time_t.unwrap(),
+        m.min_hand_tool_distance_m
+    );
+}
