@@ -33,7 +33,8 @@ fn every_sample_scenario_checks() {
 fn partial_scenarios_keep_the_defaults_they_do_not_name() {
     let text = std::fs::read_to_string(configs_dir().join("whole_arm_urdf.toml")).unwrap();
     let s = handover_sim::Scenario::from_toml_str(&text, "whole_arm_urdf.toml").unwrap();
-    let d = handover_sim::Scenario::paper_protocol();
+    // The embedded default: the paper's protocol with its predictive copies.
+    let d = handover_sim::Scenario::default_experiment();
     assert_eq!(
         s.controller.avoidance.mode,
         handover_control::AvoidanceMode::WholeArm
@@ -49,7 +50,7 @@ fn partial_scenarios_keep_the_defaults_they_do_not_name() {
 
 #[test]
 fn quick_and_urdf_scenarios_run() {
-    for (file, runs) in [("quick.toml", 6), ("whole_arm_urdf.toml", 24)] {
+    for (file, runs) in [("quick.toml", 6), ("whole_arm_urdf.toml", 48)] {
         let tmp = tempfile::tempdir().unwrap();
         let out = Command::new(env!("CARGO_BIN_EXE_handover"))
             .args(["run", "--no-report", "--scenario"])

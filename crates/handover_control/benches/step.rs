@@ -2,11 +2,17 @@
 //! skeleton (the body capsules of the crate's test person, `test_support::standing_person`),
 //! up to 64 exact segment–segment queries, DLS with adaptive damping, null space, braking, servo-aware TCP check, SSM.
 //!
+//! `predictive_mid_reach`: the predictive mode half-way through a reach (the online reach
+//! prediction included).
+//!
 //! Run: `cargo bench -p handover_control --bench step`.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use handover_control::test_support::{input_at, person_capsules};
-use handover_control::{AvoidanceMode, Controller, ControllerConfig, ControllerParams, SsmMode};
+use handover_control::{
+    AvoidanceMode, Controller, ControllerConfig, ControllerMode, ControllerParams, SsmMode,
+    minimum_jerk_fraction, ready_configuration,
+};
 use handover_core::{Point3, TimeNs, Workspace};
 use handover_robot::{ArmModel, PAPER_Q0_RAD};
 use std::hint::black_box;
@@ -73,6 +79,70 @@ fn bench_step(c: &mut Criterion) {
             out.terms.whole_arm_active_links
         );
     }
+    // The predictive mode half-way through a reach: the step includes the online
+    // minimum-jerk fit (warm-started Levenberg–Marquardt on up to 32 samples) and the
+    // meeting-sphere posterior. Each iteration steps a copy of the controller prepared with
+    // 0.5 s of rest and 0.6 s of a 1.2 s reach (the copy is made outside the timing).
+    let cfg = ControllerConfig {
+        mode: ControllerMode::Predictive,
+        ..ControllerConfig::default()
+    };
+    let mut params = ControllerParams::try_from(cfg).expect("valid");
+    params.q0_rad = ready_configuration(&model, &params).expect("the ready point is reachable");
+    let ready_q = params.q0_rad.clone();
+    let ws = Workspace::default();
+    let start = Point3::new(0.95, 0.37, 0.15);
+    let end = ws.meeting_spheres[0].center_m;
+    let hand_at = |k: i64| {
+        let t = k as f64 / 30.0;
+        start + (end - start) * minimum_jerk_fraction((t - 0.5) / 1.2)
+    };
+    let mut ctrl = Controller::new(&model, params, ws).expect("valid");
+    let zero = [0.0; 7];
+    let k_half = 33;
+    for k in 0..k_half {
+        let input = input_at(
+            &ready_q,
+            &zero,
+            Some(hand_at(k)),
+            &far_body,
+            TimeNs(k * 33_333_333),
+        );
+        ctrl.step(&model, &mut data, &input);
+    }
+    let next = hand_at(k_half);
+    group.bench_function("predictive_mid_reach", |bencher| {
+        bencher.iter_batched_ref(
+            || (ctrl.clone(), model.new_data()),
+            |(c, d)| {
+                let input = input_at(
+                    &ready_q,
+                    &zero,
+                    Some(next),
+                    &far_body,
+                    TimeNs(k_half * 33_333_333),
+                );
+                let out = c.step(&model, d, black_box(&input));
+                black_box(out.qd_cmd[0])
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    let mut c = ctrl.clone();
+    let input = input_at(
+        &ready_q,
+        &zero,
+        Some(next),
+        &far_body,
+        TimeNs(k_half * 33_333_333),
+    );
+    let out = c.step(&model, &mut data, &input);
+    eprintln!(
+        "predictive_mid_reach: status {:?}, prediction {:?}, following the prediction {}",
+        out.status,
+        out.prediction.map(|p| (p.meeting_sphere, p.confidence)),
+        out.following_prediction
+    );
     group.finish();
 }
 

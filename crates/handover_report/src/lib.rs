@@ -42,6 +42,7 @@ mod draw;
 mod error;
 mod font;
 mod html;
+mod modes;
 pub mod palette;
 mod replay;
 mod runs;
@@ -62,6 +63,7 @@ pub use charts::{
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
 pub use html::{HtmlInput, base64, escape, report_html};
+pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
 pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills};
 pub use types::{FigureFile, FigureKind, RenderOptions, ReplaySummary, ReportFiles, ReportMeta};

@@ -317,7 +317,6 @@ fn the_tool_waits_at_the_ready_point_clear_of_the_body_until_the_reach() {
     let ssm = &prep.predictive_params.ssm;
     let at_rest_m = ssm.intrusion_distance_m + ssm.human_uncertainty_m + ssm.robot_uncertainty_m;
     let mut closest = f64::INFINITY;
-    let mut closest = f64::INFINITY;
     for (_, p) in mode_pairs() {
         let onset = p.metrics.hand_stop_time_s - p.metrics.reach_duration_s;
         for t in p.ticks.iter().filter(|t| t.t_s < onset) {

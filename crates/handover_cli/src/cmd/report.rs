@@ -40,5 +40,101 @@ pub(crate) fn write_report(
         render_all(&dir, &prep.scenario.workspace, &runs, &meta)
             .with_context(|| format!("writing the report into {}", dir.display()))?;
     }
+    write_modes_page(out, summary)?;
+    Ok(())
+}
+
+/// The two controller modes side by side (issue 15), when the summary has both: the figure
+/// `wait_modes.png`/`.svg` (waiting time / T against the speed factor, reactive beside
+/// predictive) and the page `modes.html` with it, the median waits, the jerk per mode and the
+/// prediction table (`prediction.csv`'s).
+fn write_modes_page(out: &std::path::Path, summary: &Summary) -> anyhow::Result<()> {
+    use handover_report::{base64, escape};
+    let runs: Vec<&RunResult> = summary.runs.iter().collect();
+    let has = |m: &str| runs.iter().any(|r| r.controller_mode == m);
+    if !(has("reactive") && has("predictive")) {
+        return Ok(());
+    }
+    let png = out.join("wait_modes.png");
+    handover_report::wait_vs_speed_by_mode(
+        &runs,
+        &png,
+        Some(&out.join("wait_modes.svg")),
+        (1400, 620),
+    )
+    .with_context(|| format!("drawing {}", png.display()))?;
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        (n > 0).then(|| {
+            if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                0.5 * (v[n / 2 - 1] + v[n / 2])
+            }
+        })
+    };
+    let mut rows = String::new();
+    for mode in ["reactive", "predictive"] {
+        let of: Vec<&&RunResult> = runs.iter().filter(|r| r.controller_mode == mode).collect();
+        let waits: Vec<f64> = of.iter().filter_map(|r| r.metrics.waiting_time_s).collect();
+        let at1: Vec<f64> = of
+            .iter()
+            .filter(|r| r.speed_factor == 1.0)
+            .filter_map(|r| r.metrics.waiting_time_t)
+            .collect();
+        let jerk_rms = median(of.iter().map(|r| r.metrics.tool_jerk_rms_m_s3).collect());
+        let jerk_max = of
+            .iter()
+            .map(|r| r.metrics.tool_jerk_max_m_s3)
+            .fold(0.0, f64::max);
+        let viol: usize = of.iter().map(|r| r.violations.total()).sum();
+        rows.push_str(&format!(
+            "<tr><td>{mode}</td><td>{}</td><td>{}/{}</td><td>{:.2}</td><td>{:.2}</td><td>{:.1}</td><td>{:.0}</td><td>{viol}</td></tr>\n",
+            of.len(),
+            waits.len(),
+            of.len(),
+            median(waits.clone()).unwrap_or(f64::NAN),
+            at1.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            jerk_rms.unwrap_or(f64::NAN),
+            jerk_max,
+        ));
+    }
+    let checks: Vec<(&str, &handover_results::PredictionCheck)> = runs
+        .iter()
+        .filter_map(|r| r.prediction.as_ref().map(|c| (r.set.as_str(), c)))
+        .collect();
+    let mut pred = String::new();
+    let mm = |v: Option<f64>| v.map_or("—".into(), |x| format!("{:.0}", x * 1e3));
+    let sec = |v: Option<f64>| v.map_or("—".into(), |x| format!("{x:.2}"));
+    for r in handover_results::prediction_table(checks) {
+        pred.push_str(&format!(
+            "<tr><td>{}</td><td>{:.0} %</td><td>{}/{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            escape(&r.set),
+            r.fraction * 100.0,
+            r.predicted,
+            r.runs,
+            mm(r.endpoint_median_m),
+            mm(r.endpoint_max_m),
+            mm(r.with_prior_median_m),
+            mm(r.with_prior_max_m),
+            sec(r.arrival_median_abs_s),
+            r.sphere_correct_share.map_or("—".into(), |x| format!("{:.0} %", x * 100.0)),
+        ));
+    }
+    let img = std::fs::read(&png).with_context(|| format!("reading {}", png.display()))?;
+    let html = format!(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>handover: reactive and predictive modes</title>\
+<style>body{{font-family:sans-serif;max-width:1450px;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:3px 8px;text-align:right}}</style></head><body>\
+<h1>The two controller modes side by side</h1>\
+<p>The paper's reactive law and the predictive mode (ready pose, online minimum-jerk reach prediction, motion toward the predicted hand-over point) on the same people; every limit and truth-based check applies to both. Per-run numbers: <code>summary.csv</code> (<code>controller_mode</code>, <code>wait_floor_s</code>, <code>wait_above_floor_s</code>, <code>tool_jerk_rms_m_s3</code>, <code>tool_jerk_max_m_s3</code>).</p>\
+<img alt=\"waiting time against speed, both modes\" style=\"max-width:100%\" src=\"data:image/png;base64,{}\">\
+<h2>Waiting time, jerk and violations per mode</h2><table><tr><th>mode</th><th>runs</th><th>hand-overs</th><th>median wait (s)</th><th>largest wait at 1.0 T (T)</th><th>median RMS tool jerk (m/s³)</th><th>largest tool jerk (m/s³)</th><th>violations</th></tr>\n{rows}</table>\
+<h2>Reach prediction against the truth (predictive runs)</h2><p>Endpoint error of the minimum-jerk fit alone and with the meeting spheres as a prior, at 25, 50 and 75 % of the reach duration T after the onset (<code>prediction.csv</code>).</p>\
+<table><tr><th>set</th><th>at</th><th>predicted</th><th>endpoint median (mm)</th><th>endpoint max (mm)</th><th>with prior median (mm)</th><th>with prior max (mm)</th><th>median |arrival error| (s)</th><th>right sphere</th></tr>\n{pred}</table></body></html>\n",
+        base64(&img)
+    );
+    let page = out.join("modes.html");
+    std::fs::write(&page, html).with_context(|| format!("writing {}", page.display()))?;
     Ok(())
 }
