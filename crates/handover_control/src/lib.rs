@@ -131,7 +131,10 @@ pub use controller::{
     HumanSensing, LinkTerm, SsmReport, TCP_CAP_MARGIN,
 };
 pub use predict::{ReachPrediction, ReachPredictor, minimum_jerk_fraction};
-pub use ready::{READY_POSE_ITERATIONS, READY_POSE_TOLERANCE_M, ready_configuration};
+pub use ready::{
+    READY_POSE_ITERATIONS, READY_POSE_PULL, READY_POSE_STEP_M, READY_POSE_TOLERANCE_M,
+    ready_configuration,
+};
 pub use terms::{
     cap_norm, protective_distance_affine, protective_distance_m, quaternion_error, ssm_speed_scale,
     stop_offset_error,

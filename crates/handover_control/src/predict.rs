@@ -15,14 +15,19 @@
 //!    `onset_distance_m` from `r` and faster
 //!    than `onset_speed_m_s` (speed over the last [`SPEED_BASELINE`] samples) on two ticks in
 //!    a row; the onset sample is the last one within `onset_distance_m / 2` of `r`;
-//! 2. **fit**: on at most [`MAX_FIT_SAMPLES`] samples since the onset (evenly thinned), for
-//!    given `(t0, D)` the best `Δ` is linear least squares, `Δ = Σ s_i y_i / Σ s_i²`
-//!    (`y_i = p_i − r`), with the residual `Σ|y_i|² − |Σ s_i y_i|² / Σ s_i²`; `D` is found by
-//!    a golden-section search over ln D ∈ [ln 0.2 s, ln 8 s] for each of the onset shifts
-//!    [`ONSET_SHIFTS_S`] (the traced-back onset lags the true one), and the best pair is kept;
+//! 2. **fit**: on at most [`MAX_FIT_SAMPLES`] samples from [`REST_SAMPLES`] before the onset
+//!    to the newest (evenly thinned; the resting samples pin t0), for given `(t0, D)` the
+//!    rest point `r` and the displacement `Δ` are linear least squares on `[1, s_i]`
+//!    (closed form from Σ s, Σ s², Σ y, Σ s y), with its residual; the first fit of a reach
+//!    searches D by golden section over ln D ∈ [ln 0.2 s, ln 8 s] ([`DURATION_RANGE_S`],
+//!    [`GOLDEN_ITERATIONS`]) for [`COARSE_ONSETS`] onsets from the traced-back one back by
+//!    [`COARSE_ONSET_SPAN_S`] (it lags the true one); every tick then refines (t0, ln D),
+//!    warm-started, by up to [`LM_ITERATIONS`] Levenberg–Marquardt steps with r and Δ
+//!    projected out (variable projection with Kaufman's Jacobian
+//!    `−Δ ⊗ P⊥ ∂s/∂θ`, `∂s/∂τ = 30 τ² (1 − τ)²`);
 //! 3. **meeting sphere**: for each meeting sphere `i` the hypothesis "the hand ends at its
-//!    center `c_i`" (`Δ_i = c_i − r`, same `t0`, `D`) has the residual
-//!    `R_i = Σ|y_i|² − 2 Δ_i·Σ s_i y_i + |Δ_i|² Σ s_i²` and the likelihood
+//!    center `c_i`" (same `t0`, `D`, r refitted) has the residual
+//!    `R_i = min_r Σ|p_i − c_i s_i − r (1 − s_i)|²` (closed form from the same sums) and the likelihood
 //!    `exp(−R_i / 2σ² / max(1, m / 6))` (σ = `sample_sigma_m`; m samples counted as m / 6
 //!    independent ones, [`CORRELATED_SAMPLES`]); the posterior with a uniform prior names the
 //!    sphere the person is heading for, and its probability is the confidence; a "none of
