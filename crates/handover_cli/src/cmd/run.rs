@@ -44,7 +44,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             )
         }
         None => (
-            handover_sim::Scenario::paper_protocol(),
+            handover_sim::Scenario::default_experiment(),
             None,
             "embedded default".to_owned(),
         ),
