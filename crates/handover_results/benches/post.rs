@@ -76,6 +76,9 @@ fn run(path: &[Point3], factor: f64) -> RunResult {
         metrics: compute_metrics(&ticks, &ctx),
         compute_time_us: StageTimings::from_ticks(&ticks),
         violations: Violations::default(),
+        controller_mode: "reactive".into(),
+        wait_floor_s: None,
+        prediction: None,
         ticks,
         sensor_views: Vec::new(),
     }

@@ -329,7 +329,7 @@ impl<'a> Pipeline<'a> {
     /// The controller's output of the last tick (its terms, phase and, in the predictive
     /// mode, its reach prediction).
     pub fn controller_output(&self) -> &handover_control::ControllerOutput {
-        self.controller.output()
+        self.core.controller.output()
     }
 
     /// A pipeline at the controller's initial configuration `q0`, at rest. `faults` are
