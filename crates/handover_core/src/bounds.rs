@@ -118,6 +118,18 @@ pub const BOUNDS: &[Bound] = &[
     b("controller.phases.hold_timeout_s", 0.0, 60.0, "s", "longest hold"),
     b("controller.phases.retreat_speed_m_s", 0.0, 10.0, "m/s", "retreat speed"),
     b("controller.phases.home_tolerance_m", 0.0, 10.0, "m", "distance that counts as home"),
+    // The predictive mode (`[controller.predictive]`).
+    b("controller.predictive.ready_point_m[]", -C, C, "m", "standby point of the tool, F_R"),
+    b("controller.predictive.min_confidence", 0.0, 1.0, "", "confidence that starts the anticipation"),
+    b("controller.predictive.prediction_margin_m", 0.0, 1.0, "m", "extra stop distance from a predicted point"),
+    b("controller.predictive.guard_m", 0.0, 1.0, "m", "hand distance that overrides the prediction"),
+    b("controller.predictive.onset_speed_m_s", 0.001, 10.0, "m/s", "hand speed of a reach onset"),
+    b("controller.predictive.onset_distance_m", 0.001, 1.0, "m", "hand travel of a reach onset"),
+    b("controller.predictive.rest_speed_m_s", 0.001, 10.0, "m/s", "hand speed of a reach end"),
+    b("controller.predictive.sample_sigma_m", 0.001, 1.0, "m", "sigma of one hand sample about the model"),
+    b("controller.predictive.ready_speed_m_s", 0.001, 5.0, "m/s", "TCP cap on the way to the ready point"),
+    b("controller.predictive.body_guard_m", 0.0, 1.0, "m", "body distance below which the prediction is dropped"),
+    b("controller.predictive.max_hand_over_hand_speed_m_s", 0.001, 10.0, "m/s", "hand speed below which a hand-over may be declared"),
     // The sensors (also the top-level keys of a sensor-layout file).
     b("sensors.rate_hz", 1.0, 120.0, "Hz", "depth-sensor frame rate"),
     b("sensors.person.position_m[]", -C, C, "m", "person's shoulder center, horizontal"),

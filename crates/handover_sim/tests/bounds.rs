@@ -143,10 +143,11 @@ fn runs_beyond_the_tick_budgets_are_refused_before_any_work() {
             && e.ends_with("at most 108000 ticks per run are allowed"),
         "{e}"
     );
-    // The default protocol with a 1,000 s wait: 40 runs, over the experiment's budget.
+    // The default experiment (both controller modes) with a 1,000 s wait: 80 runs, over the
+    // experiment's budget.
     let e = check("max_wait_after_hand_stop_s = 1000", "many.toml");
     assert!(
-        e.starts_with("scenario many.toml: the 40 runs (8 tests × 5 speed_factors) may last")
+        e.starts_with("scenario many.toml: the 80 runs (16 tests × 5 speed_factors) may last")
             && e.contains("at most 432000 are allowed"),
         "{e}"
     );
@@ -189,7 +190,11 @@ calibration_error = { translation_m = [0.01, 0.0, 0.0], rotation_deg = [1.0, 0.0
 
 #[test]
 fn every_numeric_key_has_a_documented_range() {
-    for s in [Scenario::paper_protocol(), scenario_with_every_key()] {
+    for s in [
+        Scenario::paper_protocol(),
+        Scenario::default_experiment(),
+        scenario_with_every_key(),
+    ] {
         assert_eq!(bounds::unbounded_keys(&s, ""), Vec::<String>::new());
         // The embedded defaults are inside their ranges.
         bounds::check_all(&s, "", "").unwrap();
