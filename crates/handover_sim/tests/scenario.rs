@@ -101,13 +101,14 @@ fn the_controller_mode_key_its_per_test_override_and_the_predictive_copies() {
         .unwrap_err()
         .to_string();
     assert!(bad.contains("bad.toml") && bad.contains("psychic"), "{bad}");
-    let bad = Scenario::from_toml_str(
+    // The range (handover_core::bounds) is checked as the file is read, naming the file,
+    // the key and the range.
+    let e = Scenario::from_toml_str(
         "[controller.predictive]\nmin_confidence = 1.5\n",
         "conf.toml",
-    );
-    // The range is checked when the experiment is prepared (by the controller's own check).
-    let e = handover_sim::prepare(bad.unwrap(), None)
-        .unwrap_err()
-        .to_string();
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("conf.toml") && e.contains("[0, 1]"), "{e}");
     assert!(e.contains("predictive.min_confidence"), "{e}");
 }
