@@ -385,3 +385,96 @@ fn a_safety_violation_exits_1_after_writing_the_outputs() {
         stderr(&o)
     );
 }
+
+/// A scenario whose one test reads the recording `data/rec.csv` and whose robot is the URDF
+/// `data/arm.urdf` (neither is read: the output check comes first).
+fn scenario_with_files() -> String {
+    ONE_TEST.replace(
+        "kind = \"minimum_jerk\"\narm = \"right\"\nbody_position_m = [1.0, 0.07]\nshoulder_height_m = 0.6\nhand_start_m = [0.95, 0.29, 0.15]\nduration_s = 1.2\n",
+        "kind = \"recording\"\nrecording = \"data/rec.csv\"\nformat = \"skeleton_track_csv\"\nreach_index = 0\narm = \"right\"\nplacement = { rule = \"hand_at_meeting_point\" }\n",
+    )
+}
+
+#[test]
+fn force_never_deletes_a_file_the_scenario_or_spec_names() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::create_dir(d.join("data")).unwrap();
+    std::fs::write(d.join("data/rec.csv"), "recording").unwrap();
+    std::fs::write(d.join("fs.toml"), scenario_with_files()).unwrap();
+    // The reviewer's case: the recording lies in --out.
+    let o = handover(
+        d,
+        &["run", "--scenario", "fs.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("tests[0].human.recording") && stderr(&o).contains("rec.csv"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("data/rec.csv")).unwrap(),
+        "recording"
+    );
+    // The URDF of `robot.model`.
+    let urdf = format!("{ONE_TEST}\n[robot]\nmodel = \"models/arm.urdf\"\n");
+    std::fs::write(d.join("urdf.toml"), urdf).unwrap();
+    std::fs::create_dir(d.join("models")).unwrap();
+    std::fs::write(d.join("models/arm.urdf"), "<robot/>").unwrap();
+    let o = handover(
+        d,
+        &[
+            "run",
+            "--scenario",
+            "urdf.toml",
+            "--out",
+            "models",
+            "--force",
+        ],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("robot.model"), "{}", stderr(&o));
+    assert!(d.join("models/arm.urdf").exists());
+    // A sweep: the spec's scenario, and the files that scenario names.
+    std::fs::write(
+        d.join("data/fs.toml"),
+        scenario_with_files().replace("data/rec.csv", "rec.csv"),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("spec.toml"),
+        "scenario = \"data/fs.toml\"\nseeds = { start = 1, count = 1 }\n[[cells]]\nname = \"none\"\n",
+    )
+    .unwrap();
+    let o = handover(
+        d,
+        &["sweep", "--spec", "spec.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("`scenario` of --spec"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::write(
+        d.join("spec2.toml"),
+        "scenario = \"fs.toml\"\nseeds = { start = 1, count = 1 }\n[[cells]]\nname = \"none\"\n",
+    )
+    .unwrap();
+    let o = handover(
+        d,
+        &["sweep", "--spec", "spec2.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("scenario: tests[0].human.recording"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("data/rec.csv")).unwrap(),
+        "recording"
+    );
+    assert!(d.join("data/fs.toml").exists());
+}

@@ -189,6 +189,32 @@ fn spec_err(origin: &str, key: &str, why: impl std::fmt::Display) -> SimError {
 }
 
 impl CampaignSpec {
+    /// Every file this spec reads, each with the key that names it: `scenario` (a file, not
+    /// `embedded`) and, if that file can be read and parsed, the scenario's own inputs
+    /// ([`Scenario::input_paths`], keys prefixed `scenario: `). Relative paths are resolved
+    /// against `base_dir` (the spec file's folder). A scenario that cannot be read is
+    /// reported later, by [`Campaign::new`].
+    pub fn input_paths(&self, base_dir: Option<&Path>) -> Vec<(String, std::path::PathBuf)> {
+        if self.scenario == "embedded" {
+            return Vec::new();
+        }
+        let path = match base_dir {
+            Some(d) if Path::new(&self.scenario).is_relative() => d.join(&self.scenario),
+            _ => Path::new(&self.scenario).to_path_buf(),
+        };
+        let mut out = vec![("scenario".to_owned(), path.clone())];
+        if let Ok(text) = std::fs::read_to_string(&path)
+            && let Ok(s) = Scenario::from_toml_str(&text, &path.display().to_string())
+        {
+            out.extend(
+                s.input_paths(path.parent())
+                    .into_iter()
+                    .map(|(k, p)| (format!("scenario: {k}"), p)),
+            );
+        }
+        out
+    }
+
     /// Parses and validates a spec from TOML text; `origin` (the file) is named in errors
     /// and kept in [`CampaignSpec::origin`].
     ///

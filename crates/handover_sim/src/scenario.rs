@@ -236,6 +236,36 @@ impl Default for Scenario {
 }
 
 impl Scenario {
+    /// Every file this scenario reads, each with the key that names it: `robot.model` (a URDF
+    /// path, not `iiwa14`) and `tests[i].human.recording` (a path, not `embedded:`), resolved
+    /// as the run resolves them (relative paths against `base_dir`, the scenario file's
+    /// folder). Commands check their outputs against these, so that `--force` never deletes
+    /// an input.
+    pub fn input_paths(
+        &self,
+        base_dir: Option<&std::path::Path>,
+    ) -> Vec<(String, std::path::PathBuf)> {
+        let resolve = |name: &str| {
+            let p = std::path::Path::new(name);
+            match base_dir {
+                Some(d) if p.is_relative() => d.join(p),
+                _ => p.to_path_buf(),
+            }
+        };
+        let mut out = Vec::new();
+        if self.robot.model != "iiwa14" {
+            out.push(("robot.model".to_owned(), resolve(&self.robot.model)));
+        }
+        for (i, t) in self.tests.iter().enumerate() {
+            if let HumanSource::Recording { recording, .. } = &t.human
+                && !recording.starts_with(crate::embedded::EMBEDDED_PREFIX)
+            {
+                out.push((format!("tests[{i}].human.recording"), resolve(recording)));
+            }
+        }
+        out
+    }
+
     /// Parses a scenario from TOML text; `origin` names the file in errors.
     ///
     /// # Errors

@@ -62,7 +62,16 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .context("cannot set the thread count")?;
     }
     if let Some(path) = &args.scenario {
-        handover_results::check_output_not_input(&args.out, &[("--scenario", path)])?;
+        // The scenario and every file it names (URDF, recordings): `--force` must not delete
+        // any of them.
+        let named: Vec<(String, std::path::PathBuf)> = scenario
+            .input_paths(base_dir.as_deref())
+            .into_iter()
+            .map(|(k, p)| (format!("`{k}` of --scenario"), p))
+            .collect();
+        let mut inputs: Vec<(&str, &std::path::Path)> = vec![("--scenario", path.as_path())];
+        inputs.extend(named.iter().map(|(k, p)| (k.as_str(), p.as_path())));
+        handover_results::check_output_not_input(&args.out, &inputs)?;
     }
     // The same validation and preparation `handover config check` does.
     let prep = handover_sim::prepare_from(scenario, &origin, base_dir.as_deref())?;

@@ -125,7 +125,16 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .build_global()
             .context("cannot set the thread count")?;
     }
-    handover_results::check_output_not_input(&args.out, &[("--spec", &spec_path)])?;
+    // The spec, its scenario and every file that names (URDF, recordings): `--force` must
+    // not delete any of them.
+    let named: Vec<(String, PathBuf)> = spec
+        .input_paths(base_dir.as_deref())
+        .into_iter()
+        .map(|(k, p)| (format!("`{k}` of --spec"), p))
+        .collect();
+    let mut inputs: Vec<(&str, &Path)> = vec![("--spec", spec_path.as_path())];
+    inputs.extend(named.iter().map(|(k, p)| (k.as_str(), p.as_path())));
+    handover_results::check_output_not_input(&args.out, &inputs)?;
     let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let started = Instant::now();
     let campaign = Campaign::new(spec, base_dir.as_deref())?;
