@@ -273,7 +273,11 @@ fn render_markers_refuses_path_names_and_unbounded_frame_counts() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(
         entries(&w.join("clouds")),
-        vec!["a_000.ply".to_owned(), "a_001.ply".to_owned()]
+        vec![
+            ".handover-output".to_owned(),
+            "a_000.ply".to_owned(),
+            "a_001.ply".to_owned()
+        ]
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("clouds/a_001.ply: "));
 }
@@ -477,4 +481,46 @@ fn force_never_deletes_a_file_the_scenario_or_spec_names() {
         "recording"
     );
     assert!(d.join("data/fs.toml").exists());
+}
+
+#[test]
+fn force_refuses_a_folder_holding_the_current_directory_or_not_written_by_us() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("one.toml"), ONE_TEST).unwrap();
+    let scen = d.join("one.toml");
+    let scen = scen.to_str().unwrap();
+    // `--out /tmp/w --force` run from /tmp/w/sub: refused, sub/ stays.
+    std::fs::create_dir_all(d.join("w/sub")).unwrap();
+    std::fs::write(d.join("w/.handover-output"), "").unwrap();
+    std::fs::write(d.join("w/sub/notes.txt"), "mine").unwrap();
+    let w = d.join("w");
+    let o = handover(
+        &d.join("w/sub"),
+        &[
+            "run",
+            "--scenario",
+            scen,
+            "--out",
+            w.to_str().unwrap(),
+            "--force",
+        ],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("current directory"), "{}", stderr(&o));
+    assert!(d.join("w/sub/notes.txt").exists());
+    // A non-empty folder without the marker: refused even with --force, saying how to go on.
+    std::fs::create_dir(d.join("docs")).unwrap();
+    std::fs::write(d.join("docs/thesis.tex"), "x").unwrap();
+    let o = handover(
+        d,
+        &["run", "--scenario", "one.toml", "--out", "docs", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not an earlier output") && stderr(&o).contains("choose another --out"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(d.join("docs/thesis.tex").exists());
 }

@@ -36,7 +36,7 @@ pub use error::ResultsError;
 pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
 pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
 pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics};
-pub use output::{AtomicDir, AtomicFile, check_output_not_input};
+pub use output::{AtomicDir, AtomicFile, OUTPUT_MARKER, check_output_not_input};
 pub use prediction::{
     PREDICTION_FRACTIONS, PredictionCheck, PredictionRow, PredictionSample, prediction_csv,
     prediction_table,

@@ -6,7 +6,12 @@
 //!   unless `force` is given (which replaces it *whole*, so no stale file of an earlier run
 //!   survives), makes a temporary folder `.<name>.tmp-<pid>` in the same parent folder (so the
 //!   final rename stays on one file system), and [`AtomicDir::commit`] renames it to the
-//!   destination. Dropped without a commit, it removes the temporary folder.
+//!   destination. Dropped without a commit, it removes the temporary folder and the parent
+//!   folders it had to create. Every output folder holds the marker file
+//!   [`OUTPUT_MARKER`]; `force` replaces only a folder that holds it (an earlier output), and
+//!   never the file system root, the home folder, or a folder holding the current directory.
+//!   Temporary folders left by a killed earlier run (whose process is gone) are removed on
+//!   Linux; elsewhere they stay and may be deleted by hand.
 //! - [`AtomicFile`]: the same for one file (`.<name>.tmp-<pid>` beside it, then a rename);
 //!   an existing destination file is refused unless `force` is given.
 //! - [`check_output_not_input`]: refuses an output path that is one of the command's inputs,
@@ -51,6 +56,104 @@ fn sibling(dest: &Path, tag: &str) -> Result<(PathBuf, PathBuf), ResultsError> {
     Ok((parent.clone(), parent.join(hidden)))
 }
 
+/// The marker file [`AtomicDir`] writes into every output folder: `--force` replaces only a
+/// folder that holds it (or an empty one), so it never deletes a folder it did not write.
+pub const OUTPUT_MARKER: &str = ".handover-output";
+
+/// Refuses a destination (canonicalized: `dest`) that is the file system root, the home
+/// folder `home`, or that is or holds the current directory `cwd`.
+fn refuse_dangerous(
+    shown: &Path,
+    dest: &Path,
+    cwd: Option<&Path>,
+    home: Option<&Path>,
+) -> Result<(), ResultsError> {
+    if dest.parent().is_none() {
+        return Err(refuse(
+            shown,
+            "is the file system root; choose another --out",
+        ));
+    }
+    if home.is_some_and(|h| h == dest) {
+        return Err(refuse(shown, "is the home folder; choose another --out"));
+    }
+    if let Some(c) = cwd
+        && c.starts_with(dest)
+    {
+        return Err(refuse(
+            shown,
+            format!(
+                "is or holds the current directory {}; replacing it would delete it, choose another --out",
+                c.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Creates `dir` and its missing ancestors; returns those it created, deepest first.
+fn create_parents(dir: &Path) -> Result<Vec<PathBuf>, ResultsError> {
+    let mut missing = Vec::new();
+    let mut cur = Some(dir);
+    while let Some(c) = cur {
+        if c.as_os_str().is_empty() || c.exists() {
+            break;
+        }
+        missing.push(c.to_path_buf());
+        cur = c.parent();
+    }
+    std::fs::create_dir_all(dir).map_err(|e| ResultsError::io(dir, e))?;
+    Ok(missing)
+}
+
+/// Removes the (empty) folders `created` made, deepest first; ignores failures.
+fn remove_created(created: &[PathBuf]) {
+    for d in created {
+        if std::fs::remove_dir(d).is_err() {
+            break;
+        }
+    }
+}
+
+/// True if process `pid` is alive (Linux: `/proc/<pid>` exists). Elsewhere: assumed alive.
+fn pid_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+/// Removes `.<name>.tmp-<pid>` and `.<name>.old-<pid>` folders in `parent` left by a killed
+/// earlier run whose process `pid` is no longer alive.
+fn remove_stale(parent: &Path, name: &std::ffi::OsStr) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let name = name.to_string_lossy();
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let file = file.to_string_lossy();
+        let Some(rest) = file
+            .strip_prefix('.')
+            .and_then(|r| r.strip_prefix(name.as_ref()))
+        else {
+            continue;
+        };
+        let pid = rest
+            .strip_prefix(".tmp-")
+            .or_else(|| rest.strip_prefix(".old-"))
+            .and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid
+            && pid != std::process::id()
+            && !pid_alive(pid)
+            && e.path().is_dir()
+        {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// True if `dir` is a folder holding at least one entry.
 fn non_empty_dir(dir: &Path) -> Result<bool, ResultsError> {
     let mut entries = std::fs::read_dir(dir).map_err(|e| ResultsError::io(dir, e))?;
@@ -66,40 +169,73 @@ fn non_empty_dir(dir: &Path) -> Result<bool, ResultsError> {
 pub struct AtomicDir {
     dest: PathBuf,
     tmp: PathBuf,
+    /// Parent folders `create` made, deepest first (removed again if not committed).
+    created: Vec<PathBuf>,
     committed: bool,
 }
 
 impl AtomicDir {
-    /// Prepares to write the folder `dest`: creates its parent folders if needed and an empty
-    /// temporary folder beside it.
+    /// Prepares to write the folder `dest`: creates its missing parent folders (removed
+    /// again if the value is dropped without a commit) and an empty temporary folder beside
+    /// it holding the marker [`OUTPUT_MARKER`]; removes stale temporary folders of `dest`
+    /// left by killed earlier runs.
     ///
     /// # Errors
-    /// [`ResultsError::Output`] if `dest` is a file, or a non-empty folder and `force` is
-    /// false; [`ResultsError::Io`] if the temporary folder cannot be made.
+    /// [`ResultsError::Output`] if `dest` is a file, the file system root, the home folder,
+    /// or is or holds the current directory; or a non-empty folder and `force` is false, or
+    /// a non-empty folder without the marker (not an earlier output); [`ResultsError::Io`] if
+    /// the temporary folder cannot be made.
     pub fn create(dest: &Path, force: bool) -> Result<Self, ResultsError> {
+        let canon = canonical(dest);
+        let cwd = std::env::current_dir().ok().map(|c| canonical(&c));
+        let home = std::env::var_os("HOME")
+            .filter(|h| !h.is_empty())
+            .map(|h| canonical(Path::new(&h)));
+        refuse_dangerous(dest, &canon, cwd.as_deref(), home.as_deref())?;
         let (parent, tmp) = sibling(dest, "tmp")?;
         if dest.exists() {
             if !dest.is_dir() {
                 return Err(refuse(dest, "exists and is not a folder"));
             }
-            if !force && non_empty_dir(dest)? {
-                return Err(refuse(
-                    dest,
-                    "is not empty; give --force to replace it whole, or choose another --out",
-                ));
+            if non_empty_dir(dest)? {
+                if !force {
+                    return Err(refuse(
+                        dest,
+                        "is not empty; give --force to replace it whole, or choose another --out",
+                    ));
+                }
+                if !dest.join(OUTPUT_MARKER).is_file() {
+                    return Err(refuse(
+                        dest,
+                        format!(
+                            "is not empty and not an earlier output of handover (no {OUTPUT_MARKER} in it), so --force does not replace it; choose another --out, or empty or remove the folder yourself"
+                        ),
+                    ));
+                }
             }
         }
-        std::fs::create_dir_all(&parent).map_err(|e| ResultsError::io(&parent, e))?;
-        if tmp.exists() {
-            // Left by a killed earlier run of this same process id.
-            std::fs::remove_dir_all(&tmp).map_err(|e| ResultsError::io(&tmp, e))?;
-        }
-        std::fs::create_dir(&tmp).map_err(|e| ResultsError::io(&tmp, e))?;
-        Ok(Self {
+        let created = create_parents(&parent)?;
+        let dir = Self {
             dest: dest.to_path_buf(),
             tmp,
+            created,
             committed: false,
-        })
+        };
+        if let Some(name) = dest.file_name() {
+            remove_stale(&parent, name);
+        }
+        if dir.tmp.exists() {
+            // Left by a killed earlier run of this same process id.
+            std::fs::remove_dir_all(&dir.tmp).map_err(|e| ResultsError::io(&dir.tmp, e))?;
+        }
+        std::fs::create_dir(&dir.tmp).map_err(|e| ResultsError::io(&dir.tmp, e))?;
+        let marker = dir.tmp.join(OUTPUT_MARKER);
+        std::fs::write(
+            &marker,
+            "This folder was written by handover; `--force` may replace it.\n",
+        )
+        .map_err(|e| ResultsError::io(&marker, e))?;
+        Ok(dir)
     }
 
     /// The temporary folder to write into.
@@ -147,6 +283,7 @@ impl Drop for AtomicDir {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.tmp);
+            remove_created(&self.created);
         }
     }
 }
@@ -280,6 +417,7 @@ mod tests {
         let out = parent.path().join("out");
         std::fs::create_dir(&out).unwrap();
         std::fs::write(out.join("old.txt"), "old").unwrap();
+        std::fs::write(out.join(OUTPUT_MARKER), "").unwrap();
         // Refused without force.
         let e = AtomicDir::create(&out, false).unwrap_err().to_string();
         assert!(e.contains("is not empty; give --force"), "{e}");
@@ -304,6 +442,85 @@ mod tests {
         let file = parent.path().join("f");
         std::fs::write(&file, "x").unwrap();
         assert!(AtomicDir::create(&file, true).is_err());
+    }
+
+    #[test]
+    fn force_replaces_only_an_earlier_output_never_root_home_or_the_current_directory() {
+        let parent = tempfile::tempdir().unwrap();
+        // A folder we did not write: refused even with force, untouched.
+        let theirs = parent.path().join("theirs");
+        std::fs::create_dir(&theirs).unwrap();
+        std::fs::write(theirs.join("thesis.tex"), "x").unwrap();
+        let e = AtomicDir::create(&theirs, true).unwrap_err().to_string();
+        assert!(
+            e.contains("not an earlier output") && e.contains(OUTPUT_MARKER),
+            "{e}"
+        );
+        assert!(theirs.join("thesis.tex").exists());
+        // Our output holds the marker, so a second run with force replaces it.
+        let ours = parent.path().join("ours");
+        AtomicDir::create(&ours, false).unwrap().commit().unwrap();
+        assert!(ours.join(OUTPUT_MARKER).is_file());
+        std::fs::write(ours.join("a.txt"), "1").unwrap();
+        AtomicDir::create(&ours, true).unwrap().commit().unwrap();
+        assert!(!ours.join("a.txt").exists());
+        // The root, the home folder, a folder holding the current directory.
+        assert!(AtomicDir::create(Path::new("/"), true).is_err());
+        let root = refuse_dangerous(Path::new("/"), Path::new("/"), None, None);
+        assert!(root.unwrap_err().to_string().contains("root"));
+        let home = refuse_dangerous(
+            Path::new("h"),
+            Path::new("/home/u"),
+            None,
+            Some(Path::new("/home/u")),
+        );
+        assert!(home.unwrap_err().to_string().contains("home folder"));
+        let cwd = refuse_dangerous(
+            Path::new("w"),
+            Path::new("/tmp/w"),
+            Some(Path::new("/tmp/w/sub")),
+            None,
+        );
+        assert!(cwd.unwrap_err().to_string().contains("current directory"));
+        let cwd = refuse_dangerous(
+            Path::new("w"),
+            Path::new("/tmp/w"),
+            Some(Path::new("/tmp/w")),
+            None,
+        );
+        assert!(cwd.is_err());
+        assert!(
+            refuse_dangerous(
+                Path::new("w"),
+                Path::new("/tmp/w"),
+                Some(Path::new("/tmp/wx")),
+                Some(Path::new("/home/u"))
+            )
+            .is_ok()
+        );
+    }
+
+    #[test]
+    fn a_dropped_dir_removes_the_parents_it_created_and_stale_temp_folders_go() {
+        let parent = tempfile::tempdir().unwrap();
+        let out = parent.path().join("a/b/out");
+        {
+            let _dir = AtomicDir::create(&out, false).unwrap();
+            assert!(parent.path().join("a/b").is_dir());
+        }
+        assert_eq!(std::fs::read_dir(parent.path()).unwrap().count(), 0);
+        // A temporary folder of a process that is gone (pid beyond any live one) is removed;
+        // one of a live process (ours is skipped; pid 1 is alive) stays.
+        let stale = parent.path().join(".out.tmp-4000000000");
+        let live = parent.path().join(".out.tmp-1");
+        std::fs::create_dir(&stale).unwrap();
+        std::fs::create_dir(&live).unwrap();
+        let out = parent.path().join("out");
+        AtomicDir::create(&out, false).unwrap().commit().unwrap();
+        if cfg!(target_os = "linux") {
+            assert!(!stale.exists());
+        }
+        assert!(live.exists());
     }
 
     #[test]
