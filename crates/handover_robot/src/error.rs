@@ -160,6 +160,20 @@ pub enum RobotError {
         /// Number of moving joints on each of their chains.
         moving_joints: usize,
     },
+    /// The file has more `<link>` and `<joint>` elements than
+    /// [`crate::MAX_URDF_ELEMENTS`], or the chain from base to tip more joints than
+    /// [`crate::MAX_CHAIN_JOINTS`].
+    #[error("URDF{}: {count} {what}, more than the {max} accepted", file.as_ref().map_or_else(String::new, |p| format!(" `{}`", p.display())))]
+    TooLarge {
+        /// The file, when read from one.
+        file: Option<PathBuf>,
+        /// What was counted (`link and joint elements`, `joints in the chain from ...`).
+        what: String,
+        /// How many there are.
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
     /// The chain from base to tip has no moving joint.
     #[error("the chain from `{base}` to `{tip}` has no moving joint")]
     NoMovingJoints {

@@ -49,6 +49,10 @@
 //! - Bounds (`handover_core::input_limits`): every `<origin xyz>` and every prismatic
 //!   limit within ±100 m, and the offsets along the chain from base to tip summing to at most
 //!   [`MAX_CHAIN_LENGTH_M`] (100 m), so that no forward kinematics overflows to infinity.
+//! - Size: at most [`MAX_URDF_ELEMENTS`] (1000) `<link>` and `<joint>` elements in the file
+//!   and [`MAX_CHAIN_JOINTS`] (64) joints on the chain from base to tip; a larger file is
+//!   refused ([`RobotError::TooLarge`], naming the file and the count) right after the XML
+//!   is parsed.
 //! - XML that is not well-formed is reported with its line and column. A `<!DOCTYPE>` is
 //!   accepted (as `urdf-rs` accepts it).
 //! - Meshes, inertias, collisions and transmissions are ignored (no file is opened).
@@ -63,6 +67,14 @@ use handover_core::input_limits::{MAX_ABS_COORDINATE_M, show};
 
 /// Largest accepted sum of the joint-origin offsets along the chain from base to tip (m).
 pub const MAX_CHAIN_LENGTH_M: f64 = 100.0;
+
+/// Largest accepted number of `<link>` and `<joint>` elements (directly under `<robot>`) in
+/// one URDF file. Real arms have a few dozen; the bound keeps a hostile or broken file (say
+/// 20,000 joints) a fast error instead of minutes of kinematics.
+pub const MAX_URDF_ELEMENTS: usize = 1000;
+
+/// Largest accepted number of joints (moving or fixed) on the chain from base to tip.
+pub const MAX_CHAIN_JOINTS: usize = 64;
 use crate::model::{ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
 use handover_core::{Point3, Pose, Vector3};
 use nalgebra::Unit;
@@ -219,7 +231,20 @@ pub fn load_urdf_file(
         path: path.to_owned(),
         source,
     })?;
-    load_urdf_str(&text, options)
+    load_urdf_str(&text, options).map_err(|e| match e {
+        RobotError::TooLarge {
+            file: None,
+            what,
+            count,
+            max,
+        } => RobotError::TooLarge {
+            file: Some(path.to_owned()),
+            what,
+            count,
+            max,
+        },
+        e => e,
+    })
 }
 
 /// Loads the serial chain described in the module docs from URDF text.
@@ -231,6 +256,19 @@ pub fn load_urdf_file(
 /// axis, missing `<limit>`, `lower > upper`). Never panics.
 pub fn load_urdf_str(text: &str, options: &UrdfOptions) -> Result<UrdfArm, RobotError> {
     let doc = parse_xml(text)?;
+    let count = doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("link") || n.has_tag_name("joint"))
+        .count();
+    if count > MAX_URDF_ELEMENTS {
+        return Err(RobotError::TooLarge {
+            file: None,
+            what: "link and joint elements".to_owned(),
+            count,
+            max: MAX_URDF_ELEMENTS,
+        });
+    }
     let scan = scan_joints(&doc)?;
     // URDF 1.0 requires `velocity`; insert a zero where it is missing (reported later).
     let patched = with_velocities_inserted(text, &scan.velocity_inserts);
@@ -262,6 +300,14 @@ fn build(
         None => deepest_leaf(&tree, base)?,
     };
     let path = chain_path(&tree, base, &tip)?;
+    if path.len() > MAX_CHAIN_JOINTS {
+        return Err(RobotError::TooLarge {
+            file: None,
+            what: format!("joints in the chain from `{base}` to `{tip}`"),
+            count: path.len(),
+            max: MAX_CHAIN_JOINTS,
+        });
+    }
     let mut warnings = Vec::new();
     let (joints, last_from_tip) = fold_chain(robot, &path, scanned, &mut warnings)?;
     if joints.is_empty() {

@@ -74,3 +74,45 @@ fn huge_prismatic_limits_and_axes() {
         "{a:?}"
     );
 }
+
+/// Issue #13: the 20,000-joint URDF is a fast error naming the file and the count (its
+/// kinematics used to take minutes, growing as n²).
+#[test]
+fn a_20000_joint_urdf_is_a_fast_error_naming_the_file_and_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.urdf");
+    std::fs::write(
+        &path,
+        chain(20_000, "0 0 0.001", "revolute", "lower=\"-1\" upper=\"1\""),
+    )
+    .unwrap();
+    let t = std::time::Instant::now();
+    let e = handover_robot::load_urdf_file(&path, &UrdfOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+    assert!(
+        e.contains("long.urdf")
+            && e.contains("40001 link and joint elements")
+            && e.contains("1000"),
+        "{e}"
+    );
+    // Within the file bound, the chain bound (64 joints) still holds.
+    let e = err(&chain(
+        100,
+        "0 0 0.001",
+        "revolute",
+        "lower=\"-1\" upper=\"1\"",
+    ));
+    assert!(
+        e.contains("100 joints in the chain from `l0` to `l100`, more than the 64"),
+        "{e}"
+    );
+    assert!(
+        load_urdf_str(
+            &chain(64, "0 0 0.001", "revolute", "lower=\"-1\" upper=\"1\""),
+            &UrdfOptions::default()
+        )
+        .is_ok()
+    );
+}
