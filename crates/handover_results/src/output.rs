@@ -294,11 +294,14 @@ impl Drop for AtomicDir {
 pub struct AtomicFile {
     dest: PathBuf,
     tmp: PathBuf,
+    /// Parent folders `create` made, deepest first (removed again if not committed).
+    created: Vec<PathBuf>,
     committed: bool,
 }
 
 impl AtomicFile {
-    /// Prepares to write the file `dest` (its parent folders are created if needed).
+    /// Prepares to write the file `dest` (its missing parent folders are created, and removed
+    /// again if the value is dropped without a commit).
     ///
     /// # Errors
     /// [`ResultsError::Output`] if `dest` is a folder, or exists and `force` is false;
@@ -314,10 +317,11 @@ impl AtomicFile {
                 "exists; give --force to replace it, or choose another --out",
             ));
         }
-        std::fs::create_dir_all(&parent).map_err(|e| ResultsError::io(&parent, e))?;
+        let created = create_parents(&parent)?;
         Ok(Self {
             dest: dest.to_path_buf(),
             tmp,
+            created,
             committed: false,
         })
     }
@@ -342,6 +346,7 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_file(&self.tmp);
+            remove_created(&self.created);
         }
     }
 }
@@ -521,6 +526,12 @@ mod tests {
             assert!(!stale.exists());
         }
         assert!(live.exists());
+        // The same for a file.
+        {
+            let _f = AtomicFile::create(&parent.path().join("x/y/a.csv"), false).unwrap();
+            assert!(parent.path().join("x/y").is_dir());
+        }
+        assert!(!parent.path().join("x").exists());
     }
 
     #[test]
