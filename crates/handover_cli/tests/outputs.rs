@@ -273,7 +273,11 @@ fn render_markers_refuses_path_names_and_unbounded_frame_counts() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(
         entries(&w.join("clouds")),
-        vec!["a_000.ply".to_owned(), "a_001.ply".to_owned()]
+        vec![
+            ".handover-output".to_owned(),
+            "a_000.ply".to_owned(),
+            "a_001.ply".to_owned()
+        ]
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("clouds/a_001.ply: "));
 }
@@ -384,4 +388,139 @@ fn a_safety_violation_exits_1_after_writing_the_outputs() {
         "{}",
         stderr(&o)
     );
+}
+
+/// A scenario whose one test reads the recording `data/rec.csv` and whose robot is the URDF
+/// `data/arm.urdf` (neither is read: the output check comes first).
+fn scenario_with_files() -> String {
+    ONE_TEST.replace(
+        "kind = \"minimum_jerk\"\narm = \"right\"\nbody_position_m = [1.0, 0.07]\nshoulder_height_m = 0.6\nhand_start_m = [0.95, 0.29, 0.15]\nduration_s = 1.2\n",
+        "kind = \"recording\"\nrecording = \"data/rec.csv\"\nformat = \"skeleton_track_csv\"\nreach_index = 0\narm = \"right\"\nplacement = { rule = \"hand_at_meeting_point\" }\n",
+    )
+}
+
+#[test]
+fn force_never_deletes_a_file_the_scenario_or_spec_names() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::create_dir(d.join("data")).unwrap();
+    std::fs::write(d.join("data/rec.csv"), "recording").unwrap();
+    std::fs::write(d.join("fs.toml"), scenario_with_files()).unwrap();
+    // The reviewer's case: the recording lies in --out.
+    let o = handover(
+        d,
+        &["run", "--scenario", "fs.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("tests[0].human.recording") && stderr(&o).contains("rec.csv"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("data/rec.csv")).unwrap(),
+        "recording"
+    );
+    // The URDF of `robot.model`.
+    let urdf = format!("{ONE_TEST}\n[robot]\nmodel = \"models/arm.urdf\"\n");
+    std::fs::write(d.join("urdf.toml"), urdf).unwrap();
+    std::fs::create_dir(d.join("models")).unwrap();
+    std::fs::write(d.join("models/arm.urdf"), "<robot/>").unwrap();
+    let o = handover(
+        d,
+        &[
+            "run",
+            "--scenario",
+            "urdf.toml",
+            "--out",
+            "models",
+            "--force",
+        ],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("robot.model"), "{}", stderr(&o));
+    assert!(d.join("models/arm.urdf").exists());
+    // A sweep: the spec's scenario, and the files that scenario names.
+    std::fs::write(
+        d.join("data/fs.toml"),
+        scenario_with_files().replace("data/rec.csv", "rec.csv"),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("spec.toml"),
+        "scenario = \"data/fs.toml\"\nseeds = { start = 1, count = 1 }\n[[cells]]\nname = \"none\"\n",
+    )
+    .unwrap();
+    let o = handover(
+        d,
+        &["sweep", "--spec", "spec.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("`scenario` of --spec"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::write(
+        d.join("spec2.toml"),
+        "scenario = \"fs.toml\"\nseeds = { start = 1, count = 1 }\n[[cells]]\nname = \"none\"\n",
+    )
+    .unwrap();
+    let o = handover(
+        d,
+        &["sweep", "--spec", "spec2.toml", "--out", "data", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("scenario: tests[0].human.recording"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("data/rec.csv")).unwrap(),
+        "recording"
+    );
+    assert!(d.join("data/fs.toml").exists());
+}
+
+#[test]
+fn force_refuses_a_folder_holding_the_current_directory_or_not_written_by_us() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("one.toml"), ONE_TEST).unwrap();
+    let scen = d.join("one.toml");
+    let scen = scen.to_str().unwrap();
+    // `--out /tmp/w --force` run from /tmp/w/sub: refused, sub/ stays.
+    std::fs::create_dir_all(d.join("w/sub")).unwrap();
+    std::fs::write(d.join("w/.handover-output"), "").unwrap();
+    std::fs::write(d.join("w/sub/notes.txt"), "mine").unwrap();
+    let w = d.join("w");
+    let o = handover(
+        &d.join("w/sub"),
+        &[
+            "run",
+            "--scenario",
+            scen,
+            "--out",
+            w.to_str().unwrap(),
+            "--force",
+        ],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("current directory"), "{}", stderr(&o));
+    assert!(d.join("w/sub/notes.txt").exists());
+    // A non-empty folder without the marker: refused even with --force, saying how to go on.
+    std::fs::create_dir(d.join("docs")).unwrap();
+    std::fs::write(d.join("docs/thesis.tex"), "x").unwrap();
+    let o = handover(
+        d,
+        &["run", "--scenario", "one.toml", "--out", "docs", "--force"],
+    );
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not an earlier output") && stderr(&o).contains("choose another --out"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(d.join("docs/thesis.tex").exists());
 }
