@@ -451,6 +451,13 @@ pub struct LiveSummary {
     pub command_send_errors: u64,
     /// Scheduled command slots skipped because the loop was late by more than a period.
     pub command_slots_missed: u64,
+    /// Highest tool speed between consecutive commands (m/s): at most the controller's
+    /// `max_tcp_speed_m_s`, enforced on the commands themselves.
+    pub max_command_tcp_speed_m_s: f64,
+    /// Highest joint speed between consecutive commands over that joint's limit (≤ 1).
+    pub max_command_joint_speed_ratio: f64,
+    /// Commands shortened to respect the TCP or joint speed cap.
+    pub commands_limited: u64,
     /// Snapshots the observer's full channel dropped.
     pub observer_dropped: u64,
     /// Datagrams the receiver thread dropped because its queue was full.
@@ -583,6 +590,20 @@ pub struct LiveLoop {
     cmd_data: ArmData,
     cmd_q: [f64; ROBOT_DOF],
     cmd_qd: [f64; ROBOT_DOF],
+    /// The last command produced: its target time, joints, joint speeds and tool position.
+    last_cmd: Option<(TimeNs, [f64; ROBOT_DOF], [f64; ROBOT_DOF], Point3)>,
+    /// The TCP speed cap enforced on the commands (m/s).
+    cmd_tcp_cap_m_s: f64,
+    /// Per-joint speed limits enforced on the commands (rad/s; infinite without one).
+    cmd_joint_vmax: [f64; ROBOT_DOF],
+    /// Highest tool speed between consecutive commands (m/s).
+    max_command_tcp_speed_m_s: f64,
+    /// Highest |Δq|/Δt of any joint between consecutive commands, over its limit.
+    max_command_joint_speed_ratio: f64,
+    /// Commands shortened to respect the caps.
+    commands_limited: u64,
+    /// The last command was shortened.
+    last_cmd_limited: bool,
     // Robot link.
     robot: Option<UdpSocket>,
     cmd_buf: Vec<u8>,
@@ -708,6 +729,10 @@ impl LiveLoop {
             None => (None, None),
         };
         let robot_period_ns = (1e9 / options.robot_rate_hz).round() as i64;
+        let mut cmd_joint_vmax = [f64::INFINITY; ROBOT_DOF];
+        for (v, j) in cmd_joint_vmax.iter_mut().zip(&setup.model.joints) {
+            *v = j.limits.velocity.unwrap_or(f64::INFINITY);
+        }
         Ok(Self {
             cmd_data: setup.model.new_data(),
             model: setup.model.clone(),
@@ -735,6 +760,13 @@ impl LiveLoop {
             tool_prev,
             cmd_q: q0a,
             cmd_qd: [0.0; ROBOT_DOF],
+            last_cmd: None,
+            cmd_tcp_cap_m_s: setup.params.max_tcp_speed_m_s,
+            cmd_joint_vmax,
+            max_command_tcp_speed_m_s: 0.0,
+            max_command_joint_speed_ratio: 0.0,
+            commands_limited: 0,
+            last_cmd_limited: false,
             robot,
             cmd_buf: Vec::with_capacity(1024),
             next_command_at: start,
@@ -1073,19 +1105,35 @@ impl LiveLoop {
         // The arm's state at the tick.
         // With a measured robot, the controller sees the measured q (and the commanded
         // q̇ at this time); the command curve continues from the current setpoint.
-        let measured = match (self.robot_state_used, self.measured_q) {
-            (true, Some(mq)) => {
-                let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
-                self.segment.eval(started, self.period_s, &mut cq, &mut cqd);
-                self.q.copy_from_slice(&mq);
-                self.qd.copy_from_slice(&cqd);
-                Some((cq, cqd))
-            }
+        // Without one, the arm is taken at the setpoint (the command curve at the real
+        // time of the tick, however long since the last tick). Either way the new segment
+        // starts from that setpoint, or from the last command if the caps shortened it,
+        // so the commands stay continuous.
+        let (cq, cqd) = match self.last_cmd {
+            // The last command was shortened by the caps: it is behind the curve.
+            Some((_, q, qd, _)) if self.last_cmd_limited => (q, qd),
             _ => {
-                self.q.copy_from_slice(&self.q1);
-                self.qd.copy_from_slice(&self.qd1);
-                None
+                let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
+                // At most to the end of its extrapolation (where it would stop at once).
+                let end = self.segment.t0.0
+                    + (self.period_ns as f64 * (1.0 + EXTRAPOLATE_PERIODS)) as i64;
+                let at = TimeNs(started.0.min(end));
+                self.segment.eval(at, self.period_s, &mut cq, &mut cqd);
+                (cq, cqd)
             }
+        };
+        match (self.robot_state_used, self.measured_q) {
+            (true, Some(mq)) => self.q.copy_from_slice(&mq),
+            _ => self.q.copy_from_slice(&cq),
+        }
+        self.qd.copy_from_slice(&cqd);
+        // The real time since the last tick (ticks come T/2 to 1.25 T apart), clamped.
+        let dt_s = match self.last_tick_at {
+            Some(last) => ((started.0 - last.0) as f64 * 1e-9).clamp(
+                MIN_TICK_SPACING_PERIODS * self.period_s,
+                2.0 * self.period_s,
+            ),
+            None => self.period_s,
         };
         let c = self.core.sense_and_control(
             &self.model,
@@ -1093,7 +1141,7 @@ impl LiveLoop {
             &self.q,
             &self.qd,
             t_data,
-            self.period_s,
+            dt_s,
             &mut self.qd_cmd,
         );
         if with_frames {
@@ -1106,13 +1154,8 @@ impl LiveLoop {
         } else {
             c.status
         };
-        if let Some((cq, cqd)) = measured {
-            self.q1.copy_from_slice(&cq);
-            self.qd1.copy_from_slice(&cqd);
-        } else {
-            self.q1.copy_from_slice(&self.q);
-            self.qd1.copy_from_slice(&self.qd);
-        }
+        self.q1.copy_from_slice(&cq);
+        self.qd1.copy_from_slice(&cqd);
         let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
         seg.t0 = started;
         seg.q0.copy_from_slice(&self.q1);
@@ -1162,7 +1205,8 @@ impl LiveLoop {
         }
         let data = self.core.data();
         let tool = Point3::from(data.base_from_tip.translation.vector);
-        let tcp_speed_m_s = (tool - self.tool_prev).norm() / self.period_s;
+        // Over the real time since the last tick (the model advances by it).
+        let tcp_speed_m_s = (tool - self.tool_prev).norm() / dt_s;
         self.tool_prev = tool;
         let mut q = [0.0; ROBOT_DOF];
         let mut qd = [0.0; ROBOT_DOF];
@@ -1223,6 +1267,7 @@ impl LiveLoop {
         self.segment
             .eval(target, self.period_s, &mut self.cmd_q, &mut self.cmd_qd);
         forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+        self.limit_command(target);
         let tool = self.cmd_data.base_from_tip.translation.vector;
         let status = if self.stopping {
             "shutdown"
@@ -1247,6 +1292,74 @@ impl LiveLoop {
         {
             self.command_send_errors += 1;
         }
+    }
+
+    /// Enforces the caps on the command at `target` against the last one: no joint faster
+    /// than its limit and the tool no faster than `max_tcp_speed_m_s` (the step is
+    /// shortened in joint space); records the commanded speeds. `cmd_data` is at `cmd_q`
+    /// on entry and on return.
+    #[allow(clippy::needless_range_loop)] // Parallel per-joint arrays.
+    fn limit_command(&mut self, target: TimeNs) {
+        let tool = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+        let Some((t_prev, q_prev, _, tool_prev)) = self.last_cmd else {
+            self.last_cmd = Some((target, self.cmd_q, self.cmd_qd, tool));
+            return;
+        };
+        let dt = (target.0 - t_prev.0) as f64 * 1e-9;
+        let mut step = [0.0; ROBOT_DOF];
+        for ((s, q), p) in step.iter_mut().zip(&self.cmd_q).zip(&q_prev) {
+            *s = q - p;
+        }
+        let mut scale: f64 = 1.0;
+        for (s, v) in step.iter().zip(&self.cmd_joint_vmax) {
+            if s.abs() > v * dt.max(0.0) {
+                scale = scale.min(v * dt.max(0.0) / s.abs());
+            }
+        }
+        let limit_m = self.cmd_tcp_cap_m_s * dt.max(0.0);
+        let mut dist = (tool - tool_prev).norm();
+        self.last_cmd_limited = scale < 1.0 || dist > limit_m;
+        if self.last_cmd_limited {
+            self.commands_limited += 1;
+            // The tool step shrinks about linearly with the joint step; a few rounds
+            // absorb the curvature.
+            for _ in 0..6 {
+                for i in 0..ROBOT_DOF {
+                    self.cmd_q[i] = q_prev[i] + scale * step[i];
+                }
+                forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+                let t = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+                dist = (t - tool_prev).norm();
+                if dist <= limit_m {
+                    break;
+                }
+                scale *= if dist > 0.0 {
+                    (limit_m / dist * 0.999).min(0.999)
+                } else {
+                    0.0
+                };
+            }
+            if dist > limit_m {
+                self.cmd_q = q_prev;
+                forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+                dist = 0.0;
+            }
+            if dt > 0.0 {
+                for i in 0..ROBOT_DOF {
+                    let v = (self.cmd_q[i] - q_prev[i]) / dt;
+                    self.cmd_qd[i] = self.cmd_qd[i].clamp(-v.abs(), v.abs());
+                }
+            }
+        }
+        if dt > 0.0 {
+            self.max_command_tcp_speed_m_s = self.max_command_tcp_speed_m_s.max(dist / dt);
+            for i in 0..ROBOT_DOF {
+                let r = (self.cmd_q[i] - q_prev[i]).abs() / dt / self.cmd_joint_vmax[i];
+                self.max_command_joint_speed_ratio = self.max_command_joint_speed_ratio.max(r);
+            }
+        }
+        let tool = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+        self.last_cmd = Some((target, self.cmd_q, self.cmd_qd, tool));
     }
 
     /// Ends the session at `now`: stops the observer thread and computes the summary.
@@ -1274,6 +1387,9 @@ impl LiveLoop {
             commands: self.commands,
             command_send_errors: self.command_send_errors,
             command_slots_missed: self.command_slots_missed,
+            max_command_tcp_speed_m_s: self.max_command_tcp_speed_m_s,
+            max_command_joint_speed_ratio: self.max_command_joint_speed_ratio,
+            commands_limited: self.commands_limited,
             observer_dropped: self.observer_dropped,
             receiver_queue_full: self.receiver_queue_full,
             robot_states_received: self.robot_states_received,

@@ -301,9 +301,12 @@ fn reordered_and_duplicated_frames_are_dropped_and_counted() {
     assert_eq!(d.malformed + d.oversized + d.unknown_sensor, 0);
     assert_eq!(summary.frames_accepted + d.total(), summary.frames_received);
     // Accepted frames are in order per sensor, so the run stays sane: ticks spaced, the arm
-    // at rest at the end, no tick above the TCP cap (with its 0.2 % margin).
+    // at rest at the end, no command above the TCP cap (with its 0.2 % margin). The
+    // model's per-tick speed (its one-period predictions, ticks T/2..1.25 T apart) may
+    // read a little above it; the commands are what the cap is enforced on.
     let cap = case.exp.params.max_tcp_speed_m_s * 1.002;
-    assert!(rows.iter().all(|r| r.info.tcp_speed_m_s <= cap + 1e-9));
+    assert!(summary.max_command_tcp_speed_m_s <= cap + 1e-9);
+    assert!(rows.iter().all(|r| r.info.tcp_speed_m_s <= cap * 1.1));
     assert!(summary.stopped);
 }
 
