@@ -71,6 +71,18 @@ pub const LINK_ORIGINS: usize = ROBOT_DOF + 2;
 pub const OBSERVER_CHANNEL_CAPACITY: usize = 64;
 /// A tick fires no sooner than this fraction of the sensor period after the previous one.
 pub const MIN_TICK_SPACING_PERIODS: f64 = 0.5;
+/// A sensor silent for longer than this (periods) is taken as restarted: its frame
+/// numbers and delays are forgotten.
+pub const SENDER_RESTART_GAP_PERIODS: f64 = 2.0;
+/// A frame number this far (or more) below the last one is a sender restart, not a
+/// reordered frame.
+pub const SENDER_RESTART_FRAMES_BACK: u64 = 30;
+/// The window (s) of the minimum-delay estimate (the minimum over this one and the one
+/// before).
+pub const MIN_DELAY_WINDOW_S: f64 = 5.0;
+/// How far (s) a frame's delay may be below the minimum-delay estimate and still lower it
+/// (a `stamp_s` further in the future is accepted but not trusted for the estimate).
+pub const MAX_STAMP_AHEAD_S: f64 = 0.05;
 /// With frames from only some live sensors, a tick waits this long (periods) for the rest.
 pub const WAIT_FOR_SENSORS_PERIODS: f64 = 0.5;
 /// With no new frame, a timer tick fires this long (periods) after the previous tick.
@@ -554,7 +566,10 @@ struct SensorSlot {
     pending: Option<Pending>,
     last_frame: Option<u64>,
     last_received: Option<TimeNs>,
+    /// The minimum receive − stamp delay (s) over the current window and the one before.
     min_delay_s: f64,
+    min_delay_prev_s: f64,
+    min_delay_window_start: Option<TimeNs>,
     was_alive: bool,
     counts: SensorCounts,
 }
@@ -703,6 +718,8 @@ impl LiveLoop {
                 last_frame: None,
                 last_received: None,
                 min_delay_s: f64::INFINITY,
+                min_delay_prev_s: f64::INFINITY,
+                min_delay_window_start: None,
                 was_alive: false,
                 counts: SensorCounts {
                     name: name.clone(),
@@ -931,14 +948,47 @@ impl LiveLoop {
             .ok_or((DropReason::UnknownSensor, None))?;
         let late_after_s = self.late_after_s;
         let slot = &mut self.slots[i];
+        let period_ns = self.period_ns as f64;
+        // A sender restart (frames from 0 again), a silence of more than
+        // `SENDER_RESTART_GAP_PERIODS`, or a frame number far back (after one datagram with a
+        // huge number): forget the sender's frame numbers and delays.
+        let gap = slot
+            .last_received
+            .is_some_and(|t| (now.0 - t.0) as f64 > SENDER_RESTART_GAP_PERIODS * period_ns);
+        let jumped_back = slot
+            .last_frame
+            .is_some_and(|f| msg.frame < f && f - msg.frame > SENDER_RESTART_FRAMES_BACK);
+        if gap || jumped_back {
+            slot.last_frame = None;
+            slot.min_delay_s = f64::INFINITY;
+            slot.min_delay_prev_s = f64::INFINITY;
+            slot.min_delay_window_start = None;
+        }
         match slot.last_frame {
             Some(f) if msg.frame == f => return Err((DropReason::Duplicated, Some(i))),
             Some(f) if msg.frame < f => return Err((DropReason::Reordered, Some(i))),
             _ => {}
         }
         let delay_s = now.as_secs_f64() - msg.stamp_s;
-        slot.min_delay_s = slot.min_delay_s.min(delay_s);
-        if delay_s - slot.min_delay_s > late_after_s {
+        // The minimum delay over a sliding window (two of `MIN_DELAY_WINDOW_S`), so that
+        // one odd stamp cannot make every later frame late for good.
+        let window_ns = (MIN_DELAY_WINDOW_S * 1e9) as i64;
+        match slot.min_delay_window_start {
+            Some(t) if now.0 - t.0 < window_ns => {}
+            Some(_) => {
+                slot.min_delay_prev_s = slot.min_delay_s;
+                slot.min_delay_s = f64::INFINITY;
+                slot.min_delay_window_start = Some(now);
+            }
+            None => slot.min_delay_window_start = Some(now),
+        }
+        let estimate = slot.min_delay_s.min(slot.min_delay_prev_s);
+        // A stamp far ahead of the estimate (a future `stamp_s`) does not lower it.
+        if !estimate.is_finite() || delay_s >= estimate - MAX_STAMP_AHEAD_S {
+            slot.min_delay_s = slot.min_delay_s.min(delay_s);
+        }
+        let estimate = slot.min_delay_s.min(slot.min_delay_prev_s);
+        if delay_s - estimate > late_after_s {
             return Err((DropReason::Late, Some(i)));
         }
         self.sender_to_received.record_us(delay_s * 1e6);

@@ -1,0 +1,92 @@
+//! One odd datagram does not blind a sensor for good: a huge frame number, a future
+//! `stamp_s`, a sender restart (frames from 0 again).
+
+mod common;
+
+use std::net::UdpSocket;
+
+use handover_live::datagram::format_sensor_frame;
+use handover_live::{LiveSummary, StreamFaults, StreamPlan};
+use handover_sim::Clock;
+
+/// Runs case 0 for 6 s with `poison(frame number, stamp)` of sensor 0 sent once at 1 s.
+fn run_with(plan: StreamPlan, poison: Option<(u64, f64)>) -> LiveSummary {
+    let case = common::case(0, 6.0);
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut sent = false;
+    let skel = case.plan.frames[0].skeleton_in_sensor;
+    let name = case.plan.names[0].clone();
+    let (summary, _) = common::run_virtual(
+        &case,
+        plan,
+        &StreamFaults::default(),
+        &common::options(&case),
+        5.0,
+        |_, clock, addr| {
+            let t = (clock.now().0 - common::T0.0) as f64 * 1e-9;
+            if let Some((frame, stamp_ahead_s)) = poison
+                && !sent
+                && t >= 1.0
+            {
+                sent = true;
+                let mut buf = Vec::new();
+                let stamp = clock.now().as_secs_f64() + stamp_ahead_s;
+                format_sensor_frame(&mut buf, &name, stamp, frame, &skel);
+                sock.send_to(&buf, addr).unwrap();
+            }
+        },
+    );
+    summary
+}
+
+#[test]
+fn a_huge_frame_number_is_taken_as_a_restart() {
+    let case = common::case(0, 6.0);
+    let s = run_with(case.plan.clone(), Some((u64::MAX, 0.0)));
+    eprintln!("{:?}", s.sensors[0].dropped);
+    assert!(s.sensors[0].dropped.reordered <= 1, "{:?}", s.sensors[0]);
+    assert!(s.sensors[0].accepted > 100);
+}
+
+#[test]
+fn a_future_stamp_does_not_make_every_later_frame_late() {
+    let case = common::case(0, 6.0);
+    // The frame number it would have next (so no restart is involved).
+    let next = case
+        .plan
+        .frames
+        .iter()
+        .filter(|f| f.sensor == 0 && f.t_s >= 1.0)
+        .map(|f| f.frame)
+        .min()
+        .unwrap();
+    let s = run_with(case.plan.clone(), Some((next, 1000.0)));
+    eprintln!("{:?}", s.sensors[0].dropped);
+    assert!(s.sensors[0].dropped.late <= 2, "{:?}", s.sensors[0]);
+    assert!(s.sensors[0].accepted > 100);
+}
+
+#[test]
+fn a_sender_restart_is_followed() {
+    let case = common::case(0, 6.0);
+    // From 2 s on, the sender counts its frames from 0 again.
+    let mut plan = case.plan.clone();
+    let first_after = plan
+        .frames
+        .iter()
+        .filter(|f| f.t_s >= 2.0)
+        .map(|f| f.frame)
+        .min()
+        .unwrap();
+    for f in &mut plan.frames {
+        if f.t_s >= 2.0 {
+            f.frame -= first_after;
+        }
+    }
+    let s = run_with(plan, None);
+    eprintln!("{:?}", s.sensors);
+    for sc in &s.sensors {
+        assert!(sc.dropped.reordered <= 1, "{sc:?}");
+        assert!(sc.accepted > 130, "{sc:?}");
+    }
+}
