@@ -180,8 +180,9 @@ impl LiveSetup {
     /// `world_from_sensor` (name → pose, one or two).
     ///
     /// # Errors
-    /// [`LiveError::Config`] for a number of sensors other than 1 or 2 or an arm without 7
-    /// joints; the scenario's own errors.
+    /// [`LiveError::Config`] for a number of sensors other than 1 or 2, an arm without 7
+    /// joints or `fusion.max_age_s` of two sensor periods or more; the scenario's own
+    /// errors.
     pub fn new(
         scenario: Scenario,
         base_dir: Option<&Path>,
@@ -193,6 +194,16 @@ impl LiveSetup {
             return Err(LiveError::Config(format!(
                 "the calibration names {} sensors; live mode fuses 1 or 2",
                 sensors.len()
+            )));
+        }
+        // The watchdog brakes on a stale fusion; with views kept longer than two sensor
+        // periods a sensor outage would go unnoticed for that long.
+        let two_periods_s = 2.0 / scenario.rate_hz;
+        if scenario.fusion.max_age_s >= two_periods_s {
+            return Err(LiveError::Config(format!(
+                "fusion.max_age_s = {} s: live mode needs it below two sensor periods \
+                 ({two_periods_s:.4} s at rate_hz = {}) so that the watchdog brakes on an outage",
+                scenario.fusion.max_age_s, scenario.rate_hz
             )));
         }
         let (model, params, servo) = handover_sim::prepare_robot(&scenario, base_dir)?;

@@ -1,5 +1,5 @@
 //! One odd datagram does not blind a sensor for good: a huge frame number, a future
-//! `stamp_s`, a sender restart (frames from 0 again).
+//! `stamp_s`, a sender restart (frames from 0 again); nor does a long `fusion.max_age_s`.
 
 mod common;
 
@@ -89,4 +89,20 @@ fn a_sender_restart_is_followed() {
         assert!(sc.dropped.reordered <= 1, "{sc:?}");
         assert!(sc.accepted > 130, "{sc:?}");
     }
+}
+
+#[test]
+fn a_fusion_max_age_of_two_periods_or_more_is_refused() {
+    let case = common::case(0, 1.0);
+    let mut scenario = case.exp.scenario.clone();
+    scenario.fusion.max_age_s = 1.0;
+    let poses = case
+        .kinects
+        .iter()
+        .map(|k| (k.name.clone(), k.world_from_sensor))
+        .collect::<Vec<_>>();
+    let e = handover_live::LiveSetup::new(scenario, None, poses).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("fusion.max_age_s = 1 s"), "{msg}");
+    assert!(msg.contains("two sensor periods"), "{msg}");
 }
