@@ -71,6 +71,10 @@ pub const LINK_ORIGINS: usize = ROBOT_DOF + 2;
 pub const OBSERVER_CHANNEL_CAPACITY: usize = 64;
 /// A tick fires no sooner than this fraction of the sensor period after the previous one.
 pub const MIN_TICK_SPACING_PERIODS: f64 = 0.5;
+/// The highest command rate accepted (`--robot-rate-hz`, Hz).
+pub const MAX_ROBOT_RATE_HZ: f64 = 2000.0;
+/// The longest session accepted (`--duration-s`, s: a day).
+pub const MAX_DURATION_S: f64 = 86_400.0;
 /// A sensor silent for longer than this (periods) is taken as restarted: its frame
 /// numbers and delays are forgotten.
 pub const SENDER_RESTART_GAP_PERIODS: f64 = 2.0;
@@ -147,11 +151,26 @@ impl LiveOptions {
                 Err(LiveError::Config(format!("{name}: must be > 0, got {v}")))
             }
         };
-        positive("robot_rate_hz", self.robot_rate_hz)?;
+        let within = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(LiveError::Config(format!(
+                    "{name}: must be in [{lo}, {hi}], got {v}"
+                )))
+            }
+        };
+        within(
+            "robot_rate_hz (--robot-rate-hz)",
+            self.robot_rate_hz,
+            1.0,
+            MAX_ROBOT_RATE_HZ,
+        )?;
         positive("robot_state_timeout_s", self.robot_state_timeout_s)?;
         positive("late_after_s", self.late_after_s)?;
         if let Some(d) = self.duration_s {
             positive("duration_s", d)?;
+            within("duration_s (--duration-s)", d, 0.0, MAX_DURATION_S)?;
         }
         Ok(())
     }
@@ -675,6 +694,15 @@ pub struct LiveLoop {
     receiver_queue_full: u64,
 }
 
+/// Sets its flag when dropped (also while unwinding).
+struct DoneGuard<'a>(&'a AtomicBool);
+
+impl Drop for DoneGuard<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 /// Most events kept (phase changes and the like).
 const MAX_EVENTS: usize = 256;
 
@@ -717,7 +745,8 @@ impl LiveLoop {
         q0a.copy_from_slice(&q0[..ROBOT_DOF]);
         let tool_prev = Point3::from(core.data().base_from_tip.translation.vector);
         let rate_hz = s.rate_hz;
-        let capacity_s = options.duration_s.unwrap_or(3600.0) + 5.0;
+        // Preallocated for at most an hour (longer sessions keep their first hour).
+        let capacity_s = options.duration_s.unwrap_or(3600.0).min(3600.0) + 5.0;
         let samples_cap = (capacity_s * rate_hz * 1.3) as usize + 64;
         let names: Arc<[String]> = setup.sensors.iter().map(|(n, _)| n.clone()).collect();
         let slots = setup
@@ -1752,8 +1781,10 @@ impl LiveRunner {
                 }
                 Ok(())
             });
+            // Set on every exit, a panic included, so the receiver ends and the scope returns.
+            let guard = DoneGuard(&done);
             let result = self.run_loop(clock, stop, &rx);
-            done.store(true, Ordering::Relaxed);
+            drop(guard);
             let received = receiver
                 .join()
                 .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
@@ -1876,6 +1907,39 @@ pub fn run_live(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn out_of_range_rates_and_durations_are_refused_by_name() {
+        let mut o = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+        assert!(o.validate().is_ok());
+        for bad in [1e10, 0.5, f64::NAN] {
+            o.robot_rate_hz = bad;
+            let e = o.validate().unwrap_err().to_string();
+            assert!(
+                e.starts_with("robot_rate_hz (--robot-rate-hz): must be in [1, 2000]"),
+                "{e}"
+            );
+        }
+        o.robot_rate_hz = 2000.0;
+        for bad in [1e9, f64::INFINITY, 0.0] {
+            o.duration_s = Some(bad);
+            let e = o.validate().unwrap_err().to_string();
+            assert!(e.starts_with("duration_s"), "{e}");
+        }
+        o.duration_s = Some(86_400.0);
+        assert!(o.validate().is_ok());
+    }
+
+    #[test]
+    fn the_done_guard_sets_its_flag_on_unwind() {
+        let done = AtomicBool::new(false);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let _g = DoneGuard(&done);
+            panic!("loop thread");
+        }));
+        assert!(r.is_err());
+        assert!(done.load(Ordering::Relaxed));
+    }
 
     #[test]
     fn hermite_segment_matches_its_ends_and_holds_after() {

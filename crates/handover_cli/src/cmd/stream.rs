@@ -79,6 +79,7 @@ pub(crate) struct Args {
 const FAULT_SEED_SALT: u64 = 0x5EED_0000;
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    check_flags(&args)?;
     let mut poses = hp::SensorPoses::default();
     let mut plan = if let Some(dir) = &args.views {
         let calib = dir.join("sensors.toml");
@@ -187,4 +188,72 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         report.send_errors
     );
     Ok(())
+}
+
+/// The longest stream (`--duration-s`, s: a day).
+const MAX_STREAM_DURATION_S: f64 = 86_400.0;
+
+/// Refuses out-of-range numeric flags (naming the flag and its range) before any plan is
+/// built.
+fn check_flags(args: &Args) -> anyhow::Result<()> {
+    let within = |flag: &str, v: f64, lo: f64, hi: f64| -> anyhow::Result<()> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            anyhow::bail!("{flag}: must be in [{lo}, {hi}], got {v}")
+        }
+    };
+    if let Some(d) = args.duration_s
+        && !(d.is_finite() && d > 0.0 && d <= MAX_STREAM_DURATION_S)
+    {
+        anyhow::bail!("--duration-s: must be in (0, {MAX_STREAM_DURATION_S}], got {d}");
+    }
+    within("--drop-prob", args.drop_prob, 0.0, 1.0)?;
+    within("--delay-s", args.delay_s, 0.0, 10.0)?;
+    within("--jitter-s", args.jitter_s, 0.0, 10.0)?;
+    within("--junk-rate-hz", args.junk_rate_hz, 0.0, 10_000.0)?;
+    if let Some(t) = args.outage_start_s {
+        within("--outage-start-s", t, 0.0, MAX_STREAM_DURATION_S)?;
+    }
+    within(
+        "--outage-duration-s",
+        args.outage_duration_s,
+        0.0,
+        MAX_STREAM_DURATION_S,
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser as _;
+
+    #[derive(clap::Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn check(extra: &[&str]) -> anyhow::Result<()> {
+        let mut argv = vec!["stream", "--test", "test1", "--to", "127.0.0.1:9"];
+        argv.extend_from_slice(extra);
+        check_flags(&Wrap::try_parse_from(argv).expect("parses").args)
+    }
+
+    #[test]
+    fn out_of_range_flags_are_refused_by_name() {
+        assert!(check(&[]).is_ok());
+        for (flag, v) in [
+            ("--duration-s", "1e9"),
+            ("--duration-s", "inf"),
+            ("--drop-prob", "1.5"),
+            ("--delay-s", "11"),
+            ("--jitter-s", "NaN"),
+            ("--junk-rate-hz", "1e12"),
+        ] {
+            let e = check(&[flag, v]).unwrap_err().to_string();
+            assert!(e.starts_with(flag), "{flag} {v}: {e}");
+        }
+    }
 }
