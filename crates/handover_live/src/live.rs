@@ -109,6 +109,9 @@ pub struct LiveOptions {
     pub robot_state_listen: Option<SocketAddr>,
     /// Robot state older than this (s) counts as lost: commanding stops. Default 0.1.
     pub robot_state_timeout_s: f64,
+    /// How long (s) the robot may take to send its first state before it counts as lost.
+    /// Default 10.
+    pub robot_state_connect_timeout_s: f64,
     /// Stop after this long (s); `None` runs until stopped (Ctrl-C).
     pub duration_s: Option<f64>,
     /// Output folder of `summary.json` (`None`: not written).
@@ -131,6 +134,7 @@ impl LiveOptions {
             robot_rate_hz: 250.0,
             robot_state_listen: None,
             robot_state_timeout_s: 0.1,
+            robot_state_connect_timeout_s: 10.0,
             duration_s: None,
             out: None,
             foxglove_port: Some(8765),
@@ -167,6 +171,12 @@ impl LiveOptions {
             MAX_ROBOT_RATE_HZ,
         )?;
         positive("robot_state_timeout_s", self.robot_state_timeout_s)?;
+        within(
+            "robot_state_connect_timeout_s (--robot-state-connect-timeout-s)",
+            self.robot_state_connect_timeout_s,
+            0.0,
+            3600.0,
+        )?;
         positive("late_after_s", self.late_after_s)?;
         if let Some(d) = self.duration_s {
             positive("duration_s", d)?;
@@ -658,6 +668,7 @@ pub struct LiveLoop {
     // Robot state.
     robot_state_used: bool,
     robot_state_timeout_ns: i64,
+    robot_state_connect_timeout_ns: i64,
     measured_q: Option<[f64; ROBOT_DOF]>,
     last_state_at: Option<TimeNs>,
     // Shutdown.
@@ -831,6 +842,7 @@ impl LiveLoop {
             commanding: options.robot_state_listen.is_none(),
             robot_state_used: options.robot_state_listen.is_some(),
             robot_state_timeout_ns: (options.robot_state_timeout_s * 1e9) as i64,
+            robot_state_connect_timeout_ns: (options.robot_state_connect_timeout_s * 1e9) as i64,
             measured_q: None,
             last_state_at: None,
             stopping: false,
@@ -1095,8 +1107,12 @@ impl LiveLoop {
         self.maybe_tick(clock);
         let now = clock.now();
         if self.robot_state_used && !self.robot_state_lost {
-            let since = self.last_state_at.unwrap_or(self.start);
-            if now.0 - since.0 > self.robot_state_timeout_ns {
+            // Before the first state, the (longer) connect timeout applies.
+            let (since, timeout) = match self.last_state_at {
+                Some(t) => (t, self.robot_state_timeout_ns),
+                None => (self.start, self.robot_state_connect_timeout_ns),
+            };
+            if now.0 - since.0 > timeout {
                 self.robot_state_lost = true;
                 self.commanding = false;
                 tracing::error!(

@@ -106,3 +106,25 @@ fn a_fusion_max_age_of_two_periods_or_more_is_refused() {
     assert!(msg.contains("fusion.max_age_s = 1 s"), "{msg}");
     assert!(msg.contains("two sensor periods"), "{msg}");
 }
+
+#[test]
+fn a_robot_that_never_sent_is_lost_only_after_the_connect_timeout() {
+    let case = common::case(0, 3.0);
+    let mut opts = common::options(&case);
+    opts.robot_state_listen = Some("127.0.0.1:0".parse().unwrap());
+    opts.robot_state_connect_timeout_s = 1.0;
+    let (summary, _) = common::run_virtual(
+        &case,
+        case.plan.clone(),
+        &StreamFaults::default(),
+        &opts,
+        2.0,
+        |_, _, _| {},
+    );
+    let lost = summary
+        .events
+        .iter()
+        .find(|e| e.event == "robot_state_lost")
+        .expect("lost after the connect timeout");
+    assert!(lost.t_s > 0.99 && lost.t_s < 1.1, "lost at {} s", lost.t_s);
+}

@@ -49,6 +49,10 @@ pub(crate) struct Args {
     /// the program exits with status 1 at the end.
     #[arg(long, default_value_t = 0.1)]
     robot_state_timeout_s: f64,
+    /// With --robot-state-listen: how long (s) the robot may take to send its first state
+    /// before it counts as lost.
+    #[arg(long, default_value_t = 10.0)]
+    robot_state_connect_timeout_s: f64,
     /// Port of the Foxglove WebSocket server, or `off`.
     #[arg(long, default_value = "8765", value_parser = parse_port_or_off)]
     foxglove_port: PortOrOff,
@@ -116,6 +120,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     options.robot_rate_hz = args.robot_rate_hz;
     options.robot_state_listen = args.robot_state_listen;
     options.robot_state_timeout_s = args.robot_state_timeout_s;
+    options.robot_state_connect_timeout_s = args.robot_state_connect_timeout_s;
     options.duration_s = args.duration_s;
     // Everything goes into `out.path()` (beside --out) until the end of the session.
     handover_results::check_output_not_input(
