@@ -32,10 +32,11 @@ pub mod stream;
 pub use clock::{Clock, ManualClock, WallClock};
 pub use error::{LiveError, Result};
 pub use live::{
-    DropCounts, DropReason, HAND_REST_SPEED_M_S, LINK_ORIGINS, LatencySummary, LiveEvent, LiveLoop,
-    LiveObserver, LiveOptions, LiveRunner, LiveSetup, LiveSummary, MAX_SENSORS, MAX_STAMP_AHEAD_S,
-    MIN_DELAY_WINDOW_S, MIN_TICK_SPACING_PERIODS, OBSERVER_CHANNEL_CAPACITY, RECEIVER_QUEUE,
-    RawDatagram, SENDER_RESTART_FRAMES_BACK, SENDER_RESTART_GAP_PERIODS, SENSOR_LOST_PERIODS,
+    DropCounts, DropReason, FOLLOWING_ERROR_RAD, HAND_REST_SPEED_M_S, LINK_ORIGINS, LatencySummary,
+    LiveEvent, LiveLoop, LiveObserver, LiveOptions, LiveRunner, LiveSetup, LiveSummary,
+    MAX_DURATION_S, MAX_ROBOT_RATE_HZ, MAX_SENSORS, MAX_STAMP_AHEAD_S, MIN_DELAY_WINDOW_S,
+    MIN_TICK_SPACING_PERIODS, OBSERVER_CHANNEL_CAPACITY, RECEIVER_QUEUE, RawDatagram,
+    SENDER_RESTART_FRAMES_BACK, SENDER_RESTART_GAP_PERIODS, SENSOR_LOST_PERIODS,
     STOPPED_JOINT_SPEED_RAD_S, SensorCounts, TIMER_TICK_PERIODS, TickInfo, TickSnapshot,
     WAIT_FOR_SENSORS_PERIODS, run_live, write_summary,
 };

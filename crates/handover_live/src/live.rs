@@ -71,6 +71,9 @@ pub const LINK_ORIGINS: usize = ROBOT_DOF + 2;
 pub const OBSERVER_CHANNEL_CAPACITY: usize = 64;
 /// A tick fires no sooner than this fraction of the sensor period after the previous one.
 pub const MIN_TICK_SPACING_PERIODS: f64 = 0.5;
+/// A setpoint further than this (rad, any joint) from the measured q is a following error:
+/// the command curve brakes until the robot has caught up.
+pub const FOLLOWING_ERROR_RAD: f64 = 0.05;
 /// The highest command rate accepted (`--robot-rate-hz`, Hz).
 pub const MAX_ROBOT_RATE_HZ: f64 = 2000.0;
 /// The longest session accepted (`--duration-s`, s: a day).
@@ -510,6 +513,9 @@ pub struct LiveSummary {
     pub max_command_joint_speed_ratio: f64,
     /// Commands shortened to respect the TCP or joint speed cap.
     pub commands_limited: u64,
+    /// Ticks (with `--robot-state-listen`) whose setpoint was more than
+    /// [`FOLLOWING_ERROR_RAD`] from the measured q on some joint: the command curve brakes.
+    pub following_error: u64,
     /// Snapshots the observer's full channel dropped.
     pub observer_dropped: u64,
     /// Datagrams the receiver thread dropped because its queue was full.
@@ -669,6 +675,7 @@ pub struct LiveLoop {
     robot_state_used: bool,
     robot_state_timeout_ns: i64,
     robot_state_connect_timeout_ns: i64,
+    following_error_ticks: u64,
     measured_q: Option<[f64; ROBOT_DOF]>,
     last_state_at: Option<TimeNs>,
     // Shutdown.
@@ -843,6 +850,7 @@ impl LiveLoop {
             robot_state_used: options.robot_state_listen.is_some(),
             robot_state_timeout_ns: (options.robot_state_timeout_s * 1e9) as i64,
             robot_state_connect_timeout_ns: (options.robot_state_connect_timeout_s * 1e9) as i64,
+            following_error_ticks: 0,
             measured_q: None,
             last_state_at: None,
             stopping: false,
@@ -1228,9 +1236,21 @@ impl LiveLoop {
                 (cq, cqd)
             }
         };
+        // Following error: a setpoint too far from the measured q brakes the command curve
+        // (from the setpoint) until the robot has caught up.
+        let mut following_error = false;
         match (self.robot_state_used, self.measured_q) {
-            (true, Some(mq)) => self.q.copy_from_slice(&mq),
+            (true, Some(mq)) => {
+                self.q.copy_from_slice(&mq);
+                following_error = cq
+                    .iter()
+                    .zip(&mq)
+                    .any(|(c, m)| (c - m).abs() > FOLLOWING_ERROR_RAD);
+            }
             _ => self.q.copy_from_slice(&cq),
+        }
+        if following_error {
+            self.following_error_ticks += 1;
         }
         self.qd.copy_from_slice(&cqd);
         // The real time since the last tick (ticks come T/2 to 1.25 T apart), clamped.
@@ -1255,7 +1275,7 @@ impl LiveLoop {
             self.received_to_fused.record_us(fused_us);
         }
         // Prediction one period ahead by the servo model (its stop ramp while braking).
-        let servo_status = if self.stopping {
+        let servo_status = if self.stopping || following_error {
             ControlStatus::StaleInput
         } else {
             c.status
@@ -1496,6 +1516,7 @@ impl LiveLoop {
             max_command_tcp_speed_m_s: self.max_command_tcp_speed_m_s,
             max_command_joint_speed_ratio: self.max_command_joint_speed_ratio,
             commands_limited: self.commands_limited,
+            following_error: self.following_error_ticks,
             observer_dropped: self.observer_dropped,
             receiver_queue_full: self.receiver_queue_full,
             robot_states_received: self.robot_states_received,

@@ -128,3 +128,50 @@ fn a_robot_that_never_sent_is_lost_only_after_the_connect_timeout() {
         .expect("lost after the connect timeout");
     assert!(lost.t_s > 0.99 && lost.t_s < 1.1, "lost at {} s", lost.t_s);
 }
+
+#[test]
+fn a_lagging_robot_brakes_the_setpoints_and_is_reported() {
+    use handover_live::datagram::RobotCommandMsg;
+    let case = common::case(0, 8.0);
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot.set_nonblocking(true).unwrap();
+    let state_tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut opts = common::options(&case);
+    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_state_listen = Some("127.0.0.1:0".parse().unwrap());
+    let q0 = case.exp.params.q0_rad.clone();
+    let mut buf = vec![0u8; 65536];
+    let mut last: Option<RobotCommandMsg> = None;
+    let mut worst: f64 = 0.0;
+    let (summary, _) = common::run_virtual(
+        &case,
+        case.plan.clone(),
+        &StreamFaults::default(),
+        &opts,
+        7.0,
+        |runner, clock, _| {
+            while let Ok(n) = robot.recv(&mut buf) {
+                last = Some(serde_json::from_slice(&buf[..n]).unwrap());
+            }
+            // The robot does only a third of each move from q0.
+            let q: Vec<f64> = match &last {
+                Some(c) => (0..7).map(|i| q0[i] + (c.q_rad[i] - q0[i]) / 3.0).collect(),
+                None => q0.clone(),
+            };
+            if let Some(c) = &last {
+                for (c, m) in c.q_rad.iter().zip(&q) {
+                    worst = worst.max((c - m).abs());
+                }
+            }
+            let t = clock.now().as_secs_f64();
+            let msg = serde_json::json!({"stamp_s": t, "q_rad": q}).to_string();
+            state_tx
+                .send_to(msg.as_bytes(), runner.robot_state_addr().unwrap())
+                .unwrap();
+        },
+    );
+    eprintln!("following_error {} worst {worst}", summary.following_error);
+    assert!(summary.following_error > 0);
+    // Braking holds the error near the threshold (one tick of motion beyond it).
+    assert!(worst < 0.12, "setpoint − measured {worst} rad");
+}
