@@ -22,6 +22,9 @@ pub(crate) struct Args {
     /// --to, only that.
     #[arg(long)]
     write_calib: Option<PathBuf>,
+    /// Overwrite an existing --write-calib file.
+    #[arg(long)]
+    force: bool,
     /// A recording (KinectReader CSV, skeleton-track CSV or Azure Kinect JSON), placed by the
     /// layout's `[person]` rule and seen by the virtual Kinects, as `handover sensors` does.
     #[arg(long)]
@@ -80,6 +83,19 @@ const FAULT_SEED_SALT: u64 = 0x5EED_0000;
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     check_flags(&args)?;
+    if let Some(out) = &args.write_calib {
+        let mut inputs: Vec<(&str, &std::path::Path)> = Vec::new();
+        for (flag, p) in [
+            ("--scenario", &args.scenario),
+            ("--views", &args.views),
+            ("--track", &args.track),
+        ] {
+            if let Some(p) = p {
+                inputs.push((flag, p.as_path()));
+            }
+        }
+        handover_results::check_output_not_input(out, &inputs)?;
+    }
     let mut poses = hp::SensorPoses::default();
     let mut plan = if let Some(dir) = &args.views {
         let calib = dir.join("sensors.toml");
@@ -148,8 +164,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(path) = &args.write_calib {
         let header = "# The true world_from_sensor of each sensor `handover stream` plays (for `handover live --calib`).\n";
-        std::fs::write(path, format!("{header}{}", poses.to_toml_string()))
+        let out = handover_results::AtomicFile::create(path, args.force)?;
+        std::fs::write(out.path(), format!("{header}{}", poses.to_toml_string()))
             .with_context(|| format!("writing {}", path.display()))?;
+        out.commit()?;
         eprintln!("wrote {}", path.display());
     }
     let Some(to) = args.to else {
@@ -239,6 +257,37 @@ mod tests {
         let mut argv = vec!["stream", "--test", "test1", "--to", "127.0.0.1:9"];
         argv.extend_from_slice(extra);
         check_flags(&Wrap::try_parse_from(argv).expect("parses").args)
+    }
+
+    #[test]
+    fn write_calib_needs_force_to_overwrite_and_is_not_an_input() {
+        let dir =
+            std::env::temp_dir().join(format!("handover-stream-calib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("calib.toml");
+        let _ = std::fs::remove_file(&out);
+        let args = |extra: &[&str]| {
+            let mut argv = vec!["stream", "--test", "test1", "--write-calib"];
+            argv.push(out.to_str().unwrap());
+            argv.extend_from_slice(extra);
+            Wrap::try_parse_from(argv).expect("parses").args
+        };
+        run(args(&[])).expect("first write");
+        assert!(
+            std::fs::read_to_string(&out)
+                .unwrap()
+                .contains("world_from_sensor")
+        );
+        let e = run(args(&[])).unwrap_err().to_string();
+        assert!(e.contains("force") || e.contains("exists"), "{e}");
+        run(args(&["--force"])).expect("overwrite with --force");
+        // The output may not be an input.
+        let e = format!(
+            "{:#}",
+            run(args(&["--force", "--scenario", out.to_str().unwrap()])).unwrap_err()
+        );
+        assert!(e.contains("--scenario"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
