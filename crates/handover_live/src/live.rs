@@ -71,6 +71,25 @@ pub const LINK_ORIGINS: usize = ROBOT_DOF + 2;
 pub const OBSERVER_CHANNEL_CAPACITY: usize = 64;
 /// A tick fires no sooner than this fraction of the sensor period after the previous one.
 pub const MIN_TICK_SPACING_PERIODS: f64 = 0.5;
+/// A setpoint further than this (rad, any joint) from the measured q is a following error:
+/// the command curve brakes until the robot has caught up.
+pub const FOLLOWING_ERROR_RAD: f64 = 0.05;
+/// The highest command rate accepted (`--robot-rate-hz`, Hz).
+pub const MAX_ROBOT_RATE_HZ: f64 = 2000.0;
+/// The longest session accepted (`--duration-s`, s: a day).
+pub const MAX_DURATION_S: f64 = 86_400.0;
+/// A sensor silent for longer than this (periods) is taken as restarted: its frame
+/// numbers and delays are forgotten.
+pub const SENDER_RESTART_GAP_PERIODS: f64 = 2.0;
+/// A frame number this far (or more) below the last one is a sender restart, not a
+/// reordered frame.
+pub const SENDER_RESTART_FRAMES_BACK: u64 = 30;
+/// The window (s) of the minimum-delay estimate (the minimum over this one and the one
+/// before).
+pub const MIN_DELAY_WINDOW_S: f64 = 5.0;
+/// How far (s) a frame's delay may be below the minimum-delay estimate and still lower it
+/// (a `stamp_s` further in the future is accepted but not trusted for the estimate).
+pub const MAX_STAMP_AHEAD_S: f64 = 0.05;
 /// With frames from only some live sensors, a tick waits this long (periods) for the rest.
 pub const WAIT_FOR_SENSORS_PERIODS: f64 = 0.5;
 /// With no new frame, a timer tick fires this long (periods) after the previous tick.
@@ -93,6 +112,9 @@ pub struct LiveOptions {
     pub robot_state_listen: Option<SocketAddr>,
     /// Robot state older than this (s) counts as lost: commanding stops. Default 0.1.
     pub robot_state_timeout_s: f64,
+    /// How long (s) the robot may take to send its first state before it counts as lost.
+    /// Default 10.
+    pub robot_state_connect_timeout_s: f64,
     /// Stop after this long (s); `None` runs until stopped (Ctrl-C).
     pub duration_s: Option<f64>,
     /// Output folder of `summary.json` (`None`: not written).
@@ -115,6 +137,7 @@ impl LiveOptions {
             robot_rate_hz: 250.0,
             robot_state_listen: None,
             robot_state_timeout_s: 0.1,
+            robot_state_connect_timeout_s: 10.0,
             duration_s: None,
             out: None,
             foxglove_port: Some(8765),
@@ -135,11 +158,32 @@ impl LiveOptions {
                 Err(LiveError::Config(format!("{name}: must be > 0, got {v}")))
             }
         };
-        positive("robot_rate_hz", self.robot_rate_hz)?;
+        let within = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(LiveError::Config(format!(
+                    "{name}: must be in [{lo}, {hi}], got {v}"
+                )))
+            }
+        };
+        within(
+            "robot_rate_hz (--robot-rate-hz)",
+            self.robot_rate_hz,
+            1.0,
+            MAX_ROBOT_RATE_HZ,
+        )?;
         positive("robot_state_timeout_s", self.robot_state_timeout_s)?;
+        within(
+            "robot_state_connect_timeout_s (--robot-state-connect-timeout-s)",
+            self.robot_state_connect_timeout_s,
+            0.0,
+            3600.0,
+        )?;
         positive("late_after_s", self.late_after_s)?;
         if let Some(d) = self.duration_s {
             positive("duration_s", d)?;
+            within("duration_s (--duration-s)", d, 0.0, MAX_DURATION_S)?;
         }
         Ok(())
     }
@@ -168,8 +212,9 @@ impl LiveSetup {
     /// `world_from_sensor` (name → pose, one or two).
     ///
     /// # Errors
-    /// [`LiveError::Config`] for a number of sensors other than 1 or 2 or an arm without 7
-    /// joints; the scenario's own errors.
+    /// [`LiveError::Config`] for a number of sensors other than 1 or 2, an arm without 7
+    /// joints or `fusion.max_age_s` of two sensor periods or more; the scenario's own
+    /// errors.
     pub fn new(
         scenario: Scenario,
         base_dir: Option<&Path>,
@@ -181,6 +226,16 @@ impl LiveSetup {
             return Err(LiveError::Config(format!(
                 "the calibration names {} sensors; live mode fuses 1 or 2",
                 sensors.len()
+            )));
+        }
+        // The watchdog brakes on a stale fusion; with views kept longer than two sensor
+        // periods a sensor outage would go unnoticed for that long.
+        let two_periods_s = 2.0 / scenario.rate_hz;
+        if scenario.fusion.max_age_s >= two_periods_s {
+            return Err(LiveError::Config(format!(
+                "fusion.max_age_s = {} s: live mode needs it below two sensor periods \
+                 ({two_periods_s:.4} s at rate_hz = {}) so that the watchdog brakes on an outage",
+                scenario.fusion.max_age_s, scenario.rate_hz
             )));
         }
         let (model, params, servo) = handover_sim::prepare_robot(&scenario, base_dir)?;
@@ -451,6 +506,16 @@ pub struct LiveSummary {
     pub command_send_errors: u64,
     /// Scheduled command slots skipped because the loop was late by more than a period.
     pub command_slots_missed: u64,
+    /// Highest tool speed between consecutive commands (m/s): at most the controller's
+    /// `max_tcp_speed_m_s`, enforced on the commands themselves.
+    pub max_command_tcp_speed_m_s: f64,
+    /// Highest joint speed between consecutive commands over that joint's limit (≤ 1).
+    pub max_command_joint_speed_ratio: f64,
+    /// Commands shortened to respect the TCP or joint speed cap.
+    pub commands_limited: u64,
+    /// Ticks (with `--robot-state-listen`) whose setpoint was more than
+    /// [`FOLLOWING_ERROR_RAD`] from the measured q on some joint: the command curve brakes.
+    pub following_error: u64,
     /// Snapshots the observer's full channel dropped.
     pub observer_dropped: u64,
     /// Datagrams the receiver thread dropped because its queue was full.
@@ -547,7 +612,10 @@ struct SensorSlot {
     pending: Option<Pending>,
     last_frame: Option<u64>,
     last_received: Option<TimeNs>,
+    /// The minimum receive − stamp delay (s) over the current window and the one before.
     min_delay_s: f64,
+    min_delay_prev_s: f64,
+    min_delay_window_start: Option<TimeNs>,
     was_alive: bool,
     counts: SensorCounts,
 }
@@ -583,6 +651,20 @@ pub struct LiveLoop {
     cmd_data: ArmData,
     cmd_q: [f64; ROBOT_DOF],
     cmd_qd: [f64; ROBOT_DOF],
+    /// The last command produced: its target time, joints, joint speeds and tool position.
+    last_cmd: Option<(TimeNs, [f64; ROBOT_DOF], [f64; ROBOT_DOF], Point3)>,
+    /// The TCP speed cap enforced on the commands (m/s).
+    cmd_tcp_cap_m_s: f64,
+    /// Per-joint speed limits enforced on the commands (rad/s; infinite without one).
+    cmd_joint_vmax: [f64; ROBOT_DOF],
+    /// Highest tool speed between consecutive commands (m/s).
+    max_command_tcp_speed_m_s: f64,
+    /// Highest |Δq|/Δt of any joint between consecutive commands, over its limit.
+    max_command_joint_speed_ratio: f64,
+    /// Commands shortened to respect the caps.
+    commands_limited: u64,
+    /// The last command was shortened.
+    last_cmd_limited: bool,
     // Robot link.
     robot: Option<UdpSocket>,
     cmd_buf: Vec<u8>,
@@ -592,6 +674,8 @@ pub struct LiveLoop {
     // Robot state.
     robot_state_used: bool,
     robot_state_timeout_ns: i64,
+    robot_state_connect_timeout_ns: i64,
+    following_error_ticks: u64,
     measured_q: Option<[f64; ROBOT_DOF]>,
     last_state_at: Option<TimeNs>,
     // Shutdown.
@@ -626,6 +710,15 @@ pub struct LiveLoop {
     observer_thread: Option<JoinHandle<()>>,
     observer_dropped: u64,
     receiver_queue_full: u64,
+}
+
+/// Sets its flag when dropped (also while unwinding).
+struct DoneGuard<'a>(&'a AtomicBool);
+
+impl Drop for DoneGuard<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
 }
 
 /// Most events kept (phase changes and the like).
@@ -670,7 +763,8 @@ impl LiveLoop {
         q0a.copy_from_slice(&q0[..ROBOT_DOF]);
         let tool_prev = Point3::from(core.data().base_from_tip.translation.vector);
         let rate_hz = s.rate_hz;
-        let capacity_s = options.duration_s.unwrap_or(3600.0) + 5.0;
+        // Preallocated for at most an hour (longer sessions keep their first hour).
+        let capacity_s = options.duration_s.unwrap_or(3600.0).min(3600.0) + 5.0;
         let samples_cap = (capacity_s * rate_hz * 1.3) as usize + 64;
         let names: Arc<[String]> = setup.sensors.iter().map(|(n, _)| n.clone()).collect();
         let slots = setup
@@ -682,6 +776,8 @@ impl LiveLoop {
                 last_frame: None,
                 last_received: None,
                 min_delay_s: f64::INFINITY,
+                min_delay_prev_s: f64::INFINITY,
+                min_delay_window_start: None,
                 was_alive: false,
                 counts: SensorCounts {
                     name: name.clone(),
@@ -708,6 +804,10 @@ impl LiveLoop {
             None => (None, None),
         };
         let robot_period_ns = (1e9 / options.robot_rate_hz).round() as i64;
+        let mut cmd_joint_vmax = [f64::INFINITY; ROBOT_DOF];
+        for (v, j) in cmd_joint_vmax.iter_mut().zip(&setup.model.joints) {
+            *v = j.limits.velocity.unwrap_or(f64::INFINITY);
+        }
         Ok(Self {
             cmd_data: setup.model.new_data(),
             model: setup.model.clone(),
@@ -735,6 +835,13 @@ impl LiveLoop {
             tool_prev,
             cmd_q: q0a,
             cmd_qd: [0.0; ROBOT_DOF],
+            last_cmd: None,
+            cmd_tcp_cap_m_s: setup.params.max_tcp_speed_m_s,
+            cmd_joint_vmax,
+            max_command_tcp_speed_m_s: 0.0,
+            max_command_joint_speed_ratio: 0.0,
+            commands_limited: 0,
+            last_cmd_limited: false,
             robot,
             cmd_buf: Vec::with_capacity(1024),
             next_command_at: start,
@@ -742,6 +849,8 @@ impl LiveLoop {
             commanding: options.robot_state_listen.is_none(),
             robot_state_used: options.robot_state_listen.is_some(),
             robot_state_timeout_ns: (options.robot_state_timeout_s * 1e9) as i64,
+            robot_state_connect_timeout_ns: (options.robot_state_connect_timeout_s * 1e9) as i64,
+            following_error_ticks: 0,
             measured_q: None,
             last_state_at: None,
             stopping: false,
@@ -899,14 +1008,47 @@ impl LiveLoop {
             .ok_or((DropReason::UnknownSensor, None))?;
         let late_after_s = self.late_after_s;
         let slot = &mut self.slots[i];
+        let period_ns = self.period_ns as f64;
+        // A sender restart (frames from 0 again), a silence of more than
+        // `SENDER_RESTART_GAP_PERIODS`, or a frame number far back (after one datagram with a
+        // huge number): forget the sender's frame numbers and delays.
+        let gap = slot
+            .last_received
+            .is_some_and(|t| (now.0 - t.0) as f64 > SENDER_RESTART_GAP_PERIODS * period_ns);
+        let jumped_back = slot
+            .last_frame
+            .is_some_and(|f| msg.frame < f && f - msg.frame > SENDER_RESTART_FRAMES_BACK);
+        if gap || jumped_back {
+            slot.last_frame = None;
+            slot.min_delay_s = f64::INFINITY;
+            slot.min_delay_prev_s = f64::INFINITY;
+            slot.min_delay_window_start = None;
+        }
         match slot.last_frame {
             Some(f) if msg.frame == f => return Err((DropReason::Duplicated, Some(i))),
             Some(f) if msg.frame < f => return Err((DropReason::Reordered, Some(i))),
             _ => {}
         }
         let delay_s = now.as_secs_f64() - msg.stamp_s;
-        slot.min_delay_s = slot.min_delay_s.min(delay_s);
-        if delay_s - slot.min_delay_s > late_after_s {
+        // The minimum delay over a sliding window (two of `MIN_DELAY_WINDOW_S`), so that
+        // one odd stamp cannot make every later frame late for good.
+        let window_ns = (MIN_DELAY_WINDOW_S * 1e9) as i64;
+        match slot.min_delay_window_start {
+            Some(t) if now.0 - t.0 < window_ns => {}
+            Some(_) => {
+                slot.min_delay_prev_s = slot.min_delay_s;
+                slot.min_delay_s = f64::INFINITY;
+                slot.min_delay_window_start = Some(now);
+            }
+            None => slot.min_delay_window_start = Some(now),
+        }
+        let estimate = slot.min_delay_s.min(slot.min_delay_prev_s);
+        // A stamp far ahead of the estimate (a future `stamp_s`) does not lower it.
+        if !estimate.is_finite() || delay_s >= estimate - MAX_STAMP_AHEAD_S {
+            slot.min_delay_s = slot.min_delay_s.min(delay_s);
+        }
+        let estimate = slot.min_delay_s.min(slot.min_delay_prev_s);
+        if delay_s - estimate > late_after_s {
             return Err((DropReason::Late, Some(i)));
         }
         self.sender_to_received.record_us(delay_s * 1e6);
@@ -973,8 +1115,12 @@ impl LiveLoop {
         self.maybe_tick(clock);
         let now = clock.now();
         if self.robot_state_used && !self.robot_state_lost {
-            let since = self.last_state_at.unwrap_or(self.start);
-            if now.0 - since.0 > self.robot_state_timeout_ns {
+            // Before the first state, the (longer) connect timeout applies.
+            let (since, timeout) = match self.last_state_at {
+                Some(t) => (t, self.robot_state_timeout_ns),
+                None => (self.start, self.robot_state_connect_timeout_ns),
+            };
+            if now.0 - since.0 > timeout {
                 self.robot_state_lost = true;
                 self.commanding = false;
                 tracing::error!(
@@ -1073,19 +1219,47 @@ impl LiveLoop {
         // The arm's state at the tick.
         // With a measured robot, the controller sees the measured q (and the commanded
         // q̇ at this time); the command curve continues from the current setpoint.
-        let measured = match (self.robot_state_used, self.measured_q) {
-            (true, Some(mq)) => {
-                let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
-                self.segment.eval(started, self.period_s, &mut cq, &mut cqd);
-                self.q.copy_from_slice(&mq);
-                self.qd.copy_from_slice(&cqd);
-                Some((cq, cqd))
-            }
+        // Without one, the arm is taken at the setpoint (the command curve at the real
+        // time of the tick, however long since the last tick). Either way the new segment
+        // starts from that setpoint, or from the last command if the caps shortened it,
+        // so the commands stay continuous.
+        let (cq, cqd) = match self.last_cmd {
+            // The last command was shortened by the caps: it is behind the curve.
+            Some((_, q, qd, _)) if self.last_cmd_limited => (q, qd),
             _ => {
-                self.q.copy_from_slice(&self.q1);
-                self.qd.copy_from_slice(&self.qd1);
-                None
+                let (mut cq, mut cqd) = ([0.0; ROBOT_DOF], [0.0; ROBOT_DOF]);
+                // At most to the end of its extrapolation (where it would stop at once).
+                let end = self.segment.t0.0
+                    + (self.period_ns as f64 * (1.0 + EXTRAPOLATE_PERIODS)) as i64;
+                let at = TimeNs(started.0.min(end));
+                self.segment.eval(at, self.period_s, &mut cq, &mut cqd);
+                (cq, cqd)
             }
+        };
+        // Following error: a setpoint too far from the measured q brakes the command curve
+        // (from the setpoint) until the robot has caught up.
+        let mut following_error = false;
+        match (self.robot_state_used, self.measured_q) {
+            (true, Some(mq)) => {
+                self.q.copy_from_slice(&mq);
+                following_error = cq
+                    .iter()
+                    .zip(&mq)
+                    .any(|(c, m)| (c - m).abs() > FOLLOWING_ERROR_RAD);
+            }
+            _ => self.q.copy_from_slice(&cq),
+        }
+        if following_error {
+            self.following_error_ticks += 1;
+        }
+        self.qd.copy_from_slice(&cqd);
+        // The real time since the last tick (ticks come T/2 to 1.25 T apart), clamped.
+        let dt_s = match self.last_tick_at {
+            Some(last) => ((started.0 - last.0) as f64 * 1e-9).clamp(
+                MIN_TICK_SPACING_PERIODS * self.period_s,
+                2.0 * self.period_s,
+            ),
+            None => self.period_s,
         };
         let c = self.core.sense_and_control(
             &self.model,
@@ -1093,7 +1267,7 @@ impl LiveLoop {
             &self.q,
             &self.qd,
             t_data,
-            self.period_s,
+            dt_s,
             &mut self.qd_cmd,
         );
         if with_frames {
@@ -1101,18 +1275,13 @@ impl LiveLoop {
             self.received_to_fused.record_us(fused_us);
         }
         // Prediction one period ahead by the servo model (its stop ramp while braking).
-        let servo_status = if self.stopping {
+        let servo_status = if self.stopping || following_error {
             ControlStatus::StaleInput
         } else {
             c.status
         };
-        if let Some((cq, cqd)) = measured {
-            self.q1.copy_from_slice(&cq);
-            self.qd1.copy_from_slice(&cqd);
-        } else {
-            self.q1.copy_from_slice(&self.q);
-            self.qd1.copy_from_slice(&self.qd);
-        }
+        self.q1.copy_from_slice(&cq);
+        self.qd1.copy_from_slice(&cqd);
         let mut seg = Segment::at_rest([0.0; ROBOT_DOF]);
         seg.t0 = started;
         seg.q0.copy_from_slice(&self.q1);
@@ -1162,7 +1331,8 @@ impl LiveLoop {
         }
         let data = self.core.data();
         let tool = Point3::from(data.base_from_tip.translation.vector);
-        let tcp_speed_m_s = (tool - self.tool_prev).norm() / self.period_s;
+        // Over the real time since the last tick (the model advances by it).
+        let tcp_speed_m_s = (tool - self.tool_prev).norm() / dt_s;
         self.tool_prev = tool;
         let mut q = [0.0; ROBOT_DOF];
         let mut qd = [0.0; ROBOT_DOF];
@@ -1223,6 +1393,7 @@ impl LiveLoop {
         self.segment
             .eval(target, self.period_s, &mut self.cmd_q, &mut self.cmd_qd);
         forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+        self.limit_command(target);
         let tool = self.cmd_data.base_from_tip.translation.vector;
         let status = if self.stopping {
             "shutdown"
@@ -1247,6 +1418,74 @@ impl LiveLoop {
         {
             self.command_send_errors += 1;
         }
+    }
+
+    /// Enforces the caps on the command at `target` against the last one: no joint faster
+    /// than its limit and the tool no faster than `max_tcp_speed_m_s` (the step is
+    /// shortened in joint space); records the commanded speeds. `cmd_data` is at `cmd_q`
+    /// on entry and on return.
+    #[allow(clippy::needless_range_loop)] // Parallel per-joint arrays.
+    fn limit_command(&mut self, target: TimeNs) {
+        let tool = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+        let Some((t_prev, q_prev, _, tool_prev)) = self.last_cmd else {
+            self.last_cmd = Some((target, self.cmd_q, self.cmd_qd, tool));
+            return;
+        };
+        let dt = (target.0 - t_prev.0) as f64 * 1e-9;
+        let mut step = [0.0; ROBOT_DOF];
+        for ((s, q), p) in step.iter_mut().zip(&self.cmd_q).zip(&q_prev) {
+            *s = q - p;
+        }
+        let mut scale: f64 = 1.0;
+        for (s, v) in step.iter().zip(&self.cmd_joint_vmax) {
+            if s.abs() > v * dt.max(0.0) {
+                scale = scale.min(v * dt.max(0.0) / s.abs());
+            }
+        }
+        let limit_m = self.cmd_tcp_cap_m_s * dt.max(0.0);
+        let mut dist = (tool - tool_prev).norm();
+        self.last_cmd_limited = scale < 1.0 || dist > limit_m;
+        if self.last_cmd_limited {
+            self.commands_limited += 1;
+            // The tool step shrinks about linearly with the joint step; a few rounds
+            // absorb the curvature.
+            for _ in 0..6 {
+                for i in 0..ROBOT_DOF {
+                    self.cmd_q[i] = q_prev[i] + scale * step[i];
+                }
+                forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+                let t = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+                dist = (t - tool_prev).norm();
+                if dist <= limit_m {
+                    break;
+                }
+                scale *= if dist > 0.0 {
+                    (limit_m / dist * 0.999).min(0.999)
+                } else {
+                    0.0
+                };
+            }
+            if dist > limit_m {
+                self.cmd_q = q_prev;
+                forward_kinematics(&self.model, &mut self.cmd_data, &self.cmd_q);
+                dist = 0.0;
+            }
+            if dt > 0.0 {
+                for i in 0..ROBOT_DOF {
+                    let v = (self.cmd_q[i] - q_prev[i]) / dt;
+                    self.cmd_qd[i] = self.cmd_qd[i].clamp(-v.abs(), v.abs());
+                }
+            }
+        }
+        if dt > 0.0 {
+            self.max_command_tcp_speed_m_s = self.max_command_tcp_speed_m_s.max(dist / dt);
+            for i in 0..ROBOT_DOF {
+                let r = (self.cmd_q[i] - q_prev[i]).abs() / dt / self.cmd_joint_vmax[i];
+                self.max_command_joint_speed_ratio = self.max_command_joint_speed_ratio.max(r);
+            }
+        }
+        let tool = Point3::from(self.cmd_data.base_from_tip.translation.vector);
+        self.last_cmd = Some((target, self.cmd_q, self.cmd_qd, tool));
     }
 
     /// Ends the session at `now`: stops the observer thread and computes the summary.
@@ -1274,6 +1513,10 @@ impl LiveLoop {
             commands: self.commands,
             command_send_errors: self.command_send_errors,
             command_slots_missed: self.command_slots_missed,
+            max_command_tcp_speed_m_s: self.max_command_tcp_speed_m_s,
+            max_command_joint_speed_ratio: self.max_command_joint_speed_ratio,
+            commands_limited: self.commands_limited,
+            following_error: self.following_error_ticks,
             observer_dropped: self.observer_dropped,
             receiver_queue_full: self.receiver_queue_full,
             robot_states_received: self.robot_states_received,
@@ -1575,8 +1818,10 @@ impl LiveRunner {
                 }
                 Ok(())
             });
+            // Set on every exit, a panic included, so the receiver ends and the scope returns.
+            let guard = DoneGuard(&done);
             let result = self.run_loop(clock, stop, &rx);
-            done.store(true, Ordering::Relaxed);
+            drop(guard);
             let received = receiver
                 .join()
                 .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
@@ -1699,6 +1944,39 @@ pub fn run_live(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn out_of_range_rates_and_durations_are_refused_by_name() {
+        let mut o = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+        assert!(o.validate().is_ok());
+        for bad in [1e10, 0.5, f64::NAN] {
+            o.robot_rate_hz = bad;
+            let e = o.validate().unwrap_err().to_string();
+            assert!(
+                e.starts_with("robot_rate_hz (--robot-rate-hz): must be in [1, 2000]"),
+                "{e}"
+            );
+        }
+        o.robot_rate_hz = 2000.0;
+        for bad in [1e9, f64::INFINITY, 0.0] {
+            o.duration_s = Some(bad);
+            let e = o.validate().unwrap_err().to_string();
+            assert!(e.starts_with("duration_s"), "{e}");
+        }
+        o.duration_s = Some(86_400.0);
+        assert!(o.validate().is_ok());
+    }
+
+    #[test]
+    fn the_done_guard_sets_its_flag_on_unwind() {
+        let done = AtomicBool::new(false);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let _g = DoneGuard(&done);
+            panic!("loop thread");
+        }));
+        assert!(r.is_err());
+        assert!(done.load(Ordering::Relaxed));
+    }
 
     #[test]
     fn hermite_segment_matches_its_ends_and_holds_after() {

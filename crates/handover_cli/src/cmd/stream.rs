@@ -22,6 +22,9 @@ pub(crate) struct Args {
     /// --to, only that.
     #[arg(long)]
     write_calib: Option<PathBuf>,
+    /// Overwrite an existing --write-calib file.
+    #[arg(long)]
+    force: bool,
     /// A recording (KinectReader CSV, skeleton-track CSV or Azure Kinect JSON), placed by the
     /// layout's `[person]` rule and seen by the virtual Kinects, as `handover sensors` does.
     #[arg(long)]
@@ -79,6 +82,20 @@ pub(crate) struct Args {
 const FAULT_SEED_SALT: u64 = 0x5EED_0000;
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
+    check_flags(&args)?;
+    if let Some(out) = &args.write_calib {
+        let mut inputs: Vec<(&str, &std::path::Path)> = Vec::new();
+        for (flag, p) in [
+            ("--scenario", &args.scenario),
+            ("--views", &args.views),
+            ("--track", &args.track),
+        ] {
+            if let Some(p) = p {
+                inputs.push((flag, p.as_path()));
+            }
+        }
+        handover_results::check_output_not_input(out, &inputs)?;
+    }
     let mut poses = hp::SensorPoses::default();
     let mut plan = if let Some(dir) = &args.views {
         let calib = dir.join("sensors.toml");
@@ -147,8 +164,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(path) = &args.write_calib {
         let header = "# The true world_from_sensor of each sensor `handover stream` plays (for `handover live --calib`).\n";
-        std::fs::write(path, format!("{header}{}", poses.to_toml_string()))
+        let out = handover_results::AtomicFile::create(path, args.force)?;
+        std::fs::write(out.path(), format!("{header}{}", poses.to_toml_string()))
             .with_context(|| format!("writing {}", path.display()))?;
+        out.commit()?;
         eprintln!("wrote {}", path.display());
     }
     let Some(to) = args.to else {
@@ -187,4 +206,103 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         report.send_errors
     );
     Ok(())
+}
+
+/// The longest stream (`--duration-s`, s: a day).
+const MAX_STREAM_DURATION_S: f64 = 86_400.0;
+
+/// Refuses out-of-range numeric flags (naming the flag and its range) before any plan is
+/// built.
+fn check_flags(args: &Args) -> anyhow::Result<()> {
+    let within = |flag: &str, v: f64, lo: f64, hi: f64| -> anyhow::Result<()> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            anyhow::bail!("{flag}: must be in [{lo}, {hi}], got {v}")
+        }
+    };
+    if let Some(d) = args.duration_s
+        && !(d.is_finite() && d > 0.0 && d <= MAX_STREAM_DURATION_S)
+    {
+        anyhow::bail!("--duration-s: must be in (0, {MAX_STREAM_DURATION_S}], got {d}");
+    }
+    within("--drop-prob", args.drop_prob, 0.0, 1.0)?;
+    within("--delay-s", args.delay_s, 0.0, 10.0)?;
+    within("--jitter-s", args.jitter_s, 0.0, 10.0)?;
+    within("--junk-rate-hz", args.junk_rate_hz, 0.0, 10_000.0)?;
+    if let Some(t) = args.outage_start_s {
+        within("--outage-start-s", t, 0.0, MAX_STREAM_DURATION_S)?;
+    }
+    within(
+        "--outage-duration-s",
+        args.outage_duration_s,
+        0.0,
+        MAX_STREAM_DURATION_S,
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser as _;
+
+    #[derive(clap::Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn check(extra: &[&str]) -> anyhow::Result<()> {
+        let mut argv = vec!["stream", "--test", "test1", "--to", "127.0.0.1:9"];
+        argv.extend_from_slice(extra);
+        check_flags(&Wrap::try_parse_from(argv).expect("parses").args)
+    }
+
+    #[test]
+    fn write_calib_needs_force_to_overwrite_and_is_not_an_input() {
+        let dir =
+            std::env::temp_dir().join(format!("handover-stream-calib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("calib.toml");
+        let _ = std::fs::remove_file(&out);
+        let args = |extra: &[&str]| {
+            let mut argv = vec!["stream", "--test", "test1", "--write-calib"];
+            argv.push(out.to_str().unwrap());
+            argv.extend_from_slice(extra);
+            Wrap::try_parse_from(argv).expect("parses").args
+        };
+        run(args(&[])).expect("first write");
+        assert!(
+            std::fs::read_to_string(&out)
+                .unwrap()
+                .contains("world_from_sensor")
+        );
+        let e = run(args(&[])).unwrap_err().to_string();
+        assert!(e.contains("force") || e.contains("exists"), "{e}");
+        run(args(&["--force"])).expect("overwrite with --force");
+        // The output may not be an input.
+        let e = format!(
+            "{:#}",
+            run(args(&["--force", "--scenario", out.to_str().unwrap()])).unwrap_err()
+        );
+        assert!(e.contains("--scenario"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn out_of_range_flags_are_refused_by_name() {
+        assert!(check(&[]).is_ok());
+        for (flag, v) in [
+            ("--duration-s", "1e9"),
+            ("--duration-s", "inf"),
+            ("--drop-prob", "1.5"),
+            ("--delay-s", "11"),
+            ("--jitter-s", "NaN"),
+            ("--junk-rate-hz", "1e12"),
+        ] {
+            let e = check(&[flag, v]).unwrap_err().to_string();
+            assert!(e.starts_with(flag), "{flag} {v}: {e}");
+        }
+    }
 }
