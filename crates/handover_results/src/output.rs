@@ -56,6 +56,24 @@ fn sibling(dest: &Path, tag: &str) -> Result<(PathBuf, PathBuf), ResultsError> {
     Ok((parent.clone(), parent.join(hidden)))
 }
 
+/// The destination `dest` as the file system will see it: absolute, with every `.` and `..`
+/// resolved (a `..` after a folder that does not exist yet is resolved by name, as
+/// `create_dir_all` would), and the parent's symbolic links resolved. The last component is
+/// kept as given, so a symbolic link named as the output is replaced, not its target. A
+/// destination ending in `..` or `.` is the folder it names.
+fn resolve_dest(dest: &Path) -> PathBuf {
+    match dest.components().next_back() {
+        Some(std::path::Component::Normal(name)) => {
+            let parent = match dest.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            canonical(parent).join(name)
+        }
+        _ => canonical(dest),
+    }
+}
+
 /// The marker file [`AtomicDir`] writes into every output folder: `--force` replaces only a
 /// folder that holds it (or an empty one), so it never deletes a folder it did not write.
 pub const OUTPUT_MARKER: &str = ".handover-output";
@@ -124,8 +142,10 @@ fn pid_alive(pid: u32) -> bool {
     }
 }
 
-/// Removes `.<name>.tmp-<pid>` and `.<name>.old-<pid>` folders in `parent` left by a killed
-/// earlier run whose process `pid` is no longer alive.
+/// Removes `.<name>.old-<pid>` folders in `parent` left by a killed earlier run whose
+/// process `pid` is no longer alive: an earlier output already replaced. A killed run's
+/// `.<name>.tmp-<pid>` is left alone: it may hold the only copy of a partial recording (a
+/// live session), so only its owner may delete it.
 fn remove_stale(parent: &Path, name: &std::ffi::OsStr) {
     let Ok(entries) = std::fs::read_dir(parent) else {
         return;
@@ -141,8 +161,7 @@ fn remove_stale(parent: &Path, name: &std::ffi::OsStr) {
             continue;
         };
         let pid = rest
-            .strip_prefix(".tmp-")
-            .or_else(|| rest.strip_prefix(".old-"))
+            .strip_prefix(".old-")
             .and_then(|p| p.parse::<u32>().ok());
         if let Some(pid) = pid
             && pid != std::process::id()
@@ -152,6 +171,36 @@ fn remove_stale(parent: &Path, name: &std::ffi::OsStr) {
             let _ = std::fs::remove_dir_all(e.path());
         }
     }
+}
+
+/// Refuses to replace `dest` (shown to the user as `shown`) unless it does not exist, is an
+/// empty folder, or, with `force`, is an earlier output (holds [`OUTPUT_MARKER`]). Checked
+/// when the output is prepared and again just before it is committed, so a folder that
+/// appeared at the destination meanwhile is never deleted.
+fn check_replaceable(shown: &Path, dest: &Path, force: bool) -> Result<(), ResultsError> {
+    if !dest.exists() {
+        return Ok(());
+    }
+    if !dest.is_dir() {
+        return Err(refuse(shown, "exists and is not a folder"));
+    }
+    if non_empty_dir(dest)? {
+        if !force {
+            return Err(refuse(
+                shown,
+                "is not empty; give --force to replace it whole, or choose another --out",
+            ));
+        }
+        if !dest.join(OUTPUT_MARKER).is_file() {
+            return Err(refuse(
+                shown,
+                format!(
+                    "is not empty and not an earlier output of handover (no {OUTPUT_MARKER} in it), so --force does not replace it; choose another --out, or empty or remove the folder yourself"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// True if `dir` is a folder holding at least one entry.
@@ -167,8 +216,13 @@ fn non_empty_dir(dir: &Path) -> Result<bool, ResultsError> {
 /// the destination is untouched.
 #[derive(Debug)]
 pub struct AtomicDir {
+    /// The destination as the user gave it (for messages).
     dest: PathBuf,
+    /// The destination resolved ([`resolve_dest`]): what is checked and replaced.
+    resolved: PathBuf,
     tmp: PathBuf,
+    /// `--force`: an earlier output at the destination may be replaced.
+    force: bool,
     /// Parent folders `create` made, deepest first (removed again if not committed).
     created: Vec<PathBuf>,
     committed: bool,
@@ -186,38 +240,22 @@ impl AtomicDir {
     /// a non-empty folder without the marker (not an earlier output); [`ResultsError::Io`] if
     /// the temporary folder cannot be made.
     pub fn create(dest: &Path, force: bool) -> Result<Self, ResultsError> {
-        let canon = canonical(dest);
+        let shown = dest;
+        let dest = resolve_dest(dest);
+        let canon = canonical(&dest);
         let cwd = std::env::current_dir().ok().map(|c| canonical(&c));
         let home = std::env::var_os("HOME")
             .filter(|h| !h.is_empty())
             .map(|h| canonical(Path::new(&h)));
-        refuse_dangerous(dest, &canon, cwd.as_deref(), home.as_deref())?;
-        let (parent, tmp) = sibling(dest, "tmp")?;
-        if dest.exists() {
-            if !dest.is_dir() {
-                return Err(refuse(dest, "exists and is not a folder"));
-            }
-            if non_empty_dir(dest)? {
-                if !force {
-                    return Err(refuse(
-                        dest,
-                        "is not empty; give --force to replace it whole, or choose another --out",
-                    ));
-                }
-                if !dest.join(OUTPUT_MARKER).is_file() {
-                    return Err(refuse(
-                        dest,
-                        format!(
-                            "is not empty and not an earlier output of handover (no {OUTPUT_MARKER} in it), so --force does not replace it; choose another --out, or empty or remove the folder yourself"
-                        ),
-                    ));
-                }
-            }
-        }
+        refuse_dangerous(shown, &canon, cwd.as_deref(), home.as_deref())?;
+        let (parent, tmp) = sibling(&dest, "tmp")?;
+        check_replaceable(shown, &dest, force)?;
         let created = create_parents(&parent)?;
         let dir = Self {
-            dest: dest.to_path_buf(),
+            dest: shown.to_path_buf(),
+            resolved: dest.clone(),
             tmp,
+            force,
             created,
             committed: false,
         };
@@ -248,6 +286,13 @@ impl AtomicDir {
         &self.dest
     }
 
+    /// Gives up the rename and keeps the temporary folder as it is (for an output that is
+    /// worth keeping after an error, e.g. a live session's recording); returns its path.
+    pub fn keep(mut self) -> PathBuf {
+        self.committed = true;
+        self.tmp.clone()
+    }
+
     /// Moves the temporary folder to the destination. An existing destination (empty, or
     /// any with `force`) is first renamed aside, then removed after the new one is in place;
     /// if the final rename fails, the old one is put back.
@@ -255,21 +300,31 @@ impl AtomicDir {
     /// # Errors
     /// [`ResultsError::Io`] naming the folder whose rename or removal failed.
     pub fn commit(mut self) -> Result<PathBuf, ResultsError> {
-        let old = if self.dest.exists() {
-            let (_, old) = sibling(&self.dest, "old")?;
+        // The destination may have changed since `create` (a long run): check it again, and
+        // on a refusal keep the finished output in its temporary folder and say where.
+        if let Err(e) = check_replaceable(&self.dest, &self.resolved, self.force) {
+            let kept = self.keep();
+            return Err(ResultsError::Output {
+                path: kept.clone(),
+                reason: format!("was kept: the output is complete there, but {e}"),
+            });
+        }
+        let old = if self.resolved.exists() {
+            let (_, old) = sibling(&self.resolved, "old")?;
             if old.exists() {
                 std::fs::remove_dir_all(&old).map_err(|e| ResultsError::io(&old, e))?;
             }
-            std::fs::rename(&self.dest, &old).map_err(|e| ResultsError::io(&self.dest, e))?;
+            std::fs::rename(&self.resolved, &old)
+                .map_err(|e| ResultsError::io(&self.resolved, e))?;
             Some(old)
         } else {
             None
         };
-        if let Err(e) = std::fs::rename(&self.tmp, &self.dest) {
+        if let Err(e) = std::fs::rename(&self.tmp, &self.resolved) {
             if let Some(old) = &old {
-                let _ = std::fs::rename(old, &self.dest);
+                let _ = std::fs::rename(old, &self.resolved);
             }
-            return Err(ResultsError::io(&self.dest, e));
+            return Err(ResultsError::io(&self.resolved, e));
         }
         self.committed = true;
         if let Some(old) = old {
@@ -357,6 +412,35 @@ fn canonical(path: &Path) -> PathBuf {
     if let Ok(p) = path.canonicalize() {
         return p;
     }
+    // Resolve `.` and `..` first: a `..` after an existing folder is its physical parent
+    // (symbolic links resolved, as the kernel does), after a missing one the name is dropped
+    // (as `create_dir_all` would create and leave it). Without this, `missing/../x` kept
+    // its `..` and was compared (and replaced) as a different folder than `x`.
+    let absolute = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        match std::env::current_dir() {
+            Ok(c) => c.join(path),
+            Err(_) => path.to_path_buf(),
+        }
+    };
+    let mut lexical = PathBuf::new();
+    for c in absolute.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                if let Ok(real) = lexical.canonicalize() {
+                    lexical = real;
+                }
+                lexical.pop();
+            }
+            other => lexical.push(other.as_os_str()),
+        }
+    }
+    if let Ok(p) = lexical.canonicalize() {
+        return p;
+    }
+    let path = lexical.as_path();
     let mut rest = Vec::new();
     let mut cur = path;
     loop {
@@ -514,17 +598,21 @@ mod tests {
             assert!(parent.path().join("a/b").is_dir());
         }
         assert_eq!(std::fs::read_dir(parent.path()).unwrap().count(), 0);
-        // A temporary folder of a process that is gone (pid beyond any live one) is removed;
-        // one of a live process (ours is skipped; pid 1 is alive) stays.
-        let stale = parent.path().join(".out.tmp-4000000000");
-        let live = parent.path().join(".out.tmp-1");
-        std::fs::create_dir(&stale).unwrap();
-        std::fs::create_dir(&live).unwrap();
+        // A replaced earlier output of a process that is gone (pid beyond any live one) is
+        // removed; a killed run's temporary folder stays (it may hold a partial live
+        // recording), and so does one of a live process (pid 1 is alive).
+        let stale_old = parent.path().join(".out.old-4000000000");
+        let stale_tmp = parent.path().join(".out.tmp-4000000000");
+        let live = parent.path().join(".out.old-1");
+        for d in [&stale_old, &stale_tmp, &live] {
+            std::fs::create_dir(d).unwrap();
+        }
         let out = parent.path().join("out");
         AtomicDir::create(&out, false).unwrap().commit().unwrap();
         if cfg!(target_os = "linux") {
-            assert!(!stale.exists());
+            assert!(!stale_old.exists());
         }
+        assert!(stale_tmp.exists());
         assert!(live.exists());
         // The same for a file.
         {
@@ -532,6 +620,51 @@ mod tests {
             assert!(parent.path().join("x/y").is_dir());
         }
         assert!(!parent.path().join("x").exists());
+    }
+
+    /// `missing/../x` is `x`: a user's non-empty folder `x` reached through a `..` after a
+    /// folder that does not exist is refused like `x` itself (it was deleted at commit,
+    /// without `--force`, when `..` hid it from the checks).
+    #[test]
+    fn a_dot_dot_after_a_missing_folder_is_the_folder_it_names() {
+        let parent = tempfile::tempdir().unwrap();
+        let mine = parent.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        std::fs::write(mine.join("thesis.tex"), "x").unwrap();
+        let sneaky = parent.path().join("missing/../mine");
+        let e = AtomicDir::create(&sneaky, false).unwrap_err().to_string();
+        assert!(e.contains("is not empty"), "{e}");
+        let e = AtomicDir::create(&sneaky, true).unwrap_err().to_string();
+        assert!(e.contains("not an earlier output"), "{e}");
+        assert!(mine.join("thesis.tex").is_file());
+        assert!(!parent.path().join("missing").exists());
+        // As an output of a run, `x/../y` writes `y`.
+        let dir = AtomicDir::create(&parent.path().join("missing/../fresh"), false).unwrap();
+        std::fs::write(dir.path().join("a"), "1").unwrap();
+        dir.commit().unwrap();
+        assert!(parent.path().join("fresh/a").is_file());
+        assert!(!parent.path().join("missing").exists());
+    }
+
+    /// A folder that appears at the destination while the output is being written (a
+    /// second run, the user) is not deleted at commit; the finished output is kept in its
+    /// temporary folder and the error says where.
+    #[test]
+    fn commit_checks_the_destination_again() {
+        let parent = tempfile::tempdir().unwrap();
+        let out = parent.path().join("out");
+        let dir = AtomicDir::create(&out, false).unwrap();
+        std::fs::write(dir.path().join("summary.json"), "{}").unwrap();
+        let tmp = dir.path().to_path_buf();
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        let e = dir.commit().unwrap_err().to_string();
+        assert!(e.contains("was kept") && e.contains("is not empty"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+            "mine"
+        );
+        assert!(tmp.join("summary.json").is_file());
     }
 
     #[test]

@@ -70,8 +70,8 @@ pub use limits::{braking_speed_bounds, clamp_to_position_limits, scale_to_speed_
 pub use model::{ArmData, ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
 pub use servo::{DEFAULT_SERVO_TIME_CONSTANT_S, FirstOrderServo, stop_time_s};
 pub use urdf::{
-    DEFAULT_URDF_CAPSULE_RADIUS_M, MAX_CHAIN_JOINTS, MAX_URDF_ELEMENTS, UrdfArm, UrdfOptions,
-    UrdfWarning, load_urdf_file, load_urdf_str,
+    DEFAULT_URDF_CAPSULE_RADIUS_M, MAX_CHAIN_JOINTS, MAX_URDF_BYTES, MAX_URDF_ELEMENTS, UrdfArm,
+    UrdfOptions, UrdfWarning, load_urdf_file, load_urdf_str,
 };
 
 #[cfg(test)]

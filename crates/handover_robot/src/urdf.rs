@@ -73,6 +73,11 @@ pub const MAX_CHAIN_LENGTH_M: f64 = 100.0;
 /// 20,000 joints) a fast error instead of minutes of kinematics.
 pub const MAX_URDF_ELEMENTS: usize = 1000;
 
+/// Largest URDF file read (bytes, 16 MiB; the built-in iiwa's is about 10 kB, and a mesh-less
+/// 1000-element file well under 1 MiB): checked before the file is read, so that memory stays
+/// bounded whatever the file holds.
+pub const MAX_URDF_BYTES: u64 = 16 * 1024 * 1024;
+
 /// Largest accepted number of joints (moving or fixed) on the chain from base to tip.
 pub const MAX_CHAIN_JOINTS: usize = 64;
 use crate::model::{ArmModel, JointKind, JointLimits, JointModel, LinkCapsule};
@@ -227,6 +232,20 @@ pub fn load_urdf_file(
     options: &UrdfOptions,
 ) -> Result<UrdfArm, RobotError> {
     let path = path.as_ref();
+    let bytes = std::fs::metadata(path)
+        .map_err(|source| RobotError::Io {
+            path: path.to_owned(),
+            source,
+        })?
+        .len();
+    if bytes > MAX_URDF_BYTES {
+        return Err(RobotError::TooLarge {
+            file: Some(path.to_owned()),
+            what: "bytes".into(),
+            count: usize::try_from(bytes).unwrap_or(usize::MAX),
+            max: MAX_URDF_BYTES as usize,
+        });
+    }
     let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
         path: path.to_owned(),
         source,

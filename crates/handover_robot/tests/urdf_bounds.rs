@@ -116,3 +116,20 @@ fn a_20000_joint_urdf_is_a_fast_error_naming_the_file_and_count() {
         .is_ok()
     );
 }
+
+/// A file over `MAX_URDF_BYTES` is refused from its size, before it is read or parsed.
+#[test]
+fn an_oversized_urdf_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.urdf");
+    let f = std::fs::File::create(&path).unwrap();
+    // A sparse file: no 16 MiB written, but its length is over the bound.
+    f.set_len(handover_robot::MAX_URDF_BYTES + 1).unwrap();
+    let e = handover_robot::load_urdf_file(&path, &UrdfOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("huge.urdf") && e.contains("bytes") && e.contains("16777216"),
+        "{e}"
+    );
+}

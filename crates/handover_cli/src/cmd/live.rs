@@ -113,6 +113,9 @@ pub(crate) fn load_scenario(
 
 pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     let (scenario, base_dir) = load_scenario(args.scenario.as_ref())?;
+    // Every file the scenario names (robot.model, recordings) is an input too: --force
+    // must never delete one.
+    let scenario_inputs = scenario.input_paths(base_dir.as_deref());
     let setup = hl::LiveSetup::from_calib_file(scenario, base_dir.as_deref(), &args.calib)
         .with_context(|| format!("setting up from {}", args.calib.display()))?;
     let mut options = hl::LiveOptions::new(args.listen);
@@ -128,6 +131,11 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         &[("--calib", args.calib.as_path())]
             .into_iter()
             .chain(args.scenario.as_deref().map(|p| ("--scenario", p)))
+            .chain(
+                scenario_inputs
+                    .iter()
+                    .map(|(k, p)| (k.as_str(), p.as_path())),
+            )
             .collect::<Vec<_>>(),
     )?;
     let out = handover_results::AtomicDir::create(&args.out, args.force)?;
@@ -167,7 +175,18 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     }
     let observer: Box<dyn hl::LiveObserver> =
         Box::new(super::live_view::FoxgloveObserver::new(viz));
-    let summary = hl::run_live(&setup, &options, Some(observer), &stop)?;
+    let summary = match hl::run_live(&setup, &options, Some(observer), &stop) {
+        Ok(summary) => summary,
+        // The session's recording is worth keeping after an error: leave the temporary
+        // folder (live.mcap, and summary.json if it was written) and name it.
+        Err(e) => {
+            let kept = out.keep();
+            return Err(anyhow::Error::new(e).context(format!(
+                "the live session failed; what it recorded is kept in {}",
+                kept.display()
+            )));
+        }
+    };
     out.commit()?;
     let p = |x: Option<f64>| x.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     let lat = &summary.latency.receive_to_command_us;

@@ -89,11 +89,30 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             ("--scenario", &args.scenario),
             ("--views", &args.views),
             ("--track", &args.track),
+            ("--layout", &args.layout),
         ] {
             if let Some(p) = p {
                 inputs.push((flag, p.as_path()));
             }
         }
+        // The views' own calibration is read too.
+        let views_calib = args.views.as_ref().map(|d| d.join("sensors.toml"));
+        if let Some(c) = &views_calib {
+            inputs.push(("--views", c.as_path()));
+        }
+        // And every file the scenario names (robot.model, recordings).
+        // (A scenario that does not read is reported below, where it is used.)
+        let scenario_inputs = match &args.scenario {
+            Some(path) => super::live::load_scenario(Some(path))
+                .map(|(scenario, base_dir)| scenario.input_paths(base_dir.as_deref()))
+                .unwrap_or_default(),
+            None => Vec::new(),
+        };
+        inputs.extend(
+            scenario_inputs
+                .iter()
+                .map(|(k, p)| (k.as_str(), p.as_path())),
+        );
         handover_results::check_output_not_input(out, &inputs)?;
     }
     let mut poses = hp::SensorPoses::default();
@@ -287,6 +306,25 @@ mod tests {
             run(args(&["--force", "--scenario", out.to_str().unwrap()])).unwrap_err()
         );
         assert!(e.contains("--scenario"), "{e}");
+        // Nor the views' own calibration (read from --views DIR).
+        let views = dir.join("views");
+        std::fs::create_dir_all(&views).unwrap();
+        std::fs::copy(&out, views.join("sensors.toml")).unwrap();
+        let argv = [
+            "stream",
+            "--views",
+            views.to_str().unwrap(),
+            "--force",
+            "--write-calib",
+        ];
+        let mut argv: Vec<&str> = argv.to_vec();
+        let inside = views.join("sensors.toml");
+        argv.push(inside.to_str().unwrap());
+        let e = format!(
+            "{:#}",
+            run(Wrap::try_parse_from(argv).expect("parses").args).unwrap_err()
+        );
+        assert!(e.contains("--views"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 
