@@ -133,20 +133,26 @@ pub struct Workspace {
     pub meeting_spheres: Vec<Sphere>,
     /// R_H (m), ≥ 0: the tool stops this far from the hand. Table 2: 0.1.
     pub hand_stop_distance_m: f64,
-    /// The table the robot stands on (drawn in the figures). Default top center
-    /// (0.55, 0, 0) m, 1.4 × 1.6 m, 0.04 m thick.
+    /// The table the robot stands on (drawn in the figures); the person stands behind its
+    /// +x edge. Default top center (0.375, 0, 0) m, 1.05 × 1.6 m, 0.04 m thick: x from
+    /// −0.15 m (behind the robot base) to the edge at 0.90 m, 0.30 m beyond the meeting
+    /// points, so that a standing person can reach them across it.
     pub table: Table,
 }
 
 /// The default meeting points (m), world frame, in test order: x = 0.60 m toward the person,
-/// y = ±0.22 m, z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level) above the table top;
-/// right shoulder, right hip, left shoulder, left hip. All lie 0.66–0.70 m from the default
-/// V_OS center, and the 0.2 m spheres touch but do not overlap.
+/// y = ±0.22 m; z above the table top 0.60 m (right) and 0.58 m (left) at "shoulder" level
+/// (1.43–1.45 m above the floor) and 0.30 m at "waist" level (1.15 m above the floor):
+/// right shoulder, right waist, left shoulder, left waist. The heights are those at which
+/// the recorded reaches of the default scenario end when their people stand on the floor at
+/// their own stature (`handover_sim::stand_person`). All lie 0.64–0.68 m from the default
+/// V_OS center; the 0.2 m spheres of one side overlap by 0.10–0.12 m (a hand in the overlap
+/// is in the meeting zone either way).
 pub const DEFAULT_MEETING_POINTS_M: [[f64; 3]; 4] = [
-    [0.60, 0.22, 0.65],
-    [0.60, 0.22, 0.25],
-    [0.60, -0.22, 0.65],
-    [0.60, -0.22, 0.25],
+    [0.60, 0.22, 0.60],
+    [0.60, 0.22, 0.30],
+    [0.60, -0.22, 0.58],
+    [0.60, -0.22, 0.30],
 ];
 
 /// R_MP (m), the paper's Table 2.
@@ -162,8 +168,8 @@ impl Default for Workspace {
                 .collect(),
             hand_stop_distance_m: 0.1,
             table: Table {
-                top_center_m: Point3::new(0.55, 0.0, 0.0),
-                size_m: [1.4, 1.6],
+                top_center_m: Point3::new(0.375, 0.0, 0.0),
+                size_m: [1.05, 1.6],
                 thickness_m: 0.04,
             },
         }
@@ -268,8 +274,9 @@ mod tests {
         for (i, s) in w.meeting_spheres.iter().enumerate() {
             assert_eq!(s.radius_m, 0.2);
             assert!(w.operational_sphere.contains(&s.center_m));
+            // Distinct points, at least 0.25 m apart (one side's spheres overlap by ≤ 0.12 m).
             for t in &w.meeting_spheres[i + 1..] {
-                assert!((s.center_m - t.center_m).norm() >= 0.4 - 1e-12);
+                assert!((s.center_m - t.center_m).norm() >= 0.25 - 1e-12);
             }
         }
     }
@@ -304,15 +311,15 @@ mod tests {
     fn containment_and_shared_sphere() {
         let w = Workspace::default();
         let c = w.meeting_spheres[1].center_m;
-        let inside = c + crate::Vector3::new(0.0, 0.0, 0.199);
-        let outside = c + crate::Vector3::new(0.0, 0.0, 0.201);
+        let inside = c + crate::Vector3::new(0.0, 0.0, -0.199);
+        let outside = c + crate::Vector3::new(0.0, 0.0, -0.201);
         assert_eq!(w.shared_meeting_sphere(&c, &inside), Some(1));
         assert_eq!(w.shared_meeting_sphere(&c, &outside), None);
         let (lo, hi) = w.table.bounds_m();
         for (got, want) in lo
             .iter()
             .chain(&hi)
-            .zip([-0.15, -0.8, -0.04, 1.25, 0.8, 0.0])
+            .zip([-0.15, -0.8, -0.04, 0.90, 0.8, 0.0])
         {
             assert!((got - want).abs() < 1e-12, "{lo:?} {hi:?}");
         }

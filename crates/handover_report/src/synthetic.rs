@@ -375,6 +375,7 @@ pub fn synthetic_run(
         metrics: compute_metrics(&ticks, &ctx),
         compute_time_us: StageTimings::from_ticks(&ticks),
         violations: Violations::default(),
+        warnings: Vec::new(),
         ticks,
         sensor_views: views,
     }

@@ -50,6 +50,11 @@ pub struct RunResult {
     pub compute_time_us: StageTimings,
     /// Limit violations found by the per-tick check.
     pub violations: Violations,
+    /// What the reader must know about the run that is not a violation: for example a
+    /// recorded reach that cannot get to its meeting point by a horizontal placement.
+    /// Omitted from `summary.json` when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// The ticks (not serialized into the summary).
     #[serde(skip)]
     pub ticks: Vec<TickRecord>,

@@ -45,6 +45,7 @@ fn run(test: &str, speed: f64, stop_m: Option<f64>) -> RunResult {
             tcp_speed: usize::from(stop_m.is_none()),
             ..Violations::default()
         },
+        warnings: Vec::new(),
         ticks,
         sensor_views: vec![],
     }

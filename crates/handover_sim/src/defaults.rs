@@ -3,17 +3,26 @@
 //! # Meeting points
 //! Four points in F_R (robot base on the table top, z up, the person on the +x side facing
 //! −x, their right on +y): x = 0.60 m toward the person, y = ±0.22 m (right/left of the
-//! table as the operator sees it), z = 0.65 m ("shoulder" level) and 0.25 m ("hip" level,
-//! just above the table top). Each lies inside the robot's operational sphere V_OS (center
+//! table as the operator sees it), z = 0.60 m (right) and 0.58 m (left) at "shoulder" level
+//! and 0.30 m at "waist" level above the table top: where the recorded reaches end when
+//! their people stand on the floor at their own stature. Each lies inside the robot's operational sphere V_OS (center
 //! J2 at (0, 0, 0.36) m, radius 0.82 m = 0.42 + 0.40 m): their distances from the center are
-//! 0.70 m and 0.66 m. The spheres of radius 0.2 m touch but do not overlap.
+//! 0.64–0.68 m. The spheres of radius 0.2 m of one side overlap by 0.10–0.12 m.
 //!
 //! | test | meeting point | recorded reach (set `recorded`) |
 //! |---|---|---|
-//! | 1 | right, shoulder (0.60, 0.22, 0.65) | Kinect v2 `KinectReader_Data_joints.csv`, right arm, outgoing reach 3 |
-//! | 2 | right, hip (0.60, 0.22, 0.25) | KTH `giver.csv`, the real human-to-human hand-over, right arm |
-//! | 3 | left, shoulder (0.60, −0.22, 0.65) | IIT `reaching_left_2018_11_30`, left arm, outgoing reach 1 |
-//! | 4 | left, hip (0.60, −0.22, 0.25) | IIT `reaching_left_2019_06_17`, left arm, outgoing reach 2 |
+//! | 1 | right, shoulder (0.60, 0.22, 0.60) | Kinect v2 `KinectReader_Data_joints.csv`, right arm, outgoing reach 2 |
+//! | 2 | right, waist (0.60, 0.22, 0.30) | KTH `giver.csv`, the real human-to-human hand-over, right arm |
+//! | 3 | left, shoulder (0.60, −0.22, 0.58) | IIT `reaching_left_2018_11_30`, left arm, outgoing reach 0 |
+//! | 4 | left, waist (0.60, −0.22, 0.30) | IIT `reaching_left_2019_06_17`, left arm, outgoing reach 2 |
+//!
+//! The person stands on the floor behind the table edge at their own stature
+//! (`crate::stand_person`), so the hand ends where the recorded reach takes it, over the
+//! meeting point: `cargo run -p handover_sim --example list_reaches` lists every outgoing
+//! reach with the height at which its hand ends. Test 1 uses the Kinect recording's only
+//! reach that ends at shoulder level; test 3 the IIT left reach that ends highest. Where a
+//! hand ends more than 2 cm from its point (above or below it: the placement never lifts
+//! or lowers a person) the run's results carry a warning.
 //!
 //! # Sensors
 //! Both virtual Kinects stand on the robot's side of the table (the paper's Figure 1),
@@ -132,7 +141,7 @@ impl Scenario {
                     "test1",
                     0,
                     "kinect_v2_kinectreader/KinectReader_Data_joints.csv",
-                    3,
+                    2,
                     Side::Right,
                 ),
                 recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Side::Right),
@@ -140,7 +149,7 @@ impl Scenario {
                     "test3",
                     2,
                     "rgbd_reaching_iit/reaching_left_2018_11_30_blob17c8f30.csv",
-                    1,
+                    0,
                     Side::Left,
                 ),
                 recorded(

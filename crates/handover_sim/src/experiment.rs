@@ -246,6 +246,7 @@ impl PreparedExperiment {
             metrics,
             compute_time_us: StageTimings::from_ticks(&ticks),
             violations,
+            warnings: motion.warnings.clone(),
             ticks,
             sensor_views,
         })

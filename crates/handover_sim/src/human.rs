@@ -10,9 +10,11 @@
 //!    where it started; the outgoing reach ends where the hand is farthest forward (for an
 //!    out-and-back movement without a pause, its turning point), so T is the outgoing time.
 //!    `reach_index` picks one of them.
-//! 3. Placement rule `hand_at_meeting_point`: rotate the recording so the person stands
-//!    upright facing the robot (`PersonPlacement`, from the torso), then translate it so
-//!    the hand point at the end of the reach lies exactly on the test's meeting point.
+//! 3. Placement rule `hand_at_meeting_point` ([`crate::stand_person`]): the person stands
+//!    upright facing the robot (`PersonPlacement`, from the torso), on the floor behind the
+//!    table edge at their own stature, shifted horizontally so that the hand point at the
+//!    end of the reach lies over the meeting point; a reach that cannot get there is
+//!    reported ([`PreparedRecording::placement_warning`]), and lost legs are not used.
 //! 4. Crop from `lead_time_s / f` before the onset to the reach end, time-scale by the
 //!    speed factor `f`, resample at the sensor rate from t = 0. After the reach the
 //!    person holds the last pose (waits with the hand still for the robot, as the paper's
@@ -22,7 +24,7 @@
 //! A minimum-jerk reach of duration `f × T` from the given start to the meeting point,
 //! after `lead_time_s` of standing still.
 
-use handover_core::{Point3, Pose, Skeleton, SkeletonTrack, TimeNs, Vector3};
+use handover_core::{Point3, Pose, Skeleton, SkeletonTrack, Table, TimeNs, Vector3};
 use handover_perception::{
     PersonPlacement, ReachConfig, Side, SyntheticReach, SyntheticReachConfig, ValidationConfig,
     apply_pose, crop, hand_point, interpolate_at, resample, segment_reaches, time_scale,
@@ -31,6 +33,7 @@ use handover_perception::{
 use crate::embedded::{EMBEDDED_PREFIX, embedded_recording};
 use crate::error::SimError;
 use crate::scenario::{HumanSource, PlacementRule, TestConfig};
+use crate::standing::{StandingPlacement, stand_person};
 
 /// A reach counts as outgoing when its hand point ends this much (m) closer to the robot,
 /// along the person's forward direction, than it started.
@@ -56,6 +59,11 @@ pub struct PreparedRecording {
     pub outgoing_reaches: usize,
     /// Joints marked not tracked and frames removed while cleaning.
     pub cleaning_summary: String,
+    /// The standing placement (rule `hand_at_meeting_point`); `None` for a given transform.
+    pub standing: Option<StandingPlacement>,
+    /// Set when the reach cannot get to the meeting point (copied into every run's
+    /// `warnings`).
+    pub placement_warning: Option<String>,
 }
 
 /// The person's motion for one run.
@@ -71,6 +79,9 @@ pub struct HumanMotion {
     pub hand_stop_time_s: f64,
     /// What the motion is (file and reach, or synthetic).
     pub source_label: String,
+    /// What the run's results must say about the motion (a reach that cannot get to its
+    /// meeting point).
+    pub warnings: Vec<String>,
 }
 
 impl HumanMotion {
@@ -127,7 +138,8 @@ pub fn recording_text(
     Ok((text, path.display().to_string()))
 }
 
-/// Prepares a recorded test (steps 1–3 of the module docs).
+/// Prepares a recorded test (steps 1–3 of the module docs); `table` is the workspace's
+/// table, behind whose edge the person stands.
 ///
 /// # Errors
 /// [`SimError::Human`] when the file cannot be read or parsed, has too few outgoing
@@ -135,6 +147,7 @@ pub fn recording_text(
 pub fn prepare_recording(
     test: &TestConfig,
     meeting_point: Point3,
+    table: &Table,
     base_dir: Option<&std::path::Path>,
 ) -> Result<PreparedRecording, SimError> {
     let HumanSource::Recording {
@@ -203,17 +216,26 @@ pub fn prepare_recording(
             ),
         )
     })?;
-    let world_from_recording = match placement {
+    let (world_from_recording, standing) = match placement {
         PlacementRule::Given {
             world_from_recording,
-        } => world_from_recording.to_pose().map_err(motion_err(test))?,
+        } => (
+            world_from_recording.to_pose().map_err(motion_err(test))?,
+            None,
+        ),
         PlacementRule::HandAtMeetingPoint => {
-            let end = hand_at(reach.1)
-                .ok_or_else(|| human_err(test, "no hand point at the reach end"))?;
-            let end_world = base_placement * end;
-            let mut pose = base_placement;
-            pose.translation.vector += meeting_point - end_world;
-            pose
+            let st = stand_person(
+                &mut track,
+                &base_placement,
+                reach.0,
+                reach.1,
+                side,
+                meeting_point,
+                table,
+                &test.name,
+            )
+            .map_err(|reason| human_err(test, reason))?;
+            (st.world_from_recording, Some(st))
         }
     };
     Ok(PreparedRecording {
@@ -224,6 +246,8 @@ pub fn prepare_recording(
         duration_s: (reach.1.0 - reach.0.0) as f64 * 1e-9,
         outgoing_reaches: outgoing.len(),
         cleaning_summary: format!("{report:?}"),
+        placement_warning: standing.as_ref().and_then(|s| s.warning.clone()),
+        standing,
     })
 }
 
@@ -289,6 +313,7 @@ pub fn recorded_motion(
                     .map(|f| f.time.as_secs_f64())
                     .unwrap_or(0.0)
         ),
+        warnings: prepared.placement_warning.iter().cloned().collect(),
     })
 }
 
@@ -332,6 +357,7 @@ pub fn synthetic_motion(
         reach_duration_s: duration_s * factor,
         hand_stop_time_s: lead_time_s + duration_s * factor,
         source_label: format!("minimum-jerk reach of {duration_s:.2} s"),
+        warnings: Vec::new(),
     })
 }
 

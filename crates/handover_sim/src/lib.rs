@@ -32,6 +32,7 @@ mod human;
 mod pipeline;
 mod prepare;
 mod scenario;
+mod standing;
 
 pub use campaign::{
     Campaign, CampaignSpec, CampaignSummary, Case, CaseRow, CellSpec, CellSummary,
@@ -51,4 +52,10 @@ pub use prepare::prepare;
 pub use scenario::{
     FaultsConfig, HumanSource, PlacementRule, RecordingFormat, RobotConfig, Scenario, Sensing,
     ServoConfig, TestConfig,
+};
+pub use standing::{
+    ANKLE_HEIGHT_FRACTION, FOREARM_FRACTION, HIP_HEIGHT_FRACTION, LEG_BELOW_HIP_M,
+    MIN_ANKLE_FRAME_FRACTION, PLACEMENT_TOLERANCE_M, SHOULDER_HEIGHT_FRACTION, StandingPlacement,
+    TABLE_HEIGHT_M, TRUNK_CLEARANCE_M, TRUNK_WINDOW_BEFORE_ONSET_S, UPPER_ARM_FRACTION,
+    drop_lost_legs, stand_person,
 };

@@ -129,7 +129,12 @@ pub fn prepare(
     for test in &scenario.tests {
         let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
         recordings.push(match test.human {
-            HumanSource::Recording { .. } => Some(prepare_recording(test, mp, base_dir)?),
+            HumanSource::Recording { .. } => Some(prepare_recording(
+                test,
+                mp,
+                &scenario.workspace.table,
+                base_dir,
+            )?),
             HumanSource::MinimumJerk { .. } => None,
         });
     }

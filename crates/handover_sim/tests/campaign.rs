@@ -288,8 +288,17 @@ fn the_shift_moves_where_the_hand_ends() {
             run.ticks.last().unwrap().hand_true_in_world
         };
         let (end, end0) = (end(&c), end(&c0));
-        // Unshifted, the hand ends on the meeting point (to within the last resampled frame).
-        assert!((end0 - center(test)).norm() < 0.01, "test {test}: {end0}");
+        // Unshifted, the hand ends on the meeting point (to within the last resampled frame),
+        // or, for a recorded person standing at their own stature, where the placement says
+        // it misses it.
+        let miss = c.prepared().recordings[test]
+            .as_ref()
+            .and_then(|r| r.standing.as_ref())
+            .map_or(handover_core::Vector3::zeros(), |s| s.hand_miss_m);
+        assert!(
+            (end0 - center(test) - miss).norm() < 0.01,
+            "test {test}: {end0}, miss {miss}"
+        );
         // Shifted, it ends shifted by d.
         assert!(
             (end - end0 - d).norm() < 1e-9,

@@ -381,8 +381,8 @@ mod tests {
     fn observe_hand_drops_non_finite_and_flags_the_zone() {
         let ws = Workspace::default();
         let mut out = ControllerOutput::zeroed(7, 8);
-        let tool = Point3::new(0.6, 0.22, 0.95);
         let center = ws.meeting_spheres[0].center_m;
+        let tool = center + Vector3::new(0.0, 0.0, 0.3);
         assert_eq!(
             observe_hand(Some(center), &ws, &tool, &mut out),
             Some(center)
