@@ -378,6 +378,7 @@ pub fn synthetic_run(
         controller_mode: "reactive".into(),
         wait_floor_s: None,
         prediction: None,
+        warnings: Vec::new(),
         ticks,
         sensor_views: views,
     }

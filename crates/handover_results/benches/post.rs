@@ -79,6 +79,7 @@ fn run(path: &[Point3], factor: f64) -> RunResult {
         controller_mode: "reactive".into(),
         wait_floor_s: None,
         prediction: None,
+        warnings: Vec::new(),
         ticks,
         sensor_views: Vec::new(),
     }

@@ -67,6 +67,11 @@ pub struct RunResult {
     /// The reach prediction against the truth (predictive mode only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction: Option<PredictionCheck>,
+    /// What the reader must know about the run that is not a violation: for example a
+    /// recorded reach that cannot get to its meeting point by a horizontal placement.
+    /// Omitted from `summary.json` when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// The ticks (not serialized into the summary).
     #[serde(skip)]
     pub ticks: Vec<TickRecord>,

@@ -48,6 +48,7 @@ fn run(test: &str, speed: f64, stop_m: Option<f64>) -> RunResult {
         controller_mode: "reactive".into(),
         wait_floor_s: None,
         prediction: None,
+        warnings: Vec::new(),
         ticks,
         sensor_views: vec![],
     }

@@ -373,6 +373,7 @@ impl PreparedExperiment {
             controller_mode: self.mode_of(plan.test).name().to_owned(),
             wait_floor_s,
             prediction,
+            warnings: motion.warnings.clone(),
             ticks,
             sensor_views,
         })

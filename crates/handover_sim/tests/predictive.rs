@@ -82,6 +82,7 @@ fn feint_motion(s: &Scenario) -> HumanMotion {
         reach_duration_s: switch + d2,
         hand_stop_time_s: stop,
         source_label: "feint: toward the right shoulder point, then to the right hip point".into(),
+        warnings: Vec::new(),
     }
 }
 
