@@ -96,12 +96,19 @@ impl SensorFrameMsg<'_> {
     }
 
     /// True if every coordinate and the stamp are finite.
+    ///
+    /// Also false when a coordinate lies beyond
+    /// [`handover_core::input_limits::MAX_ABS_COORDINATE_M`] (±100 m, the bound every
+    /// recording reader applies): such a frame is dropped as `malformed`. The stamp is
+    /// only required to be finite (senders may stamp with UNIX time).
     pub fn is_finite(&self) -> bool {
+        use handover_core::input_limits::MAX_ABS_COORDINATE_M;
+        let ok = |v: f64| v.is_finite() && v.abs() <= MAX_ABS_COORDINATE_M;
         self.stamp_s.is_finite()
             && self
                 .joints
                 .iter()
-                .all(|j| j.x_m.is_finite() && j.y_m.is_finite() && j.z_m.is_finite())
+                .all(|j| ok(j.x_m) && ok(j.y_m) && ok(j.z_m))
     }
 
     /// The frame as a skeleton in the sensor's frame, valid at `time`.
@@ -276,6 +283,23 @@ mod tests {
         let extra = ok.replace("\"frame\"", "\"extra\": 1, \"frame\"");
         assert!(SensorFrameMsg::parse(extra.as_bytes()).is_err());
         assert!(SensorFrameMsg::parse(b"\xff\x00junk").is_err());
+    }
+
+    #[test]
+    fn coordinates_beyond_100_m_make_a_frame_unusable() {
+        let frame = |z: &str| {
+            let joint = format!(r#"{{"x_m": 0.1, "y_m": 0.2, "z_m": {z}, "state": "tracked"}}"#);
+            let joints = vec![joint; 25].join(",");
+            format!(r#"{{"sensor": "a", "stamp_s": 1.7e9, "frame": 1, "joints": [{joints}]}}"#)
+        };
+        let m = |z: &str| {
+            SensorFrameMsg::parse(frame(z).as_bytes())
+                .unwrap()
+                .is_finite()
+        };
+        assert!(m("2.0"), "a frame stamped with UNIX time is usable");
+        assert!(m("100.0") && m("-100.0"));
+        assert!(!m("100.5") && !m("-1e300"), "beyond ±100 m");
     }
 
     #[test]

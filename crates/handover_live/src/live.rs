@@ -41,8 +41,9 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
 use handover_control::ControllerParams;
@@ -63,6 +64,9 @@ use crate::datagram::{
 use crate::error::{LiveError, Result};
 use crate::stats::{Histogram, Percentiles};
 
+/// A sensor name live mode refuses: the live view's topic for the fused skeleton is
+/// `/skeleton/fused`, beside `/skeleton/<sensor>`.
+pub const RESERVED_SENSOR_NAME: &str = "fused";
 /// Largest number of sensors (the duplex fusion takes two).
 pub const MAX_SENSORS: usize = 2;
 /// Link origins in a [`TickSnapshot`]: the base, the 7 joint frames and the tool.
@@ -226,6 +230,14 @@ impl LiveSetup {
             return Err(LiveError::Config(format!(
                 "the calibration names {} sensors; live mode fuses 1 or 2",
                 sensors.len()
+            )));
+        }
+        // The live view publishes the fused skeleton on `/skeleton/fused` and each sensor's
+        // on `/skeleton/<name>`: a sensor called `fused` would share the fused topic.
+        if let Some((name, _)) = sensors.iter().find(|(n, _)| n == RESERVED_SENSOR_NAME) {
+            return Err(LiveError::Config(format!(
+                "sensor '{name}': the name is reserved (the live view's /skeleton/fused topic \
+                 carries the fused skeleton); rename the sensor in the calibration"
             )));
         }
         // The watchdog brakes on a stale fusion; with views kept longer than two sensor
@@ -518,8 +530,6 @@ pub struct LiveSummary {
     pub following_error: u64,
     /// Snapshots the observer's full channel dropped.
     pub observer_dropped: u64,
-    /// Datagrams the receiver thread dropped because its queue was full.
-    pub receiver_queue_full: u64,
     /// Robot state datagrams accepted (with `--robot-state-listen`).
     pub robot_states_received: u64,
     /// Robot state datagrams dropped as malformed.
@@ -536,7 +546,8 @@ pub struct LiveSummary {
     pub latency: LatencySummary,
     /// The arm was at rest when the loop ended.
     pub stopped: bool,
-    /// False if the session should exit non-zero (robot state lost).
+    /// False if the session should exit non-zero: the robot state was lost, or the arm
+    /// was not at rest when the loop ended (`stopped` false).
     pub ok: bool,
 }
 
@@ -647,7 +658,7 @@ pub struct LiveLoop {
     segment: Segment,
     status: ControlStatus,
     phase: HandOverPhase,
-    tool_prev: Point3,
+    last_cmd_speed_m_s: f64,
     cmd_data: ArmData,
     cmd_q: [f64; ROBOT_DOF],
     cmd_qd: [f64; ROBOT_DOF],
@@ -709,7 +720,6 @@ pub struct LiveLoop {
     observer_tx: Option<SyncSender<TickSnapshot>>,
     observer_thread: Option<JoinHandle<()>>,
     observer_dropped: u64,
-    receiver_queue_full: u64,
 }
 
 /// Sets its flag when dropped (also while unwinding).
@@ -761,7 +771,6 @@ impl LiveLoop {
         let q0: Vec<f64> = setup.params.q0_rad.clone();
         let mut q0a = [0.0; ROBOT_DOF];
         q0a.copy_from_slice(&q0[..ROBOT_DOF]);
-        let tool_prev = Point3::from(core.data().base_from_tip.translation.vector);
         let rate_hz = s.rate_hz;
         // Preallocated for at most an hour (longer sessions keep their first hour).
         let capacity_s = options.duration_s.unwrap_or(3600.0).min(3600.0) + 5.0;
@@ -832,7 +841,7 @@ impl LiveLoop {
             segment: Segment::at_rest(q0a),
             status: ControlStatus::StaleInput,
             phase: HandOverPhase::Approach,
-            tool_prev,
+            last_cmd_speed_m_s: 0.0,
             cmd_q: q0a,
             cmd_qd: [0.0; ROBOT_DOF],
             last_cmd: None,
@@ -881,7 +890,6 @@ impl LiveLoop {
             observer_tx,
             observer_thread,
             observer_dropped: 0,
-            receiver_queue_full: 0,
         })
     }
 
@@ -1331,9 +1339,12 @@ impl LiveLoop {
         }
         let data = self.core.data();
         let tool = Point3::from(data.base_from_tip.translation.vector);
-        // Over the real time since the last tick (the model advances by it).
-        let tcp_speed_m_s = (tool - self.tool_prev).norm() / dt_s;
-        self.tool_prev = tool;
+        // The speed the robot is told to move at now: that of this tick's first command
+        // (capped by `limit_command`). The distance between the model's one-period
+        // predictions over the real tick spacing is not a speed of the arm (ticks come T/2
+        // to 1.25 T apart, the predictions start from the command curve mid-segment) and
+        // read up to 14 % above the cap.
+        let tcp_speed_m_s = self.last_cmd_speed_m_s;
         let mut q = [0.0; ROBOT_DOF];
         let mut qd = [0.0; ROBOT_DOF];
         q.copy_from_slice(&self.q1);
@@ -1479,6 +1490,7 @@ impl LiveLoop {
         }
         if dt > 0.0 {
             self.max_command_tcp_speed_m_s = self.max_command_tcp_speed_m_s.max(dist / dt);
+            self.last_cmd_speed_m_s = dist / dt;
             for i in 0..ROBOT_DOF {
                 let r = (self.cmd_q[i] - q_prev[i]).abs() / dt / self.cmd_joint_vmax[i];
                 self.max_command_joint_speed_ratio = self.max_command_joint_speed_ratio.max(r);
@@ -1518,7 +1530,6 @@ impl LiveLoop {
             commands_limited: self.commands_limited,
             following_error: self.following_error_ticks,
             observer_dropped: self.observer_dropped,
-            receiver_queue_full: self.receiver_queue_full,
             robot_states_received: self.robot_states_received,
             robot_states_malformed: self.robot_states_malformed,
             robot_state_lost: self.robot_state_lost,
@@ -1532,7 +1543,7 @@ impl LiveLoop {
                 command_period_jitter_us: self.period_jitter.percentiles(),
             },
             stopped: self.arm_at_rest(),
-            ok: !self.robot_state_lost,
+            ok: !self.robot_state_lost && self.arm_at_rest(),
         }
     }
 
@@ -1633,20 +1644,64 @@ fn estimate_hand_stop_s(ticks: &[TickRecord], sphere: &handover_core::Sphere, dt
         .unwrap_or(0.0)
 }
 
-/// Capacity of the receiver thread's queue (datagrams).
-pub const RECEIVER_QUEUE: usize = 256;
+/// Locks the loop; a poisoned lock (the other thread panicked inside the loop) ends the
+/// session with an error rather than running on a loop in an unknown state.
+fn lock_loop<'a, 'b>(
+    live: &'a Mutex<&'b mut LiveLoop>,
+) -> Result<std::sync::MutexGuard<'a, &'b mut LiveLoop>> {
+    live.lock()
+        .map_err(|_| LiveError::Config("a live-loop thread panicked".into()))
+}
 
-/// One datagram as the receiver thread passes it on: fixed size, no allocation. A
-/// datagram longer than [`MAX_DATAGRAM_BYTES`] keeps its first `MAX_DATAGRAM_BYTES + 1`
-/// bytes (enough to be dropped as `oversized`).
-#[derive(Debug, Clone, Copy)]
-pub struct RawDatagram {
-    /// Bytes kept.
-    pub len: usize,
-    /// Receive time (the loop's clock).
-    pub received: TimeNs,
-    /// The bytes.
-    pub bytes: [u8; MAX_DATAGRAM_BYTES + 1],
+/// The scheduler thread's part of [`LiveRunner::run`]: the timed work.
+struct Scheduler<'a> {
+    state_socket: Option<&'a UdpSocket>,
+    buf: &'a mut [u8],
+    duration_s: Option<f64>,
+    start: TimeNs,
+}
+
+impl Scheduler<'_> {
+    fn run(
+        self,
+        live: &Mutex<&mut LiveLoop>,
+        clock: &WallClock,
+        stop: &AtomicBool,
+        planned_wake: &AtomicI64,
+    ) -> Result<()> {
+        let mut stop_deadline: Option<TimeNs> = None;
+        loop {
+            let wake = {
+                let mut l = lock_loop(live)?;
+                let now = clock.now();
+                let end_due = self
+                    .duration_s
+                    .is_some_and(|d| (now.0 - self.start.0) as f64 * 1e-9 >= d);
+                if (end_due || stop.load(Ordering::Relaxed)) && stop_deadline.is_none() {
+                    l.begin_stop(now);
+                    stop_deadline = Some(TimeNs(now.0 + 5_000_000_000));
+                }
+                if let Some(d) = stop_deadline
+                    && (l.is_stopped() || now >= d)
+                {
+                    return Ok(());
+                }
+                if let Some(s) = self.state_socket {
+                    while let Ok(n) = s.recv(self.buf) {
+                        l.on_robot_state(&self.buf[..n], clock.now());
+                    }
+                }
+                l.poll(clock);
+                l.next_wakeup()
+            };
+            planned_wake.store(wake.0, Ordering::Release);
+            let wait_ns = (wake.0 - clock.now().0).clamp(0, 50_000_000);
+            if wait_ns > 0 {
+                // A futex wait with a timeout; an early `unpark` from the receiver ends it.
+                std::thread::park_timeout(std::time::Duration::from_nanos(wait_ns as u64));
+            }
+        }
+    }
 }
 
 /// Owns the sockets and drives a [`LiveLoop`].
@@ -1767,14 +1822,23 @@ impl LiveRunner {
     }
 
     /// Runs in real time until `--duration-s` has passed or `stop` is set, then brakes the
-    /// arm to rest (at most 5 s more). A receiver thread blocks on the sensor port, stamps
-    /// each datagram with the clock and passes it as a fixed-size [`RawDatagram`] through a
-    /// bounded channel ([`RECEIVER_QUEUE`] frames; a full queue drops and counts); this
-    /// thread waits on the channel until the next thing due (a futex wait with a timeout,
-    /// tens of µs late at most on an idle machine).
+    /// arm to rest (at most 5 s more).
+    ///
+    /// Two threads share the loop behind a mutex (uncontended almost always: each holds it
+    /// for tens of µs at most):
+    /// - the **receiver** blocks on the sensor port, stamps each datagram with the clock and
+    ///   handles it at once, in its own thread: parse, and when the tick is due, fusion →
+    ///   controller → the first command. Nothing hands the frame to another thread in
+    ///   between, so `receive_to_command_us` is the work itself (no cross-thread wake-up,
+    ///   which on a virtual machine costs 50–100 µs). Datagrams that arrive while it works
+    ///   wait in the kernel's socket buffer.
+    /// - the **scheduler** (this thread) sleeps until the next thing due
+    ///   ([`LiveLoop::next_wakeup`]: a command slot, a tick deadline, the watchdog), reads
+    ///   the robot-state port, and runs [`LiveLoop::poll`]. The receiver wakes it early when
+    ///   a datagram moved that time forward.
     ///
     /// # Errors
-    /// A socket error other than a timeout.
+    /// A socket error other than a timeout; a panic in either thread.
     pub fn run(&mut self, clock: &WallClock, stop: &AtomicBool) -> Result<()> {
         let socket = self
             .sensor_socket
@@ -1784,25 +1848,40 @@ impl LiveRunner {
             .set_read_timeout(Some(std::time::Duration::from_millis(50)))
             .map_err(|e| LiveError::io("configuring the sensor port", e))?;
         let done = AtomicBool::new(false);
-        let queue_full = AtomicU64::new(0);
-        let (tx, rx) = sync_channel::<RawDatagram>(RECEIVER_QUEUE);
-        let clock_rx = *clock;
+        // The scheduler's planned wake-up (ns on the clock), for the receiver to compare.
+        let planned_wake = AtomicI64::new(i64::MIN);
+        let Self {
+            live,
+            state_socket,
+            buf,
+            duration_s,
+            start,
+            ..
+        } = self;
+        let sched = Scheduler {
+            state_socket: state_socket.as_ref(),
+            buf,
+            duration_s: *duration_s,
+            start: *start,
+        };
+        let live = Mutex::new(live);
         std::thread::scope(|scope| {
-            let receiver = scope.spawn(|| -> Result<()> {
-                let mut buf = vec![0u8; 65_536];
+            let scheduler = std::thread::current();
+            let (live, done, planned_wake) = (&live, &done, &planned_wake);
+            let receiver = scope.spawn(move || -> Result<()> {
+                let mut rbuf = vec![0u8; 65_536];
                 while !done.load(Ordering::Relaxed) {
-                    match socket.recv(&mut buf) {
+                    match socket.recv(&mut rbuf) {
                         Ok(n) => {
-                            let received = clock_rx.now();
-                            let len = n.min(MAX_DATAGRAM_BYTES + 1);
-                            let mut d = RawDatagram {
-                                len,
-                                received,
-                                bytes: [0u8; MAX_DATAGRAM_BYTES + 1],
+                            let received = clock.now();
+                            let n = n.min(MAX_DATAGRAM_BYTES + 1);
+                            let wake = {
+                                let mut l = lock_loop(live)?;
+                                l.on_datagram_at(&rbuf[..n], received, clock);
+                                l.next_wakeup()
                             };
-                            d.bytes[..len].copy_from_slice(&buf[..len]);
-                            if let Err(TrySendError::Full(_)) = tx.try_send(d) {
-                                queue_full.fetch_add(1, Ordering::Relaxed);
+                            if wake.0 < planned_wake.load(Ordering::Acquire) {
+                                scheduler.unpark();
                             }
                         }
                         Err(e)
@@ -1819,59 +1898,14 @@ impl LiveRunner {
                 Ok(())
             });
             // Set on every exit, a panic included, so the receiver ends and the scope returns.
-            let guard = DoneGuard(&done);
-            let result = self.run_loop(clock, stop, &rx);
+            let guard = DoneGuard(done);
+            let result = sched.run(live, clock, stop, planned_wake);
             drop(guard);
             let received = receiver
                 .join()
                 .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
-            self.live.receiver_queue_full += queue_full.load(Ordering::Relaxed);
             result.and(received)
         })
-    }
-
-    fn run_loop(
-        &mut self,
-        clock: &WallClock,
-        stop: &AtomicBool,
-        rx: &Receiver<RawDatagram>,
-    ) -> Result<()> {
-        let mut stop_deadline: Option<TimeNs> = None;
-        loop {
-            let now = clock.now();
-            let end_due = self
-                .duration_s
-                .is_some_and(|d| (now.0 - self.start.0) as f64 * 1e-9 >= d);
-            if (end_due || stop.load(Ordering::Relaxed)) && stop_deadline.is_none() {
-                self.live.begin_stop(now);
-                stop_deadline = Some(TimeNs(now.0 + 5_000_000_000));
-            }
-            if let Some(d) = stop_deadline
-                && (self.live.is_stopped() || now >= d)
-            {
-                return Ok(());
-            }
-            let wake = self.live.next_wakeup();
-            let wait_ns = (wake.0 - now.0).clamp(0, 50_000_000);
-            match rx.recv_timeout(std::time::Duration::from_nanos(wait_ns as u64)) {
-                Ok(d) => {
-                    let (live, d) = (&mut self.live, &d);
-                    live.on_datagram_at(&d.bytes[..d.len], d.received, clock);
-                }
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(LiveError::Config("the receiver thread stopped".into()));
-                }
-            }
-            // Everything already received goes in before the deadlines are looked at (a
-            // late wake-up must not turn waiting frames into a timer tick).
-            while let Ok(d) = rx.try_recv() {
-                let (live, d) = (&mut self.live, &d);
-                live.on_datagram_at(&d.bytes[..d.len], d.received, clock);
-            }
-            self.drain_state(clock.now());
-            self.live.poll(clock);
-        }
     }
 
     /// Ends the session and returns its summary.

@@ -108,6 +108,30 @@ fn a_fusion_max_age_of_two_periods_or_more_is_refused() {
 }
 
 #[test]
+fn a_sensor_named_fused_is_refused() {
+    let case = common::case(0, 1.0);
+    let poses = case
+        .kinects
+        .iter()
+        .enumerate()
+        .map(|(i, k)| {
+            let name = if i == 0 {
+                "fused".to_owned()
+            } else {
+                k.name.clone()
+            };
+            (name, k.world_from_sensor)
+        })
+        .collect::<Vec<_>>();
+    let e = handover_live::LiveSetup::new(case.exp.scenario.clone(), None, poses).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("sensor 'fused'") && msg.contains("reserved"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn a_robot_that_never_sent_is_lost_only_after_the_connect_timeout() {
     let case = common::case(0, 3.0);
     let mut opts = common::options(&case);

@@ -81,13 +81,32 @@ fn both_sensors_stop_brake_within_two_ticks_and_recover() {
         assert_eq!(r.info.status, ControlStatus::StaleInput);
         assert_eq!(r.info.fusion_status, FusionStatus::Stale);
     }
-    for r in &during[first + 1..] {
-        assert!(
-            r.info.tcp_speed_m_s <= 0.05,
-            "TCP {} m/s at {}",
-            r.info.tcp_speed_m_s,
-            r.info.t_s
-        );
+    // The speeds are those of the commands the robot gets (each tick's first command):
+    // the path-keeping stop ramp at the joints' acceleration limits. Braking starts
+    // 1.25 T after the last frames (before the 2 periods of the watchdog); two ticks later
+    // (2.5 T after that, 3.75 T after the last frames: within "2 periods + 2 ticks") the
+    // tool is at most 0.05 m/s, and the tick between is already slower than the first.
+    let speeds: Vec<f64> = during[first..]
+        .iter()
+        .map(|r| r.info.tcp_speed_m_s)
+        .collect();
+    let times: Vec<f64> = during[first..]
+        .iter()
+        .map(|r| r.info.t_s - t_move)
+        .collect();
+    eprintln!(
+        "braking: commanded TCP {:?} m/s at {:?} s after the outage",
+        &speeds[..speeds.len().min(4)],
+        &times[..times.len().min(4)]
+    );
+    assert!(speeds.len() > 3);
+    assert!(speeds[1] < speeds[0].max(1e-9), "{speeds:?}");
+    assert!(
+        during[first + 2].info.t_s <= during[first].info.t_s + 2.5 * period + 1e-3,
+        "two timer ticks"
+    );
+    for (r, v) in during[first + 2..].iter().zip(&speeds[2..]) {
+        assert!(*v <= 0.05, "TCP {v} m/s at {}", r.info.t_s);
     }
     assert!(summary.stale_ticks as usize >= during.len() - first);
     assert!(summary.timer_ticks > 0);
@@ -306,7 +325,11 @@ fn reordered_and_duplicated_frames_are_dropped_and_counted() {
     // read a little above it; the commands are what the cap is enforced on.
     let cap = case.exp.params.max_tcp_speed_m_s * 1.002;
     assert!(summary.max_command_tcp_speed_m_s <= cap + 1e-9);
-    assert!(rows.iter().all(|r| r.info.tcp_speed_m_s <= cap * 1.1));
+    let worst = rows
+        .iter()
+        .map(|r| r.info.tcp_speed_m_s)
+        .fold(0.0, f64::max);
+    assert!(worst <= cap + 1e-9, "commanded tcp speed {worst} m/s");
     assert!(summary.stopped);
 }
 

@@ -56,6 +56,10 @@ pub(crate) struct Args {
     /// Port of the Foxglove WebSocket server, or `off`.
     #[arg(long, default_value = "8765", value_parser = parse_port_or_off)]
     foxglove_port: PortOrOff,
+    /// Address the Foxglove WebSocket server binds: 127.0.0.1 (this machine only) or
+    /// 0.0.0.0 (every interface, to watch from another computer).
+    #[arg(long, default_value = "127.0.0.1", value_parser = parse_host)]
+    foxglove_host: std::net::IpAddr,
     /// The person's receiving arm.
     #[arg(long, value_enum, default_value_t = Arm::Right)]
     arm: Arm,
@@ -63,6 +67,12 @@ pub(crate) struct Args {
     /// sensor by more than this (s).
     #[arg(long, default_value_t = 0.1)]
     late_after_s: f64,
+}
+
+/// An IP address to bind (no host names: the server binds, it does not resolve).
+fn parse_host(s: &str) -> Result<std::net::IpAddr, String> {
+    s.parse()
+        .map_err(|_| format!("'{s}' is not an IP address (for example 127.0.0.1 or 0.0.0.0)"))
 }
 
 /// A port number or `off`.
@@ -165,13 +175,21 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     // The Foxglove live view (WebSocket server and DIR/live.mcap), on the observer's thread.
     let viz = handover_viz::LiveViz::start(handover_viz::VizOptions {
         websocket_port: args.foxglove_port.0,
+        websocket_host: args.foxglove_host.to_string(),
         mcap_path: Some(out.path().join("live.mcap")),
         server_name: "handover live".into(),
         ..Default::default()
     })
     .context("starting the Foxglove live view")?;
     if let Some(port) = viz.websocket_port() {
-        eprintln!("handover live: Foxglove live view on ws://localhost:{port}");
+        eprintln!(
+            "handover live: Foxglove live view on ws://{}:{port}",
+            match args.foxglove_host {
+                h if h.is_unspecified() => "<this machine's address>".to_owned(),
+                h if h.is_loopback() => "localhost".to_owned(),
+                h => h.to_string(),
+            }
+        );
     }
     let observer: Box<dyn hl::LiveObserver> =
         Box::new(super::live_view::FoxgloveObserver::new(viz));
@@ -209,9 +227,15 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             .unwrap_or_else(|| "none".into()),
         args.out.join("summary.json").display()
     );
-    if !summary.ok {
+    if summary.robot_state_lost {
         anyhow::bail!(
             "the robot state was lost during the session (commands stopped); see {}",
+            args.out.join("summary.json").display()
+        );
+    }
+    if !summary.stopped {
+        anyhow::bail!(
+            "the arm was not at rest when the session ended (braking did not finish within 5 s); see {}",
             args.out.join("summary.json").display()
         );
     }
