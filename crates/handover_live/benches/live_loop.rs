@@ -125,15 +125,25 @@ fn realtime_session() {
     let mut runner = LiveRunner::bind(&setup, &opts, None, &clock).unwrap();
     let addr = runner.sensor_addr().unwrap();
     let stop = AtomicBool::new(false);
+    // The robot is another machine: its socket is drained every 20 ms (non-blocking), so a
+    // command's send does not wake a thread of this process that would preempt the loop
+    // on the 2 cores before it stamps the send (a blocking sink measured p50 74 µs instead
+    // of the tick's work).
+    let sink_done = std::sync::Arc::new(AtomicBool::new(false));
+    let sink_stop = std::sync::Arc::clone(&sink_done);
     let sink_thread = std::thread::spawn(move || {
-        sink.set_read_timeout(Some(std::time::Duration::from_millis(500)))
-            .unwrap();
+        sink.set_nonblocking(true).unwrap();
         let mut buf = vec![0u8; 65536];
         let mut n = 0u64;
-        while sink.recv(&mut buf).is_ok() {
-            n += 1;
+        loop {
+            while sink.recv(&mut buf).is_ok() {
+                n += 1;
+            }
+            if sink_stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return n;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
         }
-        n
     });
     let sender = std::thread::spawn(move || {
         let stop = AtomicBool::new(false);
@@ -142,6 +152,8 @@ fn realtime_session() {
     runner.run(&clock, &stop).unwrap();
     let summary = runner.finish(&clock);
     let sent = sender.join().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    sink_done.store(true, std::sync::atomic::Ordering::Relaxed);
     let received_by_robot = sink_thread.join().unwrap();
     let l = &summary.latency;
     let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
