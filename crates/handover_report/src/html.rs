@@ -2,10 +2,27 @@
 //!
 //! Everything is embedded (images as `data:` URIs, inline CSS and script) or, with
 //! [`crate::RenderOptions::embed_images`] off, referenced by relative file names beside the
-//! page. No network resource is referenced. A small inline script checks that every image
-//! decoded (`complete && naturalWidth > 0`) and records the result for headless checks:
-//! `<body data-report-ok="true|false" data-images="N" data-bad-images="ids">`, a title prefix
-//! `REPORT-OK` / `REPORT-BROKEN`, and `data-script-errors` counting `window.onerror` events.
+//! page. No network resource is referenced.
+//!
+//! The page reads top to bottom: the paper's findings and ours (`<section id="findings">`),
+//! the figures, the tables of runs (`<table class="runs">`, split into column groups of at
+//! most [`RUN_TABLE_MAX_COLUMNS`] so that they fit a 1400 px window; the long `source`
+//! strings in one numbered legend the rows refer to as `[1]`, `[2]`, …), the processing
+//! times, the replay, and the scenario TOML collapsed at the end.
+//!
+//! A small inline script (the same in every page built by [`offline_page`]) checks the page
+//! after load and records the result for headless checks (`.ci/check_report.sh`) on `<body>`:
+//!
+//! | attribute | meaning |
+//! |---|---|
+//! | `data-report-ok` | `true` when every check below passed, else `false` |
+//! | `data-images`, `data-bad-images` | image count; `data-id`s of images that did not decode (`complete && naturalWidth > 0`) |
+//! | `data-script-errors` | `window.onerror` events |
+//! | `data-viewport`, `data-overflow` | the window's client width (px); elements wider than it or overflowing their own box (horizontal overflow), empty when none |
+//! | `data-findings`, `data-order-ok` | whether `#findings` exists; whether every table outside it comes after it (and no `table.runs` exists without it) |
+//! | `data-links`, `data-bad-links` | every linked or referenced non-`data:` URL, resolved (the check tests that local files exist); `#fragment` links without a target and network links |
+//!
+//! and prefixes the title with `REPORT-OK` / `REPORT-BROKEN`.
 
 use std::path::Path;
 
@@ -13,7 +30,7 @@ use crate::ReportError;
 use crate::palette;
 use handover_results::{Finding, MetricsTable, TimingRow};
 
-use crate::types::{FigureFile, FigureKind};
+use crate::types::{FigureFile, FigureKind, PageLink};
 
 /// Standard base64 (RFC 4648, with padding).
 pub fn base64(bytes: &[u8]) -> String {
@@ -99,6 +116,8 @@ pub struct HtmlInput<'a> {
     pub replay_file: &'a str,
     /// Embed images (true) or reference them relatively (false).
     pub embed_images: bool,
+    /// Links to the run's other files and pages (relative), listed at the top.
+    pub links: &'a [PageLink],
 }
 
 fn rel(out_dir: &Path, p: &Path) -> String {
@@ -121,34 +140,217 @@ fn img_src(out_dir: &Path, p: &Path, embed: bool) -> Result<String, ReportError>
     Ok(format!("data:{mime};base64,{}", base64(&bytes)))
 }
 
-const CSS: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;margin:1.5em auto;max-width:1400px;color:#222;padding:0 1em}\
-h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}\
-table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #bbb;padding:.25em .5em;text-align:right}\
-th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
-pre{background:#f7f7f7;border:1px solid #ddd;padding:.6em;overflow:auto;max-height:24em;font-size:.85em}\
-figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}figure img{max-width:100%;border:1px solid #ddd}\
+const CSS: &str = "*,*::before,*::after{box-sizing:border-box}\
+body{font-family:'DejaVu Sans',Verdana,sans-serif;margin:1.5em auto;max-width:1400px;color:#222;padding:0 1em}\
+h1{font-size:1.6em;overflow-wrap:anywhere}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}\
+.table-wrap{max-width:100%;overflow-x:auto}\
+table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #bbb;padding:.25em .45em;text-align:right;overflow-wrap:break-word}\
+th{background:#f2f2f2;vertical-align:bottom}td:first-child,th:first-child{text-align:left}\
+table.runs caption{text-align:left;font-size:.95em;padding:.2em 0;color:#444}table.runs td:first-child{white-space:nowrap}\
+pre{background:#f7f7f7;border:1px solid #ddd;padding:.6em;max-height:32em;overflow-y:auto;font-size:.85em;white-space:pre-wrap;overflow-wrap:anywhere}\
+figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}figure img{max-width:100%;height:auto;border:1px solid #ddd}\
 figcaption{font-size:.9em;color:#444;max-width:960px}.swatch{display:inline-block;width:1em;height:1em;vertical-align:middle;margin:0 .25em 0 .8em}\
+ol.sources{font-size:.85em;overflow-wrap:anywhere}ul.files{columns:2;font-size:.95em}details>summary{cursor:pointer;font-weight:bold;margin-top:1.6em}\
 .note{color:#555;font-size:.9em}";
 
 const SCRIPT: &str = r#"<script>
 (function () {
   var errors = 0;
   window.addEventListener('error', function () { errors += 1; document.body.setAttribute('data-script-errors', String(errors)); });
+  function describe(el) {
+    var d = el.tagName.toLowerCase();
+    if (el.id) { d += '#' + el.id; } else if (typeof el.className === 'string' && el.className) { d += '.' + el.className.split(' ')[0]; }
+    return d;
+  }
   function check() {
+    var body = document.body, root = document.documentElement;
     var imgs = Array.prototype.slice.call(document.images);
     var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); });
-    var ok = bad.length === 0 && imgs.length > 0 && errors === 0;
-    document.body.setAttribute('data-images', String(imgs.length));
-    document.body.setAttribute('data-bad-images', bad.map(function (i) { return i.getAttribute('data-id'); }).join(' '));
-    document.body.setAttribute('data-script-errors', String(errors));
-    document.body.setAttribute('data-report-ok', ok ? 'true' : 'false');
+    // Horizontal overflow at this window's width: the document, any element past the
+    // window's edges, any block whose content is wider than its box (clipped or scrolled).
+    var vw = root.clientWidth, sx = window.scrollX, wide = [];
+    if (root.scrollWidth > vw + 1) { wide.push('document:' + root.scrollWidth + '>' + vw); }
+    Array.prototype.forEach.call(body.querySelectorAll('*'), function (el) {
+      var r = el.getBoundingClientRect();
+      if (r.width === 0 && r.height === 0) { return; }
+      if (r.right + sx > vw + 1 || r.left + sx < -1) { wide.push(describe(el) + ':' + Math.round(r.left + sx) + '..' + Math.round(r.right + sx)); return; }
+      if (el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 1) { wide.push(describe(el) + ':' + el.scrollWidth + '>' + el.clientWidth); }
+    });
+    // The findings come before every table outside them.
+    var findings = document.getElementById('findings');
+    var tables = Array.prototype.slice.call(document.querySelectorAll('table'));
+    var orderOk = findings
+      ? tables.every(function (t) { return findings.contains(t) || (findings.compareDocumentPosition(t) & Node.DOCUMENT_POSITION_FOLLOWING) !== 0; })
+      : document.querySelectorAll('table.runs').length === 0;
+    // Links: fragments must have a target, nothing from the network; local URLs are
+    // listed for the headless check, which tests that the files exist.
+    var links = [], badLinks = [];
+    Array.prototype.forEach.call(document.querySelectorAll('a[href]'), function (a) {
+      var href = a.getAttribute('href');
+      if (href.charAt(0) === '#') {
+        if (!document.getElementById(decodeURIComponent(href.slice(1)))) { badLinks.push(href); }
+      } else if (/^[a-z][a-z0-9+.-]*:/i.test(href) && !/^file:/i.test(href)) {
+        badLinks.push(href);
+      } else {
+        links.push(a.href);
+      }
+    });
+    imgs.forEach(function (i) { if ((i.getAttribute('src') || '').indexOf('data:') !== 0) { links.push(i.src); } });
+    var ok = bad.length === 0 && imgs.length > 0 && errors === 0 && wide.length === 0 && orderOk && badLinks.length === 0;
+    body.setAttribute('data-images', String(imgs.length));
+    body.setAttribute('data-bad-images', bad.map(function (i) { return i.getAttribute('data-id'); }).join(' '));
+    body.setAttribute('data-script-errors', String(errors));
+    body.setAttribute('data-viewport', String(vw));
+    body.setAttribute('data-overflow', wide.slice(0, 20).join(' ') + (wide.length > 20 ? ' (+' + (wide.length - 20) + ' more)' : ''));
+    body.setAttribute('data-findings', findings ? 'true' : 'false');
+    body.setAttribute('data-order-ok', orderOk ? 'true' : 'false');
+    body.setAttribute('data-links', links.join(' '));
+    body.setAttribute('data-bad-links', badLinks.join(' '));
+    body.setAttribute('data-report-ok', ok ? 'true' : 'false');
     document.title = (ok ? 'REPORT-OK ' : 'REPORT-BROKEN ') + document.title;
     var s = document.getElementById('check-status');
-    if (s) { s.textContent = ok ? ('all ' + imgs.length + ' images loaded') : ('missing images: ' + bad.length); }
+    if (s) {
+      var problems = [];
+      if (imgs.length === 0) { problems.push('no images'); }
+      if (bad.length) { problems.push(bad.length + ' missing images'); }
+      if (errors) { problems.push(errors + ' script errors'); }
+      if (wide.length) { problems.push(wide.length + ' elements wider than the window'); }
+      if (!orderOk) { problems.push('a table before the findings'); }
+      if (badLinks.length) { problems.push(badLinks.length + ' broken links'); }
+      s.textContent = ok ? ('all ' + imgs.length + ' images loaded, nothing wider than the window') : problems.join(', ');
+    }
   }
   if (document.readyState === 'complete') { check(); } else { window.addEventListener('load', check); }
 })();
 </script>"#;
+
+/// Most columns in one table of runs (the run's name included); wider tables are split
+/// into column groups, each repeating the run's name.
+pub const RUN_TABLE_MAX_COLUMNS: usize = 12;
+
+/// A self-contained offline page: `<head>` with `title` (escaped) and the report's CSS,
+/// then `body_html` (trusted HTML, inserted as is) and the self-check script described in
+/// the module documentation. Every page of a run uses it (`report.html`, `modes.html`).
+pub fn offline_page(title: &str, body_html: &str) -> String {
+    let mut s = String::new();
+    s.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
+    s.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
+    s.push_str(&format!(
+        "<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body data-report-ok=\"pending\">\n",
+        escape(title)
+    ));
+    s.push_str(body_html);
+    s.push_str(SCRIPT);
+    s.push_str("\n</body>\n</html>\n");
+    s
+}
+
+/// The list of links to the run's other files (`<ul class="files">`), empty for none.
+pub fn links_html(links: &[PageLink]) -> String {
+    if links.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from("<ul class=\"files\">\n");
+    for l in links {
+        let label = if l.label.is_empty() {
+            &l.href
+        } else {
+            &l.label
+        };
+        s.push_str(&format!(
+            "<li><a href=\"{h}\">{t}</a>{c}</li>\n",
+            h = escape(&l.href),
+            t = escape(label),
+            c = if l.label.is_empty() {
+                String::new()
+            } else {
+                format!(" <span class=\"note\">({})</span>", escape(&l.href))
+            }
+        ));
+    }
+    s.push_str("</ul>\n");
+    s
+}
+
+/// The tables of runs: the `source` column (when there is one) replaced by references
+/// `[n]` to one numbered legend of the distinct sources, and the columns split into groups
+/// of at most [`RUN_TABLE_MAX_COLUMNS`] (the first column, the run's name, repeated in each),
+/// as evenly as possible. Every table is `<table class="runs">` in a `.table-wrap`.
+fn runs_tables(metrics: &MetricsTable) -> String {
+    let headers = &metrics.headers;
+    if headers.is_empty() {
+        return String::new();
+    }
+    let source_col = headers.iter().position(|h| h == "source");
+    let mut sources: Vec<&str> = Vec::new();
+    if let Some(c) = source_col {
+        for r in &metrics.rows {
+            if let Some(v) = r.get(c)
+                && !sources.contains(&v.as_str())
+            {
+                sources.push(v);
+            }
+        }
+    }
+    let cell = |r: &[String], c: usize| -> String {
+        let v = r.get(c).map_or("", String::as_str);
+        match (source_col, sources.iter().position(|x| *x == v)) {
+            (Some(sc), Some(k)) if sc == c => {
+                format!("<a href=\"#source-{n}\">[{n}]</a>", n = k + 1)
+            }
+            _ => escape(v),
+        }
+    };
+    let rest: Vec<usize> = (1..headers.len()).collect();
+    let per = RUN_TABLE_MAX_COLUMNS.saturating_sub(1).max(1);
+    let groups = rest.len().div_ceil(per).max(1);
+    let size = rest.len().div_ceil(groups).max(1);
+    let mut s = String::new();
+    if !sources.is_empty() {
+        s.push_str("<p class=\"note\">Sources of the people's motion (the tables refer to them by number):</p>\n<ol class=\"sources\">\n");
+        for (k, src) in sources.iter().enumerate() {
+            s.push_str(&format!(
+                "<li id=\"source-{}\">{}</li>\n",
+                k + 1,
+                escape(src)
+            ));
+        }
+        s.push_str("</ol>\n");
+    }
+    let chunks: Vec<&[usize]> = if rest.is_empty() {
+        vec![&[][..]]
+    } else {
+        rest.chunks(size).collect()
+    };
+    let n = chunks.len();
+    for (g, cols) in chunks.into_iter().enumerate() {
+        let all: Vec<usize> = std::iter::once(0).chain(cols.iter().copied()).collect();
+        s.push_str("<div class=\"table-wrap\"><table class=\"runs\">\n");
+        if n > 1 {
+            s.push_str(&format!(
+                "<caption>Part {} of {n}: columns {}–{} of {}</caption>\n",
+                g + 1,
+                cols.first().map_or(1, |c| c + 1),
+                cols.last().map_or(1, |c| c + 1),
+                headers.len()
+            ));
+        }
+        s.push_str("<thead><tr>");
+        for &c in &all {
+            s.push_str(&format!("<th>{}</th>", escape(&headers[c])));
+        }
+        s.push_str("</tr></thead>\n<tbody>\n");
+        for r in &metrics.rows {
+            s.push_str("<tr>");
+            for &c in &all {
+                s.push_str(&format!("<td>{}</td>", cell(r, c)));
+            }
+            s.push_str("</tr>\n");
+        }
+        s.push_str("</tbody></table></div>\n");
+    }
+    s
+}
 
 /// The findings table: claim, paper, ours, verdict.
 fn findings_table(findings: &[Finding]) -> String {
@@ -223,43 +425,33 @@ fn figure_html(out_dir: &Path, f: &FigureFile, embed: bool) -> Result<String, Re
 
 /// Builds the page; `out_dir` is where the figure files are.
 ///
+/// Order: title and links, the findings (`#findings`), the figures, the tables of runs
+/// (`#runs`), the processing times, the replay, the scenario TOML (collapsed).
+///
 /// # Errors
 /// [`ReportError::Io`] naming the figure file when embedding and a file cannot be read.
 pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, ReportError> {
     let mut s = String::new();
-    s.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
-    s.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
-    s.push_str(&format!(
-        "<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body data-report-ok=\"pending\">\n",
-        escape(input.title)
-    ));
     s.push_str(&format!("<h1>{}</h1>\n", escape(input.title)));
     s.push_str("<p class=\"note\">Reproduction of Melchiorre, Scimmi, Mauro, Pastorelli, <i>Influence of Human Limb Motion Speed in a Collaborative Hand-over Task</i>, ICINCO 2018. World frame F_R at the robot base, z up; the person stands on the +x side facing −x. Self-check: <span id=\"check-status\">script not run</span>.</p>\n");
-    s.push_str("<p class=\"note\">Colours: ");
+    s.push_str(&links_html(input.links));
+
+    s.push_str("<section id=\"findings\">\n<h2>The paper's findings and ours</h2>\n");
+    s.push_str(&findings_table(input.findings));
+    s.push_str("</section>\n");
+
+    let mut colours = String::from("<p class=\"note\">Colours: ");
     for (i, c) in palette::TEST_COLORS.iter().enumerate() {
-        s.push_str(&format!(
+        colours.push_str(&format!(
             "<span class=\"swatch\" style=\"background:{}\"></span>test {}",
             palette::hex(*c),
             i + 1
         ));
     }
-    s.push_str(
+    colours.push_str(
         " (speeds: dark = 0.6 T … light = 1.6 T); hand dashed / round, tool solid / square.</p>\n",
     );
-
-    s.push_str("<h2>Scenario</h2>\n<pre>");
-    s.push_str(&escape(input.scenario_toml));
-    s.push_str("</pre>\n");
-
-    s.push_str("<h2>Metrics per run</h2>\n");
-    s.push_str(&table_html(&input.metrics.headers, &input.metrics.rows));
-
-    s.push_str("<h2>The paper's findings and ours</h2>\n");
-    s.push_str(&findings_table(input.findings));
-
-    s.push_str("<h2>Processing times (Table 2)</h2>\n");
-    s.push_str(&timing_table(input.timing));
-
+    let mut first_figures = true;
     for (heading, kinds) in [
         ("Figures", &[FigureKind::Chart][..]),
         ("3-D scene (Fig. 4 and 9(a))", &[FigureKind::Scene][..]),
@@ -274,15 +466,39 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
             continue;
         }
         s.push_str(&format!("<h2>{}</h2>\n", escape(heading)));
+        if std::mem::take(&mut first_figures) {
+            s.push_str(&colours);
+        }
         for f in figs {
             s.push_str(&figure_html(out_dir, f, input.embed_images)?);
         }
     }
+
+    s.push_str("<section id=\"runs\">\n<h2>Metrics per run</h2>\n");
+    if let Some(csv) = input
+        .links
+        .iter()
+        .find(|l| l.href.rsplit('/').next() == Some("summary.csv"))
+    {
+        s.push_str(&format!(
+            "<p class=\"note\">Every run with every column, in SI units: <a href=\"{h}\">{h}</a>.</p>\n",
+            h = escape(&csv.href)
+        ));
+    }
+    s.push_str(&runs_tables(input.metrics));
+    s.push_str("</section>\n");
+
+    s.push_str("<h2>Processing times (Table 2)</h2>\n<div class=\"table-wrap\">");
+    s.push_str(&timing_table(input.timing));
+    s.push_str("</div>\n");
+
     s.push_str(&format!(
         "<h2>Replay</h2>\n<p><a href=\"{f}\">{f}</a>: open it in Foxglove (3D panel; topics <code>/robot</code>, <code>/skeleton/fused</code>, <code>/skeleton/sensor_a</code>, <code>/skeleton/sensor_b</code>, <code>/workspace</code>, <code>/target</code>, <code>/tf</code>; plots of <code>/status</code>; see docs/foxglove.md). Runs follow one another on the replay clock, 1 s apart.</p>\n",
         f = escape(input.replay_file)
     ));
-    s.push_str(SCRIPT);
-    s.push_str("\n</body>\n</html>\n");
-    Ok(s)
+
+    s.push_str("<details id=\"scenario\">\n<summary>Scenario (TOML)</summary>\n<pre>");
+    s.push_str(&escape(input.scenario_toml));
+    s.push_str("</pre>\n</details>\n");
+    Ok(offline_page(input.title, &s))
 }

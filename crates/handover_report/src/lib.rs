@@ -61,11 +61,15 @@ pub use charts::{
 };
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
-pub use html::{HtmlInput, base64, escape, report_html};
+pub use html::{
+    HtmlInput, RUN_TABLE_MAX_COLUMNS, base64, escape, links_html, offline_page, report_html,
+};
 pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
 pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills};
-pub use types::{FigureFile, FigureKind, RenderOptions, ReplaySummary, ReportFiles, ReportMeta};
+pub use types::{
+    FigureFile, FigureKind, PageLink, RenderOptions, ReplaySummary, ReportFiles, ReportMeta,
+};
 
 use runs::{check_input, is_original_speed, showcase_run, tests_in};
 
@@ -251,6 +255,7 @@ fn write_page(
             figures,
             replay_file: "replay.mcap",
             embed_images: meta.render.embed_images,
+            links: &meta.links,
         },
     )?;
     std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;

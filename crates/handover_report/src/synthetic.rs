@@ -439,5 +439,6 @@ pub fn synthetic_meta(
         findings: findings(runs, SYNTHETIC_SET, workspace.hand_stop_distance_m),
         timing: StageTimings::from_ticks(runs.iter().flat_map(|r| r.ticks.iter())).table_rows(),
         render,
+        links: Vec::new(),
     }
 }

@@ -72,6 +72,30 @@ pub struct ReportMeta {
     pub timing: Vec<TimingRow>,
     /// Sizes and switches.
     pub render: RenderOptions,
+    /// Links to the run's other files and pages, shown at the top of `report.html` (for
+    /// example `summary.csv`, `summary.json`, `minimum_jerk/report.html`); each `href` is
+    /// relative to the page's folder. Empty: no list.
+    #[serde(default)]
+    pub links: Vec<PageLink>,
+}
+
+/// A link from the page to another file of the run: `<a href="{href}">{label}</a>`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct PageLink {
+    /// Where it points, relative to the page's folder (`summary.csv`, `../report.html`).
+    pub href: String,
+    /// What the page shows (`per-run numbers (CSV)`); empty: the `href` itself.
+    pub label: String,
+}
+
+impl PageLink {
+    /// A link to `href` (relative) shown as `label`.
+    pub fn new(href: impl Into<String>, label: impl Into<String>) -> Self {
+        Self {
+            href: href.into(),
+            label: label.into(),
+        }
+    }
 }
 
 /// What kind of picture a [`FigureFile`] is.
