@@ -169,12 +169,12 @@ const SCRIPT: &str = r#"<script>
     // Horizontal overflow at this window's width: the document, any element past the
     // window's edges, any block whose content is wider than its box (clipped or scrolled).
     var vw = root.clientWidth, sx = window.scrollX, wide = [];
-    if (root.scrollWidth > vw + 1) { wide.push('document:' + root.scrollWidth + '>' + vw); }
+    if (root.scrollWidth > vw + 1) { wide.push('document:' + root.scrollWidth + 'px-wide'); }
     Array.prototype.forEach.call(body.querySelectorAll('*'), function (el) {
       var r = el.getBoundingClientRect();
       if (r.width === 0 && r.height === 0) { return; }
-      if (r.right + sx > vw + 1 || r.left + sx < -1) { wide.push(describe(el) + ':' + Math.round(r.left + sx) + '..' + Math.round(r.right + sx)); return; }
-      if (el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 1) { wide.push(describe(el) + ':' + el.scrollWidth + '>' + el.clientWidth); }
+      if (r.right + sx > vw + 1 || r.left + sx < -1) { wide.push(describe(el) + ':' + Math.round(r.left + sx) + 'px-to-' + Math.round(r.right + sx) + 'px'); return; }
+      if (el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 1) { wide.push(describe(el) + ':' + el.scrollWidth + 'px-in-' + el.clientWidth + 'px'); }
     });
     // The findings come before every table outside them.
     var findings = document.getElementById('findings');

@@ -295,5 +295,6 @@ fn headless_check_passes_the_real_page_and_fails_each_broken_one() {
             log.contains(expect),
             "{name}: expected '{expect}' in:\n{log}"
         );
+        eprintln!("{name}:\n{log}");
     }
 }
