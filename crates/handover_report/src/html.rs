@@ -217,7 +217,7 @@ const SCRIPT: &str = r#"<script>
       if (wide.length) { problems.push(wide.length + ' elements wider than the window'); }
       if (!orderOk) { problems.push('a table before the findings'); }
       if (badLinks.length) { problems.push(badLinks.length + ' broken links'); }
-      s.textContent = ok ? ('all ' + imgs.length + ' images loaded, nothing wider than the window') : problems.join(', ');
+      s.textContent = ok ? (imgs.length + ' of ' + imgs.length + ' images loaded, nothing wider than the window, every link inside the page has a target') : problems.join(', ');
     }
   }
   if (document.readyState === 'complete') { check(); } else { window.addEventListener('load', check); }
