@@ -5,7 +5,8 @@
 //! - [`metrics`]: events (hand enters V_OS and V_MP, hand-over, waiting time) and metrics of
 //!   one run ([`RunMetrics`], computed by [`compute_metrics`]);
 //! - [`checks`]: the safety invariants checked on every tick ([`Violations`]);
-//! - [`mod@findings`]: the paper's claims with our numbers and a verdict ([`Finding`]);
+//! - [`mod@findings`]: the paper's claims with the paper's numbers ([`PaperRange`]), ours and
+//!   a [`Verdict`] ([`Finding`]);
 //! - [`timing`]: per-stage compute time ([`StageTimings`]) beside the paper's Table 2;
 //! - [`run`]: a run's result ([`RunResult`]) and the experiment's [`Summary`];
 //! - [`table`]: the report's metrics table; [`files`]: `summary.json`, `summary.csv`,
@@ -34,7 +35,12 @@ pub use checks::{
 };
 pub use error::ResultsError;
 pub use files::{summary_csv, ticks_csv, ticks_csv_header, write_outputs};
-pub use findings::{Finding, HAND_OVER_DISTANCE_TOLERANCE_M, findings, path_deviation_m};
+pub use findings::{
+    Finding, HAND_OVER_DISTANCE_TOLERANCE_M, HAND_OVER_SPREAD_LIMIT_M, NearTest,
+    PAPER_READING_TOLERANCE_T, PAPER_WORST_WAIT_T, PATH_DEVIATION_LIMIT_M, PaperCell, PaperRange,
+    SsmMarginSummary, Verdict, WaitCell, WaitRow, WaitTable, WaitTrend, findings, path_deviation_m,
+    ssm_margin_summary, wait_table,
+};
 pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics};
 pub use output::{AtomicDir, AtomicFile, OUTPUT_MARKER, check_output_not_input};
 pub use prediction::{
