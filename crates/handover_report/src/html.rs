@@ -11,7 +11,7 @@ use std::path::Path;
 
 use crate::ReportError;
 use crate::palette;
-use handover_results::{Finding, MetricsTable, TimingRow};
+use handover_results::{Finding, MetricsTable, PaperRange, TimingRow, Verdict, WaitTable};
 
 use crate::types::{FigureFile, FigureKind};
 
@@ -71,13 +71,9 @@ fn table_html(headers: &[String], rows: &[Vec<String>]) -> String {
     s
 }
 
-/// The verdict cell of a finding: "reproduced" or "differs".
+/// The verdict of a finding as shown: `reproduced`, `trend_only` or `differs`.
 fn verdict(finding: &Finding) -> &'static str {
-    if finding.reproduced {
-        "reproduced"
-    } else {
-        "differs"
-    }
+    finding.verdict.as_str()
 }
 
 /// Everything the page shows.
@@ -150,21 +146,180 @@ const SCRIPT: &str = r#"<script>
 })();
 </script>"#;
 
-/// The findings table: claim, paper, ours, verdict.
+/// Background colour of a verdict cell (green, amber, red).
+fn verdict_style(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Reproduced => "background:#dff0d8",
+        Verdict::TrendOnly => "background:#fcf3cf",
+        Verdict::Differs => "background:#f8d7da",
+    }
+}
+
+/// A verdict as a table cell, coloured.
+fn verdict_cell(v: Verdict) -> String {
+    format!(
+        "<td class=\"verdict\" style=\"{}\">{}</td>",
+        verdict_style(v),
+        v.as_str()
+    )
+}
+
+/// The paper's bounds in short: `a–b u`, `≤ b u`, `≥ a u`, or `trend only`.
+pub fn paper_bounds(r: &PaperRange) -> String {
+    let n = |x: f64| {
+        let s = format!("{x:.2}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".to_owned()
+        } else {
+            s.to_owned()
+        }
+    };
+    let u = &r.unit;
+    match (r.min, r.max) {
+        (Some(a), Some(b)) if a == b => format!("= {} {u}", n(a)),
+        (Some(a), Some(b)) => format!("{}–{} {u}", n(a), n(b)),
+        (None, Some(b)) => format!("≤ {} {u}", n(b)),
+        (Some(a), None) => format!("≥ {} {u}", n(a)),
+        (None, None) => "trend only".to_owned(),
+    }
+}
+
+/// The findings table: id, claim, paper (its words and bounds), ours, verdict.
 fn findings_table(findings: &[Finding]) -> String {
-    let headers = ["claim", "paper", "ours", "verdict"].map(String::from);
-    let rows: Vec<Vec<String>> = findings
-        .iter()
-        .map(|f| {
-            vec![
-                f.claim.clone(),
-                f.paper.clone(),
-                f.ours.clone(),
-                verdict(f).to_owned(),
-            ]
-        })
-        .collect();
-    table_html(&headers, &rows)
+    let mut s = String::from(
+        "<table class=\"findings\">\n<thead><tr><th>id</th><th>claim</th><th>paper</th><th>ours</th><th>verdict</th></tr></thead>\n<tbody>\n",
+    );
+    for f in findings {
+        s.push_str(&format!(
+            "<tr id=\"finding-{id}\"><td>{id}</td><td style=\"text-align:left\">{}</td><td style=\"text-align:left\">{} <span class=\"note\">[{}]</span></td><td style=\"text-align:left\">{}</td>{}</tr>\n",
+            escape(&f.claim),
+            escape(&f.paper.text),
+            escape(&paper_bounds(&f.paper)),
+            escape(&f.ours),
+            verdict_cell(f.verdict),
+            id = escape(&f.id),
+        ));
+        debug_assert_eq!(verdict(f), f.verdict.as_str());
+    }
+    s.push_str("</tbody></table>\n");
+    s
+}
+
+/// F3's numbers as a table: one row per test, per speed factor ours (wait/T and seconds)
+/// beside the paper's bounds and the cell's verdict where the paper gives a number; the
+/// paper's words in a legend under it.
+pub fn wait_table_html(t: &WaitTable) -> String {
+    let mut s =
+        String::from("<table class=\"wait-table\">\n<thead><tr><th rowspan=\"2\">test</th>");
+    for f in &t.speed_factors {
+        s.push_str(&format!("<th colspan=\"2\">{f} T</th>"));
+    }
+    s.push_str("</tr>\n<tr>");
+    for _ in &t.speed_factors {
+        s.push_str("<th>ours</th><th>paper</th>");
+    }
+    s.push_str("</tr></thead>\n<tbody>\n");
+    let mut legend: Vec<String> = Vec::new();
+    let o =
+        |x: Option<f64>, u: &str| x.map_or_else(|| "none".to_owned(), |v| format!("{v:.2} {u}"));
+    for row in &t.rows {
+        s.push_str(&format!(
+            "<tr><td>{} <span class=\"note\">(paper's test {})</span></td>",
+            escape(&row.test),
+            row.paper_test
+        ));
+        for (k, cell) in row.cells.iter().enumerate() {
+            let Some(c) = cell else {
+                s.push_str("<td>–</td><td>–</td>");
+                continue;
+            };
+            let mut ours = format!(
+                "{}<br><span class=\"note\">{}</span>",
+                o(c.waiting_time_t, "T"),
+                o(c.waiting_time_s, "s")
+            );
+            match &c.paper {
+                None => s.push_str(&format!("<td>{ours}</td><td>–</td>")),
+                Some(p) => {
+                    if p.quantity != "waiting_time_t" {
+                        ours.push_str(&format!(
+                            "<br><span class=\"note\">{}: {}</span>",
+                            escape(&p.quantity),
+                            o(p.ours, "T")
+                        ));
+                    }
+                    legend.push(format!(
+                        "{} at {} T ({}): {}",
+                        escape(&row.test),
+                        t.speed_factors.get(k).copied().unwrap_or(f64::NAN),
+                        escape(&p.quantity),
+                        escape(&p.range.text)
+                    ));
+                    s.push_str(&format!(
+                        "<td>{ours}</td><td style=\"{}\">{}<br><span class=\"note\">{}</span></td>",
+                        verdict_style(p.verdict),
+                        escape(&paper_bounds(&p.range)),
+                        p.verdict.as_str()
+                    ));
+                }
+            }
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</tbody></table>\n");
+    if !legend.is_empty() {
+        s.push_str("<p class=\"note\">The paper's words (§5, Fig. 9 c): ");
+        s.push_str(&legend.join("; "));
+        s.push_str(". Ours: the wait from the hand's stop to the hand-over, in units of the scaled reach duration T and in seconds; <code>mp_entry_gap_t</code> is (tool enters V_MP − hand enters V_MP) / T.</p>\n");
+    }
+    // What makes the trend.
+    let trends: Vec<&handover_results::WaitRow> =
+        t.rows.iter().filter(|r| r.trend.is_some()).collect();
+    if !trends.is_empty() {
+        s.push_str("<table class=\"wait-trend\">\n<thead><tr><th>test</th><th>speed factors</th><th>wait (s)</th><th>T (s)</th><th>wait / T</th><th>share of the change from T</th><th>wait/T strictly decreasing</th></tr></thead>\n<tbody>\n");
+        for r in trends {
+            let Some(tr) = &r.trend else { continue };
+            s.push_str(&format!(
+                "<tr><td>{}</td><td>{} → {}</td><td>{:.2} → {:.2}</td><td>{:.2} → {:.2}</td><td>{:.2} → {:.2}</td><td>{}</td><td>{}</td></tr>\n",
+                escape(&r.test),
+                tr.fast_speed_factor,
+                tr.slow_speed_factor,
+                tr.waiting_time_s[0],
+                tr.waiting_time_s[1],
+                tr.reach_duration_s[0],
+                tr.reach_duration_s[1],
+                tr.waiting_time_t[0],
+                tr.waiting_time_t[1],
+                tr.normalisation_share
+                    .map_or_else(|| "–".to_owned(), |x| format!("{:.0} %", x * 100.0)),
+                if r.strictly_decreasing { "yes" } else { "no" },
+            ));
+        }
+        s.push_str("</tbody></table>\n<p class=\"note\">What makes the trend: ln(wait/T fast ÷ slow) = ln(wait in s fast ÷ slow) + ln(T slow ÷ fast); the share is the second term's part. The waits in seconds barely change with the speed; dividing by T, which grows with the speed factor, makes most of the trend.</p>\n");
+    }
+    s
+}
+
+/// The findings section of the page: a heading, the findings table (F1 … F7 with the
+/// paper's bounds and the verdicts), then F3's test × speed table and what makes its trend.
+/// Self-contained (`<section id="findings">`), for the page to place where it wants.
+pub fn findings_section(findings: &[Finding]) -> String {
+    let mut s = String::from(
+        "<section id=\"findings\">\n<h2>The paper's findings and ours</h2>\n<p class=\"note\">Verdicts: <b>reproduced</b> = ours inside the paper's range; <b>trend_only</b> = the direction matches but our numbers are outside it, or the paper states only a trend; <b>differs</b> = neither. Bounds in brackets are how we read the paper's words as numbers.</p>\n",
+    );
+    s.push_str(&findings_table(findings));
+    for f in findings {
+        if let Some(t) = &f.wait_table {
+            s.push_str(&format!(
+                "<h3 id=\"finding-{id}-table\">{id}: the wait per test and speed, paper beside ours</h3>\n",
+                id = escape(&f.id)
+            ));
+            s.push_str(&wait_table_html(t));
+        }
+    }
+    s.push_str("</section>\n");
+    s
 }
 
 /// The timing table: stage, the paper's time, our median / p99 / max (µs).
@@ -254,8 +409,7 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
     s.push_str("<h2>Metrics per run</h2>\n");
     s.push_str(&table_html(&input.metrics.headers, &input.metrics.rows));
 
-    s.push_str("<h2>The paper's findings and ours</h2>\n");
-    s.push_str(&findings_table(input.findings));
+    s.push_str(&findings_section(input.findings));
 
     s.push_str("<h2>Processing times (Table 2)</h2>\n");
     s.push_str(&timing_table(input.timing));

@@ -61,7 +61,9 @@ pub use charts::{
 };
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
-pub use html::{HtmlInput, base64, escape, report_html};
+pub use html::{
+    HtmlInput, base64, escape, findings_section, paper_bounds, report_html, wait_table_html,
+};
 pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
 pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills};

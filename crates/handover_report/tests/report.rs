@@ -204,18 +204,23 @@ fn render_all_writes_every_file_with_the_expected_content() {
     let meta = small_meta(&ws, &runs);
     assert!(!meta.findings.is_empty());
     for f in &meta.findings {
-        let verdict = if f.reproduced {
-            "reproduced"
-        } else {
-            "differs"
-        };
         let row = format!(
-            "<td>{}</td><td>{}</td><td>{}</td><td>{verdict}</td>",
+            "<tr id=\"finding-{id}\"><td>{id}</td><td style=\"text-align:left\">{}</td><td style=\"text-align:left\">{} ",
             handover_report::escape(&f.claim),
-            handover_report::escape(&f.paper),
-            handover_report::escape(&f.ours)
+            handover_report::escape(&f.paper.text),
+            id = f.id
         );
         assert!(html.contains(&row), "page lacks the finding row {row}");
+        let ours = format!(
+            "<td style=\"text-align:left\">{}</td>",
+            handover_report::escape(&f.ours)
+        );
+        assert!(html.contains(&ours), "page lacks ours of {}", f.id);
+        assert!(
+            html.contains(&format!(">{}</td></tr>", f.verdict.as_str())),
+            "page lacks the verdict of {}",
+            f.id
+        );
     }
     assert!(html.contains("the hand-over happens in every test at the distance R_H"));
     // The metrics table as given.

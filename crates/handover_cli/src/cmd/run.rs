@@ -165,15 +165,7 @@ fn print_summary(
     for (set, fs) in &summary.findings {
         println!("  findings ({set}):");
         for f in fs {
-            println!(
-                "    [{}] {}",
-                if f.reproduced {
-                    "reproduced"
-                } else {
-                    "differs"
-                },
-                f.claim
-            );
+            println!("    {} [{}] {}", f.id, f.verdict, f.claim);
             println!("        paper: {}", f.paper);
             println!("        ours:  {}", f.ours);
         }
