@@ -145,31 +145,43 @@ fn same_seed_same_summary_and_golden() {
 #[test]
 fn the_papers_findings_hold_with_numbers() {
     let summary = prepared().summarize(default_runs().clone());
-    // By design the robot stops at R_H + 2 σ_hand from the sensed hand (the true hand stays
-    // beyond R_H in 95 % of frames), so two findings of the paper differ: the hand-over
-    // distance is not R_H, and the hand–tool offset varies with σ_hand across the speeds.
-    // Every other finding, and "every run hands over", holds.
-    let by_design = [
-        "the hand-over happens in every test at the distance R_H = 0.1 m",
-        "the final relative position of hand and tool does not change with speed",
-    ];
-    // The paper's findings are asserted for the paper's (reactive) law; the predictive sets
-    // report theirs without a claim to reproduce the paper.
+    // The verdicts of the paper's (reactive) law, by finding (handover_results::findings):
+    // F1 differs by design (the robot stops at R_H + 2 σ_hand from the sensed hand, so that
+    // the true hand stays beyond R_H in 95 % of frames); F2 and F3 trend only: the waits
+    // fall with the speed, test 3 waits longer than test 1, but the tool starts too far
+    // from the hand to arrive within the paper's numbers at the 0.25 m/s cap; F4 trend only
+    // (the paper gives no number); F5 follows σ_hand; F6 every run hands over; F7 the
+    // ISO/TS 15066 margin is monitored, not enforced. The predictive sets report theirs
+    // without a claim to reproduce the paper.
+    use handover_results::Verdict::{Differs, Reproduced, TrendOnly};
     for (set, findings) in &summary.findings {
-        assert_eq!(findings.len(), 5, "{set}");
+        let ids: Vec<&str> = findings.iter().map(|f| f.id.as_str()).collect();
+        assert_eq!(ids, ["F1", "F2", "F3", "F4", "F5", "F6", "F7"], "{set}");
         if set.ends_with(handover_sim::PREDICTIVE_SUFFIX) {
             continue;
         }
-        for f in findings {
-            if by_design.contains(&f.claim.as_str()) {
-                continue;
-            }
-            assert!(
-                f.reproduced,
-                "set {set}: '{}' not reproduced: {}",
-                f.claim, f.ours
-            );
+        let v = |id: &str| findings.iter().find(|f| f.id == id).unwrap();
+        for (id, expected) in [
+            ("F1", Differs),
+            ("F2", TrendOnly),
+            ("F3", TrendOnly),
+            ("F4", TrendOnly),
+            ("F6", Reproduced),
+        ] {
+            assert_eq!(v(id).verdict, expected, "set {set} {id}: {}", v(id).ours);
         }
+        // F2's physics: the bound holds, and it alone puts the hand-over beyond 1 s.
+        let near = v("F2").near_test.as_ref().unwrap();
+        let bound = near.wait_lower_bound_s.unwrap();
+        assert!(
+            bound <= near.waiting_time_s.unwrap() + 1e-9,
+            "{set}: {bound}"
+        );
+        assert!(bound > 1.0, "{set}: {bound}");
+        // F3: one row per test, a cell per speed.
+        let t = v("F3").wait_table.as_ref().unwrap();
+        assert_eq!(t.rows.len(), 4, "{set}");
+        assert!(t.rows.iter().all(|r| r.cells.iter().all(Option::is_some)));
     }
     // Every run ends with a hand-over no farther than R_H + 2 σ_hand (+3 cm: σ at the
     // declaring tick may exceed the window's), never closer to the true hand than R_H − 2 cm.
