@@ -296,7 +296,7 @@ pub fn wait_table_html(t: &WaitTable) -> String {
                 if r.strictly_decreasing { "yes" } else { "no" },
             ));
         }
-        s.push_str("</tbody></table>\n<p class=\"note\">What makes the trend: ln(wait/T fast ÷ slow) = ln(wait in s fast ÷ slow) + ln(T slow ÷ fast); the share is the second term's part. The waits in seconds barely change with the speed; dividing by T, which grows with the speed factor, makes most of the trend.</p>\n");
+        s.push_str("</tbody></table>\n<p class=\"note\">What makes the trend: ln(wait/T fast ÷ slow) = ln(wait in s fast ÷ slow) + ln(T slow ÷ fast); the share is the second term's part, the normalisation by T (above 50 %: T, not the wait in seconds, makes most of the trend).</p>\n");
     }
     s
 }

@@ -858,6 +858,7 @@ fn waiting_grows_with_speed(runs: &[&RunResult], tests: &[&str]) -> Finding {
         .filter(|r| r.cells.iter().flatten().count() >= 2);
     let direction =
         with_trend.clone().count() > 0 && table.rows.iter().all(|r| r.strictly_decreasing);
+    let n_trend = with_trend.clone().count();
     let decreasing = with_trend.filter(|r| r.strictly_decreasing).count();
     let paper_cells: Vec<&PaperCell> = table
         .rows
@@ -887,9 +888,29 @@ fn waiting_grows_with_speed(runs: &[&RunResult], tests: &[&str]) -> Finding {
             ))
         })
         .collect();
+    let shares: Vec<f64> = table
+        .rows
+        .iter()
+        .filter_map(|r| r.trend.as_ref()?.normalisation_share)
+        .collect();
+    let what = match (
+        shares.iter().copied().fold(f64::INFINITY, f64::min),
+        shares.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    ) {
+        _ if shares.is_empty() => "no trend to split".to_owned(),
+        (lo, hi) if lo > 0.5 => format!(
+            "the normalisation by T makes most of it ({:.0}–{:.0} % of the log-change of the wait/T), the waits in seconds change little",
+            lo * 100.0,
+            hi * 100.0
+        ),
+        (lo, hi) => format!(
+            "the normalisation by T makes {:.0}–{:.0} % of the log-change of the wait/T, the waits in seconds the rest",
+            lo * 100.0,
+            hi * 100.0
+        ),
+    };
     let ours = format!(
-        "the wait/T strictly decreases with the speed factor in {decreasing} of {} tests; {inside} of {} cells the paper gives a number for are inside its range (table). What makes the trend: the waits in seconds barely change, T does — {}",
-        table.rows.len(),
+        "the wait/T strictly decreases with the speed factor in {decreasing} of {n_trend} tests run at two or more speeds; {inside} of {} cells the paper gives a number for are inside its range (table). What makes the trend: {what} — {}",
         paper_cells.len(),
         trends.join("; ")
     );

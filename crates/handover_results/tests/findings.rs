@@ -179,6 +179,25 @@ fn the_wait_table_has_a_row_per_test_and_a_cell_per_speed() {
         "the seconds grow, so T makes more than all of it"
     );
     assert!(row("test2").strictly_decreasing);
+    assert!(
+        find(&fs, "F3")
+            .ours
+            .contains("the normalisation by T makes most of it"),
+        "{}",
+        find(&fs, "F3").ours
+    );
+    // Waits that fall 10-fold in units of T while T grows 1.6 / 0.6: the seconds make most
+    // of the trend, ln(8/3) / ln(10) = 43 % from T.
+    let fs = findings(&set([[10.0, 5.0, 1.0]; 2]), "recorded", 0.1);
+    let f3 = find(&fs, "F3");
+    let share = f3.wait_table.as_ref().unwrap().rows[0]
+        .trend
+        .as_ref()
+        .unwrap()
+        .normalisation_share
+        .unwrap();
+    assert!((share - (8.0f64 / 3.0).ln() / 10f64.ln()).abs() < 1e-12);
+    assert!(f3.ours.contains("makes 43–43 %"), "{}", f3.ours);
 }
 
 #[test]
