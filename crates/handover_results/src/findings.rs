@@ -226,6 +226,9 @@ pub struct NearTest {
     pub robot_start_s: Option<f64>,
     /// Distance (m) from the tool at `robot_start_s` to the true hand at the hand-over.
     pub tool_to_hand_m: Option<f64>,
+    /// True when the tool at `robot_start_s` was within 1 mm of where it was in the first
+    /// tick: the start pose (the paper's q0 in the reactive mode).
+    pub tool_at_initial_pose: Option<bool>,
     /// Fastest TCP speed (m/s) of the run: the cap in practice.
     pub max_tcp_speed_m_s: f64,
     /// `(tool_to_hand_m − D) / max_tcp_speed_m_s` (s), D the true hand-over distance.
@@ -558,6 +561,7 @@ fn wait_until_tool_in_mp_s(r: &RunResult) -> Option<f64> {
 struct WaitBound {
     robot_start_s: Option<f64>,
     tool_to_hand_m: Option<f64>,
+    tool_at_initial_pose: Option<bool>,
     travel_lower_bound_s: Option<f64>,
     wait_lower_bound_s: Option<f64>,
     tool_to_mp_entry_m: Option<f64>,
@@ -592,6 +596,7 @@ fn wait_lower_bound(r: &RunResult) -> WaitBound {
     let mut b = WaitBound {
         robot_start_s: Some(start.t_s),
         tool_to_hand_m: Some(d),
+        tool_at_initial_pose: Some((start.tool_in_world - ticks[0].tool_in_world).norm() < 1e-3),
         tool_to_mp_entry_m: d_mp,
         ..WaitBound::default()
     };
@@ -632,6 +637,7 @@ fn near_test_at_original_speed(runs: &[&RunResult]) -> Option<Finding> {
         wait_floor_s: near.wait_floor_s,
         robot_start_s: b.robot_start_s,
         tool_to_hand_m: b.tool_to_hand_m,
+        tool_at_initial_pose: b.tool_at_initial_pose,
         max_tcp_speed_m_s: near.metrics.max_tcp_speed_m_s,
         travel_lower_bound_s: b.travel_lower_bound_s,
         wait_lower_bound_s: b.wait_lower_bound_s,
@@ -681,15 +687,20 @@ fn near_test_at_original_speed(runs: &[&RunResult]) -> Option<Finding> {
         b.wait_lower_bound_s,
     ) {
         ours.push_str(&format!(
-            ". Physics: the robot starts at {t0:.2} s (the hand stops at {:.2} s) with its tool {d:.2} m from where the hand is at the hand-over; at {:.3} m/s, the fastest it moved (the TCP cap), it needs ≥ {travel:.2} s to come to the hand-over distance {:.3} m, so whatever the controller does the hand-over comes ≥ {} the hand stops",
+            ". Physics: the robot starts at {t0:.2} s (the hand stops at {:.2} s) with its tool{} {d:.2} m from where the hand is at the hand-over; at {:.3} m/s, the fastest it moved (the TCP cap), it needs ≥ {travel:.2} s to come to the hand-over distance {:.3} m, so, starting then, no controller could hand over earlier than {} the hand stops",
             near.metrics.hand_stop_time_s,
+            if b.tool_at_initial_pose == Some(true) {
+                " still at the start pose"
+            } else {
+                ""
+            },
             detail.max_tcp_speed_m_s,
             near.metrics.hand_over_distance_m.unwrap_or(f64::NAN),
             after_stop(Some(bound)),
         ));
         if let (Some(d_mp), Some(mp_bound)) = (b.tool_to_mp_entry_m, b.mp_wait_lower_bound_s) {
             ours.push_str(&format!(
-                "; the point where the tool entered V_MP is {d_mp:.2} m from its start, ≥ {} the hand stops at that speed",
+                "; the point where the tool entered V_MP is {d_mp:.2} m from its start: at that speed not before {} the hand stops",
                 after_stop(Some(mp_bound))
             ));
         }

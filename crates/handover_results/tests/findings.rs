@@ -217,6 +217,7 @@ fn f2_is_present_with_a_physics_bound_that_holds() {
     // hand-over is at 0.1 m: ≥ 0.5 / 0.2 = 2.5 s of travel, the hand stops at 1 s, so the
     // bound is 1.5 s, which this straight constant-speed run meets exactly.
     assert_eq!(n.robot_start_s, Some(0.0));
+    assert_eq!(n.tool_at_initial_pose, Some(true));
     assert!((n.tool_to_hand_m.unwrap() - 0.6).abs() < 1e-12);
     assert!((n.travel_lower_bound_s.unwrap() - 2.5).abs() < 1e-9);
     assert!((n.wait_lower_bound_s.unwrap() - 1.5).abs() < 1e-9);
