@@ -353,8 +353,8 @@ pub struct SsmMarginSummary {
     pub worst_time_s: Option<f64>,
     /// The controller status at the worst tick (needs the ticks).
     pub worst_status: Option<String>,
-    /// True when the robot was braking or holding at the worst tick (a braking status: S_p is
-    /// then mostly the human's own approach, `v_h (T_r + T_s)`).
+    /// True when the robot was braking or holding at the worst tick (a braking status such
+    /// as `outside_operational_space` or `hand_over_reached`).
     pub worst_robot_braking: Option<bool>,
     /// Separation d at the worst tick (m).
     pub worst_separation_m: Option<f64>,
@@ -1111,7 +1111,7 @@ fn separation_margin(runs: &[&RunResult]) -> Finding {
         ours.push_str(&format!(
             " (t = {t:.2} s, status {status}: separation {d:.3} m against S_p {sp:.3} m{})",
             if s.worst_robot_braking == Some(true) {
-                "; the robot was braking or holding, so S_p is mostly the person's own approach speed"
+                "; the robot was braking or holding, not approaching"
             } else {
                 ""
             }
@@ -1132,7 +1132,7 @@ fn separation_margin(runs: &[&RunResult]) -> Finding {
         ));
     }
     ours.push_str(
-        ". The margin is the separation minus ISO/TS 15066's protective separation distance S_p for the human's and the robot's speeds; negative means the arm was closer to the body than speed-and-separation monitoring allows at that speed. It is monitored, not enforced (the default [controller.ssm] mode = \"monitor_only\"): as in the paper, the TCP cap and the stop at R_H govern the approach; mode = \"scale_speed\" scales the command to keep it ≥ 0 on the sensed body.",
+        ". The margin is the separation minus ISO/TS 15066's protective separation distance S_p for the human's and the robot's speeds; negative means the arm was closer to the body than speed-and-separation monitoring allows at that speed. With the default [controller.ssm] mode = \"monitor_only\" it is monitored, not enforced: as in the paper, the TCP cap and the stop at R_H govern the approach; mode = \"scale_speed\" scales the command to keep it ≥ 0 on the sensed body.",
     );
     let verdict = if s.negative_runs == 0 {
         Verdict::TrendOnly
