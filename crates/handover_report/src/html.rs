@@ -71,11 +71,6 @@ fn table_html(headers: &[String], rows: &[Vec<String>]) -> String {
     s
 }
 
-/// The verdict of a finding as shown: `reproduced`, `trend_only` or `differs`.
-fn verdict(finding: &Finding) -> &'static str {
-    finding.verdict.as_str()
-}
-
 /// Everything the page shows.
 #[derive(Debug, Clone, Copy)]
 pub struct HtmlInput<'a> {
@@ -155,7 +150,7 @@ fn verdict_style(v: Verdict) -> &'static str {
     }
 }
 
-/// A verdict as a table cell, coloured.
+/// A verdict (`reproduced`, `trend_only` or `differs`) as a table cell, coloured.
 fn verdict_cell(v: Verdict) -> String {
     format!(
         "<td class=\"verdict\" style=\"{}\">{}</td>",
@@ -200,7 +195,6 @@ fn findings_table(findings: &[Finding]) -> String {
             verdict_cell(f.verdict),
             id = escape(&f.id),
         ));
-        debug_assert_eq!(verdict(f), f.verdict.as_str());
     }
     s.push_str("</tbody></table>\n");
     s
