@@ -62,7 +62,8 @@ pub use charts::{
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
 pub use html::{
-    HtmlInput, RUN_TABLE_MAX_COLUMNS, base64, escape, links_html, offline_page, report_html,
+    HtmlInput, RUN_TABLE_MAX_COLUMNS, base64, escape, findings_section, links_html, offline_page,
+    paper_bounds, report_html, wait_table_html,
 };
 pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
