@@ -14,16 +14,21 @@
 //! | file | content |
 //! |---|---|
 //! | `fig4_scene.{png,svg}` | Fig. 4: the scene in the robot's initial pose |
-//! | `fig9a_test{n}.{png,svg}` | Fig. 9(a): stills at start, hand enters V_OS, hand-over |
+//! | `fig9a_<test>.{png,svg}` | Fig. 9(a): stills at start, hand enters V_OS, hand-over |
 //! | `fig9b_distance_time.{png,svg}` | Fig. 9(b): tool–hand distance vs t, original speed |
-//! | `fig9c_distance_normalised.{png,svg}` | Fig. 9(c): distance vs t/T, five speeds per test |
+//! | `fig9c_distance_normalised.{png,svg}` | Fig. 9(c): distance vs t/T, every speed, one panel per test |
 //! | `fig9d_paths.{png,svg}` | Fig. 9(d): hand and tool paths, top and side views |
 //! | `fig9e_hand_over_positions.{png,svg}` | Fig. 9(e): hand-over positions seen by the operator |
 //! | `table2_timing.{png,svg}` | per-stage processing times next to the paper's Table 2 |
-//! | `anim_test{n}.gif` | animated 3-D scene of each test at the original speed |
+//! | `anim_<test>.gif` | animated 3-D scene of each test at the original speed, in real time |
 //! | `report.html` | the one-page offline report (images embedded) |
 //! | `replay.mcap` | the Foxglove replay of all runs ([`write_replay`], through `handover_viz` and the Foxglove SDK) |
 //! | `report_files.json` | the [`ReportFiles`] manifest, paths relative to its folder |
+//!
+//! `<test>` is the test's own name (`RunResult::test`, e.g. `test1` or `kth_giver`), with any
+//! character other than an ASCII letter, digit, `_`, `-` or `.` replaced by `_` (and
+//! `_<index>` appended should two names still coincide). The figures are keyed by test, not by
+//! meeting point: two tests at one meeting point get their own panels, curves and files.
 //!
 //! Every piece is also a public function, for reuse on its own.
 //!
@@ -56,18 +61,18 @@ use handover_core::Workspace;
 use handover_results::RunResult;
 
 pub use charts::{
-    fig9b_distance_vs_time, fig9c_distance_vs_normalised_time, fig9d_paths,
-    fig9e_hand_over_positions, timing_figure,
+    NormalisedCurve, NormalisedPanel, fig9b_distance_vs_time, fig9c_distance_vs_normalised_time,
+    fig9c_panels, fig9d_paths, fig9e_hand_over_positions, timing_figure,
 };
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
 pub use html::{HtmlInput, base64, escape, report_html};
 pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
-pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills};
+pub use scene3d::{Camera, fig4_scene, key_moments, scene_animation, scene_stills, skeleton_bones};
 pub use types::{FigureFile, FigureKind, RenderOptions, ReplaySummary, ReportFiles, ReportMeta};
 
-use runs::{check_input, is_original_speed, showcase_run, tests_in};
+use runs::{check_input, file_stems, is_original_speed, showcase_run, speeds_phrase, tests_in};
 
 /// Draws one figure into (PNG, optional SVG) and returns its series count.
 type DrawFn<'f> = dyn Fn(&Path, Option<&Path>) -> Result<usize, ReportError> + 'f;
@@ -132,24 +137,25 @@ fn draw_charts(
     let c_size = (size.0, size.1 * 5 / 4);
     figs.add(
         "fig9c_distance_normalised",
-        "Fig. 9(c): distance against normalised time t/T for the five speeds, one panel per test; ▲ hand stops, ● hand-over; the bars under the R_H line span the waiting of the person (hand stop to hand-over), also given in T in the legend.",
+        &format!("Fig. 9(c): distance against normalised time t/T for the {}, one panel per test; t/T = 0 at the reach onset and 1 when the hand stops (the lead time before the onset is at negative t/T); ▲ hand stops, ● hand-over; the bars under the R_H line span the waiting of the person (hand stop to hand-over), also given in T in the legend.", speeds_phrase(runs)),
         FigureKind::Chart,
         c_size,
         &|p, s| fig9c_distance_vs_normalised_time(workspace, runs, p, s, c_size),
     )?;
+    let de_size = (size.0, size.1 * 3 / 2);
     figs.add(
         "fig9d_paths",
-        "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles.",
+        "Fig. 9(d): paths of the hand (dashed) and the tool (solid) for each test and speed, in the top (x–y) and side (x–z) views of F_R, with V_OS (grey) and the V_MP circles; below, one zoomed panel per test around the place where its tool paths differ most between the speeds (in the view that shows that difference longer; the window is six times the difference, at least 30 mm wide).",
         FigureKind::Chart,
-        size,
-        &|p, s| fig9d_paths(workspace, runs, p, s, size),
+        de_size,
+        &|p, s| fig9d_paths(workspace, runs, p, s, de_size),
     )?;
     figs.add(
         "fig9e_hand_over_positions",
-        "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up).",
+        "Fig. 9(e): hand (●) and tool (■) at the hand-over instant for every test and speed, seen by the operator (looking along −x: y to the operator's right, z up); below, one zoomed panel per test around its hand-over positions.",
         FigureKind::Chart,
-        size,
-        &|p, s| fig9e_hand_over_positions(workspace, runs, p, s, size),
+        de_size,
+        &|p, s| fig9e_hand_over_positions(workspace, runs, p, s, de_size),
     )?;
     figs.add(
         "table2_timing",
@@ -170,7 +176,7 @@ fn draw_scenes(
 ) -> Result<(), ReportError> {
     let opt = figs.opt;
     let tests = tests_in(runs);
-    if let Some(first) = tests.first().and_then(|t| showcase_run(runs, *t)) {
+    if let Some(first) = tests.first().and_then(|t| showcase_run(runs, t)) {
         figs.add(
             "fig4_scene",
             "Fig. 4: the scene in the robot's initial pose: robot links (orange), the fused stick figure of the person, V_OS (grey sphere), the four V_MP, frames F_R and F_e (x red, y green, z blue).",
@@ -179,12 +185,13 @@ fn draw_scenes(
             &|p, s| fig4_scene(workspace, first, camera, p, s, opt.figure_px),
         )?;
     }
-    for &test in &tests {
+    for (test, stem) in tests.iter().zip(file_stems(&tests)) {
         if let Some(run) = showcase_run(runs, test) {
             figs.add(
-                &format!("fig9a_test{test}"),
+                &format!("fig9a_{stem}"),
                 &format!(
-                    "Fig. 9(a): test {test} at {:.1} T: start, the hand enters V_OS, hand-over.",
+                    "Fig. 9(a): {} at {:.1} T: start, the hand enters V_OS, hand-over.",
+                    test.title(),
                     run.speed_factor
                 ),
                 FigureKind::Scene,
@@ -205,22 +212,24 @@ fn animations(
     opt: &RenderOptions,
 ) -> Result<Vec<FigureFile>, ReportError> {
     let mut figures = Vec::new();
-    for test in tests_in(runs) {
+    let tests = tests_in(runs);
+    for (test, stem) in tests.iter().zip(file_stems(&tests)) {
         if let Some(run) = showcase_run(runs, test) {
-            let gif = out_dir.join(format!("anim_test{test}.gif"));
+            let gif = out_dir.join(format!("anim_{stem}.gif"));
             let frames =
                 scene_animation(workspace, run, camera, &gif, opt.gif_px, opt.gif_max_frames)?;
             figures.push(FigureFile {
-                id: format!("anim_test{test}"),
+                id: format!("anim_{stem}"),
                 caption: format!(
-                    "Test {test} at {:.1} T, animated (real time, loops).",
+                    "Animation of {} at {:.1} T (real time, loops).",
+                    test.title(),
                     run.speed_factor
                 ),
                 kind: FigureKind::Animation,
                 raster: gif,
                 svg: None,
                 size_px: opt.gif_px,
-                series: 6,
+                series: scene3d::scene_legend(run).len(),
                 frames,
             });
         }

@@ -71,32 +71,130 @@ pub(crate) fn check_input(
     Ok(())
 }
 
-/// Tests present in `runs` (their 1-based `test_index`), sorted.
-pub(crate) fn tests_in(runs: &[&RunResult]) -> Vec<usize> {
-    let mut t: Vec<usize> = runs.iter().map(|r| r.test_index).collect();
+/// A test as the figures key it: by its name (`RunResult::test`), so that two tests at one
+/// meeting point keep their own panels, curves and files; ordered by the 1-based index
+/// within its set (`RunResult::test_index`), then by name.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct TestKey {
+    /// 1-based index of the test within its set (its colour).
+    pub(crate) index: usize,
+    /// The test's name.
+    pub(crate) name: String,
+}
+
+impl TestKey {
+    /// The key of `run`'s test.
+    pub(crate) fn of(run: &RunResult) -> Self {
+        Self {
+            index: run.test_index,
+            name: run.test.clone(),
+        }
+    }
+
+    /// True when `run` belongs to this test.
+    pub(crate) fn has(&self, run: &RunResult) -> bool {
+        run.test == self.name && run.test_index == self.index
+    }
+
+    /// How the figures name the test: `test <index>` when its name is `test<index>` (the
+    /// default scenario's), else `test <index>: <name>`.
+    pub(crate) fn title(&self) -> String {
+        if self.name == format!("test{}", self.index) {
+            format!("test {}", self.index)
+        } else {
+            format!("test {}: {}", self.index, self.name)
+        }
+    }
+
+    /// The test's name as a file-name stem: ASCII letters, digits, `_`, `-` and `.` kept,
+    /// any other character replaced by `_`; `test<index>` when the name is empty.
+    pub(crate) fn file_stem(&self) -> String {
+        let stem: String = self
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.') {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if stem.trim_matches('.').is_empty() {
+            format!("test{}", self.index)
+        } else {
+            stem
+        }
+    }
+}
+
+/// Tests present in `runs` ([`TestKey`]s), sorted by index, then name.
+pub(crate) fn tests_in(runs: &[&RunResult]) -> Vec<TestKey> {
+    let mut t: Vec<TestKey> = runs.iter().map(|r| TestKey::of(r)).collect();
     t.sort_unstable();
     t.dedup();
     t
 }
 
-/// Runs of one test, sorted by speed factor.
-pub(crate) fn runs_of<'r>(runs: &[&'r RunResult], test: usize) -> Vec<&'r RunResult> {
-    let mut v: Vec<&RunResult> = runs
+/// The file stem of each test of `tests`, in order: [`TestKey::file_stem`], with `_<index>`
+/// appended (and then a counter) where two stems would coincide.
+pub(crate) fn file_stems(tests: &[TestKey]) -> Vec<String> {
+    let mut seen = std::collections::BTreeSet::new();
+    tests
         .iter()
-        .copied()
-        .filter(|r| r.test_index == test)
-        .collect();
+        .map(|t| {
+            let base = t.file_stem();
+            let mut stem = base.clone();
+            let mut k = 0;
+            while !seen.insert(stem.clone()) {
+                k += 1;
+                stem = if k == 1 {
+                    format!("{base}_{}", t.index)
+                } else {
+                    format!("{base}_{}_{k}", t.index)
+                };
+            }
+            stem
+        })
+        .collect()
+}
+
+/// Runs of one test, sorted by speed factor.
+pub(crate) fn runs_of<'r>(runs: &[&'r RunResult], test: &TestKey) -> Vec<&'r RunResult> {
+    let mut v: Vec<&RunResult> = runs.iter().copied().filter(|r| test.has(r)).collect();
     v.sort_by(|a, b| a.speed_factor.total_cmp(&b.speed_factor));
     v
 }
 
 /// The run shown for a test in the stills and animation: the original-speed run, else the
 /// first run of that test.
-pub(crate) fn showcase_run<'r>(runs: &[&'r RunResult], test: usize) -> Option<&'r RunResult> {
+pub(crate) fn showcase_run<'r>(runs: &[&'r RunResult], test: &TestKey) -> Option<&'r RunResult> {
     runs.iter()
         .copied()
-        .find(|r| r.test_index == test && is_original_speed(r))
-        .or_else(|| runs.iter().copied().find(|r| r.test_index == test))
+        .find(|r| test.has(r) && is_original_speed(r))
+        .or_else(|| runs.iter().copied().find(|r| test.has(r)))
+}
+
+/// The distinct speed factors of `runs` (× T), ascending.
+pub(crate) fn speed_factors(runs: &[&RunResult]) -> Vec<f64> {
+    let mut f: Vec<f64> = runs.iter().map(|r| r.speed_factor).collect();
+    f.sort_by(f64::total_cmp);
+    f.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    f
+}
+
+/// "one speed", "two speeds", … "ten speeds", then "11 speeds": how many distinct speed
+/// factors `runs` have, for titles and captions.
+pub(crate) fn speeds_phrase(runs: &[&RunResult]) -> String {
+    const WORDS: [&str; 10] = [
+        "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+    ];
+    let n = speed_factors(runs).len();
+    let count = match n.checked_sub(1).and_then(|i| WORDS.get(i)) {
+        Some(w) => (*w).to_string(),
+        None => n.to_string(),
+    };
+    format!("{count} speed{}", if n == 1 { "" } else { "s" })
 }
 
 /// Every sphere of the workspace: V_OS, then the meeting spheres in order.
@@ -142,5 +240,25 @@ mod tests {
         let (lo, hi) = ws.table.bounds_m();
         assert_eq!(table_corners(&ws)[0], lo);
         assert_eq!(table_corners(&ws)[6], hi);
+    }
+}
+
+#[cfg(test)]
+mod key_tests {
+    use super::*;
+
+    #[test]
+    fn tests_are_keyed_and_named_by_test() {
+        let key = |index: usize, name: &str| TestKey {
+            index,
+            name: name.into(),
+        };
+        assert_eq!(key(1, "kth_giver").file_stem(), "kth_giver");
+        assert_eq!(key(3, "a b/ü").file_stem(), "a_b__");
+        assert_eq!(key(3, "").file_stem(), "test3");
+        assert_eq!(key(1, "test1").title(), "test 1");
+        assert_eq!(key(2, "kth_giver").title(), "test 2: kth_giver");
+        let stems = file_stems(&[key(1, "a b"), key(2, "a_b"), key(3, "test3")]);
+        assert_eq!(stems, ["a_b", "a_b_2", "test3"]);
     }
 }

@@ -18,9 +18,10 @@ pub struct RenderOptions {
     pub figure_px: (u32, u32),
     /// Pixel size of one 3-D still frame. Default 640 × 480.
     pub scene_px: (u32, u32),
-    /// Pixel size of the animated GIFs. Default 480 × 360.
+    /// Pixel size of the animated GIFs. Default 640 × 480 (overlay text of 14–17 px).
     pub gif_px: (u32, u32),
-    /// Most frames per GIF (ticks are subsampled to fit). Default 45.
+    /// Most frames per GIF (the run is cut into at most this many frames, played in real
+    /// time). Default 45.
     pub gif_max_frames: usize,
     /// Embed images in `report.html` as data URIs (true, one self-contained file) or refer to
     /// the files beside it (false). Default true.
@@ -34,7 +35,7 @@ impl Default for RenderOptions {
         Self {
             figure_px: (960, 640),
             scene_px: (640, 480),
-            gif_px: (480, 360),
+            gif_px: (640, 480),
             gif_max_frames: 45,
             embed_images: true,
             write_svg: true,

@@ -23,8 +23,9 @@ fn png_size(bytes: &[u8]) -> (u32, u32) {
     (w, h)
 }
 
-/// Width, height and frame count of a GIF (walks the block structure).
-fn gif_info(b: &[u8]) -> (u32, u32, usize) {
+/// Width, height, frame count and the sum of the frame delays (1/100 s) of a GIF (walks the
+/// block structure).
+fn gif_info(b: &[u8]) -> (u32, u32, usize, u64) {
     assert!(
         b.starts_with(b"GIF89a") || b.starts_with(b"GIF87a"),
         "not a GIF"
@@ -42,9 +43,15 @@ fn gif_info(b: &[u8]) -> (u32, u32, usize) {
         i + 1
     };
     let mut frames = 0;
+    let mut delay_cs = 0;
     loop {
         match b[i] {
-            0x21 => i = skip_sub_blocks(i + 2),
+            0x21 => {
+                if b[i + 1] == 0xF9 {
+                    delay_cs += u64::from(u16::from_le_bytes([b[i + 4], b[i + 5]]));
+                }
+                i = skip_sub_blocks(i + 2)
+            }
             0x2C => {
                 frames += 1;
                 let packed = b[i + 9];
@@ -58,7 +65,7 @@ fn gif_info(b: &[u8]) -> (u32, u32, usize) {
             other => panic!("unexpected GIF block 0x{other:02x} at {i}"),
         }
     }
-    (w, h, frames)
+    (w, h, frames, delay_cs)
 }
 
 fn refs(runs: &[RunResult]) -> Vec<&RunResult> {
@@ -117,10 +124,23 @@ fn render_all_writes_every_file_with_the_expected_content() {
         assert!(bytes.len() > 1000, "{} is nearly empty", f.id);
         match f.kind {
             FigureKind::Animation => {
-                let (w, h, frames) = gif_info(&bytes);
+                let (w, h, frames, delay_cs) = gif_info(&bytes);
                 assert_eq!((w, h), f.size_px, "{}", f.id);
                 assert_eq!(frames, f.frames, "{}", f.id);
                 assert!(frames >= 5, "{}: only {frames} frames", f.id);
+                // Real time: the delays sum to the shown run's duration within one frame.
+                let test = f.id.strip_prefix("anim_").unwrap();
+                let run = v
+                    .iter()
+                    .find(|r| r.test == test && r.speed_factor == 1.0)
+                    .unwrap();
+                let d = run.ticks.last().unwrap().t_s - run.ticks[0].t_s;
+                let played = delay_cs as f64 / 100.0;
+                assert!(
+                    (played - d).abs() < d / frames as f64,
+                    "{}: plays {played} s for a {d} s run",
+                    f.id
+                );
             }
             _ => {
                 assert_eq!(png_size(&bytes), f.size_px, "{}", f.id);
@@ -175,6 +195,18 @@ fn render_all_writes_every_file_with_the_expected_content() {
             "fig9c legend for {f}"
         );
     }
+    assert_eq!(
+        c.matches("bar under R_H: waiting (hand stop → hand-over)")
+            .count(),
+        4,
+        "one waiting-bar legend entry per panel"
+    );
+    assert!(c.contains("t/T, five speeds"));
+    assert!(
+        by_id["fig9c_distance_normalised"]
+            .caption
+            .contains("for the five speeds")
+    );
     assert!(svg("table2_timing").contains("paper: 5 ms"));
 
     // The page: every figure embedded, nothing from the network, the self-check script.
@@ -273,6 +305,60 @@ fn relative_mode_references_files_beside_the_page() {
         .collect();
     assert_eq!(series["fig9b_distance_time"], 1);
     assert_eq!(series["fig9c_distance_normalised"], 2);
+    let caption = |id: &str| &files.figures.iter().find(|f| f.id == id).unwrap().caption;
+    assert!(caption("fig9c_distance_normalised").contains("for the two speeds"));
+    assert!(!caption("fig9c_distance_normalised").contains("five"));
+}
+
+#[test]
+fn two_tests_at_one_meeting_point_get_their_own_panels_and_files() {
+    // A scenario of two tests at the same meeting point (V_MP 2): the default test 2 and a
+    // second test named like the quick scenario's recorded one.
+    let dir = tempfile::tempdir().unwrap();
+    let ws = Workspace::default();
+    let spec = SyntheticSpec::quick();
+    let mut runs = Vec::new();
+    for (index, name) in [(1, "test2"), (2, "kth_giver")] {
+        for f in [0.6, 1.0] {
+            let mut r = synthetic_run(&ws, 2, f, &spec);
+            r.test = name.into();
+            r.test_index = index;
+            r.name = format!("{name}_x{f}");
+            runs.push(r);
+        }
+    }
+    assert!(runs.iter().all(|r| r.meeting_point == 1));
+    let v = refs(&runs);
+    let panels = handover_report::fig9c_panels(&v, ws.hand_stop_distance_m);
+    assert_eq!(panels.len(), 2);
+    assert_eq!(panels[0].test, "test2");
+    assert_eq!(panels[1].test, "kth_giver");
+    assert!(panels.iter().all(|p| p.curves.len() == 2));
+    let mut meta = small_meta(&ws, &runs);
+    meta.render.write_svg = false;
+    let files = render_all(dir.path(), &ws, &v, &meta).unwrap();
+    for name in [
+        "fig9a_test2.png",
+        "fig9a_kth_giver.png",
+        "anim_test2.gif",
+        "anim_kth_giver.gif",
+    ] {
+        assert!(dir.path().join(name).is_file(), "{name} missing");
+    }
+    let ids: Vec<&str> = files.figures.iter().map(|f| f.id.as_str()).collect();
+    assert!(
+        ids.contains(&"anim_kth_giver") && ids.contains(&"anim_test2"),
+        "{ids:?}"
+    );
+    assert_eq!(
+        files
+            .figures
+            .iter()
+            .find(|f| f.id == "fig9c_distance_normalised")
+            .unwrap()
+            .series,
+        4
+    );
 }
 
 #[test]
@@ -478,8 +564,13 @@ fn single_figures_can_be_drawn_alone() {
     let frames =
         handover_report::scene_animation(&ws, v[0], Camera::default(), &p("a.gif"), (200, 150), 6)
             .unwrap();
-    let (w, h, n) = gif_info(&std::fs::read(p("a.gif")).unwrap());
+    let (w, h, n, delay_cs) = gif_info(&std::fs::read(p("a.gif")).unwrap());
     assert_eq!((w, h, n), (200, 150, frames));
+    let d = run.ticks.last().unwrap().t_s - run.ticks[0].t_s;
+    assert!(
+        (delay_cs as f64 / 100.0 - d).abs() <= 0.005 + 1e-9,
+        "{delay_cs} cs for {d} s"
+    );
     assert_eq!(png_size(&std::fs::read(p("d.png")).unwrap()), (400, 300));
     assert!(Path::new(&p("d.svg")).is_file());
 }
