@@ -420,6 +420,8 @@ impl RunsPicture<'_> {
         }
         let rh = self.workspace.hand_stop_distance_m;
         draw_stop_distance(&mut chart, x0, rh, x1)?;
+        // The spacing of the bars' lanes (m), for the height of their end ticks.
+        let lane_m = 0.72 * rh / panel.curves.len().max(1) as f64;
         for curve in &panel.curves {
             let c = palette::speed_shade(panel.test_index, curve.speed_factor);
             chart
@@ -433,7 +435,10 @@ impl RunsPicture<'_> {
             if let Some((from, to, y)) = curve.waiting_bar {
                 draw_one(
                     &mut chart,
-                    PathElement::new(waiting_bar_path(from, to, y, 0.025 * rh), c.stroke_width(3)),
+                    PathElement::new(
+                        waiting_bar_path(from, to, y, 0.2 * lane_m),
+                        c.stroke_width(2),
+                    ),
                 )?;
             }
             draw_event_markers(&mut chart, (curve.hand_stop, curve.hand_over), c, 6)?;
@@ -676,6 +681,9 @@ fn view_chart<'a, DB: DrawingBackend>(
         font_size_px(h, 13.0),
         font_size_px(h, 14.0),
     )
+    // Zooms (three decimals) get few labels, so that they do not run into each other.
+    .x_labels(if decimals >= 3 { 3 } else { 10 })
+    .y_labels(if decimals >= 3 { 5 } else { 10 })
     .x_label_formatter(&tidy)
     .y_label_formatter(&tidy)
     .draw()
@@ -759,16 +767,18 @@ impl RunsPicture<'_> {
 impl RunsPicture<'_> {
     /// Fig. 9(d): the top and side views ([`Self::draw_view`]).
     fn paths<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<usize, String> {
-        let (area, h) = titled(
+        // Fonts as in a figure of the same width at 3:2 (the zoom row makes this one taller).
+        let h = root.dim_in_pixel().0 * 2 / 3;
+        let (area, _) = titled(
             root,
             "Fig. 9(d): paths of the hand (dashed) and the tool (solid), all tests and speeds",
-            20.0,
+            20.0 * f64::from(h) / f64::from(root.dim_in_pixel().1),
         )?;
-        let (views, zooms) = area.split_vertically(area.dim_in_pixel().1 * 3 / 5);
+        let windows = path_zooms(self.runs);
+        let (views, zooms) = area.split_vertically(zoom_split(&area, windows.len()));
         let panels = views.split_evenly((1, 2));
         let top = self.draw_view(&panels[0], View::TopXY, "top view (x–y plane of F_R)", h)?;
         let side = self.draw_view(&panels[1], View::SideXZ, "side view (x–z plane of F_R)", h)?;
-        let windows = path_zooms(self.runs);
         for (panel, zoom) in zoom_panels(&zooms, windows.len()).iter().zip(&windows) {
             self.draw_zoom(panel, zoom, ZoomOf::Paths, h)?;
         }
@@ -798,10 +808,11 @@ impl RunsPicture<'_> {
         &self,
         root: &DrawingArea<DB, Shift>,
     ) -> Result<usize, String> {
-        let (area, h) = titled(
+        let h = root.dim_in_pixel().0 * 2 / 3;
+        let (area, _) = titled(
             root,
             "Fig. 9(e): hand (●) and tool (■) at the hand-over, seen by the operator",
-            20.0,
+            20.0 * f64::from(h) / f64::from(root.dim_in_pixel().1),
         )?;
         let view = View::OperatorYZ;
         // Hand and tool at the hand-over, as the metrics recorded them.
@@ -815,8 +826,8 @@ impl RunsPicture<'_> {
             view,
             points.iter().flat_map(|(_, a, b)| [*a, *b]),
         );
-        let (main, zooms) = area.split_vertically(area.dim_in_pixel().1 * 3 / 5);
         let windows = hand_over_zooms(self.runs);
+        let (main, zooms) = area.split_vertically(zoom_split(&area, windows.len()));
         for (panel, zoom) in zoom_panels(&zooms, windows.len()).iter().zip(&windows) {
             self.draw_zoom(panel, zoom, ZoomOf::HandOver, h)?;
         }
@@ -1046,6 +1057,20 @@ pub(crate) fn hand_over_zooms(runs: &[&RunResult]) -> Vec<ZoomWindow> {
         .collect()
 }
 
+/// Where to cut `area` above a row of `n` zoom panels (px from the top): the panels are
+/// about square (their width plus room for a caption and the axes), at most 45 % of the
+/// height.
+fn zoom_split<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, n: usize) -> u32 {
+    let (w, h) = area.dim_in_pixel();
+    if n == 0 {
+        return h;
+    }
+    let cols = n.min(4) as u32;
+    let rows = n.div_ceil(4) as u32;
+    let want = rows * (w / cols + 40);
+    h - want.min(h * 45 / 100)
+}
+
 /// Cuts `area` into `n` zoom panels: one row of up to four, more rows when needed.
 fn zoom_panels<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -1139,12 +1164,16 @@ impl RunsPicture<'_> {
         let r = zoom.half_m;
         let window = ((cx - r, cx + r), (cy - r, cy + r));
         let caption = format!(
-            "{}, {}: {:.0} mm wide",
+            "zoom: {}, {}, {:.0} mm",
             zoom.test.title(),
-            zoom.view.name(),
+            zoom.view
+                .name()
+                .trim_end_matches(" (x–y)")
+                .trim_end_matches(" (x–z)")
+                .trim_end_matches(" (y–z)"),
             2e3 * r
         );
-        let mut chart = view_chart(panel, &caption, window, (zoom.view, 3), h * 4 / 5)?;
+        let mut chart = view_chart(panel, &caption, window, (zoom.view, 3), h / 2)?;
         let (xr, yr) = (chart.x_range(), chart.y_range());
         let visible = ((xr.start, xr.end), (yr.start, yr.end));
         let view = zoom.view;

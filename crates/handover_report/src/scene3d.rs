@@ -854,8 +854,12 @@ pub(crate) fn gif_frame_plan(tick_times_s: &[f64], max_frames: usize) -> Vec<(us
 }
 
 /// Writes an animated GIF of `run` (looping, no hold at the end), at most `max_frames`
-/// frames played in real time ([`gif_frame_plan`]: the frame delays sum to the run's
-/// duration to within 10 ms). Returns the number of frames.
+/// frames played in real time. GIF delays are whole hundredths of a second, so the frames are
+/// not every k-th tick: the run's duration `D`, rounded to `D_cs` hundredths, is cut into
+/// `N = min(max_frames, ticks, D_cs / 2)` intervals at `b_k = round(k · D_cs / N)`; frame `k`
+/// shows the tick nearest `t_first + b_k / 100` (the last frame the last tick) for
+/// `b_{k+1} − b_k`, so the delays sum to `D` within 5 ms and no frame is shorter than 20 ms.
+/// Returns the number of frames.
 ///
 /// # Errors
 /// [`ReportError`] naming the file when the workspace is invalid, the run is empty, the
