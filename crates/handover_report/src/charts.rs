@@ -1173,7 +1173,7 @@ impl RunsPicture<'_> {
                 .trim_end_matches(" (y–z)"),
             2e3 * r
         );
-        let mut chart = view_chart(panel, &caption, window, (zoom.view, 3), h / 2)?;
+        let mut chart = view_chart(panel, &caption, window, (zoom.view, 3), h * 3 / 4)?;
         let (xr, yr) = (chart.x_range(), chart.y_range());
         let visible = ((xr.start, xr.end), (yr.start, yr.end));
         let view = zoom.view;
