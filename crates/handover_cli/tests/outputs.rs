@@ -93,6 +93,11 @@ fn run_refuses_a_non_empty_out_and_force_replaces_it_whole() {
     );
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(entries(&d.join("out/runs")), vec!["mj_only_x1".to_owned()]);
+    // The stills and the animation are named after the test (issue 16), not `test1`.
+    for f in ["anim_mj_only.gif", "fig9a_mj_only.png"] {
+        assert!(d.join("out").join(f).is_file(), "{f} missing");
+    }
+    assert!(!d.join("out/anim_test1.gif").exists());
     // No file names the temporary folder the outputs were written in.
     for f in ["report_files.json", "report.html", "summary.json"] {
         let text = std::fs::read_to_string(d.join("out").join(f)).unwrap();
