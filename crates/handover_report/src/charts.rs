@@ -192,7 +192,7 @@ impl RunsPicture<'_> {
                     c.stroke_width(2),
                 ))
                 .map_err(draw_err)?
-                .label(format!("test {}", run.test_index))
+                .label(TestKey::of(run).title())
                 .legend(legend_line(c.stroke_width(2), 20));
             draw_event_markers(&mut chart, event_points(run, 0.0, 1.0), c, 7)?;
         }

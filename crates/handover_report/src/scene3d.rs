@@ -23,7 +23,7 @@ use crate::draw::{Bounds2, Picture, draw_on, font, write_png_svg};
 use crate::font::ensure_font;
 use crate::palette;
 use crate::runs::{
-    check_input, event_tick, hand_over_tick, reach_duration_s, spheres, table_corners, xyz,
+    TestKey, check_input, event_tick, hand_over_tick, reach_duration_s, spheres, table_corners, xyz,
 };
 
 /// An orthographic camera: where it looks from.
@@ -722,8 +722,9 @@ impl Picture for Stills<'_, '_> {
             let (top, bottom) = frame_margins(self.run, (w, h));
             let fit = Fit::new(self.camera, bounds, (w, h), top, bottom);
             let caption = format!(
-                "test {}, {:.1} T: {name}",
-                self.run.test_index, self.run.speed_factor
+                "{}, {:.1} T: {name}",
+                TestKey::of(self.run).title(),
+                self.run.speed_factor
             );
             n = draw_frame(
                 panel,
@@ -897,7 +898,7 @@ pub fn scene_animation(
     let (top, bottom) = frame_margins(run, size);
     let fit = Fit::new(camera, bounds, size, top, bottom);
     let bones = PersonBones::of(run);
-    let caption = format!("test {}, {:.1} T", run.test_index, run.speed_factor);
+    let caption = format!("{}, {:.1} T", TestKey::of(run).title(), run.speed_factor);
     let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
     for &(i, delay_cs) in &plan {
         {
