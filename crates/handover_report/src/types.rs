@@ -90,7 +90,8 @@ pub enum FigureKind {
 /// One figure written to disk.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FigureFile {
-    /// Stable identifier (`fig9b`, `fig9c_test1`, `anim_test1`); also the file stem.
+    /// Stable identifier (`fig9b_distance_time`, `fig9a_<test>`, `anim_<test>`, where `<test>`
+    /// is the test's name, e.g. `anim_kth_giver`); also the file stem.
     pub id: String,
     /// The caption shown in the HTML page.
     pub caption: String,
