@@ -18,9 +18,10 @@ pub struct RenderOptions {
     pub figure_px: (u32, u32),
     /// Pixel size of one 3-D still frame. Default 640 × 480.
     pub scene_px: (u32, u32),
-    /// Pixel size of the animated GIFs. Default 480 × 360.
+    /// Pixel size of the animated GIFs. Default 640 × 480 (overlay text of 14–17 px).
     pub gif_px: (u32, u32),
-    /// Most frames per GIF (ticks are subsampled to fit). Default 45.
+    /// Most frames per GIF (the run is cut into at most this many frames, played in real
+    /// time). Default 45.
     pub gif_max_frames: usize,
     /// Embed images in `report.html` as data URIs (true, one self-contained file) or refer to
     /// the files beside it (false). Default true.
@@ -34,7 +35,7 @@ impl Default for RenderOptions {
         Self {
             figure_px: (960, 640),
             scene_px: (640, 480),
-            gif_px: (480, 360),
+            gif_px: (640, 480),
             gif_max_frames: 45,
             embed_images: true,
             write_svg: true,
@@ -113,7 +114,8 @@ pub enum FigureKind {
 /// One figure written to disk.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FigureFile {
-    /// Stable identifier (`fig9b`, `fig9c_test1`, `anim_test1`); also the file stem.
+    /// Stable identifier (`fig9b_distance_time`, `fig9a_<test>`, `anim_<test>`, where `<test>`
+    /// is the test's name, e.g. `anim_kth_giver`); also the file stem.
     pub id: String,
     /// The caption shown in the HTML page.
     pub caption: String,
