@@ -175,3 +175,46 @@ fn bad_input_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--drop-prob"));
 }
+
+#[test]
+fn a_lost_robot_state_exits_1_and_keeps_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let views = dir.path().join("views");
+    let out = Command::new(env!("CARGO_BIN_EXE_handover"))
+        .args(["sensors", "--track"])
+        .arg(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../data/recordings/mocap_handover_kth/giver.csv"),
+        )
+        .arg("--out")
+        .arg(&views)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    // No robot ever answers on the state port: lost after the connect timeout.
+    let live_out = dir.path().join("live");
+    let out = Command::new(env!("CARGO_BIN_EXE_handover"))
+        .args(["live", "--listen", "127.0.0.1:0", "--calib"])
+        .arg(views.join("sensors.toml"))
+        .args([
+            "--robot-state-listen",
+            "127.0.0.1:0",
+            "--robot-state-connect-timeout-s",
+            "0.3",
+            "--duration-s",
+            "1",
+            "--foxglove-port",
+            "off",
+            "--out",
+        ])
+        .arg(&live_out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("robot state was lost"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(live_out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["robot_state_lost"], true);
+    assert_eq!(summary["ok"], false);
+}

@@ -130,6 +130,12 @@ pub struct LiveOptions {
     /// A frame whose `receive − stamp` exceeds the smallest seen from its sensor by more
     /// than this (s) is dropped as `late`. Default 0.1.
     pub late_after_s: f64,
+    /// Commands only on the fixed robot-rate schedule (`--fixed-cycle`, for consumers such
+    /// as FRI that need one command per cycle). By default a tick's first command is also
+    /// sent at once, off the schedule (lower latency; about `robot_rate_hz + rate_hz`
+    /// datagrams per second). With it, `receive_to_command_us` includes the wait for the
+    /// next slot.
+    pub fixed_cycle: bool,
 }
 
 impl LiveOptions {
@@ -147,6 +153,7 @@ impl LiveOptions {
             foxglove_port: Some(8765),
             arm: Side::Right,
             late_after_s: 0.1,
+            fixed_cycle: false,
         }
     }
 
@@ -242,11 +249,14 @@ impl LiveSetup {
         }
         // The watchdog brakes on a stale fusion; with views kept longer than two sensor
         // periods a sensor outage would go unnoticed for that long.
-        let two_periods_s = 2.0 / scenario.rate_hz;
-        if scenario.fusion.max_age_s >= two_periods_s {
+        // The first timer tick comes TIMER_TICK_PERIODS after the last frames: views kept
+        // that long would still be fresh there, and braking would start a tick later.
+        let timer_s = TIMER_TICK_PERIODS / scenario.rate_hz;
+        if scenario.fusion.max_age_s >= timer_s {
             return Err(LiveError::Config(format!(
-                "fusion.max_age_s = {} s: live mode needs it below two sensor periods \
-                 ({two_periods_s:.4} s at rate_hz = {}) so that the watchdog brakes on an outage",
+                "fusion.max_age_s = {} s: live mode needs it below {TIMER_TICK_PERIODS} sensor \
+                 periods ({timer_s:.4} s at rate_hz = {}; under two sensor periods) so that the \
+                 watchdog's first timer tick brakes on an outage",
                 scenario.fusion.max_age_s, scenario.rate_hz
             )));
         }
@@ -647,6 +657,10 @@ pub struct LiveLoop {
     robot_period_ns: i64,
     robot_rate_hz: f64,
     late_after_s: f64,
+    fixed_cycle: bool,
+    // A tick's latency to measure at the next scheduled command (`fixed_cycle`): the
+    // tick's data time and whether it waited.
+    pending_r2c: Option<(TimeNs, bool)>,
     start: TimeNs,
     last_tick_at: Option<TimeNs>,
     // Arm state.
@@ -718,8 +732,23 @@ pub struct LiveLoop {
     last_receive_to_command_us: Option<f64>,
     // Observer.
     observer_tx: Option<SyncSender<TickSnapshot>>,
-    observer_thread: Option<JoinHandle<()>>,
+    // Declared after `observer_tx`, so dropped after it: the thread sees the channel
+    // close, then is joined (also when the loop is dropped on an error path, so the
+    // observer finishes its files).
+    observer_thread: ObserverThread,
     observer_dropped: u64,
+}
+
+/// The observer's thread, joined when dropped.
+#[derive(Debug)]
+struct ObserverThread(Option<JoinHandle<()>>);
+
+impl Drop for ObserverThread {
+    fn drop(&mut self) {
+        if let Some(h) = self.0.take() {
+            let _ = h.join();
+        }
+    }
 }
 
 /// Sets its flag when dropped (also while unwinding).
@@ -831,6 +860,8 @@ impl LiveLoop {
             robot_period_ns,
             robot_rate_hz: options.robot_rate_hz,
             late_after_s: options.late_after_s,
+            fixed_cycle: options.fixed_cycle,
+            pending_r2c: None,
             start,
             last_tick_at: None,
             q: q0.clone(),
@@ -888,7 +919,7 @@ impl LiveLoop {
             period_jitter: Histogram::new(),
             last_receive_to_command_us: None,
             observer_tx,
-            observer_thread,
+            observer_thread: ObserverThread(observer_thread),
             observer_dropped: 0,
         })
     }
@@ -953,14 +984,24 @@ impl LiveLoop {
         }
     }
 
-    /// True when stopping and the arm is at rest (every joint below
-    /// [`STOPPED_JOINT_SPEED_RAD_S`]).
+    /// True when stopping and the arm is at rest: the model's prediction ends at rest
+    /// (every joint below [`STOPPED_JOINT_SPEED_RAD_S`]) and the last command produced is
+    /// that rest point, at rest (its time past the end of the braking curve, its `q̇`
+    /// below the same bound), so the robot was told to stand still, not only the model.
     pub fn is_stopped(&self) -> bool {
         self.stopping && self.arm_at_rest()
     }
 
     fn arm_at_rest(&self) -> bool {
-        self.qd1.iter().all(|v| v.abs() < STOPPED_JOINT_SPEED_RAD_S)
+        let model = self.qd1.iter().all(|v| v.abs() < STOPPED_JOINT_SPEED_RAD_S);
+        let curve_end = TimeNs(self.segment.t0.0 + self.period_ns);
+        let commanded = match self.last_cmd {
+            Some((t, _, qd, _)) => {
+                t >= curve_end && qd.iter().all(|v| v.abs() < STOPPED_JOINT_SPEED_RAD_S)
+            }
+            None => true,
+        };
+        model && commanded
     }
 
     fn push_event(&mut self, now: TimeNs, event: EventKind) {
@@ -982,8 +1023,14 @@ impl LiveLoop {
 
     /// As [`LiveLoop::on_datagram`] for a datagram received (by a receiver thread) at
     /// `received`, on the same clock.
+    ///
+    /// A receive time before the last tick (a datagram stamped by the receiver while the
+    /// scheduler ran a tick) is taken as that tick's time, so tick times never go back.
     pub fn on_datagram_at(&mut self, bytes: &[u8], received: TimeNs, clock: &dyn Clock) {
-        let now = received;
+        let now = match self.last_tick_at {
+            Some(t) if received < t => t,
+            _ => received,
+        };
         self.frames_received += 1;
         match self.accept(bytes, now) {
             Ok(()) => self.frames_accepted += 1,
@@ -994,7 +1041,7 @@ impl LiveLoop {
                 }
             }
         }
-        self.maybe_tick(clock);
+        self.maybe_tick(clock, true);
     }
 
     fn accept(
@@ -1017,16 +1064,20 @@ impl LiveLoop {
         let late_after_s = self.late_after_s;
         let slot = &mut self.slots[i];
         let period_ns = self.period_ns as f64;
-        // A sender restart (frames from 0 again), a silence of more than
-        // `SENDER_RESTART_GAP_PERIODS`, or a frame number far back (after one datagram with a
-        // huge number): forget the sender's frame numbers and delays.
+        // A sender restart (frame numbers not going on after a silence of more than
+        // `SENDER_RESTART_GAP_PERIODS`), or a frame number far back (a restart without a
+        // silence, or after one datagram with a huge number): forget the sender's frame
+        // numbers and delays.
         let gap = slot
             .last_received
             .is_some_and(|t| (now.0 - t.0) as f64 > SENDER_RESTART_GAP_PERIODS * period_ns);
         let jumped_back = slot
             .last_frame
             .is_some_and(|f| msg.frame < f && f - msg.frame > SENDER_RESTART_FRAMES_BACK);
-        if gap || jumped_back {
+        // A silence alone (frame numbers going on) keeps the delay estimate, so frames held
+        // up somewhere during a stall are still dropped as late when they come.
+        let restarted_after_gap = gap && slot.last_frame.is_some_and(|f| msg.frame <= f);
+        if restarted_after_gap || jumped_back {
             slot.last_frame = None;
             slot.min_delay_s = f64::INFINITY;
             slot.min_delay_prev_s = f64::INFINITY;
@@ -1090,6 +1141,7 @@ impl LiveLoop {
                 self.robot_states_received += 1;
                 if !self.commanding && !self.stopping {
                     self.commanding = true;
+                    self.start_at(m.q_rad, now);
                 }
             }
             Some(_) => self.robot_states_received += 1,
@@ -1097,22 +1149,62 @@ impl LiveLoop {
         }
     }
 
+    /// Starts the command curve at `q` at rest at `now` (the robot's first measured state):
+    /// the first command sent is where the robot is, not the scenario's `q0` or wherever
+    /// the model arm went before the robot spoke; the speed caps count from there.
+    fn start_at(&mut self, q: [f64; ROBOT_DOF], now: TimeNs) {
+        let mut seg = Segment::at_rest(q);
+        seg.t0 = now;
+        self.segment = seg;
+        self.q1.copy_from_slice(&q);
+        self.qd1.iter_mut().for_each(|v| *v = 0.0);
+        self.cmd_q = q;
+        self.cmd_qd = [0.0; ROBOT_DOF];
+        self.last_cmd = None;
+        self.last_cmd_limited = false;
+    }
+
     /// The next time the loop has something to do (a command slot, a tick deadline).
+    ///
+    /// The timer tick's deadline counts only with no frame pending (with frames pending the
+    /// tick comes from them, see [`LiveLoop::poll`]); a complete set held back by the
+    /// spacing rule wakes at the spacing, an incomplete one at `max(wait, spacing)`.
     pub fn next_wakeup(&self) -> TimeNs {
         let mut t = self.next_command_at;
         let last = self.last_tick_at.unwrap_or(self.start);
-        let timer = TimeNs(last.0 + (TIMER_TICK_PERIODS * self.period_ns as f64) as i64);
-        t = t.min(timer);
-        if let Some(oldest) = self
+        let oldest = self
             .slots
             .iter()
             .filter_map(|s| s.pending.map(|p| p.received))
-            .min()
-        {
-            let wait = TimeNs(oldest.0 + (WAIT_FOR_SENSORS_PERIODS * self.period_ns as f64) as i64);
-            let spacing =
-                TimeNs(last.0 + (MIN_TICK_SPACING_PERIODS * self.period_ns as f64) as i64);
-            t = t.min(wait.max(spacing));
+            .min();
+        match oldest {
+            None => {
+                let timer = TimeNs(last.0 + (TIMER_TICK_PERIODS * self.period_ns as f64) as i64);
+                t = t.min(timer);
+            }
+            Some(oldest) => {
+                // The spacing rule holds from the second tick on.
+                let spacing = match self.last_tick_at {
+                    Some(l) => {
+                        TimeNs(l.0 + (MIN_TICK_SPACING_PERIODS * self.period_ns as f64) as i64)
+                    }
+                    None => TimeNs(i64::MIN),
+                };
+                // A sensor not alive at the oldest frame's time stays so until it sends.
+                let complete = self
+                    .slots
+                    .iter()
+                    .all(|s| s.pending.is_some() || !self.sensor_alive(s, oldest));
+                let due = if complete {
+                    spacing
+                } else {
+                    let wait = TimeNs(
+                        oldest.0 + (WAIT_FOR_SENSORS_PERIODS * self.period_ns as f64) as i64,
+                    );
+                    wait.max(spacing)
+                };
+                t = t.min(due);
+            }
         }
         t
     }
@@ -1120,7 +1212,7 @@ impl LiveLoop {
     /// Runs what is due at the clock's time: a tick (deadline or timer), the robot-state
     /// watchdog, and the scheduled commands.
     pub fn poll(&mut self, clock: &dyn Clock) {
-        self.maybe_tick(clock);
+        self.maybe_tick(clock, false);
         let now = clock.now();
         if self.robot_state_used && !self.robot_state_lost {
             // Before the first state, the (longer) connect timeout applies.
@@ -1152,8 +1244,21 @@ impl LiveLoop {
             }
             self.last_scheduled_at = Some(now);
             self.send_command(now);
+            if let Some((t_data, waited)) = self.pending_r2c.take() {
+                let us = (clock.now().0 - t_data.0) as f64 * 1e-3;
+                self.record_r2c(us, waited);
+            }
             self.next_command_at.0 += self.robot_period_ns;
         }
+    }
+
+    fn record_r2c(&mut self, us: f64, waited: bool) {
+        if waited {
+            self.waited_receive_to_command.record_us(us);
+        } else {
+            self.receive_to_command.record_us(us);
+        }
+        self.last_receive_to_command_us = Some(us);
     }
 
     /// Delivered within [`SENSOR_LOST_PERIODS`]; a sensor that never delivered counts as
@@ -1163,7 +1268,10 @@ impl LiveLoop {
         (now.0 - since.0) as f64 <= SENSOR_LOST_PERIODS * self.period_ns as f64
     }
 
-    fn maybe_tick(&mut self, clock: &dyn Clock) {
+    /// Runs the tick if one is due. `on_arrival`: called for a datagram just received (a
+    /// tick fired here measures the reaction to it); otherwise from [`LiveLoop::poll`] (a
+    /// tick with frames fired there waited: for a missing sensor or the spacing rule).
+    fn maybe_tick(&mut self, clock: &dyn Clock, on_arrival: bool) {
         let now = clock.now();
         // Sensors lost since the last check.
         for i in 0..self.slots.len() {
@@ -1194,14 +1302,14 @@ impl LiveLoop {
                     .all(|s| s.pending.is_some() || !self.sensor_alive(s, now));
                 let waited = (now.0 - oldest.0) as f64 >= WAIT_FOR_SENSORS_PERIODS * period;
                 if complete {
-                    self.tick(clock, true, false);
+                    self.tick(clock, true, false, !on_arrival);
                 } else if waited {
-                    self.tick(clock, true, true);
+                    self.tick(clock, true, true, false);
                 }
             }
             None => {
                 if since_ns >= TIMER_TICK_PERIODS * period {
-                    self.tick(clock, false, false);
+                    self.tick(clock, false, false, false);
                 }
             }
         }
@@ -1209,7 +1317,10 @@ impl LiveLoop {
 
     /// One sensor tick: `with_frames` uses the pending frames (else a timer tick);
     /// `after_wait` marks a tick fired by the wait deadline (a live sensor's frame missing).
-    fn tick(&mut self, clock: &dyn Clock, with_frames: bool, after_wait: bool) {
+    ///
+    /// `held`: a complete set held back by the spacing rule (its latency includes the hold
+    /// and counts as `waited_receive_to_command_us`).
+    fn tick(&mut self, clock: &dyn Clock, with_frames: bool, after_wait: bool, held: bool) {
         let started = clock.now();
         let mut views: [Option<Skeleton>; MAX_SENSORS] = [None; MAX_SENSORS];
         let mut t_data = started;
@@ -1309,19 +1420,26 @@ impl LiveLoop {
         let prev_phase = self.phase;
         self.status = c.status;
         self.phase = c.phase;
-        // The tick's first command, at once.
-        self.send_command(started);
-        let sent = clock.now();
-        let r2c_us = with_frames.then(|| (sent.0 - t_data.0) as f64 * 1e-3);
-        if let Some(us) = r2c_us {
-            if after_wait {
-                self.deadline_ticks += 1;
-                self.waited_receive_to_command.record_us(us);
-            } else {
-                self.receive_to_command.record_us(us);
-            }
+        // The tick's first command, at once (or, with `fixed_cycle`, at the next slot).
+        if after_wait {
+            self.deadline_ticks += 1;
         }
-        self.last_receive_to_command_us = r2c_us;
+        let waited = after_wait || held;
+        let mut r2c_us = None;
+        if self.fixed_cycle {
+            self.last_receive_to_command_us = None;
+            self.pending_r2c = with_frames.then_some((t_data, waited));
+        } else {
+            self.send_command(started);
+            let sent = clock.now();
+            r2c_us = with_frames.then(|| (sent.0 - t_data.0) as f64 * 1e-3);
+            match r2c_us {
+                Some(us) if waited => self.waited_receive_to_command.record_us(us),
+                Some(us) => self.receive_to_command.record_us(us),
+                None => {}
+            }
+            self.last_receive_to_command_us = r2c_us;
+        }
         self.last_tick_at = Some(started);
         self.ticks += 1;
         match c.fusion_status {
@@ -1503,7 +1621,7 @@ impl LiveLoop {
     /// Ends the session at `now`: stops the observer thread and computes the summary.
     pub fn finish(mut self, now: TimeNs) -> LiveSummary {
         drop(self.observer_tx.take());
-        if let Some(h) = self.observer_thread.take() {
+        if let Some(h) = self.observer_thread.0.take() {
             let _ = h.join();
         }
         let metrics = self.metrics();
@@ -1653,6 +1771,9 @@ fn lock_loop<'a, 'b>(
         .map_err(|_| LiveError::Config("a live-loop thread panicked".into()))
 }
 
+/// Robot-state datagrams read per scheduler pass, at most.
+const MAX_STATES_PER_PASS: usize = 64;
+
 /// The scheduler thread's part of [`LiveRunner::run`]: the timed work.
 struct Scheduler<'a> {
     state_socket: Option<&'a UdpSocket>,
@@ -1666,7 +1787,7 @@ impl Scheduler<'_> {
         self,
         live: &Mutex<&mut LiveLoop>,
         clock: &WallClock,
-        stop: &AtomicBool,
+        stop: [&AtomicBool; 2],
         planned_wake: &AtomicI64,
     ) -> Result<()> {
         let mut stop_deadline: Option<TimeNs> = None;
@@ -1677,7 +1798,8 @@ impl Scheduler<'_> {
                 let end_due = self
                     .duration_s
                     .is_some_and(|d| (now.0 - self.start.0) as f64 * 1e-9 >= d);
-                if (end_due || stop.load(Ordering::Relaxed)) && stop_deadline.is_none() {
+                let stop_asked = stop.iter().any(|f| f.load(Ordering::Relaxed));
+                if (end_due || stop_asked) && stop_deadline.is_none() {
                     l.begin_stop(now);
                     stop_deadline = Some(TimeNs(now.0 + 5_000_000_000));
                 }
@@ -1687,14 +1809,18 @@ impl Scheduler<'_> {
                     return Ok(());
                 }
                 if let Some(s) = self.state_socket {
-                    while let Ok(n) = s.recv(self.buf) {
+                    // At most this many per pass: a flood cannot hold the loop here.
+                    for _ in 0..MAX_STATES_PER_PASS {
+                        let Ok(n) = s.recv(self.buf) else { break };
                         l.on_robot_state(&self.buf[..n], clock.now());
                     }
                 }
                 l.poll(clock);
-                l.next_wakeup()
+                let wake = l.next_wakeup();
+                // Under the lock: a datagram handled after this compares with this time.
+                planned_wake.store(wake.0, Ordering::Release);
+                wake
             };
-            planned_wake.store(wake.0, Ordering::Release);
             let wait_ns = (wake.0 - clock.now().0).clamp(0, 50_000_000);
             if wait_ns > 0 {
                 // A futex wait with a timeout; an early `unpark` from the receiver ends it.
@@ -1847,7 +1973,14 @@ impl LiveRunner {
         socket
             .set_read_timeout(Some(std::time::Duration::from_millis(50)))
             .map_err(|e| LiveError::io("configuring the sensor port", e))?;
+        // `pump` may have made the (shared) socket non-blocking.
+        socket
+            .set_nonblocking(false)
+            .map_err(|e| LiveError::io("configuring the sensor port", e))?;
+        self.nonblocking = false;
         let done = AtomicBool::new(false);
+        // Set by the receiver when it fails: the scheduler brakes the arm and ends.
+        let failed = AtomicBool::new(false);
         // The scheduler's planned wake-up (ns on the clock), for the receiver to compare.
         let planned_wake = AtomicI64::new(i64::MIN);
         let Self {
@@ -1867,7 +2000,7 @@ impl LiveRunner {
         let live = Mutex::new(live);
         std::thread::scope(|scope| {
             let scheduler = std::thread::current();
-            let (live, done, planned_wake) = (&live, &done, &planned_wake);
+            let (live, done, failed, planned_wake) = (&live, &done, &failed, &planned_wake);
             let receiver = scope.spawn(move || -> Result<()> {
                 let mut rbuf = vec![0u8; 65_536];
                 while !done.load(Ordering::Relaxed) {
@@ -1892,14 +2025,19 @@ impl LiveRunner {
                                     | std::io::ErrorKind::Interrupted
                                     | std::io::ErrorKind::ConnectionRefused
                             ) => {}
-                        Err(e) => return Err(LiveError::io("receiving on the sensor port", e)),
+                        Err(e) => {
+                            tracing::error!("receiving on the sensor port: {e}; braking");
+                            failed.store(true, Ordering::SeqCst);
+                            scheduler.unpark();
+                            return Err(LiveError::io("receiving on the sensor port", e));
+                        }
                     }
                 }
                 Ok(())
             });
             // Set on every exit, a panic included, so the receiver ends and the scope returns.
             let guard = DoneGuard(done);
-            let result = sched.run(live, clock, stop, planned_wake);
+            let result = sched.run(live, clock, [stop, failed], planned_wake);
             drop(guard);
             let received = receiver
                 .join()
@@ -1967,12 +2105,13 @@ pub fn run_live(
     let clock = crate::clock::WallClock::new();
     let mut runner = LiveRunner::bind(setup, options, observer, &clock)?;
     tracing::info!("listening for sensor frames on {}", runner.sensor_addr()?);
-    runner.run(&clock, stop)?;
+    // The summary is written also when the session failed (what it saw is worth keeping).
+    let ran = runner.run(&clock, stop);
     let summary = runner.finish(&clock);
     if let Some(dir) = &options.out {
         write_summary(dir, &summary)?;
     }
-    Ok(summary)
+    ran.map(|()| summary)
 }
 
 #[cfg(test)]

@@ -461,3 +461,112 @@ fn views_written_like_handover_sensors_stream_from_a_folder() {
     }
     assert!(StreamPlan::from_views_dir(&dir.path().join("missing")).is_err());
 }
+
+#[test]
+fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
+    let case = common::case(0, 3.0);
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot.set_nonblocking(true).unwrap();
+    let mut opts = common::options(&case);
+    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_state_listen = Some("127.0.0.1:0".parse().unwrap());
+    let state_tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    // The robot rests 0.3 rad from q0 on joint 2 and 0.2 rad on joint 4, and reports
+    // where it was last told to go from then on; it speaks only after 0.5 s.
+    let mut here = case.exp.params.q0_rad.clone();
+    here[1] += 0.3;
+    here[3] -= 0.2;
+    let start = here.clone();
+    let mut commands: Vec<RobotCommandMsg> = Vec::new();
+    let mut buf = vec![0u8; 65536];
+    let (summary, _) = common::run_virtual(
+        &case,
+        case.plan.clone(),
+        &StreamFaults::default(),
+        &opts,
+        2.5,
+        |runner, clock, _| {
+            let t = (clock.now().0 - common::T0.0) as f64 * 1e-9;
+            while let Ok(n) = robot.recv(&mut buf) {
+                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
+            }
+            if let Some(c) = commands.last() {
+                here = c.q_rad.to_vec();
+            }
+            if t > 0.5 {
+                let msg = serde_json::json!({"stamp_s": t, "q_rad": here}).to_string();
+                state_tx
+                    .send_to(msg.as_bytes(), runner.robot_state_addr().unwrap())
+                    .unwrap();
+            }
+        },
+    );
+    let first = commands.first().expect("commands once the robot spoke");
+    for (c, s) in first.q_rad.iter().zip(&start) {
+        assert!(
+            (c - s).abs() < 1e-9,
+            "first command {:?} vs robot {start:?}",
+            first.q_rad
+        );
+    }
+    assert!(first.qd_rad_s.iter().all(|v| v.abs() < 1e-9));
+    // And the caps hold from there: no command step faster than the joint limits.
+    let vmax = case
+        .exp
+        .model
+        .joints
+        .iter()
+        .map(|j| j.limits.velocity.unwrap())
+        .collect::<Vec<_>>();
+    for w in commands.windows(2) {
+        let dt = w[1].stamp_s - w[0].stamp_s;
+        for (i, vm) in vmax.iter().enumerate() {
+            let v = (w[1].q_rad[i] - w[0].q_rad[i]).abs() / dt.max(1e-6);
+            assert!(v <= vm * 1.001, "joint {i}: {v} rad/s");
+        }
+    }
+    assert_eq!(summary.following_error, 0, "the curve starts at the robot");
+}
+
+#[test]
+fn with_fixed_cycle_every_command_is_on_the_schedule_and_the_last_is_at_rest() {
+    let case = common::case(0, 4.0);
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot.set_nonblocking(true).unwrap();
+    let mut opts = common::options(&case);
+    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.fixed_cycle = true;
+    let mut commands: Vec<RobotCommandMsg> = Vec::new();
+    let mut buf = vec![0u8; 65536];
+    let (summary, _) = common::run_virtual(
+        &case,
+        case.plan.clone(),
+        &StreamFaults::default(),
+        &opts,
+        // Stop while the arm moves toward the hand (before the hand-over).
+        1.2,
+        |_, _, _| {
+            while let Ok(n) = robot.recv(&mut buf) {
+                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
+            }
+        },
+    );
+    while let Ok(n) = robot.recv(&mut buf) {
+        commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
+    }
+    let period = 1.0 / opts.robot_rate_hz;
+    for w in commands.windows(2) {
+        let dt = w[1].stamp_s - w[0].stamp_s;
+        assert!((dt - period).abs() < 1e-4, "command spacing {dt} s");
+    }
+    assert!(summary.latency.receive_to_command_us.count > 0);
+    // The stop: the last command sent is at rest and where the braking curve ended.
+    assert!(summary.stopped);
+    let last = commands.last().unwrap();
+    assert!(
+        last.qd_rad_s.iter().all(|v| v.abs() < 1e-3),
+        "last command q̇ {:?}",
+        last.qd_rad_s
+    );
+    assert_eq!(last.status, "shutdown");
+}

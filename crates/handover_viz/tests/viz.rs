@@ -1,5 +1,5 @@
 //! The live view seen from outside: a Foxglove WebSocket client (tungstenite, subprotocol
-//! `foxglove.websocket.v1`) sees every channel advertised with its schema and gets the latched
+//! `foxglove.sdk.v1`) sees every channel advertised with its schema and gets the latched
 //! workspace; the MCAP file holds the same channels and messages (read back with the `mcap`
 //! crate and decoded with the SDK's own types).
 

@@ -41,6 +41,10 @@ pub(crate) struct Args {
     /// Command rate (Hz): commands are interpolated between the sensor ticks.
     #[arg(long, default_value_t = 250.0)]
     robot_rate_hz: f64,
+    /// Send commands only on the fixed --robot-rate-hz cycle (one per period, as FRI needs).
+    /// By default each sensor tick's first command also goes out at once, off the cycle.
+    #[arg(long)]
+    fixed_cycle: bool,
     /// Receive the robot's measured joint positions here (`{"stamp_s", "q_rad"}`); the
     /// controller uses them as its state.
     #[arg(long, value_parser = parse_addr)]
@@ -156,6 +160,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         Arm::Left => handover_core::Side::Left,
     };
     options.late_after_s = args.late_after_s;
+    options.fixed_cycle = args.fixed_cycle;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
