@@ -1749,7 +1749,8 @@ fn estimate_hand_stop_s(ticks: &[TickRecord], sphere: &handover_core::Sphere, dt
     for w in ticks.windows(2) {
         if let (Some(a), Some(b)) = (w[0].hand_in_world, w[1].hand_in_world)
             && sphere.contains(&b)
-            && (b - a).norm() / dt_s < HAND_REST_SPEED_M_S
+            // Over the ticks' real spacing (T/2 to 1.25 T live), the nominal T if none.
+            && (b - a).norm() / (w[1].t_s - w[0].t_s).max(0.25 * dt_s) < HAND_REST_SPEED_M_S
         {
             return w[1].t_s;
         }
