@@ -12,6 +12,13 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "handover", version, about, long_about = None)]
 struct Cli {
+    /// More log lines on stderr: -v debug, -vv trace (default: info). `RUST_LOG`, when set,
+    /// wins over -v and -q.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true, conflicts_with = "quiet")]
+    verbose: u8,
+    /// Only errors on stderr (no info or warning lines). `RUST_LOG`, when set, wins.
+    #[arg(short, long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -41,14 +48,8 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("HANDOVER_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
     let cli = Cli::parse();
+    init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Run(a) => cmd::run::run(a),
         Command::Kinematics(a) => cmd::kinematics::run(a),
@@ -67,6 +68,47 @@ fn main() -> std::process::ExitCode {
             eprintln!("error: {}", error_chain(&e));
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// The log level the flags ask for: `-q` error, none info, `-v` debug, `-vv` (or more) trace.
+fn level_from_flags(verbose: u8, quiet: bool) -> &'static str {
+    match (quiet, verbose) {
+        (true, _) => "error",
+        (false, 0) => "info",
+        (false, 1) => "debug",
+        (false, _) => "trace",
+    }
+}
+
+/// Log lines go to stderr (stdout carries only the commands' output). The filter is
+/// `RUST_LOG` when it is set and non-empty (an env-filter directive such as `debug` or
+/// `handover_live=trace,warn`; it wins over `-v`/`-q`), else the older `HANDOVER_LOG`, else
+/// the level of [`level_from_flags`]. An unparsable `RUST_LOG` is reported and the flags'
+/// level used.
+fn init_logging(verbose: u8, quiet: bool) {
+    use tracing_subscriber::EnvFilter;
+    let from_flags = level_from_flags(verbose, quiet);
+    let mut bad_env = None;
+    let mut filter = None;
+    for var in ["RUST_LOG", "HANDOVER_LOG"] {
+        match std::env::var(var) {
+            Ok(v) if !v.trim().is_empty() => {
+                match EnvFilter::try_new(&v) {
+                    Ok(f) => filter = Some(f),
+                    Err(e) => bad_env = Some(format!("{var}={v:?} is not a log filter ({e})")),
+                }
+                break;
+            }
+            _ => {}
+        }
+    }
+    tracing_subscriber::fmt()
+        .with_env_filter(filter.unwrap_or_else(|| EnvFilter::new(from_flags)))
+        .with_writer(std::io::stderr)
+        .init();
+    if let Some(msg) = bad_env {
+        tracing::warn!("{msg}; using the level {from_flags}");
     }
 }
 
@@ -91,6 +133,15 @@ mod tests {
     #[derive(Debug, thiserror::Error)]
     #[error("outer: {0}")]
     struct Prints(#[source] std::io::Error);
+
+    #[test]
+    fn flags_set_the_level() {
+        assert_eq!(level_from_flags(0, false), "info");
+        assert_eq!(level_from_flags(1, false), "debug");
+        assert_eq!(level_from_flags(2, false), "trace");
+        assert_eq!(level_from_flags(5, false), "trace");
+        assert_eq!(level_from_flags(0, true), "error");
+    }
 
     #[test]
     fn each_cause_appears_once() {

@@ -56,6 +56,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot read {}", file.display()))?;
             let origin = file.display().to_string();
             let scenario = handover_sim::Scenario::from_toml_str(&text, &origin)?;
+            tracing::debug!("{origin}: parsed, preparing");
             // The same validation and preparation `handover run` does before any work.
             let prep = handover_sim::prepare_from(scenario, &origin, file.parent())?;
             println!(

@@ -67,10 +67,16 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         (None, None) => bail!("give --q or --q-file"),
     };
 
+    tracing::info!(
+        "kinematics of {}: {n} joints, {} configurations",
+        args.robot,
+        configurations.len()
+    );
     let mut data = model.new_data();
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     for (k, q) in configurations.iter().enumerate() {
+        tracing::debug!("configuration {}: q = {q:?}", k + 1);
         forward_kinematics(&model, &mut data, q);
         let p = data.base_from_tip.translation.vector;
         let r = data.base_from_tip.rotation.to_rotation_matrix();

@@ -79,6 +79,14 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     // commit, so a failure leaves the destination as it was.
     let out = handover_results::AtomicDir::create(&args.out, args.force)?;
     let n_runs = prep.plan().len();
+    tracing::info!(
+        "scenario '{}' ({origin}): {n_runs} runs, seed {}, writing into {}",
+        prep.scenario.name,
+        prep.scenario.seed,
+        args.out.display()
+    );
+    tracing::debug!("worker threads: {}", rayon::current_num_threads());
+    let started = std::time::Instant::now();
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(n_runs as u64);
         b.set_style(
@@ -94,6 +102,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     };
     let summary = prep.run_summary(&|| bar.inc(1))?;
     bar.finish_and_clear();
+    tracing::info!(
+        "{n_runs} runs simulated in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     handover_results::write_outputs(
         out.path(),
         &summary,
@@ -104,6 +116,11 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
         crate::cmd::report::write_report(out.path(), &prep, &summary)?;
     }
     out.commit()?;
+    tracing::info!(
+        "wrote {} in {:.1} s",
+        args.out.display(),
+        started.elapsed().as_secs_f64()
+    );
     print_summary(&args.out, &prep, &summary);
     if summary.violations.total() > 0 {
         anyhow::bail!(

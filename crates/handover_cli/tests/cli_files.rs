@@ -1,0 +1,76 @@
+//! Issue 16, "CLI and files": log levels, help texts, `handover reaches`, the output
+//! glossary.
+
+use std::process::{Command, Output};
+
+/// `handover ARGS` with no log variables set unless `env` gives them.
+fn handover_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_handover"));
+    c.args(args)
+        .env_remove("RUST_LOG")
+        .env_remove("HANDOVER_LOG");
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+const KIN: [&str; 5] = [
+    "kinematics",
+    "--robot",
+    "iiwa14",
+    "--q",
+    "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
+];
+
+#[test]
+fn log_levels_follow_the_flags_and_rust_log_wins() {
+    let plain = handover_env(&KIN, &[]);
+    assert!(plain.status.success(), "{}", text(&plain.stderr));
+    let info = "kinematics of iiwa14: 7 joints, 1 configurations";
+    let debug = "configuration 1: q =";
+    let err = text(&plain.stderr);
+    assert!(err.contains(info) && err.contains("INFO"), "{err}");
+    assert!(!err.contains(debug), "{err}");
+
+    // -q: only errors; stdout is the same.
+    let mut args = vec!["-q"];
+    args.extend(KIN);
+    let quiet = handover_env(&args, &[]);
+    assert!(quiet.status.success());
+    assert_eq!(text(&quiet.stderr), "", "-q printed log lines");
+    assert_eq!(quiet.stdout, plain.stdout);
+    // The flag is global: after the subcommand too.
+    let mut args = KIN.to_vec();
+    args.push("--quiet");
+    assert_eq!(text(&handover_env(&args, &[]).stderr), "");
+
+    // -v: debug lines; -vv: trace (nothing at trace here, so the same lines).
+    let mut args = vec!["-v"];
+    args.extend(KIN);
+    let verbose = handover_env(&args, &[]);
+    let err = text(&verbose.stderr);
+    assert!(err.contains(debug) && err.contains("DEBUG"), "{err}");
+    assert_eq!(verbose.stdout, plain.stdout);
+
+    // RUST_LOG=debug shows the debug line without -v, and wins over -q.
+    let env = handover_env(&KIN, &[("RUST_LOG", "debug")]);
+    assert!(text(&env.stderr).contains(debug), "{}", text(&env.stderr));
+    let mut args = vec!["-q"];
+    args.extend(KIN);
+    let env_q = handover_env(&args, &[("RUST_LOG", "debug")]);
+    assert!(text(&env_q.stderr).contains(debug));
+    // RUST_LOG=error silences the info line without -q.
+    let env_e = handover_env(&KIN, &[("RUST_LOG", "error")]);
+    assert_eq!(text(&env_e.stderr), "");
+    assert_eq!(env_e.stdout, plain.stdout);
+
+    // -q and -v together are a usage error.
+    let mut args = vec!["-q", "-v"];
+    args.extend(KIN);
+    assert_eq!(handover_env(&args, &[]).status.code(), Some(2));
+}
