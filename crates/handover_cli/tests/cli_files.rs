@@ -74,3 +74,68 @@ fn log_levels_follow_the_flags_and_rust_log_wins() {
     args.extend(KIN);
     assert_eq!(handover_env(&args, &[]).status.code(), Some(2));
 }
+
+/// The subcommands listed under "Commands:" of a help text (without `help`).
+fn subcommands(help: &str) -> Vec<String> {
+    help.lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn help_texts_name_commands_not_rust_items() {
+    // Every command's --help, nested ones included.
+    let mut todo: Vec<Vec<String>> = vec![vec![]];
+    let mut seen = 0;
+    while let Some(path) = todo.pop() {
+        let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+        args.push("--help");
+        let out = handover_env(&args, &[]);
+        assert!(out.status.success(), "{args:?}");
+        let help = text(&out.stdout);
+        let crates = [
+            "core",
+            "robot",
+            "control",
+            "perception",
+            "calib",
+            "sim",
+            "report",
+            "results",
+            "live",
+            "viz",
+            "cli",
+        ];
+        let mut bad: Vec<String> = ["::", "fn ", "()", "_toml`"].map(String::from).to_vec();
+        bad.extend(crates.iter().map(|c| format!("handover_{c}")));
+        for bad in bad {
+            assert!(
+                !help.replace("://", "").contains(&bad),
+                "`handover {}` --help names a Rust item ({bad}):\n{help}",
+                path.join(" ")
+            );
+        }
+        for sub in subcommands(&help) {
+            let mut p = path.clone();
+            p.push(sub);
+            todo.push(p);
+        }
+        seen += 1;
+    }
+    assert!(seen >= 14, "only {seen} help texts");
+    let calib = text(&handover_env(&["calibrate", "--help"], &[]).stdout);
+    assert!(
+        calib.contains("handover config print-default markers"),
+        "{calib}"
+    );
+    let sensors = text(&handover_env(&["sensors", "--help"], &[]).stdout);
+    assert!(
+        sensors.contains("handover config print-default sensor-layout"),
+        "{sensors}"
+    );
+}

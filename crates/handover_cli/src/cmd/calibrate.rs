@@ -21,7 +21,8 @@ use handover_calib::{CalibParams, MarkerLayout, calibrate_sensor, read_ply, writ
 /// The options as clap sees them (the grouping needs the argument positions, hence the wrapper).
 #[derive(Debug, clap::Args)]
 struct RawArgs {
-    /// Marker layout TOML (default: the embedded layout, see `handover_calib::default_layout_toml`).
+    /// Marker layout TOML (default: the embedded layout, printed by
+    /// `handover config print-default markers`).
     #[arg(long, value_name = "FILE")]
     layout: Option<PathBuf>,
     /// A point cloud (PLY, ascii or binary little-endian, x/y/z float or double, metres, sensor

@@ -21,7 +21,8 @@ pub(crate) struct Args {
     /// Placement TOML (`[world_from_recording]`); default: the layout's `[person]` rule.
     #[arg(long)]
     placement: Option<PathBuf>,
-    /// Sensor layout TOML; default: the embedded layout (`handover config print-default`).
+    /// Sensor layout TOML; default: the embedded layout
+    /// (`handover config print-default sensor-layout`).
     #[arg(long)]
     layout: Option<PathBuf>,
     /// Seed of the sensor noise, occlusion offsets and dropped frames.
