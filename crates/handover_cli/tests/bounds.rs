@@ -20,7 +20,7 @@ const MJ_TEST: &str = r#"
 [[tests]]
 name = "mj1"
 set = "minimum_jerk"
-meeting_point = 0
+meeting_point = 1
 [tests.human]
 kind = "minimum_jerk"
 arm = "right"

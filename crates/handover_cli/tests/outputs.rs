@@ -45,7 +45,7 @@ speed_factors = [1.0]
 [[tests]]
 name = "mj_only"
 set = "minimum_jerk"
-meeting_point = 1
+meeting_point = 2
 [tests.human]
 kind = "minimum_jerk"
 arm = "right"

@@ -487,6 +487,10 @@ pub struct ControllerConfig {
     /// velocity for the final TCP check (`v = α q̇_meas + (1 − α) q̇_cmd`, α = exp(−Δt/τ)), so
     /// that the cap holds on the motion, not only on the command; 0 disables the prediction.
     /// Default 0.05 s = `handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S`.
+    ///
+    /// Not a TOML key: the servo belongs to the robot, so a scenario sets it once, as
+    /// `[servo] time_constant_s`, and the simulator copies it here.
+    #[serde(skip)]
     pub servo_time_constant_s: f64,
     /// Damped least squares.
     pub damping: DampingConfig,

@@ -87,7 +87,6 @@ pub const BOUNDS: &[Bound] = &[
     b("controller.hand_over_confirm_ticks", 1.0, 1000.0, "ticks", "ticks that confirm a hand-over"),
     b("controller.q0_rad[]", -C, C, "rad (m for a prismatic joint)", "start configuration; also inside the arm's joint limits"),
     b("controller.null_space_gain_per_s", 0.0, 1000.0, "1/s", "null-space task gain"),
-    b("controller.servo_time_constant_s", 0.001, 10.0, "s", "servo time constant the controller predicts"),
     b("controller.damping.max_damping", 0.0, 10.0, "1", "largest damping of the least-squares solve"),
     b("controller.damping.min_damping", 0.0, 10.0, "1", "smallest damping"),
     b("controller.damping.singular_value_threshold", 0.0, 10.0, "1", "singular value below which damping grows"),
@@ -177,7 +176,7 @@ pub const BOUNDS: &[Bound] = &[
     b("markers.world_from_marker_frame.quaternion_wxyz[]", -1e3, 1e3, "1", "marker frame rotation"),
     b("markers.world_from_marker_frame.rotation_rowmajor[]", -1.0, 1.0, "1", "marker frame rotation"),
     // The tests.
-    b("tests[].meeting_point", 0.0, 1000.0, "1", "index of the meeting sphere"),
+    b("tests[].meeting_point", 1.0, 1000.0, "1", "number of the meeting sphere, from 1 (MP1 = the first)"),
     b("tests[].human.reach_index", 0.0, 10000.0, "1", "which reach of the recording"),
     b("tests[].human.placement.world_from_recording.translation_m[]", -C, C, "m", "recording placement"),
     b("tests[].human.placement.world_from_recording.roll_pitch_yaw_deg[]", -360.0, 360.0, "deg", "recording placement"),

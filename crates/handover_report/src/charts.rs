@@ -544,8 +544,7 @@ impl RunsPicture<'_> {
                 let tc = palette::test_color(run.test_index);
                 s.label(format!(
                     "test {} (V_MP {})",
-                    run.test_index,
-                    run.meeting_point + 1
+                    run.test_index, run.meeting_point
                 ))
                 .legend(legend_line(tc.stroke_width(3), 18));
             }

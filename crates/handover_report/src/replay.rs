@@ -133,7 +133,7 @@ fn write_run(viz: &LiveViz, workspace: &Workspace, run: &RunResult, offset: u64)
     for (i, t) in run.ticks.iter().enumerate() {
         let ns = offset + secs_to_ns(t.t_s);
         if last_workspace.is_none_or(|l| ns >= l + 1_000_000_000) {
-            viz.publish_workspace_at(workspace, ns_to_secs(ns), Some(run.meeting_point));
+            viz.publish_workspace_at(workspace, ns_to_secs(ns), Some(run.meeting_index()));
             last_workspace = Some(ns);
         }
         write_tick(viz, run, i, ns);

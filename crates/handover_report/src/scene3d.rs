@@ -327,7 +327,7 @@ fn draw_frame<DB: DrawingBackend>(
     let (w, h) = area.dim_in_pixel();
     let fs = font_size_px(h, 20.0);
     let t = &run.ticks[tick_index];
-    draw_workspace(area, fit, workspace, run.meeting_point, fs)?;
+    draw_workspace(area, fit, workspace, run.meeting_index(), fs)?;
     // Robot and person, farther one first (painter's order).
     let robot_depth = mean_depth(fit, t.link_origins_in_world.iter().map(xyz));
     let human_depth = mean_depth(fit, usable_joints(&t.fused));

@@ -368,7 +368,7 @@ pub fn synthetic_run(
         test: format!("test{test_index}"),
         test_index,
         set: SYNTHETIC_SET.into(),
-        meeting_point: test_index.saturating_sub(1),
+        meeting_point: test_index.max(1),
         meeting_point_m: sphere.center_m.coords.into(),
         speed_factor,
         source: "synthetic minimum-jerk reach (handover_report::synthetic)".into(),

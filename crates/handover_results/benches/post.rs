@@ -69,7 +69,7 @@ fn run(path: &[Point3], factor: f64) -> RunResult {
         test: "test1".into(),
         test_index: 1,
         set: "recorded".into(),
-        meeting_point: 0,
+        meeting_point: 1,
         meeting_point_m: [0.6, 0.0, 0.5],
         speed_factor: factor,
         source: "bench".into(),

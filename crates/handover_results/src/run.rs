@@ -41,7 +41,9 @@ pub struct RunResult {
     pub test_index: usize,
     /// Set name (`recorded`, `minimum_jerk`).
     pub set: String,
-    /// Meeting point index.
+    /// Number of the meeting point, counting from 1 (MP1 … MPn, as the scenario's
+    /// `tests[].meeting_point`); [`RunResult::meeting_index`] is its index in
+    /// `workspace.meeting_spheres`.
     pub meeting_point: usize,
     /// Meeting point (m).
     pub meeting_point_m: [f64; 3],
@@ -78,6 +80,14 @@ pub struct RunResult {
     /// What each sensor delivered per tick, world frame (not serialized).
     #[serde(skip)]
     pub sensor_views: Vec<SensorViews>,
+}
+
+impl RunResult {
+    /// The 0-based index of the run's sphere in `workspace.meeting_spheres`:
+    /// `meeting_point − 1` (0 for a `meeting_point` of 0, which a scenario refuses).
+    pub fn meeting_index(&self) -> usize {
+        self.meeting_point.saturating_sub(1)
+    }
 }
 
 /// The content of `summary.json`.

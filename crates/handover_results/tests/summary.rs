@@ -35,7 +35,7 @@ fn run(test: &str, speed: f64, stop_m: Option<f64>) -> RunResult {
         test: test.into(),
         test_index: 1,
         set: "recorded".into(),
-        meeting_point: 0,
+        meeting_point: 1,
         meeting_point_m: [0.6, 0.0, 0.5],
         speed_factor: speed,
         source: "hand-made".into(),

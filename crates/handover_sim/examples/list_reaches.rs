@@ -22,7 +22,7 @@ fn main() {
                 let test = TestConfig {
                     name: "probe".into(),
                     set: "probe".into(),
-                    meeting_point: 0,
+                    meeting_point: 1,
                     human: HumanSource::Recording {
                         recording: format!("embedded:{name}"),
                         format,

@@ -35,7 +35,7 @@ fn main() {
         let Some(t_ho) = r.metrics.hand_over_time_s else {
             continue;
         };
-        let side = if r.meeting_point < 2 {
+        let side = if r.meeting_point <= 2 {
             Side::Right
         } else {
             Side::Left

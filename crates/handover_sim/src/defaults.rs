@@ -87,7 +87,8 @@ fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -
 }
 
 fn synthetic(name: &str, mp: usize, arm: Side) -> TestConfig {
-    let p = DEFAULT_MEETING_POINTS_M[mp];
+    // `mp` counts from 1 (MP1 … MP4), like `TestConfig::meeting_point`.
+    let p = DEFAULT_MEETING_POINTS_M[mp - 1];
     let sgn = arm.sign();
     // The person's shoulder center 0.40 m behind the point, shifted so that the reaching
     // shoulder is roughly behind it; the hand starts beside the hip.
@@ -164,30 +165,30 @@ impl Scenario {
             tests: vec![
                 recorded_kinect(
                     "test1",
-                    0,
+                    1,
                     "kinect_v2_kinectreader/KinectReader_Data_joints.csv",
                     2,
                     Side::Right,
                 ),
-                recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Side::Right),
+                recorded("test2", 2, "mocap_handover_kth/giver.csv", 0, Side::Right),
                 recorded(
                     "test3",
-                    2,
+                    3,
                     "rgbd_reaching_iit/reaching_left_2018_11_30_blob17c8f30.csv",
                     0,
                     Side::Left,
                 ),
                 recorded(
                     "test4",
-                    3,
+                    4,
                     "rgbd_reaching_iit/reaching_left_2019_06_17_blob0fb2d0f.csv",
                     2,
                     Side::Left,
                 ),
-                synthetic("mj1", 0, Side::Right),
-                synthetic("mj2", 1, Side::Right),
-                synthetic("mj3", 2, Side::Left),
-                synthetic("mj4", 3, Side::Left),
+                synthetic("mj1", 1, Side::Right),
+                synthetic("mj2", 2, Side::Right),
+                synthetic("mj3", 3, Side::Left),
+                synthetic("mj4", 4, Side::Left),
             ],
             faults: crate::scenario::FaultsConfig::default(),
         }

@@ -50,7 +50,7 @@ fn prediction_check(
     reach_duration_s: f64,
     hand_stop_time_s: f64,
     hand_at_stop: Point3,
-    meeting_point: usize,
+    meeting_index: usize,
 ) -> PredictionCheck {
     let samples = PREDICTION_FRACTIONS
         .iter()
@@ -68,7 +68,7 @@ fn prediction_check(
                 endpoint_with_prior_error_m: p
                     .map(|p| (p.endpoint_with_prior_m - hand_at_stop).norm()),
                 arrival_error_s: p.map(|p| p.arrival_s - hand_stop_time_s),
-                meeting_sphere_correct: p.map(|p| p.meeting_sphere == Some(meeting_point)),
+                meeting_sphere_correct: p.map(|p| p.meeting_sphere == Some(meeting_index)),
                 confidence: p.map(|p| p.confidence),
             }
         })
@@ -151,7 +151,7 @@ impl PreparedExperiment {
     }
 
     fn meeting_point(&self, test: usize) -> Point3 {
-        self.scenario.workspace.meeting_spheres[self.scenario.tests[test].meeting_point].center_m
+        self.scenario.workspace.meeting_spheres[self.scenario.tests[test].meeting_index()].center_m
     }
 
     /// The person's motion for one run.
@@ -310,7 +310,7 @@ impl PreparedExperiment {
             }
             k += 1;
         }
-        let meeting_sphere = s.workspace.meeting_spheres[test.meeting_point];
+        let meeting_sphere = s.workspace.meeting_spheres[test.meeting_index()];
         let mp = meeting_sphere.center_m;
         let ctx = MetricsContext {
             operational_sphere: s.workspace.operational_sphere,
@@ -350,7 +350,7 @@ impl PreparedExperiment {
                 motion.reach_duration_s,
                 motion.hand_stop_time_s,
                 hand_at_stop.unwrap_or_default(),
-                test.meeting_point,
+                test.meeting_index(),
             )
         });
         let set_index = s.tests[..plan.test]

@@ -74,7 +74,7 @@ pub fn prepare_robot_from(
         reason,
     };
     let model = build_model(scenario, base_dir)?;
-    let params = ControllerParams::try_from(scenario.controller.clone())?;
+    let params = ControllerParams::try_from(scenario.controller_config())?;
     if params.q0_rad.len() != model.dof() {
         return Err(SimError::ControllerUnfit(format!(
             "q0_rad has {} values but the arm has {} joints",
@@ -153,7 +153,7 @@ pub fn prepare_from(
     };
     let mut recordings = Vec::with_capacity(scenario.tests.len());
     for test in &scenario.tests {
-        let mp = scenario.workspace.meeting_spheres[test.meeting_point].center_m;
+        let mp = scenario.workspace.meeting_spheres[test.meeting_index()].center_m;
         recordings.push(match test.human {
             HumanSource::Recording { .. } => Some(prepare_recording(
                 test,

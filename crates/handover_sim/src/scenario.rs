@@ -60,7 +60,8 @@ pub struct RobotConfig {
 #[serde(deny_unknown_fields)]
 pub struct ServoConfig {
     /// Velocity time constant of every axis (s), > 0. Default 0.05 (see
-    /// `handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S`).
+    /// `handover_robot::DEFAULT_SERVO_TIME_CONSTANT_S`). The one place it is set: the
+    /// controller's TCP-cap check predicts this servo ([`Scenario::controller_config`]).
     pub time_constant_s: f64,
     /// Internal integration steps per sensor period (≥ 1). The paper integrates once per
     /// Kinect sample (1); the default 4 resolves the servo lag more finely.
@@ -157,6 +158,13 @@ impl FaultsConfig {
     }
 }
 
+/// Keys a scenario file may no longer hold, each with what to write instead (the error
+/// names both).
+pub const REMOVED_KEYS: &[(&str, &str)] = &[(
+    "controller.servo_time_constant_s",
+    "the servo's time constant is set once, as `[servo] time_constant_s` (the controller's TCP-cap check predicts that servo)",
+)];
+
 /// One test: a human motion toward one meeting point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -165,7 +173,8 @@ pub struct TestConfig {
     pub name: String,
     /// Which set it belongs to (`recorded`, `minimum_jerk`).
     pub set: String,
-    /// Index into `workspace.meeting_spheres`.
+    /// Number of the meeting point, counting from 1 like the paper's MP1–MP4: `1` is the
+    /// first entry of `workspace.meeting_spheres` ([`TestConfig::meeting_index`]).
     pub meeting_point: usize,
     /// The human motion.
     pub human: HumanSource,
@@ -176,6 +185,12 @@ pub struct TestConfig {
 }
 
 impl TestConfig {
+    /// The 0-based index of this test's sphere in `workspace.meeting_spheres`:
+    /// `meeting_point − 1` (validated ≥ 1 by [`Scenario::validate`]; 0 maps to 0).
+    pub fn meeting_index(&self) -> usize {
+        self.meeting_point.saturating_sub(1)
+    }
+
     /// The controller mode of this test: its own `controller_mode`, else `scenario_mode`.
     pub fn mode(&self, scenario_mode: ControllerMode) -> ControllerMode {
         self.controller_mode.unwrap_or(scenario_mode)
@@ -272,12 +287,38 @@ impl Scenario {
     /// [`SimError::ScenarioToml`] for text that is not a scenario (naming the file, line and
     /// key), [`SimError::Scenario`] or [`SimError::Workspace`] for a value out of range.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SimError> {
+        // Keys that were removed, named with their replacement. Text that is not TOML at all
+        // gets its error from the parse below.
+        if let Ok(table) = text.parse::<toml::Table>() {
+            for (old, new) in REMOVED_KEYS {
+                let mut v = Some(&table);
+                let parts: Vec<&str> = old.split('.').collect();
+                for p in &parts[..parts.len() - 1] {
+                    v = v.and_then(|t| t.get(*p)).and_then(|x| x.as_table());
+                }
+                if v.is_some_and(|t| t.contains_key(parts[parts.len() - 1])) {
+                    return Err(SimError::Scenario {
+                        origin: origin.to_owned(),
+                        reason: format!("{old}: this key was removed; {new}"),
+                    });
+                }
+            }
+        }
         let s: Scenario = toml::from_str(text).map_err(|source| SimError::ScenarioToml {
             origin: origin.to_owned(),
             source: Box::new(source),
         })?;
         s.validate(origin)?;
         Ok(s)
+    }
+
+    /// The controller configuration of a run: `[controller]` with the servo time constant the
+    /// TCP-cap check predicts taken from the servo model, `servo.time_constant_s` (the one
+    /// place it is set).
+    pub fn controller_config(&self) -> ControllerConfig {
+        let mut c = self.controller.clone();
+        c.servo_time_constant_s = self.servo.time_constant_s;
+        c
     }
 
     /// The scenario as TOML text.
@@ -306,6 +347,18 @@ impl Scenario {
             origin: origin.to_owned(),
             reason: format!("{key}: {why}"),
         };
+        // Before the range check, so that a 0 says why it is wrong.
+        for (i, t) in self.tests.iter().enumerate() {
+            if t.meeting_point == 0 {
+                return Err(bad(
+                    &format!("tests[{i}].meeting_point"),
+                    format!(
+                        "is 0, but meeting points count from 1 (1 = MP1, the first of the {} workspace.meeting_spheres)",
+                        self.workspace.meeting_spheres.len()
+                    ),
+                ));
+            }
+        }
         handover_core::bounds::check_all(self, "", "").map_err(|e| SimError::Scenario {
             origin: origin.to_owned(),
             reason: e.to_string(),
@@ -342,15 +395,6 @@ impl Scenario {
                 format!("must be > 0, got {}", self.servo.time_constant_s),
             ));
         }
-        if self.controller.servo_time_constant_s != self.servo.time_constant_s {
-            return Err(bad(
-                "controller.servo_time_constant_s",
-                format!(
-                    "is {} s but servo.time_constant_s is {} s; the controller's TCP-cap check predicts the servo and needs the same value",
-                    self.controller.servo_time_constant_s, self.servo.time_constant_s
-                ),
-            ));
-        }
         if self.servo.substeps == 0 {
             return Err(bad("servo.substeps", "must be ≥ 1".into()));
         }
@@ -383,7 +427,7 @@ impl Scenario {
             }
         }
         // The embedded configurations' own rules, named by their full key in this file.
-        handover_control::ControllerParams::try_from(self.controller.clone()).map_err(|e| {
+        handover_control::ControllerParams::try_from(self.controller_config()).map_err(|e| {
             SimError::Scenario {
                 origin: origin.to_owned(),
                 reason: format!("controller.{e}"),
@@ -411,11 +455,11 @@ impl Scenario {
         let n_mp = self.workspace.meeting_spheres.len();
         let mut names = std::collections::BTreeSet::new();
         for (i, t) in self.tests.iter().enumerate() {
-            if t.meeting_point >= n_mp {
+            if t.meeting_point > n_mp {
                 return Err(bad(
                     &format!("tests[{i}].meeting_point"),
                     format!(
-                        "is {} but workspace.meeting_spheres has {n_mp} spheres",
+                        "is {} but workspace.meeting_spheres has {n_mp} spheres (meeting points count from 1: 1..={n_mp})",
                         t.meeting_point
                     ),
                 ));

@@ -25,7 +25,7 @@ const MJ_TEST: &str = r#"
 [[tests]]
 name = "mj1"
 set = "minimum_jerk"
-meeting_point = 0
+meeting_point = 1
 [tests.human]
 kind = "minimum_jerk"
 arm = "right"
@@ -157,6 +157,10 @@ fn runs_beyond_the_tick_budgets_are_refused_before_any_work() {
 /// placement with a quaternion.
 fn scenario_with_every_key() -> Scenario {
     let text = r#"
+[servo]
+time_constant_s = 0.05
+substeps = 4
+
 [controller.avoidance.repulsion]
 law = "khatib"
 gain_m4_s = 0.001

@@ -266,7 +266,7 @@ fn the_shift_moves_where_the_hand_ends() {
     let c0 = Campaign::new(spec(base), None).unwrap();
     let center = |test: usize| {
         let s = &c.prepared().scenario;
-        s.workspace.meeting_spheres[s.tests[test].meeting_point].center_m
+        s.workspace.meeting_spheres[s.tests[test].meeting_index()].center_m
     };
     for test in 0..2 {
         // The case of this test with the largest shift.

@@ -123,7 +123,7 @@ fn every_embedded_test_stands_behind_the_table_at_its_own_stature() {
     let edge = table.bounds_m().1[0];
     let mut checked = 0;
     for test in s.tests.iter().filter(|t| t.set == "recorded") {
-        let mp = s.workspace.meeting_spheres[test.meeting_point].center_m;
+        let mp = s.workspace.meeting_spheres[test.meeting_index()].center_m;
         let prep = prepare_recording(test, mp, table, None).unwrap();
         let st = prep.standing.as_ref().expect("hand_at_meeting_point");
         let w = &prep.world_from_recording;

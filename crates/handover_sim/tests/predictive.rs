@@ -28,7 +28,7 @@ fn feint_scenario() -> Scenario {
     t.name = "feint".into();
     t.controller_mode = Some(ControllerMode::Predictive);
     // The test's meeting point is where the person really goes: the right hip point.
-    t.meeting_point = 1;
+    t.meeting_point = 2;
     s.tests = vec![t];
     s
 }

@@ -100,7 +100,7 @@ fn a_noisy_recording_does_not_fool_the_stop_distance() {
         .map(|reach| TestConfig {
             name: format!("iit_right_{reach}"),
             set: "recorded".into(),
-            meeting_point: 0,
+            meeting_point: 1,
             human: HumanSource::Recording {
                 recording: "embedded:rgbd_reaching_iit/reaching_right_2018_09_07_blob8c12e30.csv"
                     .into(),

@@ -39,6 +39,65 @@ fn unknown_key_is_an_error_naming_it() {
 }
 
 #[test]
+fn the_servo_time_constant_is_set_once() {
+    // The removed controller key is an error naming the file, the key and its replacement.
+    let err = Scenario::from_toml_str("[controller]\nservo_time_constant_s = 0.05\n", "tau.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("tau.toml")
+            && err.contains("controller.servo_time_constant_s: this key was removed")
+            && err.contains("[servo] time_constant_s"),
+        "{err}"
+    );
+    // Neither the embedded default nor a resolved scenario writes it.
+    let text = Scenario::default_experiment().to_toml_string().unwrap();
+    assert!(!text.contains("servo_time_constant_s"), "{text}");
+    assert!(text.contains("[servo]\ntime_constant_s = 0.05"), "{text}");
+    // [servo] time_constant_s is what the controller predicts.
+    let s = Scenario::from_toml_str("[servo]\ntime_constant_s = 0.08\nsubsteps = 4\n", "s.toml")
+        .unwrap();
+    assert_eq!(s.controller_config().servo_time_constant_s, 0.08);
+    let (_, params, _) = handover_sim::prepare_robot_from(&s, "s.toml", None).unwrap();
+    assert_eq!(params.servo_time_constant_s, 0.08);
+}
+
+#[test]
+fn meeting_points_count_from_one() {
+    // The default numbers its tests' points 1..=4 like the paper's MP1–MP4.
+    let s = Scenario::paper_protocol();
+    let points: Vec<usize> = s.tests.iter().map(|t| t.meeting_point).collect();
+    assert_eq!(points, [1, 2, 3, 4, 1, 2, 3, 4]);
+    assert_eq!(s.tests[3].meeting_index(), 3);
+    // Point 4 of 4 is the last sphere, accepted; 5 and 0 are errors naming file and key.
+    let mut s = Scenario::paper_protocol();
+    s.tests[0].meeting_point = 4;
+    assert!(Scenario::from_toml_str(&s.to_toml_string().unwrap(), "mp.toml").is_ok());
+    s.tests[0].meeting_point = 5;
+    let err = Scenario::from_toml_str(&s.to_toml_string().unwrap(), "mp.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("mp.toml")
+            && err.contains("tests[0].meeting_point")
+            && err.contains("is 5 but workspace.meeting_spheres has 4 spheres")
+            && err.contains("count from 1: 1..=4"),
+        "{err}"
+    );
+    s.tests[2].meeting_point = 0;
+    s.tests[0].meeting_point = 1;
+    let err = Scenario::from_toml_str(&s.to_toml_string().unwrap(), "mp.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("mp.toml")
+            && err.contains("tests[2].meeting_point")
+            && err.contains("meeting points count from 1"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_values_are_errors_naming_the_key() {
     let mut s = Scenario::paper_protocol();
     s.tests[0].meeting_point = 9;
