@@ -123,8 +123,8 @@ fn a_sensor_layout_file_with_extreme_values_is_refused_naming_it() {
         ),
         (
             handover_perception::default_layout_toml().replacen(
-                "position_m = [-0.5, 0.8, 0.9]",
-                "position_m = [nan, 0.8, 0.9]",
+                "position_m = [-0.3, 1.2, 1.2]",
+                "position_m = [nan, 1.2, 1.2]",
                 1,
             ),
             "sensor_a.position_m[0] = NaN: must be finite and within [-100, 100] m (sensor position)",

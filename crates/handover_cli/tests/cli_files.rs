@@ -139,3 +139,95 @@ fn help_texts_name_commands_not_rust_items() {
         "{sensors}"
     );
 }
+
+/// `handover sensors --layout` with the printed default layout, then `handover fuse` with the
+/// poses it wrote: the sensors are where `handover run`'s default scenario puts them.
+#[test]
+fn the_printed_sensor_layout_is_the_one_run_senses_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let printed = handover_env(&["config", "print-default", "sensor-layout"], &[]);
+    assert!(printed.status.success());
+    std::fs::write(d.join("layout.toml"), &printed.stdout).unwrap();
+    let scenario_text = handover_env(&["config", "print-default", "scenario"], &[]).stdout;
+    let scenario =
+        handover_sim::Scenario::from_toml_str(&text(&scenario_text), "default.toml").unwrap();
+    let track = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/recordings/kinect_v2_kinectreader/Ges05_demopoint.csv");
+    let views = d.join("views");
+    let o = handover_env(
+        &[
+            "-q",
+            "sensors",
+            "--track",
+            track.to_str().unwrap(),
+            "--layout",
+            d.join("layout.toml").to_str().unwrap(),
+            "--out",
+            views.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let poses = handover_perception::SensorPoses::from_toml_str(
+        &std::fs::read_to_string(views.join("sensors.toml")).unwrap(),
+    )
+    .unwrap();
+    let run_layout = [
+        ("sensor_a", scenario.sensors.sensor_a),
+        ("sensor_b", scenario.sensors.sensor_b),
+    ];
+    // Sensor A of the run stands at (−0.3, 1.2, 1.2) m (README, default scenario).
+    assert_eq!(scenario.sensors.sensor_a.position_m, [-0.3, 1.2, 1.2]);
+    for (name, placement) in run_layout {
+        let written = poses.pose(name).unwrap();
+        let run = placement.world_from_sensor().unwrap();
+        for p in [[0.0, 0.0, 0.0], [0.3, -0.2, 2.0], [-1.0, 0.5, 0.7]] {
+            let p = nalgebra::Point3::from(p);
+            assert!(
+                (written * p - run * p).norm() < 1e-9,
+                "{name}: {:?} vs {:?}",
+                written * p,
+                run * p
+            );
+        }
+    }
+    // The same without --layout: the default is the printed one.
+    let views2 = d.join("views2");
+    let o = handover_env(
+        &[
+            "-q",
+            "sensors",
+            "--track",
+            track.to_str().unwrap(),
+            "--out",
+            views2.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(views2.join("sensors.toml")).unwrap(),
+        std::fs::read_to_string(views.join("sensors.toml")).unwrap()
+    );
+    // And fuse takes those poses.
+    let fused = d.join("fused.csv");
+    let o = handover_env(
+        &[
+            "-q",
+            "fuse",
+            "--a",
+            views.join("sensor_a.csv").to_str().unwrap(),
+            "--b",
+            views.join("sensor_b.csv").to_str().unwrap(),
+            "--calib",
+            views.join("sensors.toml").to_str().unwrap(),
+            "--out",
+            fused.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let track = handover_perception::read_skeleton_track_csv(&fused).unwrap();
+    assert!(track.frames.len() > 100);
+}

@@ -3,10 +3,14 @@
 //!
 //! # Default layout ([`default_layout_toml`])
 //! World = F_R, the robot base on the table top, z up. The person's shoulder center is at
-//! (1.3, 0, 0.60) m, facing −x. Sensor A at (−0.5, 0.8, 0.9) m and sensor B at
-//! (−0.5, −0.8, 0.9) m, both looking at (1.3, 0, 0.2) m: on the robot's side of the table,
-//! as in the paper's Figure 1, about 2.1 m from the person, so the arm reaching over the
-//! table can pass behind the robot's links from one sensor but rarely from both.
+//! (1.3, 0, 0.60) m, facing −x. Sensor A at (−0.3, 1.2, 1.2) m and sensor B at
+//! (−0.3, −1.2, 1.2) m, both looking at the hand-over zone (0.9, 0, 0.4) m: on the robot's
+//! side of the table, as in the paper's Figure 1, about 1.9 m from the person, so the arm
+//! reaching over the table can pass behind the robot's links from one sensor but rarely
+//! from both. It is the one default layout: the default scenario (`handover run`) senses
+//! with it, `handover sensors` uses it without `--layout`, and
+//! `handover config print-default sensor-layout` prints this file.
+//! [`SensorLayout::narrow`] is the earlier default (0.8 m to the side at 0.9 m height).
 //!
 //! # Sensor-pose file
 //! The layout of `calib.toml` written by `handover calibrate`, so either file can be given to
@@ -78,12 +82,12 @@ impl Default for SensorLayout {
             rate_hz: 30.0,
             person: PersonPlacement::default(),
             sensor_a: SensorPlacement {
-                position_m: [-0.5, 0.8, 0.9],
-                look_at_m: [1.3, 0.0, 0.2],
+                position_m: [-0.3, 1.2, 1.2],
+                look_at_m: [0.9, 0.0, 0.4],
             },
             sensor_b: SensorPlacement {
-                position_m: [-0.5, -0.8, 0.9],
-                look_at_m: [1.3, 0.0, 0.2],
+                position_m: [-0.3, -1.2, 1.2],
+                look_at_m: [0.9, 0.0, 0.4],
             },
             kinect: KinectModel::default(),
         })
@@ -91,6 +95,23 @@ impl Default for SensorLayout {
 }
 
 impl SensorLayout {
+    /// The earlier default layout, kept for comparisons (the occlusion example): the default
+    /// with both sensors 0.5 m behind the robot base, 0.8 m to either side and 0.9 m above
+    /// the table top, looking at the person's chest (1.3, 0, 0.2) m, about 2.1 m away.
+    pub fn narrow() -> Self {
+        Self {
+            sensor_a: SensorPlacement {
+                position_m: [-0.5, 0.8, 0.9],
+                look_at_m: [1.3, 0.0, 0.2],
+            },
+            sensor_b: SensorPlacement {
+                position_m: [-0.5, -0.8, 0.9],
+                look_at_m: [1.3, 0.0, 0.2],
+            },
+            ..Self::default()
+        }
+    }
+
     /// Parses and validates a layout.
     ///
     /// # Errors

@@ -26,24 +26,24 @@ fn layout_values_out_of_range_name_the_key_and_range() {
     );
     assert_eq!(
         layout_err(&d.replacen(
-            "position_m = [-0.5, 0.8, 0.9]",
-            "position_m = [nan, 0.8, 0.9]",
+            "position_m = [-0.3, 1.2, 1.2]",
+            "position_m = [nan, 1.2, 1.2]",
             1
         )),
         "sensor_a.position_m[0] = NaN: must be finite and within [-100, 100] m (sensor position)"
     );
     assert_eq!(
         layout_err(&d.replace(
-            "look_at_m = [1.3, 0.0, 0.2]\n\n[sensor_b]",
-            "look_at_m = [1.3, 0.0, 1e300]\n\n[sensor_b]"
+            "look_at_m = [0.9, 0.0, 0.4]\n\n[sensor_b]",
+            "look_at_m = [0.9, 0.0, 1e300]\n\n[sensor_b]"
         )),
         "sensor_a.look_at_m[2] = 1e300: must be finite and within [-100, 100] m (point the sensor looks at)"
     );
     // A vertical view is still named as such, with its sensor.
     assert_eq!(
         layout_err(&d.replacen(
-            "look_at_m = [1.3, 0.0, 0.2]",
-            "look_at_m = [-0.5, 0.8, 0.2]",
+            "look_at_m = [0.9, 0.0, 0.4]",
+            "look_at_m = [-0.3, 1.2, 0.4]",
             1
         )),
         "sensor_a: sensor looks straight up or down; the up axis is undefined"

@@ -1,5 +1,6 @@
 //! The fused joints' uncertainty is calibrated: on every embedded recording, placed in the
-//! workspace and seen by the two virtual Kinects over several seeds, the true joint lies
+//! workspace and seen by the two virtual Kinects of `SensorLayout::narrow` (the layout of
+//! the BENCHMARKS.md table, looking at the placed person) over several seeds, the true joint lies
 //! within 2σ of the fused one in at least 95 % of frames, for the hands, wrists, elbows and
 //! shoulders (the joints a safety decision reads). Table in BENCHMARKS.md
 //! (`cargo test -p handover_perception --release --test uncertainty -- --ignored --nocapture`).
@@ -94,7 +95,7 @@ const SEEDS: [u64; 4] = [1, 2, 3, 4];
 
 #[test]
 fn the_true_joint_lies_within_two_sigma_in_95_percent_of_frames() {
-    let layout = SensorLayout::default();
+    let layout = SensorLayout::narrow();
     let mut all = Coverage::default();
     for f in RECORDINGS {
         let mut rec = Coverage::default();
@@ -124,7 +125,7 @@ fn the_true_joint_lies_within_two_sigma_in_95_percent_of_frames() {
 #[test]
 #[ignore = "table generator for BENCHMARKS.md"]
 fn coverage_table() {
-    let layout = SensorLayout::default();
+    let layout = SensorLayout::narrow();
     println!(
         "| recording | hands | wrists | elbows | shoulders | single-sensor | mean σ / mean error |"
     );

@@ -11,8 +11,10 @@ use handover_sim::{Scenario, prepare};
 fn main() {
     let mut scenario = Scenario::paper_protocol();
     // Optional: try other poses, `SENSORS="ax,ay,az;bx,by,bz;lx,ly,lz"` (positions of A and B,
-    // the point both look at).
-    if let Ok(spec) = std::env::var("SENSORS") {
+    // the point both look at), or `SENSORS=narrow` for the earlier default layout.
+    if std::env::var("SENSORS").as_deref() == Ok("narrow") {
+        scenario.sensors = handover_perception::SensorLayout::narrow();
+    } else if let Ok(spec) = std::env::var("SENSORS") {
         let p: Vec<[f64; 3]> = spec
             .split(';')
             .map(|t| {

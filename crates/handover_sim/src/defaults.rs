@@ -31,8 +31,10 @@
 //! the arm, reaching toward the hand, seldom hides it from both at once:
 //! `cargo run --release -p handover_sim --example occlusion` counts, over the last second
 //! before each hand-over of this experiment, how often the receiving hand is tracked,
-//! inferred or lost by each sensor, for this layout and for the `handover_perception`
-//! default layout (both 0.8 m to the side at 0.9 m height); the numbers are in
+//! inferred or lost by each sensor, for this layout (`handover_perception`'s default, the
+//! one `handover sensors` and `handover config print-default sensor-layout` use) and for
+//! the earlier narrow one (`SensorLayout::narrow`: both 0.8 m to the side at 0.9 m height);
+//! the numbers are in
 //! `BENCHMARKS.md` (perception section).
 //!
 //! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
@@ -49,7 +51,7 @@
 
 use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
-use handover_perception::{FusionConfig, SensorLayout, SensorPlacement};
+use handover_perception::{FusionConfig, SensorLayout};
 
 use handover_core::{DEFAULT_MEETING_POINTS_M, Side, Workspace};
 
@@ -149,17 +151,8 @@ impl Scenario {
             },
             workspace: Workspace::default(),
             controller,
-            sensors: SensorLayout {
-                sensor_a: SensorPlacement {
-                    position_m: [-0.3, 1.2, 1.2],
-                    look_at_m: [0.9, 0.0, 0.4],
-                },
-                sensor_b: SensorPlacement {
-                    position_m: [-0.3, -1.2, 1.2],
-                    look_at_m: [0.9, 0.0, 0.4],
-                },
-                ..SensorLayout::default()
-            },
+            // The one default layout (`handover config print-default sensor-layout`).
+            sensors: SensorLayout::default(),
             fusion: FusionConfig::default(),
             markers: MarkerLayout::default(),
             tests: vec![

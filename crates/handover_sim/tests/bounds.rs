@@ -104,8 +104,8 @@ fn a_nan_sensor_position_is_reported_as_not_finite() {
         "[sensors]\n{}",
         handover_perception::default_layout_toml()
             .replacen(
-                "position_m = [-0.5, 0.8, 0.9]",
-                "position_m = [nan, 0.8, 0.9]",
+                "position_m = [-0.3, 1.2, 1.2]",
+                "position_m = [nan, 1.2, 1.2]",
                 1
             )
             .replace("\n[", "\n[sensors.")
