@@ -45,6 +45,9 @@ enum Command {
     Live(cmd::live::Args),
     /// Send sensor frames in real time (a recording, views or a scenario test), with faults.
     Stream(cmd::stream::Args),
+    /// List a recording's outgoing reaches (onset, end, duration, displacement, arm), numbered
+    /// as a test's `reach_index` counts them.
+    Reaches(cmd::reaches::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -61,6 +64,7 @@ fn main() -> std::process::ExitCode {
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Live(a) => cmd::live::run(a),
         Command::Stream(a) => cmd::stream::run(a),
+        Command::Reaches(a) => cmd::reaches::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -231,3 +231,97 @@ fn the_printed_sensor_layout_is_the_one_run_senses_with() {
     let track = handover_perception::read_skeleton_track_csv(&fused).unwrap();
     assert!(track.frames.len() > 100);
 }
+
+#[test]
+fn reaches_lists_what_reach_index_picks() {
+    let o = handover_env(
+        &["reaches", "embedded:mocap_handover_kth/giver.csv", "--json"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "skeleton_track_csv");
+    let rows = v["reaches"].as_array().unwrap();
+    let right: Vec<&serde_json::Value> = rows.iter().filter(|r| r["arm"] == "right").collect();
+    assert!(!right.is_empty(), "{v}");
+    for r in rows {
+        let f = |k: &str| r[k].as_f64().unwrap();
+        assert!(
+            (f("duration_s") - (f("end_s") - f("onset_s"))).abs() < 1e-9,
+            "{r}"
+        );
+        assert!(f("duration_s") > 0.0);
+        assert!(
+            f("forward_m") >= handover_sim::MIN_OUTGOING_M - 1e-12,
+            "{r}"
+        );
+        assert!(f("displacement_m") >= f("forward_m") - 1e-12, "{r}");
+    }
+    // Test 2 of the default scenario is this file's right-arm reach 0: the same onset, end
+    // and T as the run prepares.
+    let s = handover_sim::Scenario::paper_protocol();
+    let test = s.tests.iter().find(|t| t.name == "test2").unwrap();
+    let handover_sim::HumanSource::Recording { reach_index, .. } = &test.human else {
+        panic!("test2 is recorded");
+    };
+    let mp = s.workspace.meeting_spheres[test.meeting_index()].center_m;
+    let p = handover_sim::prepare_recording(test, mp, &s.workspace.table, None).unwrap();
+    let t0 = p.track.frames[0].time.0;
+    let row = right[*reach_index];
+    assert_eq!(row["reach_index"], *reach_index);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    assert!(close(
+        row["onset_s"].as_f64().unwrap(),
+        (p.onset.0 - t0) as f64 * 1e-9
+    ));
+    assert!(close(
+        row["end_s"].as_f64().unwrap(),
+        (p.end.0 - t0) as f64 * 1e-9
+    ));
+    assert!(close(row["duration_s"].as_f64().unwrap(), p.duration_s));
+    assert_eq!(
+        v["arms"][0]["outgoing"].as_u64().unwrap() as usize,
+        p.outgoing_reaches
+    );
+
+    // The table: a header and one line per reach; the same file on disk gives the same rows.
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/recordings/mocap_handover_kth/giver.csv");
+    let o = handover_env(&["reaches", file.to_str().unwrap(), "--arm", "right"], &[]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let table = text(&o.stdout);
+    assert!(
+        table.contains("reach_index") && table.contains("displacement_m"),
+        "{table}"
+    );
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("right ")).count(),
+        right.len(),
+        "{table}"
+    );
+
+    // Errors name the file.
+    let o = handover_env(&["reaches", "/no/such/rec.csv"], &[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("/no/such/rec.csv"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = handover_env(&["reaches", "embedded:nope.csv"], &[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("embedded:nope.csv"),
+        "{}",
+        text(&o.stderr)
+    );
+    let bad = tempfile::NamedTempFile::new().unwrap();
+    std::fs::write(bad.path(), "t_s,x\n0,zero\n").unwrap();
+    let o = handover_env(&["reaches", bad.path().to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains(bad.path().to_str().unwrap()),
+        "{}",
+        text(&o.stderr)
+    );
+}

@@ -26,8 +26,9 @@
 
 use handover_core::{Point3, Pose, Skeleton, SkeletonTrack, Table, TimeNs, Vector3};
 use handover_perception::{
-    PersonPlacement, ReachConfig, Side, SyntheticReach, SyntheticReachConfig, ValidationConfig,
-    apply_pose, crop, hand_point, interpolate_at, resample, segment_reaches, time_scale,
+    PerceptionError, PersonPlacement, Reach, ReachConfig, Side, SyntheticReach,
+    SyntheticReachConfig, ValidationConfig, apply_pose, crop, hand_point, interpolate_at, resample,
+    segment_reaches, time_scale,
 };
 
 use crate::embedded::{EMBEDDED_PREFIX, embedded_recording};
@@ -41,6 +42,89 @@ pub const MIN_OUTGOING_M: f64 = 0.10;
 
 /// Rate (Hz) at which a movement is scanned for its farthest-forward point.
 const OUTGOING_SCAN_HZ: f64 = 120.0;
+
+/// One outgoing reach of a recording on one arm (step 2 of the module docs): the reaches a
+/// test's `reach_index` picks from, in this order, and `handover reaches` lists.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutgoingReach {
+    /// The segmented movement whose outgoing part this is.
+    pub movement: Reach,
+    /// Onset (recording clock): the movement's onset.
+    pub onset: TimeNs,
+    /// End (recording clock): where the hand point is farthest forward from its onset
+    /// position.
+    pub end: TimeNs,
+    /// How far forward (toward the robot, along the person's facing direction) the hand
+    /// point gets from onset to end (m), at least [`MIN_OUTGOING_M`].
+    pub forward_m: f64,
+    /// Straight-line distance of the hand point from onset to end (m).
+    pub displacement_m: f64,
+}
+
+impl OutgoingReach {
+    /// Duration T = end − onset (s).
+    pub fn duration_s(&self) -> f64 {
+        (self.end.0 - self.onset.0) as f64 * 1e-9
+    }
+}
+
+/// The movements of `side`'s hand point in `track` (cleaned, recording frame;
+/// `handover_perception::segment_reaches`) and their outgoing parts (step 2 of the module
+/// docs), in the order `reach_index` counts them. The person's forward direction is the
+/// default upright placement's (`PersonPlacement`, from the torso).
+///
+/// # Errors
+/// As `segment_reaches` and `PersonPlacement::placement_for` (a track without a usable
+/// torso).
+pub fn outgoing_reaches(
+    track: &SkeletonTrack,
+    side: Side,
+) -> Result<(Vec<Reach>, Vec<OutgoingReach>), PerceptionError> {
+    let reach_cfg = ReachConfig {
+        side: Some(side),
+        ..ReachConfig::default()
+    };
+    let reaches = segment_reaches(track, &reach_cfg)?;
+    let base_placement = PersonPlacement::default()
+        .placement_for(track)
+        .and_then(|p| p.pose())?;
+    // Forward of the person in the recording frame: the world's −x mapped back.
+    let forward_rec = base_placement.rotation.inverse() * -Vector3::x();
+    let hand_at = |t: TimeNs| {
+        interpolate_at(track, t)
+            .and_then(|s| hand_point(&s, side))
+            .map(|(p, _)| p)
+    };
+    // Each movement's outgoing part ends where the hand is farthest forward from where it
+    // started (for an out-and-back movement without a pause, its turning point).
+    let outgoing = reaches
+        .iter()
+        .filter_map(|r| {
+            let start = hand_at(r.onset)?;
+            let steps = ((r.end.0 - r.onset.0) as f64 * 1e-9 * OUTGOING_SCAN_HZ)
+                .ceil()
+                .max(1.0) as i64;
+            let mut best = (f64::NEG_INFINITY, r.end, start);
+            for k in 0..=steps {
+                let t = TimeNs(r.onset.0 + (r.end.0 - r.onset.0) * k / steps);
+                if let Some(p) = hand_at(t) {
+                    let d = (p - start).dot(&forward_rec);
+                    if d > best.0 {
+                        best = (d, t, p);
+                    }
+                }
+            }
+            (best.0 >= MIN_OUTGOING_M).then_some(OutgoingReach {
+                movement: *r,
+                onset: r.onset,
+                end: best.1,
+                forward_m: best.0,
+                displacement_m: (best.2 - start).norm(),
+            })
+        })
+        .collect();
+    Ok((reaches, outgoing))
+}
 
 /// A recording prepared once per test (independent of the speed factor).
 #[derive(Debug, Clone)]
@@ -167,44 +251,12 @@ pub fn prepare_recording(
         .map_err(motion_err(test))?;
     track.name = recording.clone();
     let side = *arm;
-    let reach_cfg = ReachConfig {
-        side: Some(side),
-        ..ReachConfig::default()
-    };
-    let reaches = segment_reaches(&track, &reach_cfg).map_err(motion_err(test))?;
+    let (reaches, outgoing) = outgoing_reaches(&track, side).map_err(motion_err(test))?;
+    let outgoing: Vec<(TimeNs, TimeNs)> = outgoing.iter().map(|o| (o.onset, o.end)).collect();
     let base_placement = PersonPlacement::default()
         .placement_for(&track)
         .and_then(|p| p.pose())
         .map_err(motion_err(test))?;
-    // Forward of the person in the recording frame: the world's −x mapped back.
-    let forward_rec = base_placement.rotation.inverse() * -Vector3::x();
-    let hand_at = |t: TimeNs| {
-        interpolate_at(&track, t)
-            .and_then(|s| hand_point(&s, side))
-            .map(|(p, _)| p)
-    };
-    // Each movement's outgoing part ends where the hand is farthest forward from where it
-    // started (for an out-and-back movement without a pause, its turning point).
-    let outgoing: Vec<(TimeNs, TimeNs)> = reaches
-        .iter()
-        .filter_map(|r| {
-            let start = hand_at(r.onset)?;
-            let steps = ((r.end.0 - r.onset.0) as f64 * 1e-9 * OUTGOING_SCAN_HZ)
-                .ceil()
-                .max(1.0) as i64;
-            let mut best = (f64::NEG_INFINITY, r.end);
-            for k in 0..=steps {
-                let t = TimeNs(r.onset.0 + (r.end.0 - r.onset.0) * k / steps);
-                if let Some(p) = hand_at(t) {
-                    let d = (p - start).dot(&forward_rec);
-                    if d > best.0 {
-                        best = (d, t);
-                    }
-                }
-            }
-            (best.0 >= MIN_OUTGOING_M).then_some((r.onset, best.1))
-        })
-        .collect();
     let reach = outgoing.get(*reach_index).ok_or_else(|| {
         human_err(
             test,

@@ -44,8 +44,8 @@ pub use embedded::{EMBEDDED_PREFIX, EMBEDDED_RECORDINGS, embedded_recording};
 pub use error::SimError;
 pub use experiment::{PreparedExperiment, RunPlan, RunVariant, physics_wait_floor_s};
 pub use human::{
-    HumanMotion, MIN_OUTGOING_M, PreparedRecording, prepare_recording, recorded_motion,
-    recording_text, synthetic_motion, true_hand,
+    HumanMotion, MIN_OUTGOING_M, OutgoingReach, PreparedRecording, outgoing_reaches,
+    prepare_recording, recorded_motion, recording_text, synthetic_motion, true_hand,
 };
 pub use pipeline::{
     Clock, Pipeline, Sensed, SensedControl, SensorRig, SensorSetup, SimClock, TickCore,

@@ -6,6 +6,7 @@ pub(crate) mod fuse;
 pub(crate) mod kinematics;
 pub(crate) mod live;
 pub(crate) mod live_view;
+pub(crate) mod reaches;
 pub(crate) mod render_markers;
 pub(crate) mod report;
 pub(crate) mod run;
