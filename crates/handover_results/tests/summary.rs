@@ -147,3 +147,85 @@ fn files_hold_one_row_per_run_and_every_tick() {
     let det = s.deterministic_json().to_string();
     assert!(!det.contains("compute_time_us"));
 }
+
+/// Every column the code writes into `ticks.csv`, `summary.csv` and `prediction.csv`, and
+/// every status, phase and fusion-status value, appears in `docs/outputs.md` (as `name`),
+/// so the glossary cannot go stale.
+#[test]
+fn docs_outputs_md_names_every_column_and_value() {
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/outputs.md"),
+    )
+    .unwrap();
+    let documented = |name: &str| doc.contains(&format!("`{name}`"));
+    let mut missing = Vec::new();
+    let ticks = handover_results::ticks_csv_header(7);
+    for col in ticks.split(',') {
+        // The joint columns are documented by their first and last patterns.
+        let joint = |p: &str, s: &str| {
+            col.strip_prefix(p)
+                .and_then(|r| r.strip_suffix(s))
+                .is_some_and(|i| i.parse::<usize>().is_ok())
+        };
+        let name = if joint("qd", "_rad_s") {
+            "qd1_rad_s"
+        } else if joint("q", "_rad") {
+            "q1_rad"
+        } else {
+            col
+        };
+        if !documented(name) {
+            missing.push(format!("ticks.csv: {col}"));
+        }
+    }
+    let summary = handover_results::Summary::new(
+        handover_results::SummaryHeader {
+            scenario: "s".into(),
+            seed: 0,
+            sensing: "ideal".into(),
+            calibration: vec![],
+            sets: vec![],
+            hand_stop_distance_m: 0.1,
+        },
+        vec![],
+    );
+    let csv = handover_results::summary_csv(&summary);
+    let header = csv.lines().next().unwrap();
+    assert!(header.split(',').count() > 40, "{header}");
+    for col in header.split(',') {
+        if !documented(col) {
+            missing.push(format!("summary.csv: {col}"));
+        }
+    }
+    let prediction = handover_results::prediction_csv(&[]);
+    for col in prediction.lines().next().unwrap().split(',') {
+        if !documented(col) {
+            missing.push(format!("prediction.csv: {col}"));
+        }
+    }
+    for s in handover_core::ControlStatus::ALL {
+        if !documented(s.name()) {
+            missing.push(format!("status value {}", s.name()));
+        }
+    }
+    for p in handover_core::HandOverPhase::ALL {
+        if !documented(p.name()) {
+            missing.push(format!("phase value {}", p.name()));
+        }
+    }
+    for f in [
+        handover_core::FusionStatus::Both,
+        handover_core::FusionStatus::OnlyA,
+        handover_core::FusionStatus::OnlyB,
+        handover_core::FusionStatus::Stale,
+    ] {
+        let name = serde_json::to_value(f).unwrap();
+        if !documented(name.as_str().unwrap()) {
+            missing.push(format!("fusion_status value {name}"));
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "docs/outputs.md does not document: {missing:?}"
+    );
+}
