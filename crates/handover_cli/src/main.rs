@@ -107,9 +107,11 @@ fn init_logging(verbose: u8, quiet: bool) {
             _ => {}
         }
     }
+    use std::io::IsTerminal as _;
     tracing_subscriber::fmt()
         .with_env_filter(filter.unwrap_or_else(|| EnvFilter::new(from_flags)))
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     if let Some(msg) = bad_env {
         tracing::warn!("{msg}; using the level {from_flags}");
