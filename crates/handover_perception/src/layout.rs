@@ -253,11 +253,15 @@ mod tests {
         assert_eq!(l, SensorLayout::default());
         assert_eq!(SensorLayout::from_toml_str(&l.to_toml_string()).unwrap(), l);
         let [a, b] = l.sensors().unwrap();
-        // Both on the robot's side (x < 0), looking toward +x.
-        for s in [&a, &b] {
+        // Both on the robot's side (x < 0), looking toward +x, across the table, at the
+        // point of the layout.
+        for (s, placement) in [(&a, &l.sensor_a), (&b, &l.sensor_b)] {
             assert!(s.position_in_world().x < 0.0);
             let axis = s.world_from_sensor.rotation * nalgebra::Vector3::z();
-            assert!(axis.x > 0.8);
+            assert!(axis.x > 0.5, "{axis:?}");
+            assert!(axis.y * s.position_in_world().y < 0.0, "{axis:?}");
+            let to_target = (Point3::from(placement.look_at_m) - s.position_in_world()).normalize();
+            assert_relative_eq!(axis, to_target, epsilon = 1e-9);
         }
         assert!(
             SensorLayout::from_toml_str(&format!("{}\nfoo = 1\n", default_layout_toml())).is_err()
