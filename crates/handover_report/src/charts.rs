@@ -747,7 +747,7 @@ impl RunsPicture<'_> {
                 s.label(format!(
                     "{} (V_MP {})",
                     TestKey::of(run).title(),
-                    run.meeting_point + 1
+                    run.meeting_point
                 ))
                 .legend(legend_line(tc.stroke_width(3), 18));
             }
@@ -1484,7 +1484,7 @@ mod tests {
             r.name = format!("kth_giver_x{}", r.speed_factor);
         }
         runs.append(&mut other);
-        assert!(runs.iter().all(|r| r.meeting_point == 1));
+        assert!(runs.iter().all(|r| r.meeting_point == 2));
         let refs: Vec<&RunResult> = runs.iter().collect();
         let panels = fig9c_panels(&refs, ws.hand_stop_distance_m);
         let names: Vec<&str> = panels.iter().map(|p| p.test.as_str()).collect();

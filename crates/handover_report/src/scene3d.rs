@@ -561,7 +561,7 @@ fn draw_frame<DB: DrawingBackend>(
     let (w, h) = area.dim_in_pixel();
     let (fc, fs, _) = overlay_font_px(h);
     let t = &run.ticks[tick_index];
-    draw_workspace(area, fit, workspace, run.meeting_point, fs)?;
+    draw_workspace(area, fit, workspace, run.meeting_index(), fs)?;
     // Robot and person, farther one first (painter's order).
     let robot_depth = mean_depth(fit, t.link_origins_in_world.iter().map(xyz));
     let human_depth = mean_depth(fit, usable_joints(&t.fused));

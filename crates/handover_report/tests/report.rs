@@ -332,7 +332,7 @@ fn two_tests_at_one_meeting_point_get_their_own_panels_and_files() {
             runs.push(r);
         }
     }
-    assert!(runs.iter().all(|r| r.meeting_point == 1));
+    assert!(runs.iter().all(|r| r.meeting_point == 2));
     let v = refs(&runs);
     let panels = handover_report::fig9c_panels(&v, ws.hand_stop_distance_m);
     assert_eq!(panels.len(), 2);

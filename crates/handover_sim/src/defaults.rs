@@ -31,8 +31,10 @@
 //! the arm, reaching toward the hand, seldom hides it from both at once:
 //! `cargo run --release -p handover_sim --example occlusion` counts, over the last second
 //! before each hand-over of this experiment, how often the receiving hand is tracked,
-//! inferred or lost by each sensor, for this layout and for the `handover_perception`
-//! default layout (both 0.8 m to the side at 0.9 m height); the numbers are in
+//! inferred or lost by each sensor, for this layout (`handover_perception`'s default, the
+//! one `handover sensors` and `handover config print-default sensor-layout` use) and for
+//! the earlier narrow one (`SensorLayout::narrow`: both 0.8 m to the side at 0.9 m height);
+//! the numbers are in
 //! `BENCHMARKS.md` (perception section).
 //!
 //! The second set (`minimum_jerk`) runs the same four tests on synthetic minimum-jerk reaches
@@ -49,7 +51,7 @@
 
 use handover_calib::MarkerLayout;
 use handover_control::ControllerConfig;
-use handover_perception::{FusionConfig, SensorLayout, SensorPlacement};
+use handover_perception::{FusionConfig, SensorLayout};
 
 use handover_core::{DEFAULT_MEETING_POINTS_M, Side, Workspace};
 
@@ -87,7 +89,8 @@ fn recorded_kinect(name: &str, mp: usize, file: &str, reach: usize, arm: Side) -
 }
 
 fn synthetic(name: &str, mp: usize, arm: Side) -> TestConfig {
-    let p = DEFAULT_MEETING_POINTS_M[mp];
+    // `mp` counts from 1 (MP1 … MP4), like `TestConfig::meeting_point`.
+    let p = DEFAULT_MEETING_POINTS_M[mp - 1];
     let sgn = arm.sign();
     // The person's shoulder center 0.40 m behind the point, shifted so that the reaching
     // shoulder is roughly behind it; the hand starts beside the hip.
@@ -148,46 +151,37 @@ impl Scenario {
             },
             workspace: Workspace::default(),
             controller,
-            sensors: SensorLayout {
-                sensor_a: SensorPlacement {
-                    position_m: [-0.3, 1.2, 1.2],
-                    look_at_m: [0.9, 0.0, 0.4],
-                },
-                sensor_b: SensorPlacement {
-                    position_m: [-0.3, -1.2, 1.2],
-                    look_at_m: [0.9, 0.0, 0.4],
-                },
-                ..SensorLayout::default()
-            },
+            // The one default layout (`handover config print-default sensor-layout`).
+            sensors: SensorLayout::default(),
             fusion: FusionConfig::default(),
             markers: MarkerLayout::default(),
             tests: vec![
                 recorded_kinect(
                     "test1",
-                    0,
+                    1,
                     "kinect_v2_kinectreader/KinectReader_Data_joints.csv",
                     2,
                     Side::Right,
                 ),
-                recorded("test2", 1, "mocap_handover_kth/giver.csv", 0, Side::Right),
+                recorded("test2", 2, "mocap_handover_kth/giver.csv", 0, Side::Right),
                 recorded(
                     "test3",
-                    2,
+                    3,
                     "rgbd_reaching_iit/reaching_left_2018_11_30_blob17c8f30.csv",
                     0,
                     Side::Left,
                 ),
                 recorded(
                     "test4",
-                    3,
+                    4,
                     "rgbd_reaching_iit/reaching_left_2019_06_17_blob0fb2d0f.csv",
                     2,
                     Side::Left,
                 ),
-                synthetic("mj1", 0, Side::Right),
-                synthetic("mj2", 1, Side::Right),
-                synthetic("mj3", 2, Side::Left),
-                synthetic("mj4", 3, Side::Left),
+                synthetic("mj1", 1, Side::Right),
+                synthetic("mj2", 2, Side::Right),
+                synthetic("mj3", 3, Side::Left),
+                synthetic("mj4", 4, Side::Left),
             ],
             faults: crate::scenario::FaultsConfig::default(),
         }

@@ -25,7 +25,7 @@ const MJ_TEST: &str = r#"
 [[tests]]
 name = "mj1"
 set = "minimum_jerk"
-meeting_point = 0
+meeting_point = 1
 [tests.human]
 kind = "minimum_jerk"
 arm = "right"
@@ -104,8 +104,8 @@ fn a_nan_sensor_position_is_reported_as_not_finite() {
         "[sensors]\n{}",
         handover_perception::default_layout_toml()
             .replacen(
-                "position_m = [-0.5, 0.8, 0.9]",
-                "position_m = [nan, 0.8, 0.9]",
+                "position_m = [-0.3, 1.2, 1.2]",
+                "position_m = [nan, 1.2, 1.2]",
                 1
             )
             .replace("\n[", "\n[sensors.")
@@ -157,6 +157,10 @@ fn runs_beyond_the_tick_budgets_are_refused_before_any_work() {
 /// placement with a quaternion.
 fn scenario_with_every_key() -> Scenario {
     let text = r#"
+[servo]
+time_constant_s = 0.05
+substeps = 4
+
 [controller.avoidance.repulsion]
 law = "khatib"
 gain_m4_s = 0.001
