@@ -400,12 +400,17 @@ pub enum SpeedProfile {
 pub struct PredictiveConfig {
     /// The ready (standby) point of the tool (m, world): where it waits while the person is
     /// in view but not reaching, and where the retreat returns; the ready pose
-    /// ([`crate::ready_configuration`]) puts the tool there. Default (0.50, 0.0, 0.45): on the
-    /// robot's side of the four default meeting spheres, 0.31 m from each center (between
-    /// them in y and z, 0.10 m nearer the robot than their plane x = 0.6 m) and outside all
-    /// of them, so that a person standing with the hand at rest is farther from it than the
-    /// protective separation distance at rest (`handover_sim`'s tests check the SSM margin
-    /// of the waiting ticks).
+    /// ([`crate::ready_configuration`]) puts the tool there. Default (0.40, 0.0, 0.46): on the
+    /// robot's side of the four default meeting spheres, 0.31–0.34 m from their centers
+    /// (between them in y and at their mid height 0.45 m in z, 0.20 m nearer the robot than
+    /// their plane x = 0.6 m) and outside all of them. It is that far back because a person
+    /// standing behind the table edge lifts the hand from below the table top and sweeps the
+    /// hand and forearm up in front of the spheres: at the earlier (0.50, 0.0, 0.45) test 1's
+    /// rising hand passed 0.03 m from the waiting arm, which at 0.25 m/s cannot get out of
+    /// the way of a 0.4 s reach. From (0.40, 0.0, 0.46) the arm standing still stays at least
+    /// `body_guard_m` from the true body of every default reach at every speed
+    /// (`handover_sim`'s `tests/predictive.rs`), and a person at rest is farther from it than
+    /// the protective separation distance at rest (`tests/experiment.rs`).
     pub ready_point_m: [f64; 3],
     /// Confidence (0–1) of the predicted meeting sphere from which the tool moves toward
     /// the predicted hand-over point. Default 0.6.
@@ -446,7 +451,7 @@ pub struct PredictiveConfig {
 impl Default for PredictiveConfig {
     fn default() -> Self {
         Self {
-            ready_point_m: [0.50, 0.0, 0.45],
+            ready_point_m: [0.40, 0.0, 0.46],
             min_confidence: 0.6,
             prediction_margin_m: 0.02,
             guard_m: 0.10,

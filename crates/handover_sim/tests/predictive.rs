@@ -131,3 +131,78 @@ fn a_feint_costs_time_never_safety_on_the_true_skeleton() {
         m.min_hand_tool_distance_m
     );
 }
+
+/// The ready pose is clear of every default reach with the arm standing still: a person
+/// standing behind the table edge lifts the hand from below the table top to a meeting point,
+/// so the hand and forearm sweep up in front of the meeting spheres, and the tool may not
+/// wait where they pass (the earlier ready point (0.50, 0, 0.45) m was 0.03 m from test 1's
+/// rising hand; the arm cannot get out of the way of a 0.4 s reach at 0.25 m/s). Judged on
+/// the TRUE skeleton of every predictive test at every speed factor, from the first frame to
+/// 1 s after the hand stop, with the receiving hand and forearm left out only while the true
+/// hand is in a meeting sphere (as the truth-based check does): at least `body_guard_m`
+/// from every link, so waiting never needs the robot to move away.
+#[test]
+fn the_arm_waiting_at_the_ready_pose_is_clear_of_every_default_reach() {
+    let mut s = Scenario::default_experiment();
+    s.calibrate_sensors = false;
+    let prep = prepare(s, None).unwrap();
+    let s = &prep.scenario;
+    let guard_m = prep.predictive_params.predictive.body_guard_m;
+    let model = &prep.model;
+    let mut data = model.new_data();
+    // The predictive tests start at the ready pose (their q0).
+    let ready = &prep.predictive_params.q0_rad;
+    handover_robot::forward_kinematics(model, &mut data, ready);
+    handover_robot::update_capsules(model, &mut data);
+    let tool = Point3::from(data.base_from_tip.translation.vector);
+    let ready_point = Point3::from(prep.predictive_params.predictive.ready_point_m);
+    assert!((tool - ready_point).norm() < 1e-3, "{tool:?}");
+    let mut checked = 0;
+    let mut closest = (f64::INFINITY, String::new());
+    for test in 0..s.tests.len() {
+        if prep.mode_of(test) != ControllerMode::Predictive {
+            continue;
+        }
+        for factor in 0..s.speed_factors.len() {
+            let m = prep.motion(RunPlan { test, factor }).unwrap();
+            let frames = ((m.hand_stop_time_s + 1.0) * s.rate_hz) as u64;
+            for k in 0..frames {
+                let truth = m.truth_at(k, s.rate_hz);
+                let hand = handover_sim::true_hand(&truth, m.arm).unwrap();
+                let in_zone = s
+                    .workspace
+                    .meeting_spheres
+                    .iter()
+                    .any(|z| z.contains(&hand));
+                let d = handover_sim::true_min_body_distance_m(
+                    &data.capsules_in_base,
+                    &handover_core::body_capsules(&truth),
+                    in_zone.then_some(m.arm),
+                );
+                if d < closest.0 {
+                    closest = (
+                        d,
+                        format!(
+                            "{} x{} at {:.2} s",
+                            s.tests[test].name,
+                            s.speed_factors[factor],
+                            k as f64 / s.rate_hz
+                        ),
+                    );
+                }
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 8 * 5);
+    println!(
+        "closest true body to the arm at the ready pose: {:.3} m ({})",
+        closest.0, closest.1
+    );
+    assert!(
+        closest.0 >= guard_m,
+        "the true body comes {:.3} m from the arm at the ready pose ({}; body_guard_m {guard_m} m)",
+        closest.0,
+        closest.1
+    );
+}
