@@ -25,14 +25,19 @@
 //!    warm-started, by up to [`LM_ITERATIONS`] Levenberg–Marquardt steps with r and Δ
 //!    projected out (variable projection with Kaufman's Jacobian
 //!    `−Δ ⊗ P⊥ ∂s/∂θ`, `∂s/∂τ = 30 τ² (1 − τ)²`);
-//! 3. **meeting sphere**: for each meeting sphere `i` the hypothesis "the hand ends at its
-//!    center `c_i`" (same `t0`, `D`, r refitted) has the residual
-//!    `R_i = min_r Σ|p_i − c_i s_i − r (1 − s_i)|²` (closed form from the same sums) and the likelihood
-//!    `exp(−R_i / 2σ² / max(1, m / 6))` (σ = `sample_sigma_m`; m samples counted as m / 6
-//!    independent ones, [`CORRELATED_SAMPLES`]); the posterior with a uniform prior names the
-//!    sphere the person is heading for, and its probability is the confidence; a "none of
-//!    them" hypothesis (the free fit, penalised by [`NONE_PENALTY`] nats) takes the rest;
-//! 4. **hand-over point**: the fitted endpoint, pulled into the named sphere's inner half
+//! 3. **meeting sphere and endpoint with the spheres as a prior**: recorded reaches start
+//!    from a moving hand and curve, so the fit alone extrapolates badly half-way (fitted
+//!    durations far too long, endpoints metres off). The prior-pulled endpoint uses instead
+//!    the hand's **tangent line** (direction of motion over the last [`TANGENT_WINDOW_S`])
+//!    and each sphere as a Gaussian prior on the endpoint (`line_map`): along the line the
+//!    prior's coordinate, across it the line and the prior combined, under two hypotheses
+//!    (the rest of the path follows the line, or curves). The likelihood of each sphere is
+//!    that of the line's sideways miss of its center; the posterior with a uniform prior
+//!    names the sphere the person is heading for, its probability is the confidence, and
+//!    the named sphere's estimate is `endpoint_with_prior_m` with its σ
+//!    (`endpoint_sigma_m`). An exact minimum-jerk reach toward a center passes through it,
+//!    so the estimate is that center exactly;
+//! 4. **hand-over point**: the prior-pulled endpoint, within the named sphere's inner half
 //!    (within `R_MP / 2` of its center).
 //!
 //! No onset is declared before the anchor has seen more than [`REST_SAMPLES`] samples. The
@@ -51,16 +56,6 @@ use crate::config::PredictiveConfig;
 pub const PREDICTOR_CAPACITY: usize = 128;
 /// Samples used by one fit, at most.
 pub const MAX_FIT_SAMPLES: usize = 32;
-/// The likelihoods count the samples of a fit as `m / CORRELATED_SAMPLES` independent ones
-/// (at least one): the model mismatch of a real reach is smooth, so neighbouring residuals
-/// are correlated and the posterior would otherwise be overconfident.
-pub const CORRELATED_SAMPLES: f64 = 6.0;
-/// Relative σ of the distance still to go (`(1 − progress) |Δ|`) in the fitted endpoint's
-/// variance (the extrapolation's uncertainty).
-pub const REMAINING_DISTANCE_UNCERTAINTY: f64 = 0.5;
-/// Log-likelihood penalty (nats) of the "none of the spheres" hypothesis (the free fit has
-/// three more parameters than a sphere's).
-pub const NONE_PENALTY: f64 = 3.0;
 /// A reach whose fitted progress exceeds this has ended (the hand may still drift).
 pub const MAX_PROGRESS: f64 = 1.3;
 /// Meeting spheres considered by the posterior, at most.
@@ -119,6 +114,76 @@ fn golden(f: impl Fn(f64) -> Fit, lo: f64, hi: f64, iterations: usize) -> (f64, 
         (d, fd)
     }
 }
+/// Window (s) of the hand's current direction of motion (the tangent of the path).
+pub const TANGENT_WINDOW_S: f64 = 0.2;
+/// σ (m) of one sensed hand sample for the tangent's direction (the fused hand's noise).
+pub const TANGENT_SIGMA_M: f64 = 0.01;
+/// Below this tangent speed (m/s) the constant-deceleration arrival uses this speed.
+pub const MIN_TANGENT_SPEED_M_S: f64 = 0.05;
+/// Sideways σ of the remaining path about the tangent line per metre still to go, when it
+/// follows the line (rad, about 6°).
+pub const PERPENDICULAR_UNCERTAINTY: f64 = 0.1;
+/// Sideways σ per metre still to go when the remaining path curves away from the line.
+pub const CURVING_UNCERTAINTY: f64 = 1.0;
+/// Prior probability that the remaining path follows the tangent line.
+pub const LINE_FOLLOWING_PRIOR: f64 = 0.5;
+/// σ per axis of a meeting sphere's endpoint prior, as a fraction of its radius (0.06 m for
+/// R_MP = 0.2 m; the recorded hands end 0.03–0.12 m from their points).
+pub const SPHERE_PRIOR_SIGMA_FRACTION: f64 = 0.3;
+
+/// The endpoint of a reach toward the sphere center `c` from the hand `p` moving along the
+/// tangent line `(u, σ_u)`, with the sphere as a Gaussian prior `N(c, var_p I)` (m²).
+///
+/// Along the line the line says nothing about where the hand stops, so the estimate takes
+/// the prior's coordinate: the foot `f = p + u max(0, (c − p)·u)` of `c` on the line. Across
+/// it, two hypotheses with prior weights [`LINE_FOLLOWING_PRIOR`] and its complement: the
+/// remaining path **follows the line** (sideways σ²_n = σ² + ((σ_u + k⊥) d)², d = |c − p|,
+/// k⊥ = [`PERPENDICULAR_UNCERTAINTY`]) or it **curves** (σ²_w = σ² + (k_w d)²,
+/// k_w = [`CURVING_UNCERTAINTY`]). Under each the endpoint is the product of the two
+/// Gaussians across the line, `f + (c − f) σ²/(σ² + var_p)`, and the likelihood of the
+/// sideways miss `|c − f|` is the 2-D `N(0, (σ² + var_p) I)`. Returns the posterior-weighted
+/// endpoint, its σ (m, RMS over the three axes: the prior's along the line, the posterior's
+/// across it and the hypotheses' spread) and the log-likelihood of the sphere. Without a
+/// line (the hand does not move) the endpoint is `c` and the likelihood that of the curving
+/// hypothesis at a miss of |c − p|.
+fn line_map(
+    p: Point3,
+    line: Option<(Vector3, f64, f64)>,
+    c: Point3,
+    sigma: f64,
+    var_p: f64,
+) -> (Point3, f64, f64) {
+    let rel = c - p;
+    let d = rel.norm();
+    let gauss2 = |miss2: f64, var: f64| -miss2 / (2.0 * var) - var.ln();
+    let Some((u, sigma_u, _)) = line else {
+        let var_w = sigma * sigma + (CURVING_UNCERTAINTY * d).powi(2);
+        return (c, (3.0 * var_p).sqrt(), gauss2(d * d, var_w + var_p));
+    };
+    let along = rel.dot(&u).max(0.0);
+    let foot = p + u * along;
+    let perp = c - foot;
+    let miss2 = perp.norm_squared();
+    let var_n = sigma * sigma + ((sigma_u + PERPENDICULAR_UNCERTAINTY) * d).powi(2);
+    let var_w = sigma * sigma + (CURVING_UNCERTAINTY * d).powi(2);
+    let ln_n = LINE_FOLLOWING_PRIOR.ln() + gauss2(miss2, var_n + var_p);
+    let ln_w = (1.0 - LINE_FOLLOWING_PRIOR).ln() + gauss2(miss2, var_w + var_p);
+    let mx = ln_n.max(ln_w);
+    let (a, b) = ((ln_n - mx).exp(), (ln_w - mx).exp());
+    let pi = a / (a + b);
+    let e_n = foot + perp * (var_n / (var_n + var_p));
+    let e_w = foot + perp * (var_w / (var_w + var_p));
+    let e = Point3::from(e_n.coords * pi + e_w.coords * (1.0 - pi));
+    let post_n = var_n * var_p / (var_n + var_p);
+    let post_w = var_w * var_p / (var_w + var_p);
+    let spread = pi * (1.0 - pi) * (e_n - e_w).norm_squared();
+    (
+        e,
+        (var_p + 2.0 * (pi * post_n + (1.0 - pi) * post_w) + spread).sqrt(),
+        mx + (a + b).ln(),
+    )
+}
+
 /// Shortest and longest reach duration (s) searched.
 pub const DURATION_RANGE_S: (f64, f64) = (0.2, 8.0);
 
@@ -137,13 +202,18 @@ pub struct ReachPrediction {
     pub start_m: Point3,
     /// Predicted endpoint r + Δ of the minimum-jerk fit alone (m, world).
     pub endpoint_m: Point3,
-    /// The endpoint with the meeting spheres as a prior (m, world): for each sphere the
-    /// Gaussian posterior of the fitted endpoint (variance per axis
-    /// `σ² n / det + (k (1 − progress) |Δ|)²`: `det` of the linear fit's normal matrix, the
-    /// extrapolated distance uncertain by k = [`REMAINING_DISTANCE_UNCERTAINTY`]) and a prior
-    /// at its center with σ = R_MP / 2, mixed by the spheres' posterior probabilities.
+    /// The endpoint with the meeting spheres as a prior (m, world): the named sphere's
+    /// estimate from the hand's tangent line with the sphere as a Gaussian prior
+    /// (`N(c, (SPHERE_PRIOR_SIGMA_FRACTION R)² I)`; module docs, step 3).
     pub endpoint_with_prior_m: Point3,
-    /// Predicted arrival time t0 + D (s, on the input clock).
+    /// How wrong `endpoint_with_prior_m` may be (m) if the named sphere is the right one (the
+    /// confidence says how likely that is): its σ as an RMS over the three axes,
+    /// `√E|e − e_true|²` under the model of `line_map`; infinite without a sphere.
+    pub endpoint_sigma_m: f64,
+    /// Predicted arrival time (s, on the input clock): the fit's t0 + D, or, when the fitted
+    /// endpoint is more than 3 `endpoint_sigma_m` from `endpoint_with_prior_m` (the reach is
+    /// not a minimum-jerk one from rest), constant deceleration from the current speed v to
+    /// rest there, `t + 2 |e − p| / v`.
     pub arrival_s: f64,
     /// Fitted duration D (s).
     pub duration_s: f64,
@@ -197,7 +267,7 @@ impl Default for ReachPredictor {
     }
 }
 
-/// The best fit of one `(t0, D)`: residual, Σ s², Σ s y.
+/// The best fit of one `(t0, D)`: residual, Σ s, Σ s², r and Δ.
 #[derive(Debug, Clone, Copy)]
 struct Fit {
     /// Least-squares residual (m²) of the best (r, Δ).
@@ -205,9 +275,6 @@ struct Fit {
     /// Σ s, Σ s².
     s1: f64,
     s2: f64,
-    /// Σ y, Σ s y (m).
-    y1: Vector3,
-    sy: Vector3,
     /// The best rest point and displacement (m, relative to the reference point).
     r: Vector3,
     delta: Vector3,
@@ -240,6 +307,22 @@ impl ReachPredictor {
     /// Forgets everything.
     pub fn reset(&mut self) {
         *self = Self::default();
+    }
+
+    /// The hand's direction of motion over the last [`TANGENT_WINDOW_S`]: the unit vector,
+    /// its angular σ (rad, `√2 σ / |displacement|`, at most 10) and the mean speed (m/s);
+    /// `None` without motion.
+    fn tangent(&self, sigma: f64) -> Option<(Vector3, f64, f64)> {
+        let i = self.len.checked_sub(1)?;
+        let t_now = self.times_s[i];
+        let mut j = i;
+        while j > 0 && t_now - self.times_s[j] < TANGENT_WINDOW_S - 1e-9 {
+            j -= 1;
+        }
+        let disp = self.points[i] - self.points[j];
+        let n = disp.norm();
+        let dt = t_now - self.times_s[j];
+        (n > 1e-9 && dt > 0.0).then(|| (disp / n, (2.0f64.sqrt() * sigma / n).min(10.0), n / dt))
     }
 
     fn speed_m_s(&self) -> Option<f64> {
@@ -410,8 +493,6 @@ impl ReachPredictor {
                 residual: syy - r.dot(&y1) - delta.dot(&sy),
                 s1,
                 s2,
-                y1,
-                sy,
                 r,
                 delta,
             }
@@ -509,63 +590,49 @@ impl ReachPredictor {
         let endpoint = r + f.delta;
         let t_now = self.times_s[self.len - 1];
         // Meeting-sphere posterior (log-sum-exp for stability).
-        let two_var = 2.0 * config.sample_sigma_m * config.sample_sigma_m;
-        // Hypothesis "ends at c": y_i − c s_i = r (1 − s_i), r fitted (c relative to the
-        // reference point).
-        let one_minus_s2 = n_f - 2.0 * f.s1 + f.s2;
-        let log_lik = |s: &Sphere| {
-            let c = s.center_m - reference;
-            let fixed = syy - 2.0 * c.dot(&f.sy) + c.norm_squared() * f.s2;
-            let cross = (f.y1 - f.sy) - c * (f.s1 - f.s2);
-            let residual = if one_minus_s2 > 1e-12 {
-                fixed - cross.norm_squared() / one_minus_s2
-            } else {
-                fixed
-            };
-            -residual / two_var / (n_f / CORRELATED_SAMPLES).max(1.0)
-        };
-        let lls: [f64; MAX_MEETING_SPHERES] = {
-            let mut a = [f64::NEG_INFINITY; MAX_MEETING_SPHERES];
-            for (i, s) in spheres.iter().take(MAX_MEETING_SPHERES).enumerate() {
-                a[i] = log_lik(s);
-            }
-            a
-        };
-        // "None of the spheres": the free fit, penalised for its three extra parameters.
-        let ll_none =
-            -f.residual.max(0.0) / two_var / (n_f / CORRELATED_SAMPLES).max(1.0) - NONE_PENALTY;
-        let max_ll = lls.iter().copied().fold(ll_none, f64::max);
-        // The free fit's endpoint variance per axis (m²), σ² n / det, and the prior's.
-        let det = n_f * f.s2 - f.s1 * f.s1;
         let progress = (t_now - t0) / duration;
-        let remaining_m = (1.0 - progress).clamp(0.0, 1.0) * f.delta.norm();
-        let var_fit = config.sample_sigma_m.powi(2) * n_f / det.max(1e-12)
-            + (REMAINING_DISTANCE_UNCERTAINTY * remaining_m).powi(2);
+        // Meeting spheres: the tangent line against each sphere as a prior (`line_map`).
+        let p_now = self.points[self.len - 1];
+        let line = self.tangent(TANGENT_SIGMA_M);
+        let mut maps = [(Point3::origin(), 0.0, f64::NEG_INFINITY); MAX_MEETING_SPHERES];
+        let count = spheres.len().min(MAX_MEETING_SPHERES);
+        for (i, s) in spheres.iter().take(count).enumerate() {
+            let var_p = (SPHERE_PRIOR_SIGMA_FRACTION * s.radius_m).powi(2);
+            maps[i] = line_map(p_now, line, s.center_m, config.sample_sigma_m, var_p);
+        }
+        // Posterior over the spheres (uniform prior, log-sum-exp for stability).
+        let max_ll = maps[..count]
+            .iter()
+            .map(|m| m.2)
+            .fold(f64::NEG_INFINITY, f64::max);
         let mut total = 0.0;
         let mut best_sphere: Option<(usize, f64)> = None;
-        let mut with_prior = Vector3::zeros();
-        for (i, s) in spheres.iter().take(MAX_MEETING_SPHERES).enumerate() {
-            let w = (lls[i] - max_ll).exp();
+        for (i, m) in maps.iter().enumerate().take(count) {
+            let w = (m.2 - max_ll).exp();
             if !w.is_finite() {
                 continue;
             }
             total += w;
-            let var_prior = (0.5 * s.radius_m).powi(2);
-            let post = (endpoint.coords / var_fit + s.center_m.coords / var_prior)
-                / (1.0 / var_fit + 1.0 / var_prior);
-            with_prior += post * w;
             if best_sphere.is_none_or(|(_, bw)| w > bw) {
                 best_sphere = Some((i, w));
             }
         }
-        let w_none = (ll_none - max_ll).exp();
-        let (meeting_sphere, confidence, endpoint_with_prior) = match best_sphere {
-            Some((i, w)) if total > 0.0 && total.is_finite() => (
-                Some(i),
-                w / (total + w_none),
-                Point3::from(with_prior / total),
-            ),
-            _ => (None, 0.0, endpoint),
+        let (meeting_sphere, confidence, endpoint_with_prior, endpoint_sigma) = match best_sphere {
+            Some((i, w)) if total > 0.0 && total.is_finite() => {
+                (Some(i), w / total, maps[i].0, maps[i].1)
+            }
+            _ => (None, 0.0, endpoint, f64::INFINITY),
+        };
+        // Arrival: the fit's, unless its endpoint is more than 3 σ from the prior-pulled one
+        // (the reach is not a minimum-jerk one); then constant deceleration along the path,
+        // from the current speed to rest at the endpoint: t + 2 |e − p| / v.
+        let fit_consistent = (endpoint - endpoint_with_prior).norm() <= 3.0 * endpoint_sigma;
+        let arrival_s = match line {
+            Some((_, _, speed)) if !fit_consistent && meeting_sphere.is_some() => {
+                t_now
+                    + 2.0 * (endpoint_with_prior - p_now).norm() / speed.max(MIN_TANGENT_SPEED_M_S)
+            }
+            _ => t0 + duration,
         };
         let target = match meeting_sphere {
             Some(i) => {
@@ -585,7 +652,8 @@ impl ReachPredictor {
             start_m: r,
             endpoint_m: endpoint,
             endpoint_with_prior_m: endpoint_with_prior,
-            arrival_s: t0 + duration,
+            arrival_s,
+            endpoint_sigma_m: endpoint_sigma,
             duration_s: duration,
             progress,
             rms_residual_m: (f.residual.max(0.0) / m as f64).sqrt(),
@@ -661,24 +729,74 @@ mod tests {
     #[test]
     fn an_exact_minimum_jerk_reach_is_recovered_at_half_way() {
         let ws = Workspace::default();
-        let end = ws.meeting_spheres[1].center_m;
-        let start = Point3::new(0.95, 0.37, 0.15);
-        let p = run_reach(start, end, 1.2, 0.0, &[0.25, 0.5, 0.75]);
-        let half = p[1].expect("a prediction at 50 %");
-        assert!(
-            (half.endpoint_m - end).norm() < 0.01,
-            "{:?}",
-            half.endpoint_m
-        );
-        assert!(
-            (half.arrival_s - (0.5 + 1.2)).abs() < 0.05,
-            "{}",
-            half.arrival_s
-        );
-        assert_eq!(half.meeting_sphere, Some(1));
-        assert!(half.confidence > 0.9, "{}", half.confidence);
-        let late = p[2].unwrap();
-        assert!((late.endpoint_m - end).norm() < 0.01);
+        for (i, s) in ws.meeting_spheres.iter().enumerate() {
+            let c = s.center_m;
+            let start = Point3::new(0.95, c.y + c.y.signum() * 0.15, 0.12);
+            for (end, duration) in [(c, 1.2), (c + Vector3::new(0.03, 0.05, -0.04), 0.8)] {
+                let p = run_reach(start, end, duration, 0.0, &[0.5, 0.75]);
+                for q in p {
+                    let q = q.expect("a prediction");
+                    // The fit alone: the exact endpoint and arrival (0.5 s of rest first).
+                    let e = (q.endpoint_m - end).norm();
+                    assert!(e < 1e-3, "{i}: endpoint off by {e} m");
+                    let a = q.arrival_s - (0.5 + duration);
+                    assert!(a.abs() < 5e-3, "{i}: arrival off by {a} s");
+                    assert_eq!(q.meeting_sphere, Some(i));
+                    // With the spheres as a prior: exact when the reach ends at the center
+                    // (its tangent passes through it); otherwise within 2 σ.
+                    let ep = (q.endpoint_with_prior_m - end).norm();
+                    if end == c {
+                        assert!(ep < 1e-6, "{i}: {ep} m");
+                    }
+                    assert!(
+                        ep <= 2.0 * q.endpoint_sigma_m,
+                        "{i}: {ep} > 2 × {}",
+                        q.endpoint_sigma_m
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_endpoint_sigma_says_how_wrong_the_estimate_may_be() {
+        // Noisy reaches (±3 mm) ending up to 0.1 m from the centers, from different starts:
+        // the error of the prior-pulled endpoint against the true end is within 2 σ at 50 and
+        // 75 %, σ shrinks as the reach goes on, and it is not vacuous (below R_MP).
+        let ws = Workspace::default();
+        let offsets = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(0.02, 0.06, -0.05),
+            Vector3::new(-0.03, -0.04, 0.08),
+            Vector3::new(0.05, 0.0, 0.0),
+        ];
+        let (mut n, mut within, mut within_1, mut worst) = (0, 0, 0, 0.0f64);
+        for (i, s) in ws.meeting_spheres.iter().enumerate() {
+            for (k, off) in offsets.iter().enumerate() {
+                let c = s.center_m;
+                let start = Point3::new(0.98 - 0.03 * k as f64, c.y + c.y.signum() * 0.12, 0.10);
+                let end = c + off;
+                let p = run_reach(start, end, 0.9 + 0.2 * k as f64, 0.003, &[0.5, 0.75]);
+                let (half, late) = (p[0].expect("50 %"), p[1].expect("75 %"));
+                assert!(late.endpoint_sigma_m < half.endpoint_sigma_m, "{i}/{k}");
+                for q in [half, late] {
+                    assert!(
+                        q.endpoint_sigma_m < s.radius_m,
+                        "{i}/{k}: {}",
+                        q.endpoint_sigma_m
+                    );
+                    n += 1;
+                    let z = (q.endpoint_with_prior_m - end).norm() / q.endpoint_sigma_m;
+                    within += (z <= 2.0) as usize;
+                    within_1 += (z <= 1.0) as usize;
+                    worst = worst.max(z);
+                }
+            }
+        }
+        assert_eq!(within, n, "{within} of {n} within 2 σ");
+        // Not vacuous: most within 1 σ, and the worst error is a sizeable part of its σ.
+        assert!(2 * within_1 >= n, "{within_1} of {n} within 1 σ");
+        assert!(worst > 0.5, "largest error / σ {worst}");
     }
 
     #[test]
