@@ -23,6 +23,10 @@ pub struct PredictionSample {
     pub meeting_sphere_correct: Option<bool>,
     /// The confidence of the predicted meeting sphere (0–1).
     pub confidence: Option<f64>,
+    /// The predictor's own σ (m) of the endpoint with the spheres as a prior
+    /// (`ReachPrediction::endpoint_sigma_m`): how wrong it said it may be.
+    #[serde(default)]
+    pub endpoint_sigma_m: Option<f64>,
 }
 
 /// The prediction of one run at each of [`PREDICTION_FRACTIONS`].
@@ -57,6 +61,10 @@ pub struct PredictionRow {
     pub arrival_max_abs_s: Option<f64>,
     /// Share of predictions naming the right meeting sphere.
     pub sphere_correct_share: Option<f64>,
+    /// Share of predictions whose endpoint with the spheres as a prior is within twice its
+    /// own σ (`endpoint_sigma_m`) of the true endpoint.
+    #[serde(default)]
+    pub with_prior_within_2_sigma_share: Option<f64>,
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -101,6 +109,13 @@ pub fn prediction_table<'a>(
             let end = pick(&|s| s.endpoint_error_m);
             let prior = pick(&|s| s.endpoint_with_prior_error_m);
             let arr = pick(&|s| s.arrival_error_s.map(f64::abs));
+            let within: Vec<bool> = samples
+                .iter()
+                .filter_map(|s| Some(s.endpoint_with_prior_error_m? <= 2.0 * s.endpoint_sigma_m?))
+                .collect();
+            let share = |v: &[bool]| {
+                (!v.is_empty()).then(|| v.iter().filter(|c| **c).count() as f64 / v.len() as f64)
+            };
             let correct: Vec<bool> = samples
                 .iter()
                 .filter_map(|s| s.meeting_sphere_correct)
@@ -116,8 +131,8 @@ pub fn prediction_table<'a>(
                 with_prior_max_m: max(&prior),
                 arrival_median_abs_s: median(arr.clone()),
                 arrival_max_abs_s: max(&arr),
-                sphere_correct_share: (!correct.is_empty())
-                    .then(|| correct.iter().filter(|c| **c).count() as f64 / correct.len() as f64),
+                sphere_correct_share: share(&correct),
+                with_prior_within_2_sigma_share: share(&within),
             });
         }
     }
@@ -125,16 +140,17 @@ pub fn prediction_table<'a>(
 }
 
 /// `prediction.csv`: one row per set and fraction ([`prediction_table`]); lengths in mm,
-/// times in s.
+/// times in s, shares 0–1.
 pub fn prediction_csv(rows: &[PredictionRow]) -> String {
     let mut s = String::from(
-        "set,fraction_of_t,predicted,runs,endpoint_median_mm,endpoint_max_mm,with_prior_median_mm,with_prior_max_mm,arrival_median_abs_s,arrival_max_abs_s,sphere_correct_share\n",
+        "set,fraction_of_t,predicted,runs,endpoint_median_mm,endpoint_max_mm,with_prior_median_mm,with_prior_max_mm,arrival_median_abs_s,arrival_max_abs_s,sphere_correct_share,with_prior_within_2_sigma_share\n",
     );
     let mm = |v: Option<f64>| v.map(|x| format!("{:.1}", x * 1e3)).unwrap_or_default();
     let sec = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
+    let share = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.set,
             r.fraction,
             r.predicted,
@@ -145,9 +161,8 @@ pub fn prediction_csv(rows: &[PredictionRow]) -> String {
             mm(r.with_prior_max_m),
             sec(r.arrival_median_abs_s),
             sec(r.arrival_max_abs_s),
-            r.sphere_correct_share
-                .map(|x| format!("{x:.3}"))
-                .unwrap_or_default(),
+            share(r.sphere_correct_share),
+            share(r.with_prior_within_2_sigma_share),
         ));
     }
     s
@@ -165,6 +180,8 @@ mod tests {
             arrival_error_s: e.map(|x| -x),
             meeting_sphere_correct: e.map(|_| ok),
             confidence: e.map(|_| 0.9),
+            // Within 2 σ when the error with the prior (e / 2) is at most 0.04 m.
+            endpoint_sigma_m: e.map(|_| 0.01),
         }
     }
 
@@ -203,6 +220,8 @@ mod tests {
         assert_eq!(r.with_prior_median_m, Some(0.02));
         assert_eq!(r.arrival_max_abs_s, Some(0.06));
         assert!((r.sphere_correct_share.unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        // Errors with the prior 0.02, 0.01, 0.03 m against 2 σ = 0.02 m: two of three.
+        assert!((r.with_prior_within_2_sigma_share.unwrap() - 2.0 / 3.0).abs() < 1e-12);
         // 25 %: two of three predicted, median of two is their mean.
         assert_eq!((rows[0].predicted, rows[0].runs), (2, 3));
         assert!((rows[0].endpoint_median_m.unwrap() - 0.15).abs() < 1e-12);
@@ -215,7 +234,7 @@ mod tests {
             csv.lines()
                 .nth(2)
                 .unwrap()
-                .starts_with("x,0.5,3,3,40.0,60.0,20.0,30.0,0.040,0.060,0.667")
+                .starts_with("x,0.5,3,3,40.0,60.0,20.0,30.0,0.040,0.060,0.667,0.667")
         );
     }
 }

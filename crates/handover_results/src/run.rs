@@ -99,6 +99,10 @@ pub struct Summary {
     pub violations: Violations,
     /// Compute time over every tick of every run (wall clock).
     pub compute_time_us: StageTimings,
+    /// The reach prediction against the truth per set and fraction of T, over the runs with
+    /// a prediction check (`prediction.csv`; empty without predictive runs).
+    #[serde(default)]
+    pub prediction_table: Vec<crate::prediction::PredictionRow>,
 }
 
 /// What a summary says about the experiment besides its runs.
@@ -132,6 +136,10 @@ impl Summary {
             violations.add(&r.violations);
         }
         let compute_time_us = StageTimings::from_ticks(runs.iter().flat_map(|r| r.ticks.iter()));
+        let prediction_table = crate::prediction::prediction_table(
+            runs.iter()
+                .filter_map(|r| r.prediction.as_ref().map(|c| (r.set.as_str(), c))),
+        );
         Self {
             scenario: header.scenario,
             seed: header.seed,
@@ -141,6 +149,7 @@ impl Summary {
             findings,
             violations,
             compute_time_us,
+            prediction_table,
         }
     }
 

@@ -70,6 +70,7 @@ fn prediction_check(
                 arrival_error_s: p.map(|p| p.arrival_s - hand_stop_time_s),
                 meeting_sphere_correct: p.map(|p| p.meeting_sphere == Some(meeting_point)),
                 confidence: p.map(|p| p.confidence),
+                endpoint_sigma_m: p.map(|p| p.endpoint_sigma_m).filter(|s| s.is_finite()),
             }
         })
         .collect();

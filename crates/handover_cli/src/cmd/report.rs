@@ -109,7 +109,7 @@ fn write_modes_page(out: &std::path::Path, summary: &Summary) -> anyhow::Result<
     let sec = |v: Option<f64>| v.map_or("—".into(), |x| format!("{x:.2}"));
     for r in handover_results::prediction_table(checks) {
         pred.push_str(&format!(
-            "<tr><td>{}</td><td>{:.0} %</td><td>{}/{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            "<tr><td>{}</td><td>{:.0} %</td><td>{}/{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
             escape(&r.set),
             r.fraction * 100.0,
             r.predicted,
@@ -119,7 +119,10 @@ fn write_modes_page(out: &std::path::Path, summary: &Summary) -> anyhow::Result<
             mm(r.with_prior_median_m),
             mm(r.with_prior_max_m),
             sec(r.arrival_median_abs_s),
+            sec(r.arrival_max_abs_s),
             r.sphere_correct_share.map_or("—".into(), |x| format!("{:.0} %", x * 100.0)),
+            r.with_prior_within_2_sigma_share
+                .map_or("—".into(), |x| format!("{:.0} %", x * 100.0)),
         ));
     }
     let img = std::fs::read(&png).with_context(|| format!("reading {}", png.display()))?;
@@ -130,8 +133,8 @@ fn write_modes_page(out: &std::path::Path, summary: &Summary) -> anyhow::Result<
 <p>The paper's reactive law and the predictive mode (ready pose, online minimum-jerk reach prediction, motion toward the predicted hand-over point) on the same people; every limit and truth-based check applies to both. Per-run numbers: <code>summary.csv</code> (<code>controller_mode</code>, <code>wait_floor_s</code>, <code>wait_above_floor_s</code>, <code>tool_jerk_rms_m_s3</code>, <code>tool_jerk_max_m_s3</code>).</p>\
 <img alt=\"waiting time against speed, both modes\" style=\"max-width:100%\" src=\"data:image/png;base64,{}\">\
 <h2>Waiting time, jerk and violations per mode</h2><table><tr><th>mode</th><th>runs</th><th>hand-overs</th><th>median wait (s)</th><th>largest wait at 1.0 T (T)</th><th>median RMS tool jerk (m/s³)</th><th>largest tool jerk (m/s³)</th><th>violations</th></tr>\n{rows}</table>\
-<h2>Reach prediction against the truth (predictive runs)</h2><p>Endpoint error of the minimum-jerk fit alone and with the meeting spheres as a prior, at 25, 50 and 75 % of the reach duration T after the onset (<code>prediction.csv</code>).</p>\
-<table><tr><th>set</th><th>at</th><th>predicted</th><th>endpoint median (mm)</th><th>endpoint max (mm)</th><th>with prior median (mm)</th><th>with prior max (mm)</th><th>median |arrival error| (s)</th><th>right sphere</th></tr>\n{pred}</table></body></html>\n",
+<h2>Reach prediction against the truth (predictive runs)</h2><p>Endpoint error of the minimum-jerk fit alone and with the meeting spheres as a prior, at 25, 50 and 75 % of the reach duration T after the onset, and how often the error with the prior was within twice the predictor's own σ of it (<code>prediction.csv</code>, <code>summary.json</code> <code>prediction_table</code>).</p>\
+<table><tr><th>set</th><th>at</th><th>predicted</th><th>endpoint median (mm)</th><th>endpoint max (mm)</th><th>with prior median (mm)</th><th>with prior max (mm)</th><th>median |arrival error| (s)</th><th>largest |arrival error| (s)</th><th>right sphere</th><th>with prior within 2 σ</th></tr>\n{pred}</table></body></html>\n",
         base64(&img)
     );
     let page = out.join("modes.html");
