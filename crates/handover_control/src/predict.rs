@@ -118,7 +118,8 @@ fn golden(f: impl Fn(f64) -> Fit, lo: f64, hi: f64, iterations: usize) -> (f64, 
 pub const TANGENT_WINDOW_S: f64 = 0.2;
 /// σ (m) of one sensed hand sample for the tangent's direction (the fused hand's noise).
 pub const TANGENT_SIGMA_M: f64 = 0.01;
-/// Below this tangent speed (m/s) the constant-deceleration arrival uses this speed.
+/// Below this speed (m/s) the arrival along the path ([`minimum_jerk_time_to_go`]) uses
+/// this speed.
 pub const MIN_TANGENT_SPEED_M_S: f64 = 0.05;
 /// Sideways σ of the remaining path about the tangent line per metre still to go, when it
 /// follows the line (rad, about 6°).
@@ -184,6 +185,37 @@ fn line_map(
     )
 }
 
+/// Phases τ searched by [`minimum_jerk_time_to_go`] (evenly in (0, 1)).
+pub const TIME_TO_GO_PHASES: usize = 39;
+
+/// Time still to go (s) of a minimum-jerk movement along its path with `remaining_m` still
+/// to go, at speed `speed_m_s` changing at `acceleration_m_s2`: at phase τ of a movement of
+/// amplitude Δ and duration D, `L = Δ (1 − s(τ))`, `v = Δ s'(τ) / D`, `a = Δ s''(τ) / D²`
+/// (s' = 30 τ² (1 − τ)², s'' = 60 τ (1 − τ)(1 − 2τ)), so for a given τ the time to go is
+/// `D (1 − τ) = L s'(τ) (1 − τ) / (v (1 − s(τ)))` and the acceleration it implies is
+/// `s''(τ) v² (1 − s(τ)) / (L s'(τ)²)`; the τ of [`TIME_TO_GO_PHASES`] whose implied
+/// acceleration is nearest the measured one is taken (at τ = ½, the peak speed, the time
+/// to go is `1.875 L / v`). The speed is taken as at least [`MIN_TANGENT_SPEED_M_S`].
+pub fn minimum_jerk_time_to_go(remaining_m: f64, speed_m_s: f64, acceleration_m_s2: f64) -> f64 {
+    let (l, v) = (remaining_m.max(0.0), speed_m_s.max(MIN_TANGENT_SPEED_M_S));
+    if l <= 0.0 {
+        return 0.0;
+    }
+    let mut best = (f64::INFINITY, 0.0);
+    for k in 1..=TIME_TO_GO_PHASES {
+        let tau = k as f64 / (TIME_TO_GO_PHASES + 1) as f64;
+        let s = minimum_jerk_fraction(tau);
+        let s1 = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau);
+        let s2 = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau);
+        let a = s2 * v * v * (1.0 - s) / (l * s1 * s1);
+        let miss = (a - acceleration_m_s2).abs();
+        if miss < best.0 {
+            best = (miss, l * s1 * (1.0 - tau) / (v * (1.0 - s)));
+        }
+    }
+    best.1
+}
+
 /// Shortest and longest reach duration (s) searched.
 pub const DURATION_RANGE_S: (f64, f64) = (0.2, 8.0);
 
@@ -212,8 +244,8 @@ pub struct ReachPrediction {
     pub endpoint_sigma_m: f64,
     /// Predicted arrival time (s, on the input clock): the fit's t0 + D, or, when the fitted
     /// endpoint is more than 3 `endpoint_sigma_m` from `endpoint_with_prior_m` (the reach is
-    /// not a minimum-jerk one from rest), constant deceleration from the current speed v to
-    /// rest there, `t + 2 |e − p| / v`.
+    /// not a minimum-jerk one from rest), the time to go along the path to it from the
+    /// hand's speed and its change ([`minimum_jerk_time_to_go`]).
     pub arrival_s: f64,
     /// Fitted duration D (s).
     pub duration_s: f64,
@@ -323,6 +355,30 @@ impl ReachPredictor {
         let n = disp.norm();
         let dt = t_now - self.times_s[j];
         (n > 1e-9 && dt > 0.0).then(|| (disp / n, (2.0f64.sqrt() * sigma / n).min(10.0), n / dt))
+    }
+
+    /// The hand's speed along its path over the newer half of [`TANGENT_WINDOW_S`] and the
+    /// rate of change of that speed between the two halves (m/s, m/s²); `None` without
+    /// enough samples.
+    fn speed_and_acceleration(&self) -> Option<(f64, f64)> {
+        let i = self.len.checked_sub(1)?;
+        let t_now = self.times_s[i];
+        let mut j = i;
+        while j > 0 && t_now - self.times_s[j] < TANGENT_WINDOW_S - 1e-9 {
+            j -= 1;
+        }
+        let half = 0.5 * (t_now - self.times_s[j]);
+        let mut k = i;
+        while k > j && t_now - self.times_s[k] < half - 1e-9 {
+            k -= 1;
+        }
+        let (d1, d2) = (self.times_s[k] - self.times_s[j], t_now - self.times_s[k]);
+        if d1 <= 0.0 || d2 <= 0.0 {
+            return None;
+        }
+        let v1 = (self.points[k] - self.points[j]).norm() / d1;
+        let v2 = (self.points[i] - self.points[k]).norm() / d2;
+        Some((v2, (v2 - v1) / (0.5 * (d1 + d2))))
     }
 
     fn speed_m_s(&self) -> Option<f64> {
@@ -624,13 +680,13 @@ impl ReachPredictor {
             _ => (None, 0.0, endpoint, f64::INFINITY),
         };
         // Arrival: the fit's, unless its endpoint is more than 3 σ from the prior-pulled one
-        // (the reach is not a minimum-jerk one); then constant deceleration along the path,
-        // from the current speed to rest at the endpoint: t + 2 |e − p| / v.
+        // (the reach is not a minimum-jerk one from rest); then the minimum-jerk phase along
+        // the path that matches the distance still to go, the speed and its change
+        // (`minimum_jerk_time_to_go`).
         let fit_consistent = (endpoint - endpoint_with_prior).norm() <= 3.0 * endpoint_sigma;
-        let arrival_s = match line {
-            Some((_, _, speed)) if !fit_consistent && meeting_sphere.is_some() => {
-                t_now
-                    + 2.0 * (endpoint_with_prior - p_now).norm() / speed.max(MIN_TANGENT_SPEED_M_S)
+        let arrival_s = match self.speed_and_acceleration() {
+            Some((v, a)) if !fit_consistent && meeting_sphere.is_some() => {
+                t_now + minimum_jerk_time_to_go((endpoint_with_prior - p_now).norm(), v, a)
             }
             _ => t0 + duration,
         };
@@ -756,6 +812,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_time_to_go_is_the_closed_form_of_a_minimum_jerk_movement() {
+        // A movement of Δ = 0.4 m in D = 1.1 s at phase τ: L, v and a from the closed form;
+        // on the search grid the time to go D (1 − τ) comes back exactly, between grid points
+        // within the grid's spacing.
+        let (amp, dur) = (0.4, 1.1);
+        let at = |tau: f64| {
+            let l = amp * (1.0 - minimum_jerk_fraction(tau));
+            let v = amp * 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / dur;
+            let a = amp * 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (dur * dur);
+            minimum_jerk_time_to_go(l, v, a)
+        };
+        for k in [8, 12, 20, 26, 32] {
+            let tau = k as f64 / (TIME_TO_GO_PHASES + 1) as f64;
+            let t = at(tau);
+            assert!((t - dur * (1.0 - tau)).abs() < 1e-9, "τ {tau}: {t}");
+        }
+        for tau in [0.33, 0.51, 0.66] {
+            let t = at(tau);
+            assert!((t - dur * (1.0 - tau)).abs() < 0.05 * dur, "τ {tau}: {t}");
+        }
+        // At the peak speed: 1.875 L / v; at the end nothing to go.
+        assert!((minimum_jerk_time_to_go(0.2, 1.0, 0.0) - 1.875 * 0.2).abs() < 1e-9);
+        assert_eq!(minimum_jerk_time_to_go(0.0, 1.0, 0.0), 0.0);
     }
 
     #[test]
