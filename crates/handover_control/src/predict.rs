@@ -38,7 +38,9 @@
 //!    (`endpoint_sigma_m`). An exact minimum-jerk reach toward a center passes through it,
 //!    so the estimate is that center exactly;
 //! 4. **hand-over point**: the prior-pulled endpoint, within the named sphere's inner half
-//!    (within `R_MP / 2` of its center).
+//!    (within `R_MP / 2` of its center);
+//! 5. **arrival**: the fit's `t0 + D` while its endpoint is within 3 σ of the prior-pulled
+//!    one, else the time to go along the path ([`minimum_jerk_time_to_go`]).
 //!
 //! No onset is declared before the anchor has seen more than [`REST_SAMPLES`] samples. The
 //! reach ends when the hand is slower than `rest_speed_m_s` on four ticks in a row past 80 %
