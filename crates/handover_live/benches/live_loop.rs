@@ -109,7 +109,7 @@ fn bench_tick(c: &mut Criterion) {
     });
 }
 
-fn realtime_session() {
+fn realtime_session(realtime_priority: Option<u8>) {
     let seconds: f64 = std::env::var("HANDOVER_LIVE_BENCH_S")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -121,6 +121,7 @@ fn realtime_session() {
     opts.robot_udp = Some(sink.local_addr().unwrap());
     opts.robot_rate_hz = 250.0;
     opts.duration_s = Some(seconds + 0.2);
+    opts.realtime_priority = realtime_priority;
     let clock = WallClock::new();
     let mut runner = LiveRunner::bind(&setup, &opts, None, &clock).unwrap();
     let addr = runner.sensor_addr().unwrap();
@@ -149,7 +150,12 @@ fn realtime_session() {
         let stop = AtomicBool::new(false);
         handover_live::stream(plan, &StreamFaults::default(), addr, &stop).unwrap()
     });
-    runner.run(&clock, &stop).unwrap();
+    if let Err(e) = runner.run(&clock, &stop) {
+        // The sender and sink threads are left to end on their own.
+        println!("live session with realtime priority {realtime_priority:?} not run: {e}");
+        sink_done.store(true, std::sync::atomic::Ordering::Relaxed);
+        return;
+    }
     let summary = runner.finish(&clock);
     let sent = sender.join().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(50));
@@ -158,7 +164,7 @@ fn realtime_session() {
     let l = &summary.latency;
     let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     println!(
-        "live session {seconds} s: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
+        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
         sent.frames_sent,
         summary.frames_received,
         summary.ticks,
@@ -200,7 +206,10 @@ criterion_group!(benches, bench_tick);
 
 fn main() {
     benches();
-    realtime_session();
+    realtime_session(None);
+    // As a real-time control loop is run on Linux (needs root or CAP_SYS_NICE; skipped
+    // with a message otherwise).
+    realtime_session(Some(20));
     criterion::Criterion::default()
         .configure_from_args()
         .final_summary();

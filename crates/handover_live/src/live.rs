@@ -136,6 +136,11 @@ pub struct LiveOptions {
     /// datagrams per second). With it, `receive_to_command_us` includes the wait for the
     /// next slot.
     pub fixed_cycle: bool,
+    /// Run the receiver and scheduler threads under SCHED_FIFO at this priority (1–99;
+    /// `--realtime-priority`), as real-time control loops run on Linux: no ordinary process
+    /// preempts them. Needs root or CAP_SYS_NICE (or an `RLIMIT_RTPRIO` at least this high);
+    /// without the right the session does not start. `None`: the normal scheduler.
+    pub realtime_priority: Option<u8>,
 }
 
 impl LiveOptions {
@@ -154,6 +159,7 @@ impl LiveOptions {
             arm: Side::Right,
             late_after_s: 0.1,
             fixed_cycle: false,
+            realtime_priority: None,
         }
     }
 
@@ -195,6 +201,13 @@ impl LiveOptions {
         if let Some(d) = self.duration_s {
             positive("duration_s", d)?;
             within("duration_s (--duration-s)", d, 0.0, MAX_DURATION_S)?;
+        }
+        if let Some(p) = self.realtime_priority
+            && !(1..=99).contains(&p)
+        {
+            return Err(LiveError::Config(format!(
+                "realtime_priority (--realtime-priority): must be in 1..=99, got {p}"
+            )));
         }
         Ok(())
     }
@@ -658,6 +671,7 @@ pub struct LiveLoop {
     robot_rate_hz: f64,
     late_after_s: f64,
     fixed_cycle: bool,
+    realtime_priority: Option<u8>,
     // A tick's latency to measure at the next scheduled command (`fixed_cycle`): the
     // tick's data time and whether it waited.
     pending_r2c: Option<(TimeNs, bool)>,
@@ -861,6 +875,7 @@ impl LiveLoop {
             robot_rate_hz: options.robot_rate_hz,
             late_after_s: options.late_after_s,
             fixed_cycle: options.fixed_cycle,
+            realtime_priority: options.realtime_priority,
             pending_r2c: None,
             start,
             last_tick_at: None,
@@ -1772,6 +1787,35 @@ fn lock_loop<'a, 'b>(
         .map_err(|_| LiveError::Config("a live-loop thread panicked".into()))
 }
 
+/// Puts the calling thread under SCHED_FIFO at `priority` (1–99).
+///
+/// # Errors
+/// [`LiveError::Config`] naming the flag when the priority is out of range or the system
+/// refuses (no privilege).
+fn set_realtime(priority: u8) -> Result<()> {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    let flag = format!("--realtime-priority {priority}");
+    if !(1..=99).contains(&priority) {
+        return Err(LiveError::Config(format!("{flag}: must be in 1..=99")));
+    }
+    let value = ThreadPriorityValue::try_from(priority)
+        .map_err(|e| LiveError::Config(format!("{flag}: {e}")))?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| {
+        LiveError::Config(format!(
+            "{flag}: the system refused SCHED_FIFO for the live loop's threads ({e:?}); it \
+             needs root or CAP_SYS_NICE, or an RLIMIT_RTPRIO of at least {priority}"
+        ))
+    })
+}
+
 /// Robot-state datagrams read per scheduler pass, at most.
 const MAX_STATES_PER_PASS: usize = 64;
 
@@ -1979,6 +2023,10 @@ impl LiveRunner {
             .set_nonblocking(false)
             .map_err(|e| LiveError::io("configuring the sensor port", e))?;
         self.nonblocking = false;
+        let realtime = self.live.realtime_priority;
+        if let Some(p) = realtime {
+            set_realtime(p)?;
+        }
         let done = AtomicBool::new(false);
         // Set by the receiver when it fails: the scheduler brakes the arm and ends.
         let failed = AtomicBool::new(false);
@@ -2003,6 +2051,13 @@ impl LiveRunner {
             let scheduler = std::thread::current();
             let (live, done, failed, planned_wake) = (&live, &done, &failed, &planned_wake);
             let receiver = scope.spawn(move || -> Result<()> {
+                if let Some(p) = realtime
+                    && let Err(e) = set_realtime(p)
+                {
+                    failed.store(true, Ordering::SeqCst);
+                    scheduler.unpark();
+                    return Err(e);
+                }
                 let mut rbuf = vec![0u8; 65_536];
                 while !done.load(Ordering::Relaxed) {
                     match socket.recv(&mut rbuf) {
@@ -2138,6 +2193,13 @@ mod tests {
             assert!(e.starts_with("duration_s"), "{e}");
         }
         o.duration_s = Some(86_400.0);
+        assert!(o.validate().is_ok());
+        for bad in [0, 100, 255] {
+            o.realtime_priority = Some(bad);
+            let e = o.validate().unwrap_err().to_string();
+            assert!(e.starts_with("realtime_priority (--realtime-priority)"), "{e}");
+        }
+        o.realtime_priority = Some(99);
         assert!(o.validate().is_ok());
     }
 

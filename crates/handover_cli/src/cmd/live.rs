@@ -45,6 +45,10 @@ pub(crate) struct Args {
     /// By default each sensor tick's first command also goes out at once, off the cycle.
     #[arg(long)]
     fixed_cycle: bool,
+    /// Run the loop's receiver and scheduler threads under SCHED_FIFO at this priority
+    /// (1-99), so that no ordinary process preempts them; needs root or CAP_SYS_NICE.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+    realtime_priority: Option<u8>,
     /// Receive the robot's measured joint positions here (`{"stamp_s", "q_rad"}`); the
     /// controller uses them as its state.
     #[arg(long, value_parser = parse_addr)]
@@ -161,6 +165,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     };
     options.late_after_s = args.late_after_s;
     options.fixed_cycle = args.fixed_cycle;
+    options.realtime_priority = args.realtime_priority;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
