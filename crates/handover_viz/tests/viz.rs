@@ -235,10 +235,13 @@ fn two_instances_in_one_process_do_not_share_channels() {
     // Dropping (without close) stops that server too, and leaves the other one running.
     let port_one = one.websocket_port().unwrap();
     drop(one);
-    assert!(
-        TcpStream::connect(("127.0.0.1", port_one)).is_err(),
-        "dropped server still open"
-    );
+    // The SDK stops its server on its own runtime: wait for it (at most 5 s; under load
+    // the port can take a moment to close).
+    let refused = (0..250).any(|_| {
+        std::thread::sleep(Duration::from_millis(20));
+        TcpStream::connect(("127.0.0.1", port_one)).is_err()
+    });
+    assert!(refused, "dropped server still open after 5 s");
     two.publish_tick(&VizTick::default());
     assert_eq!(two.topics().len(), 4, "tf, robot, target, status");
 }
