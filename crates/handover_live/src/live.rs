@@ -2197,7 +2197,10 @@ mod tests {
         for bad in [0, 100, 255] {
             o.realtime_priority = Some(bad);
             let e = o.validate().unwrap_err().to_string();
-            assert!(e.starts_with("realtime_priority (--realtime-priority)"), "{e}");
+            assert!(
+                e.starts_with("realtime_priority (--realtime-priority)"),
+                "{e}"
+            );
         }
         o.realtime_priority = Some(99);
         assert!(o.validate().is_ok());
