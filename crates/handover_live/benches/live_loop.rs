@@ -109,7 +109,7 @@ fn bench_tick(c: &mut Criterion) {
     });
 }
 
-fn realtime_session(realtime_priority: Option<u8>) {
+fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
     let seconds: f64 = std::env::var("HANDOVER_LIVE_BENCH_S")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -122,6 +122,7 @@ fn realtime_session(realtime_priority: Option<u8>) {
     opts.robot_rate_hz = 250.0;
     opts.duration_s = Some(seconds + 0.2);
     opts.realtime_priority = realtime_priority;
+    opts.busy_poll = busy_poll;
     let clock = WallClock::new();
     let mut runner = LiveRunner::bind(&setup, &opts, None, &clock).unwrap();
     let addr = runner.sensor_addr().unwrap();
@@ -164,7 +165,7 @@ fn realtime_session(realtime_priority: Option<u8>) {
     let l = &summary.latency;
     let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     println!(
-        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
+        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}, busy poll {busy_poll}: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
         sent.frames_sent,
         summary.frames_received,
         summary.ticks,
@@ -206,10 +207,20 @@ criterion_group!(benches, bench_tick);
 
 fn main() {
     benches();
-    realtime_session(None);
-    // As a real-time control loop is run on Linux (needs root or CAP_SYS_NICE; skipped
-    // with a message otherwise).
-    realtime_session(Some(20));
+    // HANDOVER_LIVE_BENCH_SESSIONS: which sessions, e.g. "normal,fifo,busy,busy_fifo"
+    // (default: all four). FIFO needs root or CAP_SYS_NICE (skipped with a message
+    // otherwise); busy poll keeps one core at 100 %.
+    let sessions = std::env::var("HANDOVER_LIVE_BENCH_SESSIONS")
+        .unwrap_or_else(|_| "normal,fifo,busy,busy_fifo".into());
+    for s in sessions.split(',') {
+        match s.trim() {
+            "normal" => realtime_session(None, false),
+            "fifo" => realtime_session(Some(20), false),
+            "busy" => realtime_session(None, true),
+            "busy_fifo" => realtime_session(Some(20), true),
+            other => println!("unknown session '{other}' in HANDOVER_LIVE_BENCH_SESSIONS"),
+        }
+    }
     criterion::Criterion::default()
         .configure_from_args()
         .final_summary();

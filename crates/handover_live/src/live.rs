@@ -141,6 +141,12 @@ pub struct LiveOptions {
     /// preempts them. Needs root or CAP_SYS_NICE (or an `RLIMIT_RTPRIO` at least this high);
     /// without the right the session does not start. `None`: the normal scheduler.
     pub realtime_priority: Option<u8>,
+    /// The receiver polls the sensor port without sleeping (`--busy-poll`) instead of
+    /// blocking on it: its core never idles, so a frame is handled with warm caches and no
+    /// wake-up of a halted CPU (on this project's 2-vCPU VM that is most of the median
+    /// receive → command time). Costs one core at 100 %; meant with a dedicated core or
+    /// `realtime_priority` on a machine with cores to spare.
+    pub busy_poll: bool,
 }
 
 impl LiveOptions {
@@ -160,6 +166,7 @@ impl LiveOptions {
             late_after_s: 0.1,
             fixed_cycle: false,
             realtime_priority: None,
+            busy_poll: false,
         }
     }
 
@@ -672,6 +679,7 @@ pub struct LiveLoop {
     late_after_s: f64,
     fixed_cycle: bool,
     realtime_priority: Option<u8>,
+    busy_poll: bool,
     // A tick's latency to measure at the next scheduled command (`fixed_cycle`): the
     // tick's data time and whether it waited.
     pending_r2c: Option<(TimeNs, bool)>,
@@ -876,6 +884,7 @@ impl LiveLoop {
             late_after_s: options.late_after_s,
             fixed_cycle: options.fixed_cycle,
             realtime_priority: options.realtime_priority,
+            busy_poll: options.busy_poll,
             pending_r2c: None,
             start,
             last_tick_at: None,
@@ -2024,6 +2033,12 @@ impl LiveRunner {
             .map_err(|e| LiveError::io("configuring the sensor port", e))?;
         self.nonblocking = false;
         let realtime = self.live.realtime_priority;
+        let busy_poll = self.live.busy_poll;
+        if busy_poll {
+            socket
+                .set_nonblocking(true)
+                .map_err(|e| LiveError::io("configuring the sensor port", e))?;
+        }
         if let Some(p) = realtime {
             set_realtime(p)?;
         }
@@ -2080,7 +2095,12 @@ impl LiveRunner {
                                     | std::io::ErrorKind::TimedOut
                                     | std::io::ErrorKind::Interrupted
                                     | std::io::ErrorKind::ConnectionRefused
-                            ) => {}
+                            ) =>
+                        {
+                            if busy_poll {
+                                std::hint::spin_loop();
+                            }
+                        }
                         Err(e) => {
                             tracing::error!("receiving on the sensor port: {e}; braking");
                             failed.store(true, Ordering::SeqCst);

@@ -49,6 +49,10 @@ pub(crate) struct Args {
     /// (1-99), so that no ordinary process preempts them; needs root or CAP_SYS_NICE.
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
     realtime_priority: Option<u8>,
+    /// Poll the sensor port without sleeping: the receiver's core never idles, so frames
+    /// are handled with warm caches (lower receive -> command latency); costs one core.
+    #[arg(long)]
+    busy_poll: bool,
     /// Receive the robot's measured joint positions here (`{"stamp_s", "q_rad"}`); the
     /// controller uses them as its state.
     #[arg(long, value_parser = parse_addr)]
@@ -166,6 +170,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     options.late_after_s = args.late_after_s;
     options.fixed_cycle = args.fixed_cycle;
     options.realtime_priority = args.realtime_priority;
+    options.busy_poll = args.busy_poll;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
