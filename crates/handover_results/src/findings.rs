@@ -6,8 +6,8 @@
 //! | id | claim | the paper's numbers (`paper`) | verdict rule |
 //! |---|---|---|---|
 //! | F1 | hand-over at R_H | R_H ± [`HAND_OVER_DISTANCE_TOLERANCE_M`] (m) | `reproduced` when the true distance of every run is inside, else `differs` |
-//! | F2 | near test at the original speed: the hand waits < 1 s until the tool enters V_MP, test 3 longer | max 1 s | `reproduced` inside and test 3 longer; `trend_only` test 3 longer but test 1 ≥ 1 s; else `differs` |
-//! | F3 | the faster the human, the longer the wait in units of T | per cell of [`WaitTable`] | `reproduced` when the wait/T strictly decreases with the speed factor in every test and every cell the paper gives a number for is inside; `trend_only` when it decreases but a cell is outside (or the paper gives no cell); else `differs` |
+//! | F2 | near test at the original speed: the hand waits < 1 s until the tool enters V_MP, test 3 longer | max 1 s | `reproduced` inside and test 3 longer; `trend_only` test 3 longer but test 1 ≥ 1 s; else `differs`. Without a test 3 (at the original speed) F2 is judged on test 1 alone: `reproduced` when inside, else `differs` |
+//! | F3 | the faster the human, the longer the wait in units of T | per cell of [`WaitTable`] | `reproduced` when the wait/T strictly decreases with the speed factor in every test, every cell the paper gives a number for is inside, and every cell's `waiting_time_t` is in [0, [`PAPER_WORST_WAIT_T`]] (the paper's range of waits, also where it states no cell); `trend_only` when it decreases but a cell is outside (or the paper gives no cell); else `differs` |
 //! | F4 | paths independent of the speed | none (a trend) | `trend_only` below [`PATH_DEVIATION_LIMIT_M`], else `differs` |
 //! | F5 | hand-over position independent of the speed | none (a trend) | `trend_only` below [`HAND_OVER_SPREAD_LIMIT_M`], else `differs` |
 //! | F6 | every run ends in a hand-over | share 1 | `reproduced` or `differs` |
@@ -881,7 +881,41 @@ fn waiting_grows_with_speed(runs: &[&RunResult], tests: &[&str]) -> Finding {
         .iter()
         .filter(|c| c.verdict == Verdict::Reproduced)
         .count();
-    let all_inside = !paper_cells.is_empty() && inside == paper_cells.len();
+    // Every other cell (the paper gives no number for it) must still be inside the paper's
+    // overall range of waits, [0, PAPER_WORST_WAIT_T]: a test waiting 16 T is not the
+    // paper's result even where it states no cell.
+    let all_cells: Vec<&WaitCell> = table
+        .rows
+        .iter()
+        .flat_map(|r| r.cells.iter().flatten())
+        .collect();
+    let outside_worst: Vec<String> = table
+        .rows
+        .iter()
+        .flat_map(|r| {
+            r.cells
+                .iter()
+                .zip(&table.speed_factors)
+                .filter_map(|(c, f)| {
+                    let c = c.as_ref()?;
+                    let inside = c
+                        .waiting_time_t
+                        .is_some_and(|w| (0.0..=PAPER_WORST_WAIT_T).contains(&w));
+                    (!inside).then(|| {
+                        format!(
+                            "{} at {f} T: {}",
+                            r.test,
+                            c.waiting_time_t
+                                .map_or_else(|| "no wait".to_owned(), |w| format!("{w:.2} T"))
+                        )
+                    })
+                })
+        })
+        .collect();
+    let all_inside = !paper_cells.is_empty()
+        && inside == paper_cells.len()
+        && !all_cells.is_empty()
+        && outside_worst.is_empty();
     let trends: Vec<String> = table
         .rows
         .iter()
@@ -899,29 +933,24 @@ fn waiting_grows_with_speed(runs: &[&RunResult], tests: &[&str]) -> Finding {
             ))
         })
         .collect();
-    let shares: Vec<f64> = table
+    let shares: Vec<(&str, f64)> = table
         .rows
         .iter()
-        .filter_map(|r| r.trend.as_ref()?.normalisation_share)
+        .filter_map(|r| Some((r.test.as_str(), r.trend.as_ref()?.normalisation_share?)))
         .collect();
-    let what = match (
-        shares.iter().copied().fold(f64::INFINITY, f64::min),
-        shares.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-    ) {
-        _ if shares.is_empty() => "no trend to split".to_owned(),
-        (lo, hi) if lo > 0.5 => format!(
-            "the normalisation by T makes most of it ({:.0}–{:.0} % of the log-change of the wait/T), the waits in seconds change little",
-            lo * 100.0,
-            hi * 100.0
-        ),
-        (lo, hi) => format!(
-            "the normalisation by T makes {:.0}–{:.0} % of the log-change of the wait/T, the waits in seconds the rest",
-            lo * 100.0,
-            hi * 100.0
-        ),
+    let what = what_makes_the_trend(&shares);
+    let worst_note = if outside_worst.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; {} of {} cells outside the paper's range of waits [0, {PAPER_WORST_WAIT_T} T] ({})",
+            outside_worst.len(),
+            all_cells.len(),
+            outside_worst.join(", ")
+        )
     };
     let ours = format!(
-        "the wait/T strictly decreases with the speed factor in {decreasing} of {n_trend} tests run at two or more speeds; {inside} of {} cells the paper gives a number for are inside its range (table). What makes the trend: {what} — {}",
+        "the wait/T strictly decreases with the speed factor in {decreasing} of {n_trend} tests run at two or more speeds; {inside} of {} cells the paper gives a number for are inside its range (table){worst_note}. What makes the trend: {what} — {}",
         paper_cells.len(),
         trends.join("; ")
     );
@@ -937,6 +966,63 @@ fn waiting_grows_with_speed(runs: &[&RunResult], tests: &[&str]) -> Finding {
     );
     f.wait_table = Some(table);
     f
+}
+
+/// A range of shares in percent: `74–91 %`, or `43 %` when both ends print the same.
+fn percent_range(lo: f64, hi: f64) -> String {
+    let (a, b) = (format!("{:.0}", lo * 100.0), format!("{:.0}", hi * 100.0));
+    if a == b {
+        format!("{a} %")
+    } else {
+        format!("{a}–{b} %")
+    }
+}
+
+/// The F3 sentence on what makes the trend, from each test's share of the log-change of the
+/// wait/T that the normalisation by T makes ([`WaitTrend::normalisation_share`]). A share
+/// above 1 (100 %) means the waits in seconds grow with the reach duration and T more than
+/// makes the trend; those tests are described apart from the others.
+fn what_makes_the_trend(shares: &[(&str, f64)]) -> String {
+    if shares.is_empty() {
+        return "no trend to split".to_owned();
+    }
+    let range = |xs: &[f64]| {
+        percent_range(
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
+    };
+    let (above, rest): (Vec<&(&str, f64)>, Vec<&(&str, f64)>) =
+        shares.iter().partition(|(_, s)| *s > 1.0);
+    let above_text = (!above.is_empty()).then(|| {
+        let xs: Vec<f64> = above.iter().map(|(_, s)| *s).collect();
+        format!(
+            "the waits in seconds grow; the T-normalisation more than makes the trend ({} of the log-change of the wait/T)",
+            range(&xs)
+        )
+    });
+    let rest_text = (!rest.is_empty()).then(|| {
+        let xs: Vec<f64> = rest.iter().map(|(_, s)| *s).collect();
+        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        if lo > 0.5 {
+            format!(
+                "the normalisation by T makes most of it ({} of the log-change of the wait/T), the waits in seconds change little",
+                range(&xs)
+            )
+        } else {
+            format!(
+                "the normalisation by T makes {} of the log-change of the wait/T, the waits in seconds the rest",
+                range(&xs)
+            )
+        }
+    });
+    let names = |xs: &[&(&str, f64)]| xs.iter().map(|(t, _)| *t).collect::<Vec<_>>().join(", ");
+    match (rest_text, above_text) {
+        (Some(r), None) => r,
+        (None, Some(a)) => a,
+        (Some(r), Some(a)) => format!("in {}: {r}; in {}: {a}", names(&rest), names(&above)),
+        (None, None) => "no trend to split".to_owned(),
+    }
 }
 
 /// F4: the tool's path barely changes with the human speed.

@@ -136,6 +136,46 @@ fn waits_inside_the_papers_numbers_are_reproduced_and_16_t_is_not() {
 }
 
 #[test]
+fn a_test_the_paper_gives_no_cell_for_waiting_16_t_is_not_reproduced() {
+    // Tests 1 and 3 inside every cell the paper gives a number for (as above), and test 2,
+    // which the paper gives no cell for, decreasing from 16 to 14 T: the trend holds, but
+    // 16 T is four times the paper's worst wait (4 T), so not reproduced.
+    let mut runs = set([[3.0, 2.0, 0.5], [3.9, 2.5, 1.8]]);
+    for r in &mut runs {
+        if r.test_index == 1 && r.speed_factor == 1.6 {
+            r.metrics.hand_enters_mp_time_s = r.metrics.tool_enters_mp_time_s;
+        }
+    }
+    let inside = find(&findings(&runs, "recorded", 0.1), "F3").clone();
+    assert_eq!(inside.verdict, Verdict::Reproduced, "{}", inside.ours);
+    for (s, w) in SPEEDS.into_iter().zip([16.0, 15.0, 14.0]) {
+        runs.push(with_wait(run(2, s), w));
+    }
+    let fs = findings(&runs, "recorded", 0.1);
+    let f3 = find(&fs, "F3");
+    assert_eq!(f3.verdict, Verdict::TrendOnly, "{}", f3.ours);
+    assert!(!f3.reproduced);
+    assert!(
+        f3.ours
+            .contains("3 of 9 cells outside the paper's range of waits [0, 4 T]"),
+        "{}",
+        f3.ours
+    );
+    assert!(f3.ours.contains("test2 at 0.6 T: 16.00 T"), "{}", f3.ours);
+    // On the bound (4 T) is inside; just above it is not.
+    runs.retain(|r| r.test_index != 2);
+    for (s, w) in SPEEDS.into_iter().zip([PAPER_WORST_WAIT_T, 3.0, 2.0]) {
+        runs.push(with_wait(run(2, s), w));
+    }
+    let f3 = find(&findings(&runs, "recorded", 0.1), "F3").clone();
+    assert_eq!(f3.verdict, Verdict::Reproduced, "{}", f3.ours);
+    let last = runs.len() - 3;
+    runs[last] = with_wait(run(2, 0.6), PAPER_WORST_WAIT_T + 1e-9);
+    let f3 = find(&findings(&runs, "recorded", 0.1), "F3").clone();
+    assert_eq!(f3.verdict, Verdict::TrendOnly, "{}", f3.ours);
+}
+
+#[test]
 fn the_wait_table_has_a_row_per_test_and_a_cell_per_speed() {
     let mut runs = set([[3.0, 2.0, 0.5], [3.9, 2.5, 1.8]]);
     // Test 3 not run at 1.0 T; a test the paper gives no number for (test 2) at two speeds.
@@ -197,7 +237,47 @@ fn the_wait_table_has_a_row_per_test_and_a_cell_per_speed() {
         .normalisation_share
         .unwrap();
     assert!((share - (8.0f64 / 3.0).ln() / 10f64.ln()).abs() < 1e-12);
-    assert!(f3.ours.contains("makes 43–43 %"), "{}", f3.ours);
+    assert!(f3.ours.contains("makes 43 % of"), "{}", f3.ours);
+    assert!(!f3.ours.contains("43–43"), "{}", f3.ours);
+}
+
+#[test]
+fn waits_in_seconds_that_grow_are_not_said_to_change_little() {
+    // Waits falling 2-fold in units of T while T grows 1.6 / 0.6 = 2.67-fold: the waits in
+    // seconds grow (0.96 → 1.28 s of 0.48 → 1.28 s), the share is ln(8/3) / ln(2) = 142 %.
+    let fs = findings(&set([[2.0, 1.5, 1.0]; 2]), "recorded", 0.1);
+    let f3 = find(&fs, "F3");
+    let share = f3.wait_table.as_ref().unwrap().rows[0]
+        .trend
+        .as_ref()
+        .unwrap()
+        .normalisation_share
+        .unwrap();
+    assert!((share - (8.0f64 / 3.0).ln() / 2f64.ln()).abs() < 1e-12);
+    assert!(
+        f3.ours.contains(
+            "the waits in seconds grow; the T-normalisation more than makes the trend (142 % of"
+        ),
+        "{}",
+        f3.ours
+    );
+    assert!(!f3.ours.contains("change little"), "{}", f3.ours);
+    // Mixed: test 1 with a share below 100 % (10 T → 1 T: 43 %), test 3 above (142 %):
+    // each described by name.
+    let fs = findings(&set([[10.0, 5.0, 1.0], [2.0, 1.5, 1.0]]), "recorded", 0.1);
+    let f3 = find(&fs, "F3");
+    assert!(
+        f3.ours
+            .contains("in test1: the normalisation by T makes 43 % of"),
+        "{}",
+        f3.ours
+    );
+    assert!(
+        f3.ours
+            .contains("in test3: the waits in seconds grow; the T-normalisation more than makes the trend (142 % of"),
+        "{}",
+        f3.ours
+    );
 }
 
 #[test]
