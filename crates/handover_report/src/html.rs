@@ -109,6 +109,9 @@ pub struct HtmlInput<'a> {
     pub embed_images: bool,
     /// Links to the run's other files and pages (relative), listed at the top.
     pub links: &'a [PageLink],
+    /// The set's distinct run warnings ([`handover_results::distinct_warnings`]), listed in
+    /// the findings section right after the findings table. Empty: no list.
+    pub warnings: &'a [String],
 }
 
 fn rel(out_dir: &Path, p: &Path) -> String {
@@ -501,10 +504,34 @@ pub fn wait_table_html(t: &WaitTable) -> String {
 /// paper's bounds and the verdicts), then F3's test × speed table and what makes its trend.
 /// Self-contained (`<section id="findings">`), for the page to place where it wants.
 pub fn findings_section(findings: &[Finding]) -> String {
+    findings_section_with_warnings(findings, &[])
+}
+
+/// The run warnings of a set ([`handover_results::RunResult::warnings`], distinct) as a list
+/// `<div id="warnings">`; empty when there are none.
+pub fn warnings_html(warnings: &[String]) -> String {
+    if warnings.is_empty() {
+        return String::new();
+    }
+    let mut s = format!(
+        "<div id=\"warnings\">\n<h3>Warnings ({})</h3>\n<p class=\"note\">What the runs of this set could not do as asked (not safety violations): the findings above are judged on the runs as they are.</p>\n<ul>\n",
+        warnings.len()
+    );
+    for w in warnings {
+        s.push_str(&format!("<li>{}</li>\n", escape(w)));
+    }
+    s.push_str("</ul>\n</div>\n");
+    s
+}
+
+/// [`findings_section`] with the set's run `warnings` ([`warnings_html`]) right after the
+/// findings table, inside the section.
+pub fn findings_section_with_warnings(findings: &[Finding], warnings: &[String]) -> String {
     let mut s = String::from(
         "<section id=\"findings\">\n<h2>The paper's findings and ours</h2>\n<p class=\"note\">Verdicts: <b>reproduced</b> = ours inside the paper's range; <b>trend_only</b> = the direction matches but our numbers are outside it, or the paper states only a trend; <b>differs</b> = neither. Bounds in brackets are how we read the paper's words as numbers.</p>\n",
     );
     s.push_str(&findings_table(findings));
+    s.push_str(&warnings_html(warnings));
     for f in findings {
         if let Some(t) = &f.wait_table {
             s.push_str(&format!(
@@ -585,7 +612,10 @@ pub fn report_html(out_dir: &Path, input: &HtmlInput<'_>) -> Result<String, Repo
     s.push_str("<p class=\"note\">Reproduction of Melchiorre, Scimmi, Mauro, Pastorelli, <i>Influence of Human Limb Motion Speed in a Collaborative Hand-over Task</i>, ICINCO 2018. World frame F_R at the robot base, z up; the person stands on the +x side facing −x. Self-check: <span id=\"check-status\">script not run</span>.</p>\n");
     s.push_str(&links_html(input.links));
 
-    s.push_str(&findings_section(input.findings));
+    s.push_str(&findings_section_with_warnings(
+        input.findings,
+        input.warnings,
+    ));
 
     let mut colours = String::from("<p class=\"note\">Colours: ");
     for (i, c) in palette::TEST_COLORS.iter().enumerate() {

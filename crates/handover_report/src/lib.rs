@@ -67,8 +67,9 @@ pub use charts::{
 pub use error::ReportError;
 pub use handover_results::{Finding, MetricsTable, SensorViews, TimingRow};
 pub use html::{
-    HtmlInput, RUN_TABLE_MAX_COLUMNS, base64, escape, findings_section, links_html, offline_page,
-    paper_bounds, report_html, wait_table_html,
+    HtmlInput, RUN_TABLE_MAX_COLUMNS, base64, escape, findings_section,
+    findings_section_with_warnings, links_html, offline_page, paper_bounds, report_html,
+    wait_table_html, warnings_html,
 };
 pub use modes::wait_vs_speed_by_mode;
 pub use replay::{REPLAY_TOPICS, write_replay};
@@ -247,6 +248,7 @@ fn write_page(
     out_dir: &Path,
     meta: &ReportMeta,
     figures: &[FigureFile],
+    warnings: &[String],
 ) -> Result<PathBuf, ReportError> {
     let title = if meta.title.is_empty() {
         "Hand-over report"
@@ -266,6 +268,7 @@ fn write_page(
             replay_file: "replay.mcap",
             embed_images: meta.render.embed_images,
             links: &meta.links,
+            warnings,
         },
     )?;
     std::fs::write(&html_path, html).map_err(|e| ReportError::io(&html_path, e))?;
@@ -311,7 +314,8 @@ pub fn render_all(
             .map_err(|_| ReportError::render(&mcap_path, "the replay thread panicked"))??;
         Ok::<_, ReportError>((figs.list, replay))
     })?;
-    let html = write_page(out_dir, meta, &figures)?;
+    let warnings = handover_results::distinct_warnings(runs.iter().copied());
+    let html = write_page(out_dir, meta, &figures, &warnings)?;
     let files = ReportFiles {
         out_dir: out_dir.to_path_buf(),
         figures,

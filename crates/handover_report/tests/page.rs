@@ -82,6 +82,7 @@ fn write_report(dir: &Path, meta: &ReportMeta, links: &[PageLink]) {
             replay_file: "replay.mcap",
             embed_images: true,
             links,
+            warnings: &[],
         },
     )
     .unwrap();

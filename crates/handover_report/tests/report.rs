@@ -316,6 +316,47 @@ fn relative_mode_references_files_beside_the_page() {
 }
 
 #[test]
+fn the_runs_warnings_are_listed_once_in_the_findings_section() {
+    let dir = tempfile::tempdir().unwrap();
+    let ws = Workspace::default();
+    let spec = SyntheticSpec::quick();
+    let mut runs = vec![
+        synthetic_run(&ws, 2, 1.0, &spec),
+        synthetic_run(&ws, 2, 0.6, &spec),
+    ];
+    let placement =
+        "test2: the reach cannot get to the meeting point <by a horizontal placement> & more";
+    runs[0].warnings = vec![placement.to_owned()];
+    runs[1].warnings = vec![placement.to_owned(), "test2 at 0.6 T: another".to_owned()];
+    let v = refs(&runs);
+    let mut meta = small_meta(&ws, &runs);
+    meta.render.embed_images = false;
+    meta.render.write_svg = false;
+    let files = render_all(dir.path(), &ws, &v, &meta).unwrap();
+    let html = std::fs::read_to_string(&files.html).unwrap();
+    let start = html.find("<section id=\"findings\">").unwrap();
+    let end = start + html[start..].find("</section>").unwrap();
+    let section = &html[start..end];
+    let escaped = handover_report::escape(placement);
+    assert_eq!(html.matches(&escaped).count(), 1, "shown once, escaped");
+    assert!(section.contains(&format!("<li>{escaped}</li>")));
+    assert!(section.contains("<li>test2 at 0.6 T: another</li>"));
+    assert!(section.contains("<h3>Warnings (2)</h3>"), "{section}");
+    // Right after the findings table, and no table before the findings.
+    let table_end = section.find("</table>").unwrap();
+    assert!(section.find("id=\"warnings\"").unwrap() > table_end);
+    assert!(!html[..start].contains("<table"));
+    // Without warnings: no list.
+    for r in &mut runs {
+        r.warnings.clear();
+    }
+    let v = refs(&runs);
+    let files = render_all(dir.path(), &ws, &v, &meta).unwrap();
+    let html = std::fs::read_to_string(&files.html).unwrap();
+    assert!(!html.contains("id=\"warnings\""));
+}
+
+#[test]
 fn two_tests_at_one_meeting_point_get_their_own_panels_and_files() {
     // A scenario of two tests at the same meeting point (V_MP 2): the default test 2 and a
     // second test named like the quick scenario's recorded one.

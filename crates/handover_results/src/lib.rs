@@ -47,6 +47,9 @@ pub use prediction::{
     PREDICTION_FRACTIONS, PredictionCheck, PredictionRow, PredictionSample, prediction_csv,
     prediction_table,
 };
-pub use run::{CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, pose_error};
+pub use run::{
+    CalibrationSummary, RunResult, SensorViews, Summary, SummaryHeader, distinct_warnings,
+    pose_error,
+};
 pub use table::{MetricsTable, metrics_table};
 pub use timing::{StageTimings, TimingRow, TimingStats};

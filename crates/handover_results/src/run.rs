@@ -90,6 +90,18 @@ impl RunResult {
     }
 }
 
+/// The distinct [`RunResult::warnings`] of `runs`, in the order they first appear: the runs
+/// of one test at several speeds share their placement warning, shown once.
+pub fn distinct_warnings<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for w in runs.into_iter().flat_map(|r| r.warnings.iter()) {
+        if !out.contains(w) {
+            out.push(w.clone());
+        }
+    }
+    out
+}
+
 /// The content of `summary.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {

@@ -180,6 +180,13 @@ fn print_summary(
         }
     }
     for (set, fs) in &summary.findings {
+        let warnings = handover_results::distinct_warnings(summary.runs_of_set(set));
+        if !warnings.is_empty() {
+            println!("  warnings ({set}, {}):", warnings.len());
+            for w in &warnings {
+                println!("    - {w}");
+            }
+        }
         println!("  findings ({set}):");
         for f in fs {
             println!("    {} [{}] {}", f.id, f.verdict, f.claim);
