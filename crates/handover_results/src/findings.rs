@@ -992,7 +992,8 @@ fn what_makes_the_trend(shares: &[(&str, f64)]) -> String {
             xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         )
     };
-    let (above, rest): (Vec<&(&str, f64)>, Vec<&(&str, f64)>) =
+    type Shares<'a, 'b> = Vec<&'a (&'b str, f64)>;
+    let (above, rest): (Shares<'_, '_>, Shares<'_, '_>) =
         shares.iter().partition(|(_, s)| *s > 1.0);
     let above_text = (!above.is_empty()).then(|| {
         let xs: Vec<f64> = above.iter().map(|(_, s)| *s).collect();
