@@ -52,6 +52,10 @@ pub const TRUNK_CLEARANCE_M: f64 = 0.05;
 /// A reach that ends within this distance (m) of its meeting point counts as reaching it.
 pub const PLACEMENT_TOLERANCE_M: f64 = 0.02;
 
+/// A move back (m) below this is not given as a reason in the placement warning: it would
+/// print as "0.00 m short of it".
+pub const MOVED_BACK_REPORT_M: f64 = 0.005;
+
 /// The trunk is kept behind the edge from this long (s) before the reach onset.
 pub const TRUNK_WINDOW_BEFORE_ONSET_S: f64 = 2.0;
 
@@ -338,29 +342,7 @@ pub fn stand_person(
     let world_from_recording = Pose::from_parts(t.into(), rotation);
     let hand_world = hand_end + t;
     let miss = hand_world - meeting_point;
-    let warning = (miss.norm() > PLACEMENT_TOLERANCE_M).then(|| {
-        let mut why = Vec::new();
-        if miss.z.abs() > PLACEMENT_TOLERANCE_M / 2.0 {
-            why.push(format!(
-                "{:.2} m {} it at this person's stature ({stature_m:.2} m)",
-                miss.z.abs(),
-                if miss.z < 0.0 { "below" } else { "above" }
-            ));
-        }
-        if moved_back_m > 0.0 {
-            why.push(format!(
-                "{moved_back_m:.2} m short of it, so that the trunk stays {TRUNK_CLEARANCE_M:.2} m behind the table edge (x = {edge_x:.2} m)"
-            ));
-        }
-        format!(
-            "{label}: the reach cannot get to the meeting point ({:.2}, {:.2}, {:.2}) m by a horizontal placement: the hand ends {:.3} m from it ({}); the hand-over is judged where the hand is",
-            meeting_point.x,
-            meeting_point.y,
-            meeting_point.z,
-            miss.norm(),
-            why.join("; ")
-        )
-    });
+    let warning = placement_warning(label, meeting_point, miss, stature_m, moved_back_m, edge_x);
     Ok(StandingPlacement {
         world_from_recording,
         stature_m,
@@ -370,4 +352,88 @@ pub fn stand_person(
         warning,
         legs_dropped,
     })
+}
+
+/// The warning of a placement whose hand at the reach end misses `meeting_point` by `miss`
+/// (m, world frame; hand − meeting point), or `None` within [`PLACEMENT_TOLERANCE_M`]. The
+/// reasons given: the vertical miss (above [`PLACEMENT_TOLERANCE_M`] / 2) at the person's
+/// `stature_m` (m), and the move back `moved_back_m` (m, at least [`MOVED_BACK_REPORT_M`])
+/// that keeps the trunk behind the table edge at x = `edge_x` (m).
+fn placement_warning(
+    label: &str,
+    meeting_point: Point3,
+    miss: Vector3,
+    stature_m: f64,
+    moved_back_m: f64,
+    edge_x: f64,
+) -> Option<String> {
+    if miss.norm() <= PLACEMENT_TOLERANCE_M {
+        return None;
+    }
+    let mut why = Vec::new();
+    if miss.z.abs() > PLACEMENT_TOLERANCE_M / 2.0 {
+        why.push(format!(
+            "{:.2} m {} it at this person's stature ({stature_m:.2} m)",
+            miss.z.abs(),
+            if miss.z < 0.0 { "below" } else { "above" }
+        ));
+    }
+    if moved_back_m >= MOVED_BACK_REPORT_M {
+        why.push(format!(
+            "{moved_back_m:.2} m short of it, so that the trunk stays {TRUNK_CLEARANCE_M:.2} m behind the table edge (x = {edge_x:.2} m)"
+        ));
+    }
+    let why = if why.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", why.join("; "))
+    };
+    Some(format!(
+        "{label}: the reach cannot get to the meeting point ({:.2}, {:.2}, {:.2}) m by a horizontal placement: the hand ends {:.3} m from it{why}; the hand-over is judged where the hand is",
+        meeting_point.x,
+        meeting_point.y,
+        meeting_point.z,
+        miss.norm(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_move_back_below_5_mm_is_not_given_as_a_reason() {
+        let mp = Point3::new(0.6, 0.0, 1.0);
+        let below = Vector3::new(0.0, 0.0, -0.05);
+        let w = |back: f64| placement_warning("test1", mp, below, 1.70, back, 1.25).unwrap();
+        // 2 mm back: not a reason (it printed "0.00 m short of it").
+        let small = w(0.002);
+        assert!(!small.contains("short of it"), "{small}");
+        assert!(!small.contains("0.00 m"), "{small}");
+        assert!(
+            small.contains("0.05 m below it at this person's stature (1.70 m)"),
+            "{small}"
+        );
+        assert!(!w(MOVED_BACK_REPORT_M - 1e-9).contains("short of it"));
+        // 5 mm and more: a reason, printed non-zero.
+        assert!(
+            w(MOVED_BACK_REPORT_M).contains("0.01 m short of it"),
+            "{}",
+            w(0.005)
+        );
+        assert!(w(0.12).contains("0.12 m short of it"));
+        // Inside the tolerance: no warning at all.
+        assert_eq!(
+            placement_warning("t", mp, Vector3::new(0.0, 0.0, 0.019), 1.7, 0.1, 1.25),
+            None
+        );
+        // A miss with no reason above its threshold: no empty brackets.
+        let bare =
+            placement_warning("t", mp, Vector3::new(0.021, 0.0, 0.0), 1.7, 0.001, 1.25).unwrap();
+        assert!(!bare.contains("()"), "{bare}");
+        assert!(
+            bare.contains("the hand ends 0.021 m from it; the hand-over"),
+            "{bare}"
+        );
+    }
 }

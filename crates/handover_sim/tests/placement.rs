@@ -1,11 +1,13 @@
-//! The standing placement of every embedded recorded test: feet below the table top, trunk
-//! behind the table edge, stature within 10 % of the recording's own, lost legs not drawn.
+//! The standing placement of every embedded recorded test: feet below the table top (where
+//! no foot is drawn, the shoulders 0.818 H above the world floor instead), nothing drawn
+//! below the floor, trunk behind the table edge, stature within 10 % of the recording's own,
+//! lost legs not drawn.
 
 use handover_core::{BodyJoint, TrackingState};
 use handover_perception::interpolate_at;
 use handover_sim::{
-    HumanSource, PreparedRecording, Scenario, TABLE_HEIGHT_M, TRUNK_CLEARANCE_M, TestConfig,
-    prepare_recording,
+    HumanSource, PreparedRecording, SHOULDER_HEIGHT_FRACTION, Scenario, TABLE_HEIGHT_M,
+    TRUNK_CLEARANCE_M, TestConfig, prepare_recording,
 };
 
 const TRUNK: [BodyJoint; 6] = [
@@ -30,6 +32,12 @@ const LEGS: [BodyJoint; 6] = [
     BodyJoint::AnkleRight,
     BodyJoint::FootRight,
 ];
+
+/// How far (m) the floor found from the shoulders (the median over the frames checked of
+/// shoulder center − 0.818 H) may be from the world floor: the placement puts the median
+/// shoulder center of the whole track 0.818 H above it, and the person leans a little while
+/// reaching (the embedded tests are within 2 mm).
+const FLOOR_TOLERANCE_M: f64 = 0.02;
 
 fn median(mut v: Vec<f64>) -> f64 {
     assert!(!v.is_empty());
@@ -138,6 +146,33 @@ fn every_embedded_test_stands_behind_the_table_at_its_own_stature() {
         assert!(!frames.is_empty());
         let (mut trunk_min_x, mut feet_max_z, mut legs_max_z) =
             (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        // Frames that show a foot (ankle or foot joint), and the lowest drawn joint per frame.
+        let feet_frames = frames
+            .iter()
+            .filter(|f| FEET.iter().any(|j| f.usable(*j).is_some()))
+            .count();
+        let lowest_z = frames
+            .iter()
+            .filter_map(|f| {
+                BodyJoint::ALL
+                    .iter()
+                    .filter_map(|j| f.usable(*j))
+                    .map(|p| p.z)
+                    .min_by(f64::total_cmp)
+            })
+            .min_by(f64::total_cmp)
+            .expect("a drawn joint");
+        // The world floor from the shoulders: shoulder center − 0.818 H, per frame.
+        let shoulder_floor: Vec<f64> = frames
+            .iter()
+            .filter_map(|f| {
+                let l = f.usable(BodyJoint::ShoulderLeft)?;
+                let r = f.usable(BodyJoint::ShoulderRight)?;
+                Some(0.5 * (l.z + r.z) - SHOULDER_HEIGHT_FRACTION * st.stature_m)
+            })
+            .collect();
+        let shoulder_frames = shoulder_floor.len();
+        let shoulder_floor = median(shoulder_floor);
         for f in &frames {
             for j in TRUNK {
                 if let Some(p) = f.usable(j) {
@@ -189,9 +224,40 @@ fn every_embedded_test_stands_behind_the_table_at_its_own_stature() {
             "{}: trunk at x = {trunk_min_x:.3} m, in front of the table edge {edge} m",
             test.name
         );
+        eprintln!(
+            "{}: {} frames, {feet_frames} with a foot, {shoulder_frames} with both shoulders; floor {floor:.3} m, from the shoulders {shoulder_floor:.3} m; lowest drawn joint z {lowest_z:.3} m",
+            test.name,
+            frames.len()
+        );
+        if feet_frames > 0 {
+            assert!(
+                feet_max_z < top,
+                "{}: a foot at z = {feet_max_z:.3} m, above the table top",
+                test.name
+            );
+        } else {
+            // No foot drawn (the legs are lost or absent): the person must still stand on
+            // the world floor, the shoulders 0.818 H above it, and nothing drawn below it.
+            assert!(
+                shoulder_frames * 2 >= frames.len(),
+                "{}: only {shoulder_frames} of {} frames show both shoulders",
+                test.name,
+                frames.len()
+            );
+            assert!(
+                (shoulder_floor - floor).abs() < FLOOR_TOLERANCE_M,
+                "{}: the shoulders put the floor at z = {shoulder_floor:.3} m, the world floor is at {floor:.3} m",
+                test.name
+            );
+        }
         assert!(
-            feet_max_z < top,
-            "{}: a foot at z = {feet_max_z:.3} m, above the table top",
+            lowest_z < top,
+            "{}: nothing drawn below the table top (lowest z = {lowest_z:.3} m)",
+            test.name
+        );
+        assert!(
+            lowest_z > floor - FLOOR_TOLERANCE_M,
+            "{}: a joint drawn at z = {lowest_z:.3} m, below the floor {floor:.3} m",
             test.name
         );
         assert!(
