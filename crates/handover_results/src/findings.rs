@@ -981,7 +981,7 @@ fn percent_range(lo: f64, hi: f64) -> String {
 /// The F3 sentence on what makes the trend, from each test's share of the log-change of the
 /// wait/T that the normalisation by T makes ([`WaitTrend::normalisation_share`]). A share
 /// above 1 (100 %) means the waits in seconds grow with the reach duration and T more than
-/// makes the trend; those tests are described apart from the others.
+/// makes the trend; those tests are named and described apart from the others.
 fn what_makes_the_trend(shares: &[(&str, f64)]) -> String {
     if shares.is_empty() {
         return "no trend to split".to_owned();
@@ -995,10 +995,12 @@ fn what_makes_the_trend(shares: &[(&str, f64)]) -> String {
     type Shares<'a, 'b> = Vec<&'a (&'b str, f64)>;
     let (above, rest): (Shares<'_, '_>, Shares<'_, '_>) =
         shares.iter().partition(|(_, s)| *s > 1.0);
+    let names = |xs: &[&(&str, f64)]| xs.iter().map(|(t, _)| *t).collect::<Vec<_>>().join(", ");
     let above_text = (!above.is_empty()).then(|| {
         let xs: Vec<f64> = above.iter().map(|(_, s)| *s).collect();
         format!(
-            "the waits in seconds grow; the T-normalisation more than makes the trend ({} of the log-change of the wait/T)",
+            "in {}: the waits in seconds grow; the T-normalisation more than makes the trend ({} of the log-change of the wait/T)",
+            names(&above),
             range(&xs)
         )
     });
@@ -1017,11 +1019,10 @@ fn what_makes_the_trend(shares: &[(&str, f64)]) -> String {
             )
         }
     });
-    let names = |xs: &[&(&str, f64)]| xs.iter().map(|(t, _)| *t).collect::<Vec<_>>().join(", ");
     match (rest_text, above_text) {
         (Some(r), None) => r,
         (None, Some(a)) => a,
-        (Some(r), Some(a)) => format!("in {}: {r}; in {}: {a}", names(&rest), names(&above)),
+        (Some(r), Some(a)) => format!("in {}: {r}; {a}", names(&rest)),
         (None, None) => "no trend to split".to_owned(),
     }
 }

@@ -256,7 +256,7 @@ fn waits_in_seconds_that_grow_are_not_said_to_change_little() {
     assert!((share - (8.0f64 / 3.0).ln() / 2f64.ln()).abs() < 1e-12);
     assert!(
         f3.ours.contains(
-            "the waits in seconds grow; the T-normalisation more than makes the trend (142 % of"
+            "What makes the trend: in test1, test3: the waits in seconds grow; the T-normalisation more than makes the trend (142 % of"
         ),
         "{}",
         f3.ours
