@@ -1458,11 +1458,9 @@ impl LiveLoop {
             let sent = clock.now();
             r2c_us = with_frames.then(|| (sent.0 - t_data.0) as f64 * 1e-3);
             match r2c_us {
-                Some(us) if waited => self.waited_receive_to_command.record_us(us),
-                Some(us) => self.receive_to_command.record_us(us),
-                None => {}
+                Some(us) => self.record_r2c(us, waited),
+                None => self.last_receive_to_command_us = None,
             }
-            self.last_receive_to_command_us = r2c_us;
         }
         self.last_tick_at = Some(started);
         self.ticks += 1;
@@ -1806,10 +1804,8 @@ fn set_realtime(priority: u8) -> Result<()> {
         RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
         set_thread_priority_and_policy, thread_native_id,
     };
+    // The range (1..=99) is checked by `LiveOptions::validate`.
     let flag = format!("--realtime-priority {priority}");
-    if !(1..=99).contains(&priority) {
-        return Err(LiveError::Config(format!("{flag}: must be in 1..=99")));
-    }
     let value = ThreadPriorityValue::try_from(priority)
         .map_err(|e| LiveError::Config(format!("{flag}: {e}")))?;
     set_thread_priority_and_policy(

@@ -3,10 +3,7 @@
 
 mod common;
 
-use std::net::UdpSocket;
-
 use handover_live::StreamFaults;
-use handover_live::datagram::RobotCommandMsg;
 use handover_robot::forward_kinematics;
 
 #[test]
@@ -23,13 +20,10 @@ fn commands_respect_the_tcp_cap_and_joint_limits_with_irregular_ticks() {
     }
     plan.frames
         .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.sensor.cmp(&b.sensor)));
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot.set_nonblocking(true).unwrap();
+    let mut robot = common::RobotSink::new();
     let mut opts = common::options(&case);
-    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_udp = Some(robot.addr());
     opts.robot_rate_hz = 500.0;
-    let mut commands: Vec<RobotCommandMsg> = Vec::new();
-    let mut buf = vec![0u8; 65536];
     let (summary, _) = common::run_virtual(
         &case,
         plan,
@@ -37,15 +31,11 @@ fn commands_respect_the_tcp_cap_and_joint_limits_with_irregular_ticks() {
         &opts,
         5.0,
         |_, _, _| {
-            while let Ok(n) = robot.recv(&mut buf) {
-                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-            }
+            robot.drain();
         },
     );
-    while let Ok(n) = robot.recv(&mut buf) {
-        commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-    }
-    assert!(commands.len() > 1000, "{}", commands.len());
+    robot.drain();
+    assert!(robot.commands.len() > 1000, "{}", robot.commands.len());
     let cap = case.exp.params.max_tcp_speed_m_s;
     let model = &case.exp.model;
     let mut data = model.new_data();
@@ -55,7 +45,7 @@ fn commands_respect_the_tcp_cap_and_joint_limits_with_irregular_ticks() {
     };
     let mut max_speed: f64 = 0.0;
     let mut moved = 0.0;
-    for w in commands.windows(2) {
+    for w in robot.commands.windows(2) {
         let dt = w[1].stamp_s - w[0].stamp_s;
         assert!(dt >= 0.0, "stamps in order");
         let d = (tool(&w[1].q_rad) - tool(&w[0].q_rad)).norm();
@@ -75,7 +65,7 @@ fn commands_respect_the_tcp_cap_and_joint_limits_with_irregular_ticks() {
     }
     eprintln!(
         "commands {} max speed {max_speed} summary {} limited {} moved {moved}",
-        commands.len(),
+        robot.commands.len(),
         summary.max_command_tcp_speed_m_s,
         summary.commands_limited
     );

@@ -7,7 +7,7 @@ mod common;
 use std::net::UdpSocket;
 
 use handover_core::{ControlStatus, FusionStatus, TimeNs};
-use handover_live::datagram::{RobotCommandMsg, format_sensor_frame};
+use handover_live::datagram::format_sensor_frame;
 use handover_live::{StreamFaults, StreamPlan};
 use handover_sim::Clock;
 
@@ -336,15 +336,12 @@ fn reordered_and_duplicated_frames_are_dropped_and_counted() {
 #[test]
 fn robot_commands_at_1_khz_follow_the_documented_json_and_stop_when_the_state_is_lost() {
     let case = common::case(0, 4.0);
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot.set_nonblocking(true).unwrap();
+    let mut robot = common::RobotSink::new();
     let mut opts = common::options(&case);
-    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_udp = Some(robot.addr());
     opts.robot_rate_hz = 1000.0;
     opts.robot_state_listen = Some("127.0.0.1:0".parse().unwrap());
     let state_tx = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let mut commands: Vec<RobotCommandMsg> = Vec::new();
-    let mut buf = vec![0u8; 65536];
     let mut state_until_lost = 0u64;
     let q0 = case.exp.params.q0_rad.clone();
     let (summary, _) = common::run_virtual(
@@ -357,7 +354,8 @@ fn robot_commands_at_1_khz_follow_the_documented_json_and_stop_when_the_state_is
             let t = (clock.now().0 - common::T0.0) as f64 * 1e-9;
             // The robot reports its state for 2 s (holding q0 ± what it was told), then dies.
             if t < 2.0 {
-                let q = commands
+                let q = robot
+                    .commands
                     .last()
                     .map(|c| c.q_rad.to_vec())
                     .unwrap_or(q0.clone());
@@ -367,31 +365,29 @@ fn robot_commands_at_1_khz_follow_the_documented_json_and_stop_when_the_state_is
                     .unwrap();
                 state_until_lost += 1;
             }
-            while let Ok(n) = robot.recv(&mut buf) {
-                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-            }
+            robot.drain();
         },
     );
     eprintln!(
         "commands {} summary {} states {}",
-        commands.len(),
+        robot.commands.len(),
         summary.commands,
         summary.robot_states_received
     );
     assert!(summary.robot_state_lost && !summary.ok);
     assert!(summary.events.iter().any(|e| e.event == "robot_state_lost"));
     // About 1000 commands per second while the state came in (2 s), none after.
-    let last_stamp = commands.last().unwrap().stamp_s - common::T0.as_secs_f64();
+    let last_stamp = robot.commands.last().unwrap().stamp_s - common::T0.as_secs_f64();
     assert!(
         last_stamp < 2.0 + 0.1 + 0.01,
         "no command after the loss ({last_stamp})"
     );
     assert!(
-        commands.len() >= 1900 && commands.len() <= 2300,
+        robot.commands.len() >= 1900 && robot.commands.len() <= 2300,
         "{}",
-        commands.len()
+        robot.commands.len()
     );
-    assert_eq!(summary.commands as usize, commands.len());
+    assert_eq!(summary.commands as usize, robot.commands.len());
     // Setpoints are continuous: consecutive positions differ by at most v_max / rate.
     let vmax = case
         .exp
@@ -400,7 +396,7 @@ fn robot_commands_at_1_khz_follow_the_documented_json_and_stop_when_the_state_is
         .iter()
         .map(|j| j.limits.velocity.unwrap())
         .fold(0.0, f64::max);
-    for w in commands.windows(2) {
+    for w in robot.commands.windows(2) {
         let dt = (w[1].stamp_s - w[0].stamp_s).max(1e-3);
         for i in 0..7 {
             assert!(
@@ -465,10 +461,9 @@ fn views_written_like_handover_sensors_stream_from_a_folder() {
 #[test]
 fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
     let case = common::case(0, 3.0);
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot.set_nonblocking(true).unwrap();
+    let mut robot = common::RobotSink::new();
     let mut opts = common::options(&case);
-    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_udp = Some(robot.addr());
     opts.robot_state_listen = Some("127.0.0.1:0".parse().unwrap());
     let state_tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     // The robot rests 0.3 rad from q0 on joint 2 and 0.2 rad on joint 4, and reports
@@ -477,8 +472,6 @@ fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
     here[1] += 0.3;
     here[3] -= 0.2;
     let start = here.clone();
-    let mut commands: Vec<RobotCommandMsg> = Vec::new();
-    let mut buf = vec![0u8; 65536];
     let (summary, _) = common::run_virtual(
         &case,
         case.plan.clone(),
@@ -487,10 +480,8 @@ fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
         2.5,
         |runner, clock, _| {
             let t = (clock.now().0 - common::T0.0) as f64 * 1e-9;
-            while let Ok(n) = robot.recv(&mut buf) {
-                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-            }
-            if let Some(c) = commands.last() {
+            robot.drain();
+            if let Some(c) = robot.commands.last() {
                 here = c.q_rad.to_vec();
             }
             if t > 0.5 {
@@ -501,7 +492,10 @@ fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
             }
         },
     );
-    let first = commands.first().expect("commands once the robot spoke");
+    let first = robot
+        .commands
+        .first()
+        .expect("commands once the robot spoke");
     for (c, s) in first.q_rad.iter().zip(&start) {
         assert!(
             (c - s).abs() < 1e-9,
@@ -518,7 +512,7 @@ fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
         .iter()
         .map(|j| j.limits.velocity.unwrap())
         .collect::<Vec<_>>();
-    for w in commands.windows(2) {
+    for w in robot.commands.windows(2) {
         let dt = w[1].stamp_s - w[0].stamp_s;
         for (i, vm) in vmax.iter().enumerate() {
             let v = (w[1].q_rad[i] - w[0].q_rad[i]).abs() / dt.max(1e-6);
@@ -531,13 +525,10 @@ fn the_first_command_to_a_robot_away_from_q0_is_where_it_is() {
 #[test]
 fn with_fixed_cycle_every_command_is_on_the_schedule_and_the_last_is_at_rest() {
     let case = common::case(0, 4.0);
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot.set_nonblocking(true).unwrap();
+    let mut robot = common::RobotSink::new();
     let mut opts = common::options(&case);
-    opts.robot_udp = Some(robot.local_addr().unwrap());
+    opts.robot_udp = Some(robot.addr());
     opts.fixed_cycle = true;
-    let mut commands: Vec<RobotCommandMsg> = Vec::new();
-    let mut buf = vec![0u8; 65536];
     let (summary, _) = common::run_virtual(
         &case,
         case.plan.clone(),
@@ -546,23 +537,19 @@ fn with_fixed_cycle_every_command_is_on_the_schedule_and_the_last_is_at_rest() {
         // Stop while the arm moves toward the hand (before the hand-over).
         1.2,
         |_, _, _| {
-            while let Ok(n) = robot.recv(&mut buf) {
-                commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-            }
+            robot.drain();
         },
     );
-    while let Ok(n) = robot.recv(&mut buf) {
-        commands.push(serde_json::from_slice(&buf[..n]).expect("command JSON"));
-    }
+    robot.drain();
     let period = 1.0 / opts.robot_rate_hz;
-    for w in commands.windows(2) {
+    for w in robot.commands.windows(2) {
         let dt = w[1].stamp_s - w[0].stamp_s;
         assert!((dt - period).abs() < 1e-4, "command spacing {dt} s");
     }
     assert!(summary.latency.receive_to_command_us.count > 0);
     // The stop: the last command sent is at rest and where the braking curve ended.
     assert!(summary.stopped);
-    let last = commands.last().unwrap();
+    let last = robot.commands.last().unwrap();
     assert!(
         last.qd_rad_s.iter().all(|v| v.abs() < 1e-3),
         "last command q̇ {:?}",

@@ -44,7 +44,7 @@ pub use findings::{
 pub use metrics::{MetricsContext, RunMetrics, STOPPED_SPEED_M_S, compute_metrics};
 pub use output::{AtomicDir, AtomicFile, OUTPUT_MARKER, check_output_not_input};
 pub use prediction::{
-    PREDICTION_FRACTIONS, PredictionCheck, PredictionRow, PredictionSample, prediction_csv,
+    PREDICTION_FRACTIONS, PredictionCheck, PredictionRow, PredictionSample, median, prediction_csv,
     prediction_table,
 };
 pub use run::{

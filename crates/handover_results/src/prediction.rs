@@ -67,7 +67,9 @@ pub struct PredictionRow {
     pub with_prior_within_2_sigma_share: Option<f64>,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
+/// The median of `v` (the mean of the two middle values for an even count), `None` when
+/// empty. NaN sorts last (`f64::total_cmp`).
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
     if v.is_empty() {
         return None;
     }

@@ -39,6 +39,7 @@ use handover_core::{
     BodyJoint, Point3, Pose, Side, SkeletonTrack, Table, TimeNs, TrackingState, Vector3,
 };
 use handover_perception::{hand_point, interpolate_at};
+use handover_results::median;
 
 /// Height of the table top above the floor (m): the world floor is at
 /// `table.top_center_m.z − TABLE_HEIGHT_M`. A standard 0.85 m work table.
@@ -115,19 +116,6 @@ pub struct StandingPlacement {
     pub warning: Option<String>,
     /// Leg joint positions (joint × frame) marked not tracked as lost.
     pub legs_dropped: usize,
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
 }
 
 fn shoulder_center(s: &handover_core::Skeleton) -> Option<Point3> {

@@ -4,7 +4,7 @@
 
 use anyhow::Context;
 use handover_report::{PageLink, ReportMeta, render_all};
-use handover_results::{RunResult, StageTimings, Summary, metrics_table};
+use handover_results::{RunResult, StageTimings, Summary, median, metrics_table};
 
 /// Writes the figures, the HTML report and the MCAP replay for `summary` into `out`: the
 /// first set of tests (the recorded reaches) at the top, every other set in `out/<set>/`.
@@ -123,17 +123,6 @@ fn write_modes_page(
         MODES_FIGURE_PX,
     )
     .with_context(|| format!("drawing {}", png.display()))?;
-    let median = |mut v: Vec<f64>| -> Option<f64> {
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        (n > 0).then(|| {
-            if n % 2 == 1 {
-                v[n / 2]
-            } else {
-                0.5 * (v[n / 2 - 1] + v[n / 2])
-            }
-        })
-    };
     let mut rows = String::new();
     for mode in ["reactive", "predictive"] {
         let of: Vec<&&RunResult> = runs.iter().filter(|r| r.controller_mode == mode).collect();

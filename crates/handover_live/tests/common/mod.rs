@@ -4,9 +4,10 @@
 
 #![allow(dead_code)] // Each test file uses a part.
 
-use std::net::SocketAddr;
+use std::net::{SocketAddr, UdpSocket};
 
 use handover_core::{Skeleton, TimeNs};
+use handover_live::datagram::RobotCommandMsg;
 use handover_live::{
     LiveObserver, LiveOptions, LiveRunner, LiveSetup, LiveSummary, ManualClock, StreamFaults,
     StreamPlan, Streamer, TickInfo,
@@ -178,4 +179,39 @@ pub fn offline_hand_over(case: &Case, n_ticks: u64) -> Option<(f64, f64)> {
         }
     }
     None
+}
+
+/// The robot's end of `--robot-udp`: a non-blocking socket on 127.0.0.1 and the commands
+/// it has received, in order.
+pub struct RobotSink {
+    socket: UdpSocket,
+    buf: Vec<u8>,
+    /// Every command received so far.
+    pub commands: Vec<RobotCommandMsg>,
+}
+
+impl RobotSink {
+    /// A sink on an ephemeral port.
+    pub fn new() -> Self {
+        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        socket.set_nonblocking(true).unwrap();
+        Self {
+            socket,
+            buf: vec![0u8; 65536],
+            commands: Vec::new(),
+        }
+    }
+
+    /// Its address (for `LiveOptions::robot_udp`).
+    pub fn addr(&self) -> SocketAddr {
+        self.socket.local_addr().unwrap()
+    }
+
+    /// Reads every command waiting on the socket (each must be the documented JSON).
+    pub fn drain(&mut self) {
+        while let Ok(n) = self.socket.recv(&mut self.buf) {
+            self.commands
+                .push(serde_json::from_slice(&self.buf[..n]).expect("command JSON"));
+        }
+    }
 }
