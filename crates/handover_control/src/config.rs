@@ -427,7 +427,7 @@ pub struct PredictiveConfig {
     /// a row). Default 0.15.
     pub onset_speed_m_s: f64,
     /// Distance (m, > 0) from the resting hand beyond which a fast hand counts as a reach
-    /// onset; the onset is traced back to the last sample within half of it. Default 0.04.
+    /// onset; the onset is traced back to the last sample within half of it. Default 0.03.
     pub onset_distance_m: f64,
     /// Hand speed (m/s, > 0, < `onset_speed_m_s`) at which a reach has ended (four ticks in
     /// a row). Default 0.05.

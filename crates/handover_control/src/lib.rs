@@ -128,7 +128,7 @@ pub use config::{
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
-    HumanSensing, LinkTerm, SsmReport, TCP_CAP_MARGIN,
+    HumanSensing, LinkTerm, MEETING_ZONE_HYSTERESIS_M, SsmReport, TCP_CAP_MARGIN,
 };
 pub use predict::{ReachPrediction, ReachPredictor, minimum_jerk_fraction};
 pub use ready::{

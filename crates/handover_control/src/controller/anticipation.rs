@@ -7,6 +7,29 @@ use super::gating::Gate;
 use crate::config::ControllerParams;
 use crate::predict::ReachPredictor;
 
+/// Width (m) of the hysteresis band of the first rule's meeting zone: once the sensed hand
+/// was inside a meeting sphere V_MP, it counts as inside until it is farther than
+/// `radius + MEETING_ZONE_HYSTERESIS_M` from every sphere's center ([`in_meeting_zone`]).
+/// Without it a hand resting on a sphere's surface would switch the approach between the
+/// sensed hand (inside) and the ready point (outside, where the receiving forearm counts for
+/// the body guard again) from frame to frame. 0.03 m: the fused hand's frame-to-frame
+/// noise is about 0.01 m.
+pub const MEETING_ZONE_HYSTERESIS_M: f64 = 0.03;
+
+/// The first rule's meeting zone, with hysteresis: true if the sensed `hand` (m, world) is
+/// inside a meeting sphere (`|p_h − c| ≤ r`), or if it was in the zone on the previous tick
+/// (`was_in`) and is within `r + MEETING_ZONE_HYSTERESIS_M` of a sphere's center.
+pub(super) fn in_meeting_zone(was_in: bool, hand: &Point3, workspace: &Workspace) -> bool {
+    workspace.meeting_spheres.iter().any(|s| {
+        let band = if was_in {
+            MEETING_ZONE_HYSTERESIS_M
+        } else {
+            0.0
+        };
+        (hand - s.center_m).norm() <= s.radius_m + band
+    })
+}
+
 /// What the anticipation reads besides the predictor and the parameters.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct AnticipationInput<'a> {
@@ -20,22 +43,28 @@ pub(super) struct AnticipationInput<'a> {
     pub cap_m_s: f64,
     /// p_h ∈ V_OS.
     pub in_operational_space: bool,
+    /// p_h in the meeting zone, with hysteresis ([`in_meeting_zone`]).
+    pub in_meeting_zone: bool,
     /// The sensed body's smallest distance to a link (m; the receiving hand and forearm
     /// excluded inside V_MP), `None` without a body.
     pub min_body_distance_m: Option<f64>,
 }
 
 /// The predictive approach, in this order (the first that applies):
-/// 1. the sensed hand inside a meeting sphere V_MP, or within `stop distance + guard_m` of
+/// 1. the sensed hand inside a meeting sphere V_MP (with the hysteresis band
+///    [`MEETING_ZONE_HYSTERESIS_M`] once inside), or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
-/// 2. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, and the
+/// 2. no sensed body (`min_body_distance_m` is `None`: the body occluded,
+///    lost or stale, only the hand seen): `Brake(StaleInput)`, hold where it is: without a
+///    body the guard cannot be judged, and a missing body never counts as clear;
+/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, and the
 ///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
 ///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
 ///    approach's cap;
-/// 3. p_h ∈ V_OS and the body at least `body_guard_m` away: `follow_hand`, as the reactive
+/// 4. p_h ∈ V_OS and the body at least `body_guard_m` away: `follow_hand`, as the reactive
 ///    law;
-/// 4. otherwise (the person in view but not reaching toward a meeting sphere, or the body
+/// 5. otherwise (the person in view but not reaching toward a meeting sphere, or the body
 ///    near the arm): the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
 ///    cap when the body is near), or `Brake(OutsideOperationalSpace)` once within
 ///    `phases.home_tolerance_m` of it.
@@ -54,17 +83,15 @@ pub(super) fn anticipate(
             Gate::Brake(ControlStatus::OutsideOperationalSpace)
         }
     };
-    let in_meeting_sphere = workspace
-        .meeting_spheres
-        .iter()
-        .any(|s| s.contains(input.hand));
     let near_tool = (input.hand - input.tool).norm() < input.stop_distance_m + pr.guard_m;
-    if in_meeting_sphere || near_tool {
+    if input.in_meeting_zone || near_tool {
         return hand_or_brake();
     }
-    let body_clear = input
-        .min_body_distance_m
-        .is_none_or(|d| d >= pr.body_guard_m);
+    // A missing body is not a clear body: hold, as the reactive mode does on missing data.
+    let Some(body_m) = input.min_body_distance_m else {
+        return Gate::Brake(ControlStatus::StaleInput);
+    };
+    let body_clear = body_m >= pr.body_guard_m;
     if let Some(p) = predictor.prediction()
         && p.meeting_sphere.is_some()
         && p.confidence >= pr.min_confidence
@@ -128,6 +155,8 @@ mod tests {
         p
     }
 
+    /// The input of one tick: the body clear (0.5 m from every link), the zone without
+    /// hysteresis.
     fn input<'a>(hand: &'a Point3, tool: &'a Point3, in_os: bool) -> AnticipationInput<'a> {
         AnticipationInput {
             hand,
@@ -135,21 +164,151 @@ mod tests {
             stop_distance_m: 0.12,
             cap_m_s: 0.25,
             in_operational_space: in_os,
-            min_body_distance_m: None,
+            in_meeting_zone: in_meeting_zone(false, hand, &Workspace::default()),
+            min_body_distance_m: Some(0.5),
         }
+    }
+
+    const FOLLOW: Gate = Gate::Follow {
+        target: Point3::new(0.0, 0.0, 0.0),
+        stop_distance_m: 0.12,
+        cap_m_s: 0.25,
+        retreating: false,
+        predicted: false,
+    };
+
+    #[test]
+    fn a_missing_body_holds_and_never_counts_as_clear() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let pred = predictor_toward(&ws, 1, 0.5);
+        assert!(pred.prediction().unwrap().confidence >= p.predictive.min_confidence);
+        let far = Point3::new(1.1, 0.3, 0.15);
+        let mid = Point3::new(0.75, 0.0, 0.45);
+        let off = ready + Vector3::new(0.0, 0.0, 0.2);
+        for (predictor, hand, in_os) in [
+            // A confident prediction: no move toward the predicted point without a body.
+            (&pred, &far, false),
+            (&pred, &mid, true),
+            // No prediction, the hand in V_OS: no reactive following without a body either.
+            (&ReachPredictor::default(), &mid, true),
+        ] {
+            for tool in [&ready, &off] {
+                let i = AnticipationInput {
+                    min_body_distance_m: None,
+                    ..input(hand, tool, in_os)
+                };
+                assert_eq!(
+                    anticipate(predictor, &p, &ws, &i, FOLLOW),
+                    Gate::Brake(ControlStatus::StaleInput),
+                    "hand {hand:?}, tool {tool:?}"
+                );
+            }
+        }
+        // The sensed hand inside a meeting sphere: the reactive law, as in the reactive mode
+        // (the receiving limb is left out of the body there, so it may be all there is).
+        let in_mp = ws.meeting_spheres[0].center_m;
+        let i = AnticipationInput {
+            min_body_distance_m: None,
+            ..input(&in_mp, &ready, true)
+        };
+        assert_eq!(anticipate(&pred, &p, &ws, &i, FOLLOW), FOLLOW);
+    }
+
+    #[test]
+    fn a_body_near_the_arm_sends_the_tool_to_the_ready_point_at_the_approach_cap() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let pred = predictor_toward(&ws, 1, 0.5);
+        let off = ready + Vector3::new(0.0, 0.0, 0.2);
+        let mid = Point3::new(0.75, 0.0, 0.45);
+        let guard = p.predictive.body_guard_m;
+        for (predictor, hand, in_os) in [
+            (&pred, &Point3::new(1.1, 0.3, 0.15), false),
+            (&pred, &mid, true),
+            (&ReachPredictor::default(), &mid, true),
+        ] {
+            let near = AnticipationInput {
+                min_body_distance_m: Some(guard - 1e-3),
+                ..input(hand, &off, in_os)
+            };
+            let g = anticipate(predictor, &p, &ws, &near, FOLLOW);
+            assert!(
+                matches!(g, Gate::Follow { target, stop_distance_m, cap_m_s, predicted: true, .. }
+                    if target == ready && stop_distance_m == 0.0 && cap_m_s == 0.25),
+                "{g:?}"
+            );
+            // At the ready point: hold.
+            let there = AnticipationInput {
+                tool: &ready,
+                ..near
+            };
+            assert_eq!(
+                anticipate(predictor, &p, &ws, &there, FOLLOW),
+                Gate::Brake(ControlStatus::OutsideOperationalSpace)
+            );
+            // At the guard exactly the body is clear: the prediction or the sensed hand.
+            let clear = AnticipationInput {
+                min_body_distance_m: Some(guard),
+                ..near
+            };
+            let g = anticipate(predictor, &p, &ws, &clear, FOLLOW);
+            assert!(
+                !matches!(g, Gate::Follow { target, .. } if target == ready),
+                "{g:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_meeting_zone_has_hysteresis_so_a_hand_on_the_surface_does_not_flicker() {
+        let (ws, p) = (Workspace::default(), params());
+        let s = ws.meeting_spheres[1];
+        // Outward from the sphere, away from the robot.
+        let out = Vector3::new(1.0, 0.0, 0.0);
+        let at = |d: f64| s.center_m + out * (s.radius_m + d);
+        assert!(in_meeting_zone(false, &at(-0.01), &ws));
+        assert!(!in_meeting_zone(false, &at(0.01), &ws));
+        assert!(in_meeting_zone(true, &at(0.01), &ws));
+        assert!(in_meeting_zone(
+            true,
+            &at(MEETING_ZONE_HYSTERESIS_M - 1e-6),
+            &ws
+        ));
+        assert!(!in_meeting_zone(
+            true,
+            &at(MEETING_ZONE_HYSTERESIS_M + 1e-6),
+            &ws
+        ));
+        // A hand resting on the surface, ±1 cm of noise, the forearm near the arm when it
+        // counts (outside the zone): after it first entered, the sensed hand every tick.
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let tool = ready + Vector3::new(0.0, 0.0, 0.05);
+        let idle = ReachPredictor::default();
+        let mut was_in = false;
+        let mut gates = Vec::new();
+        for k in 0..20 {
+            let hand = at(if k % 2 == 0 { -0.01 } else { 0.01 });
+            was_in = in_meeting_zone(was_in, &hand, &ws);
+            let i = AnticipationInput {
+                in_meeting_zone: was_in,
+                min_body_distance_m: Some(if was_in { 0.3 } else { 0.05 }),
+                ..input(&hand, &tool, true)
+            };
+            gates.push(anticipate(&idle, &p, &ws, &i, FOLLOW));
+        }
+        assert!(gates.iter().all(|g| *g == FOLLOW), "{gates:?}");
+        // Leaving for good: beyond the band, the body guard again.
+        let hand = at(MEETING_ZONE_HYSTERESIS_M + 0.01);
+        was_in = in_meeting_zone(was_in, &hand, &ws);
+        assert!(!was_in);
     }
 
     #[test]
     fn each_rule_in_order() {
         let (ws, p) = (Workspace::default(), params());
         let ready = Point3::from(p.predictive.ready_point_m);
-        let follow = Gate::Follow {
-            target: Point3::origin(),
-            stop_distance_m: 0.12,
-            cap_m_s: 0.25,
-            retreating: false,
-            predicted: false,
-        };
+        let follow = FOLLOW;
         let idle = ReachPredictor::default();
         // A resting hand outside V_OS: at the ready point, hold; elsewhere, go there slowly.
         let far = Point3::new(1.1, 0.3, 0.15);

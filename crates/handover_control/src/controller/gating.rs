@@ -259,6 +259,8 @@ fn approach(
         predicted: false,
     };
     if predictive {
+        state.in_meeting_zone =
+            anticipation::in_meeting_zone(state.in_meeting_zone, &hand, workspace);
         return anticipation::anticipate(
             &state.predictor,
             params,
@@ -269,6 +271,7 @@ fn approach(
                 stop_distance_m,
                 cap_m_s,
                 in_operational_space,
+                in_meeting_zone: state.in_meeting_zone,
                 min_body_distance_m: input.min_body_distance_m,
             },
             follow_hand,

@@ -49,6 +49,7 @@ mod sum;
 mod tcp_cap;
 mod whole_arm;
 
+pub use anticipation::MEETING_ZONE_HYSTERESIS_M;
 pub use input::{ControllerInput, HumanSensing};
 pub use output::{ClosestPair, ControlTerms, ControllerOutput, LinkTerm, SsmReport};
 pub use state::ControllerState;

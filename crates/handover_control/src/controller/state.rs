@@ -42,6 +42,9 @@ pub struct ControllerState {
     pub home_position: Option<Point3>,
     /// The online reach predictor (predictive mode only).
     pub predictor: ReachPredictor,
+    /// The predictive approach's meeting zone of the last tick (with its hysteresis,
+    /// [`crate::MEETING_ZONE_HYSTERESIS_M`]; predictive mode only).
+    pub in_meeting_zone: bool,
     /// The minimum-jerk speed profile's last commanded linear velocity (m/s) and its
     /// change per second (m/s²); zero after a brake.
     pub profile_velocity_m_s: Vector3,
@@ -66,6 +69,7 @@ impl Default for ControllerState {
             single_view_since: None,
             home_position: None,
             predictor: ReachPredictor::default(),
+            in_meeting_zone: false,
             profile_velocity_m_s: Vector3::zeros(),
             profile_acceleration_m_s2: Vector3::zeros(),
         }
