@@ -108,6 +108,46 @@ fn a_feint_costs_time_never_safety_on_the_true_skeleton() {
             .any(|p| p.meeting_sphere_correct == Some(false)),
         "{check:?}"
     );
+    // The tool really was led astray, and then back: it first went toward the decoy, nearer
+    // to it than to the real point (at the ready point the two are 0.01 m apart), then turned
+    // away from it and ended at the hand-over nearer the real point.
+    let spheres = &prep.scenario.workspace.meeting_spheres;
+    let (decoy, real) = (spheres[0].center_m, spheres[1].center_m);
+    let hand_over_s = run.metrics.hand_over_time_s.expect("a hand-over");
+    let d: Vec<(f64, f64, f64)> = run
+        .ticks
+        .iter()
+        .filter(|t| t.t_s <= hand_over_s)
+        .map(|t| {
+            let p = t.tool_in_world;
+            (t.t_s, (p - decoy).norm(), (p - real).norm())
+        })
+        .collect();
+    let (_, decoy_start, _) = d[0];
+    let (_, decoy_end, real_end) = *d.last().unwrap();
+    let (closest_s, decoy_min, _) =
+        d.iter().copied().fold(
+            (0.0, f64::INFINITY, 0.0),
+            |a, b| if b.1 < a.1 { b } else { a },
+        );
+    let lead = d
+        .iter()
+        .map(|x| x.2 - x.1)
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "feint: tool to the decoy {decoy_start:.3} m at 0 s, {decoy_min:.3} m at {closest_s:.2} s, \
+         {decoy_end:.3} m at the hand-over ({hand_over_s:.2} s; {real_end:.3} m to the real point); \
+         at most {lead:.3} m nearer the decoy than the real point"
+    );
+    assert!(
+        decoy_min <= decoy_start - 0.1 && lead >= 0.04,
+        "the tool did not move toward the decoy: {decoy_start:.3} → {decoy_min:.3} m, lead {lead:.3} m"
+    );
+    assert!(
+        decoy_end >= decoy_min + 0.03 && real_end < decoy_end,
+        "the tool did not turn away from the decoy: closest {decoy_min:.3}, end {decoy_end:.3} m \
+         (real point {real_end:.3} m)"
+    );
     // 0 violations, every tick judged on the true hand and body and the actual motion.
     assert_eq!(run.violations.total(), 0, "{:?}", run.violations);
     for t in &run.ticks {
