@@ -246,3 +246,86 @@ fn the_arm_waiting_at_the_ready_pose_is_clear_of_every_default_reach() {
         closest.1
     );
 }
+
+/// The predictive mode under every fault of the reactive fault matrix
+/// (`configs/sweeps/fault_matrix.toml`: blind sensor, outage of both, frozen, outliers,
+/// jump, swap bursts, extra noise on both, latency beyond fusion's freshness, calibration
+/// error), on four predictive tests (two recorded, two minimum-jerk, all four meeting points)
+/// at two speeds over two seeds with the matrix's random offsets: 10 cells × 2 × 4 × 2 = 160
+/// runs, judged by the same truth-based invariants (the true hand never closer than
+/// R_H − 20 mm, the true body never within 5 cm, the TCP cap and the joint limits on the
+/// actual motion): 0 violations. Holding still and not handing over is allowed; a wrong or
+/// confused prediction may cost time only.
+#[test]
+fn the_predictive_mode_under_every_fault_of_the_matrix_has_no_truth_based_violation() {
+    use handover_sim::{Campaign, CampaignSpec, SeedRange, campaign_summary};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/sweeps");
+    let path = dir.join("fault_matrix.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut spec = CampaignSpec::from_toml_str(&text, &path.display().to_string()).unwrap();
+    // The embedded default experiment (both modes): a scenario file with no tests of its own.
+    let tmp =
+        std::env::temp_dir().join(format!("handover-predictive-faults-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let scenario = tmp.join("both_modes.toml");
+    std::fs::write(&scenario, "name = \"both_modes\"\n").unwrap();
+    spec.scenario = scenario.display().to_string();
+    spec.seeds = SeedRange { start: 0, count: 2 };
+    spec.tests = ["test1", "test4", "mj2", "mj3"]
+        .map(|t| format!("{t}{}", handover_sim::PREDICTIVE_SUFFIX))
+        .to_vec();
+    spec.speed_factors = vec![0.6, 1.0];
+    let campaign = Campaign::new(spec, Some(&dir)).unwrap();
+    std::fs::remove_dir_all(&tmp).ok();
+    let prep = campaign.prepared();
+    assert!((0..prep.scenario.tests.len()).all(|t| prep.mode_of(t) == ControllerMode::Predictive));
+    let rows = campaign.run(None, &|| {}).unwrap();
+    let summary = campaign_summary(&rows);
+    assert_eq!(summary.cells.len(), 10);
+    println!(
+        "| cell (predictive) | runs | hand-overs | violations | closest true hand (mm) | closest true body (mm) |"
+    );
+    for cell in &summary.cells {
+        let kind = &cell.cell;
+        assert_eq!(cell.runs, 2 * 4 * 2, "{kind}");
+        println!(
+            "| {} | {} | {} | {} | {:.0} | {:.0} |",
+            cell.cell,
+            cell.runs,
+            cell.hand_overs,
+            cell.violations.total,
+            cell.min_true_hand_tool_distance_m.unwrap_or(f64::NAN) * 1e3,
+            cell.min_true_body_distance_m.unwrap_or(f64::NAN) * 1e3
+        );
+    }
+    for row in rows.iter().filter(|r| r.violations > 0) {
+        println!(
+            "violation: {} seed {} {} x{}: {} (hand {}, body {}), closest true hand {:.3} m",
+            row.cell,
+            row.seed,
+            row.test,
+            row.speed_factor,
+            row.violations,
+            row.hand_too_close,
+            row.body_too_close,
+            row.min_true_hand_tool_distance_m
+        );
+    }
+    for cell in &summary.cells {
+        let kind = &cell.cell;
+        assert_eq!(cell.violations.total, 0, "{kind}: {:?}", cell.violations);
+        assert_eq!(cell.runs_with_violations, 0, "{kind}");
+        let hand = cell.min_true_hand_tool_distance_m.unwrap();
+        assert!(hand >= 0.1 - 0.02, "{kind}: true hand at {hand} m");
+        let body = cell.min_true_body_distance_m.unwrap();
+        assert!(body >= 0.05, "{kind}: true body at {body} m");
+    }
+    // Not vacuous: without faults every run hands over; with every view stale the arm holds
+    // still at the ready pose in every run.
+    assert_eq!(summary.cells[0].cell, "none");
+    assert_eq!(summary.cells[0].hand_overs, summary.cells[0].runs);
+    let latency = &summary.cells[8];
+    assert_eq!(latency.cell, "latency_jitter");
+    assert_eq!(latency.hand_overs, 0);
+    assert!(latency.max_tcp_speed_m_s.unwrap_or(0.0) < 1e-9);
+}

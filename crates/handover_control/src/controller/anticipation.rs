@@ -39,6 +39,8 @@ pub(super) struct AnticipationInput<'a> {
     pub tool: &'a Point3,
     /// `R_H + k σ_hand` (m).
     pub stop_distance_m: f64,
+    /// σ_hand (m).
+    pub sigma_m: f64,
     /// The approach's TCP cap of this tick, `v_max s(σ_hand)` (m/s).
     pub cap_m_s: f64,
     /// p_h ∈ V_OS.
@@ -51,7 +53,12 @@ pub(super) struct AnticipationInput<'a> {
 }
 
 /// The predictive approach, in this order (the first that applies):
-/// 1. the sensed hand inside a meeting sphere V_MP (with the hysteresis band
+/// 1. the sensed hand within `stop distance + guard_m` of the tool and σ_hand above
+///    `uncertainty.max_hand_over_sigma_m` (too uncertain to declare a hand-over on; in the
+///    fault matrix with sensor B blind the arm hid the hand from sensor A, whose inferred
+///    hand was 0.12 m off with σ 0.05 m, and following it brought the tool 0.075 m from the
+///    true hand): `Brake(UncertainInput)`, hold until the hand is certain again; else the
+///    sensed hand inside a meeting sphere V_MP (with the hysteresis band
 ///    [`MEETING_ZONE_HYSTERESIS_M`] once inside), or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
@@ -84,6 +91,12 @@ pub(super) fn anticipate(
         }
     };
     let near_tool = (input.hand - input.tool).norm() < input.stop_distance_m + pr.guard_m;
+    if near_tool && input.sigma_m > params.uncertainty.max_hand_over_sigma_m {
+        // Near the hand on a hand too uncertain to declare the hand-over on (typically the
+        // arm hides it from a sensor and the inferred hand is biased by more than its σ
+        // says): hold instead of creeping after it; the hand-over waits for a certain hand.
+        return Gate::Brake(ControlStatus::UncertainInput);
+    }
     if input.in_meeting_zone || near_tool {
         return hand_or_brake();
     }
@@ -162,6 +175,7 @@ mod tests {
             hand,
             tool,
             stop_distance_m: 0.12,
+            sigma_m: 0.01,
             cap_m_s: 0.25,
             in_operational_space: in_os,
             in_meeting_zone: in_meeting_zone(false, hand, &Workspace::default()),
@@ -176,6 +190,39 @@ mod tests {
         retreating: false,
         predicted: false,
     };
+
+    #[test]
+    fn near_the_tool_an_uncertain_hand_holds_the_arm() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let pred = predictor_toward(&ws, 1, 0.5);
+        let max = p.uncertainty.max_hand_over_sigma_m;
+        let near = ready + Vector3::new(0.2, 0.0, 0.0);
+        let in_mp = ws.meeting_spheres[0].center_m;
+        for predictor in [&pred, &ReachPredictor::default()] {
+            let uncertain = AnticipationInput {
+                sigma_m: max + 1e-3,
+                ..input(&near, &ready, true)
+            };
+            assert_eq!(
+                anticipate(predictor, &p, &ws, &uncertain, FOLLOW),
+                Gate::Brake(ControlStatus::UncertainInput)
+            );
+            // Certain enough to declare on: the sensed hand, as before.
+            let certain = AnticipationInput {
+                sigma_m: max,
+                ..uncertain
+            };
+            assert_eq!(anticipate(predictor, &p, &ws, &certain, FOLLOW), FOLLOW);
+            // Far from the tool, inside a meeting sphere: still the sensed hand (the arm
+            // moves toward it, slowed by σ, and holds once near).
+            let far = AnticipationInput {
+                sigma_m: max + 1e-3,
+                ..input(&in_mp, &ready, true)
+            };
+            assert_eq!(anticipate(predictor, &p, &ws, &far, FOLLOW), FOLLOW);
+        }
+    }
 
     #[test]
     fn a_missing_body_holds_and_never_counts_as_clear() {

@@ -269,6 +269,7 @@ fn approach(
                 hand: &hand,
                 tool: input.tool,
                 stop_distance_m,
+                sigma_m: sigma,
                 cap_m_s,
                 in_operational_space,
                 in_meeting_zone: state.in_meeting_zone,
