@@ -31,6 +31,7 @@ mod experiment;
 mod human;
 mod pipeline;
 mod prepare;
+mod ready_point;
 mod scenario;
 mod standing;
 

@@ -141,8 +141,10 @@ pub fn prepare_from(
     let predictive_params = if uses_predictive {
         let mut p = params.clone();
         p.mode = ControllerMode::Predictive;
-        p.q0_rad = ready_configuration(&model, &p)
-            .map_err(|e| SimError::ControllerUnfit(format!("controller.{e}")))?;
+        p.q0_rad = ready_configuration(&model, &p).map_err(|e| SimError::Scenario {
+            origin: origin.to_owned(),
+            reason: format!("controller.{e}"),
+        })?;
         p
     } else {
         params.clone()
@@ -222,7 +224,7 @@ pub fn prepare_from(
             })
         }
     };
-    Ok(PreparedExperiment {
+    let prepared = PreparedExperiment {
         scenario,
         model,
         params,
@@ -231,7 +233,12 @@ pub fn prepare_from(
         rig,
         calibration,
         recordings,
-    })
+    };
+    // The ready point clear of every predictive test's person at their placement.
+    if uses_predictive {
+        crate::ready_point::check_ready_point_clear_of_people(&prepared, origin)?;
+    }
+    Ok(prepared)
 }
 
 /// The longest a run of `test` (reach duration `reach_s` at factor 1) at speed factor

@@ -433,6 +433,14 @@ impl Scenario {
                 reason: format!("controller.{e}"),
             }
         })?;
+        // The predictive mode's ready point: inside V_OS, above the table (`ready_point`).
+        if self
+            .tests
+            .iter()
+            .any(|t| t.mode(self.controller.mode) == ControllerMode::Predictive)
+        {
+            crate::ready_point::check_ready_point_in_workspace(self, origin)?;
+        }
         let reason_of = |e: PerceptionError| match e {
             PerceptionError::Config { reason } => reason,
             other => other.to_string(),

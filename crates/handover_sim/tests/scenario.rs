@@ -171,3 +171,69 @@ fn the_controller_mode_key_its_per_test_override_and_the_predictive_copies() {
     assert!(e.contains("conf.toml") && e.contains("[0, 1]"), "{e}");
     assert!(e.contains("predictive.min_confidence"), "{e}");
 }
+
+/// The predictive mode's ready point is checked as the scenario is read (inside V_OS, above
+/// the table) and prepared (reachable, clear of every predictive test's person), each error
+/// naming the file, the key `controller.predictive.ready_point_m` and why.
+#[test]
+fn a_bad_ready_point_is_an_error_naming_the_key_and_why() {
+    const KEY: &str = "controller.predictive.ready_point_m";
+    let read = |text: &str| {
+        Scenario::from_toml_str(text, "ready.toml")
+            .unwrap_err()
+            .to_string()
+    };
+    // Outside V_OS (0.94 m from its center, radius 0.82 m).
+    let e = read("[controller.predictive]\nready_point_m = [0.0, 0.0, 1.3]\n");
+    println!("{e}");
+    assert!(
+        e.contains("ready.toml") && e.contains(KEY) && e.contains("outside the operational sphere"),
+        "{e}"
+    );
+    // Inside the table slab (its top at z = 0).
+    let e = read("[controller.predictive]\nready_point_m = [0.4, 0.0, -0.02]\n");
+    println!("{e}");
+    assert!(
+        e.contains("ready.toml") && e.contains(KEY) && e.contains("inside or below the table"),
+        "{e}"
+    );
+    // Only a predictive test needs it: the reactive protocol keeps a ready point anywhere.
+    let mut s = Scenario::paper_protocol();
+    s.controller.predictive.ready_point_m = [0.0, 0.0, 1.3];
+    assert!(Scenario::from_toml_str(&s.to_toml_string().unwrap(), "r.toml").is_ok());
+    // Unreachable: inside a (widened) V_OS and above the table, beyond the arm's reach.
+    let mut s = Scenario::default_experiment();
+    s.calibrate_sensors = false;
+    s.workspace.operational_sphere.radius_m = 1.5;
+    s.controller.predictive.ready_point_m = [1.2, 0.0, 0.36];
+    let e = handover_sim::prepare(s, None).unwrap_err().to_string();
+    println!("{e}");
+    assert!(e.contains(KEY) && e.contains("reachable"), "{e}");
+    // Within body_guard_m of a person: a minimum-jerk predictive test's person, their
+    // meeting sphere and resting hand moved 0.45 m toward the robot (the reach unchanged),
+    // their chest near the ready point.
+    let mut s = Scenario::default_experiment();
+    s.calibrate_sensors = false;
+    s.tests.retain(|t| t.name == "mj1_predictive");
+    let mp = s.tests[0].meeting_index();
+    s.workspace.meeting_spheres[mp].center_m.x -= 0.45;
+    if let handover_sim::HumanSource::MinimumJerk {
+        body_position_m,
+        hand_start_m,
+        ..
+    } = &mut s.tests[0].human
+    {
+        body_position_m[0] -= 0.45;
+        hand_start_m[0] -= 0.45;
+    }
+    let e = handover_sim::prepare(s, None).unwrap_err().to_string();
+    println!("{e}");
+    assert!(
+        e.contains(KEY) && e.contains("mj1_predictive") && e.contains("body_guard_m"),
+        "{e}"
+    );
+    // The default passes all four.
+    let mut s = Scenario::default_experiment();
+    s.calibrate_sensors = false;
+    assert!(handover_sim::prepare(s, None).is_ok());
+}
