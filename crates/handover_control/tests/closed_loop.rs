@@ -408,3 +408,130 @@ fn hold_times_out_into_a_gentle_retreat_to_the_start_pose() {
     let (out, _) = lp.tick(Some(away), &NO_BODY);
     assert_eq!(out.phase, HandOverPhase::Approach);
 }
+
+/// The predictive mode's move to the ready point runs while the hand is outside V_OS (the
+/// reactive mode would brake there, Table 1 line 12): it is a move to a validated point on
+/// the robot's side, under every limit of an approach. From where a dropped prediction
+/// leaves the tool (0.22 m from the ready point toward the right shoulder point), a person standing at rest with the hand outside V_OS: every tick the actual
+/// TCP speed stays at or below `ready_speed_m_s` (0.1 m/s), the joints inside their limits,
+/// the sensed body beyond `body_guard_m` and the SSM margin (evaluated on every tick) ≥ 0
+/// once the person's speed is measured;
+/// the tool arrives at the ready point and holds there (`OutsideOperationalSpace`, still).
+/// With the same person leaning in (the trunk within `body_guard_m` of the arm) the move is
+/// at the approach's cap (0.25 m/s) and its tool avoidance and SSM stay on.
+#[test]
+fn the_move_to_the_ready_point_outside_v_os_keeps_every_limit() {
+    use handover_control::ControllerMode;
+    let mut cfg = long_hold();
+    cfg.mode = ControllerMode::Predictive;
+    let ws = Workspace::default();
+    let ready = Point3::from(cfg.predictive.ready_point_m);
+    let (ready_speed, guard) = (cfg.predictive.ready_speed_m_s, cfg.predictive.body_guard_m);
+    let tolerance = cfg.phases.home_tolerance_m;
+    // The start: the ready pose of a point 0.22 m from the ready point toward the spheres.
+    let model = ArmModel::iiwa14();
+    let mut away = ControllerParams::try_from(cfg.clone()).unwrap();
+    away.predictive.ready_point_m = (ready + handover_core::Vector3::new(0.15, 0.15, 0.05)).into();
+    let q_start = handover_control::ready_configuration(&model, &away).unwrap();
+    let mut lp = Loop::new(controller(cfg.clone()), &q_start);
+    let start = lp.tool();
+    let hand = Point3::new(1.0, 0.3, 0.2);
+    assert!(!ws.operational_sphere.contains(&hand));
+    let body = person_capsules(1.15, hand);
+    let limits: Vec<(f64, f64)> = lp
+        .model
+        .joints
+        .iter()
+        .map(|j| (j.limits.lower, j.limits.upper))
+        .collect();
+    let mut arrived = None;
+    let (mut fastest, mut closest_body) = (0.0f64, f64::INFINITY);
+    for k in 0..300 {
+        let (out, v) = lp.tick(Some(hand), &body);
+        fastest = fastest.max(v);
+        assert!(v <= ready_speed * 1.01, "tick {k}: TCP speed {v} m/s");
+        for (q, (lo, hi)) in lp.q.iter().zip(&limits) {
+            assert!(q >= lo && q <= hi, "tick {k}: joint at {q}");
+        }
+        let d = out.min_body_distance_m.expect("the body is sensed");
+        closest_body = closest_body.min(d);
+        assert!(d >= guard, "tick {k}: body {d} m");
+        // SSM on every tick; once the person's speed is measured (from the second tick; the
+        // first assumes the standard's 1.6 m/s), a standing person leaves a positive margin.
+        let margin = out.ssm.margin_m.expect("SSM evaluated every tick");
+        assert!(
+            !out.ssm.human_speed_measured || margin >= 0.0,
+            "tick {k}: SSM margin {margin} m"
+        );
+        if out.status.is_moving() {
+            assert!(out.following_prediction, "tick {k}: {:?}", out.status);
+        } else {
+            assert_eq!(
+                out.status,
+                ControlStatus::OutsideOperationalSpace,
+                "tick {k}"
+            );
+            arrived.get_or_insert(k);
+        }
+    }
+    let end = lp.tool();
+    println!(
+        "to the ready point: {:.3} m at ≤ {fastest:.3} m/s, arrived at tick {arrived:?}, body ≥ {closest_body:.3} m",
+        (start - ready).norm()
+    );
+    assert!(
+        (start - ready).norm() > 0.2,
+        "the start is not at the ready point"
+    );
+    assert!((end - ready).norm() <= tolerance + 1e-3, "{end:?}");
+    assert!(fastest > 0.5 * ready_speed, "it did move ({fastest} m/s)");
+    let (_, v) = lp.tick(Some(hand), &body);
+    assert!(v <= 0.005, "holds at the ready point: {v} m/s");
+
+    // The person leaning in, the trunk within `body_guard_m` of the arm at the start. With
+    // the ready point clear of them (trunk at x = 0.74 m) the tool goes there at most at the
+    // approach's cap, avoidance on, and only ever farther from the body; with the person over
+    // the ready point itself (trunk at x = 0.64 m, 0.08 m from it) going there would go into
+    // them: it holds where it is.
+    for (x_m, holds) in [(0.74, false), (0.64, true)] {
+        let mut lp = Loop::new(controller(cfg.clone()), &q_start);
+        let near = person_capsules(x_m, hand);
+        let (mut fastest, mut moved, mut avoid) = (0.0f64, 0, 0.0f64);
+        let mut first_body = None;
+        let mut closest_body = f64::INFINITY;
+        for k in 0..60 {
+            let (out, v) = lp.tick(Some(hand), &near);
+            fastest = fastest.max(v);
+            assert!(v <= 0.25 * 1.01, "x {x_m}, tick {k}: TCP speed {v} m/s");
+            let d = out.min_body_distance_m.unwrap();
+            let d0 = *first_body.get_or_insert(d);
+            assert!(d0 < guard, "x {x_m}: the body starts near the arm ({d0} m)");
+            closest_body = closest_body.min(d);
+            assert!(out.ssm.margin_m.is_some());
+            if out.status.is_moving() {
+                moved += 1;
+                assert!(!holds, "x {x_m}, tick {k}: moved ({:?})", out.status);
+                assert!(
+                    out.following_prediction,
+                    "x {x_m}, tick {k}: toward the ready point"
+                );
+                avoid = avoid.max(out.terms.avoidance_velocity_m_s.norm());
+            } else {
+                assert_eq!(out.status, ControlStatus::OutsideOperationalSpace);
+            }
+        }
+        let d0 = first_body.unwrap();
+        println!(
+            "leaning in (trunk at x = {x_m} m): ≤ {fastest:.3} m/s over {moved} moving ticks, avoidance ≤ {avoid:.3} m/s, body {d0:.3} m at the start, ≥ {closest_body:.3} m"
+        );
+        assert!(
+            closest_body >= d0 - 1e-3,
+            "x {x_m}: the arm went toward the body"
+        );
+        if holds {
+            assert!(fastest <= 0.005, "x {x_m}: {fastest} m/s");
+        } else {
+            assert!(moved > 0 && avoid > 0.0);
+        }
+    }
+}

@@ -1,7 +1,7 @@
 //! The predictive mode's approach (beyond the paper, its future work): where the tool goes
 //! while the hand-over is not declared, from the reach prediction (`crate::predict`).
 
-use handover_core::{ControlStatus, Point3, Workspace};
+use handover_core::{BodyPart, Capsule, ControlStatus, Point3, Workspace};
 
 use super::gating::Gate;
 use crate::config::ControllerParams;
@@ -50,6 +50,21 @@ pub(super) struct AnticipationInput<'a> {
     /// The sensed body's smallest distance to a link (m; the receiving hand and forearm
     /// excluded inside V_MP), `None` without a body.
     pub min_body_distance_m: Option<f64>,
+    /// The sensed body capsules (m, world).
+    pub body_capsules: &'a [Option<Capsule>; BodyPart::COUNT],
+}
+
+/// The sensed body's smallest surface distance (m) from `point`, `|p − axis| − r` over the
+/// tracked capsules; `None` without any.
+pub(super) fn body_distance_from_m(
+    point: &Point3,
+    capsules: &[Option<Capsule>; BodyPart::COUNT],
+) -> Option<f64> {
+    capsules
+        .iter()
+        .flatten()
+        .map(|c| c.distance_to_point(point))
+        .reduce(f64::min)
 }
 
 /// The predictive approach, in this order (the first that applies):
@@ -73,8 +88,24 @@ pub(super) struct AnticipationInput<'a> {
 ///    law;
 /// 5. otherwise (the person in view but not reaching toward a meeting sphere, or the body
 ///    near the arm): the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
-///    cap when the body is near), or `Brake(OutsideOperationalSpace)` once within
-///    `phases.home_tolerance_m` of it.
+///    cap when the body is near), or `Brake(OutsideOperationalSpace)` (hold) once within
+///    `phases.home_tolerance_m` of it, or when the body is near the arm and the sensed body
+///    is within `body_guard_m` of the ready point itself (the person leaning over it: the
+///    move there would go into them).
+///
+/// # The move to the ready point while p_h ∉ V_OS
+/// Rules 3 and 5 move the tool while the hand is outside V_OS, where the reactive mode
+/// brakes (Table 1 line 12). That brake exists because the reactive target, the hand, is
+/// out of reach there; the predictive targets are not the hand. The move stays under every
+/// limit of an approach: a sensed hand and a sensed body are required (else the gate's
+/// `StaleInput` brake and rule 2); the ready point is validated where the scenario is read
+/// and prepared (inside V_OS, above the table, reachable, at least `body_guard_m` from every
+/// predictive test's person at their placement: `handover_sim`'s `ready_point` checks); the
+/// speed is at most `ready_speed_m_s` (0.1 m/s) with the body clear, the approach's cap
+/// `v_max s(σ_hand)` when it is near; and every later stage of the step runs as in the
+/// reactive mode: the tool and link avoidance, the joint limits, the TCP cap checked on the
+/// servo's motion and speed-and-separation monitoring (`handover_control`'s
+/// `tests/closed_loop.rs`, `the_move_to_the_ready_point_outside_v_os_keeps_every_limit`).
 pub(super) fn anticipate(
     predictor: &ReachPredictor,
     params: &ControllerParams,
@@ -123,6 +154,13 @@ pub(super) fn anticipate(
     }
     let ready = Point3::from(pr.ready_point_m);
     if (input.tool - ready).norm() <= params.phases.home_tolerance_m {
+        return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+    }
+    // The body near the arm and the person over the ready point itself (leaning in): going
+    // there would go into them; hold instead.
+    if !body_clear
+        && body_distance_from_m(&ready, input.body_capsules).is_some_and(|d| d < pr.body_guard_m)
+    {
         return Gate::Brake(ControlStatus::OutsideOperationalSpace);
     }
     Gate::Follow {
@@ -180,6 +218,7 @@ mod tests {
             in_operational_space: in_os,
             in_meeting_zone: in_meeting_zone(false, hand, &Workspace::default()),
             min_body_distance_m: Some(0.5),
+            body_capsules: &crate::test_support::NO_BODY,
         }
     }
 
@@ -284,6 +323,21 @@ mod tests {
                 matches!(g, Gate::Follow { target, stop_distance_m, cap_m_s, predicted: true, .. }
                     if target == ready && stop_distance_m == 0.0 && cap_m_s == 0.25),
                 "{g:?}"
+            );
+            // The person leaning over the ready point itself: hold where it is.
+            let mut over = crate::test_support::NO_BODY;
+            over[BodyPart::Trunk.index()] = Some(Capsule::new(
+                ready + Vector3::new(0.12, 0.0, -0.2),
+                ready + Vector3::new(0.12, 0.0, 0.2),
+                0.05,
+            ));
+            let leaning = AnticipationInput {
+                body_capsules: &over,
+                ..near
+            };
+            assert_eq!(
+                anticipate(predictor, &p, &ws, &leaning, FOLLOW),
+                Gate::Brake(ControlStatus::OutsideOperationalSpace)
             );
             // At the ready point: hold.
             let there = AnticipationInput {

@@ -3,7 +3,9 @@
 //! answer to the sensed hand's uncertainty and the declaration on robust evidence (crate
 //! docs, *Hand-over rule*).
 
-use handover_core::{ControlStatus, FusionStatus, HandOverPhase, Point3, TimeNs, Workspace};
+use handover_core::{
+    BodyPart, Capsule, ControlStatus, FusionStatus, HandOverPhase, Point3, TimeNs, Workspace,
+};
 
 use super::anticipation;
 use super::input::HumanSensing;
@@ -69,6 +71,8 @@ pub(super) struct GateInput<'a> {
     pub now: TimeNs,
     /// The sensed body's smallest link distance (m), `None` without a body.
     pub min_body_distance_m: Option<f64>,
+    /// The sensed body capsules (m, world), for the predictive mode's ready point.
+    pub body_capsules: &'a [Option<Capsule>; BodyPart::COUNT],
 }
 
 fn enter(state: &mut ControllerState, phase: HandOverPhase, now: TimeNs) {
@@ -274,6 +278,7 @@ fn approach(
                 in_operational_space,
                 in_meeting_zone: state.in_meeting_zone,
                 min_body_distance_m: input.min_body_distance_m,
+                body_capsules: input.body_capsules,
             },
             follow_hand,
         );
@@ -416,6 +421,7 @@ mod tests {
             sensing,
             now: TimeNs::of_tick(k, 30.0),
             min_body_distance_m: None,
+            body_capsules: &[None; BodyPart::COUNT],
         };
         gate(state, params, ws, &input)
     }

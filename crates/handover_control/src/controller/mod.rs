@@ -254,6 +254,7 @@ impl Controller {
             sensing: &input.sensing,
             now: input.time,
             min_body_distance_m: out.min_body_distance_m,
+            body_capsules: input.body_capsules_in_world,
         };
         let gate = gating::gate(state, p, ws, &gate_input);
         out.phase = state.phase;
