@@ -128,7 +128,8 @@ pub use config::{
 };
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
-    HumanSensing, LinkTerm, MEETING_ZONE_HYSTERESIS_M, SsmReport, TCP_CAP_MARGIN,
+    HumanSensing, LinkTerm, MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, SsmReport,
+    TCP_CAP_MARGIN, heading_for_no_meeting_sphere,
 };
 pub use predict::{ReachPrediction, ReachPredictor, minimum_jerk_fraction};
 pub use ready::{

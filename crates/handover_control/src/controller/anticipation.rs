@@ -16,6 +16,38 @@ use crate::predict::ReachPredictor;
 /// noise is about 0.01 m.
 pub const MEETING_ZONE_HYSTERESIS_M: f64 = 0.03;
 
+/// Margin (m) beyond a meeting sphere's radius of the "none of them" test
+/// ([`heading_for_no_meeting_sphere`]).
+pub const NO_MEETING_SPHERE_MARGIN_M: f64 = 0.1;
+
+/// The "none of them" hypothesis beside the posterior over the meeting spheres (which is
+/// normalised over the spheres, so it names one even for a reach toward none, such as a
+/// hand going to the head or to the table): true if the ray from the sensed `hand` (m,
+/// world) toward the fitted endpoint `endpoint_m`, `{p_h + t u, t ≥ 0}` with
+/// `u = (endpoint − p_h)/|endpoint − p_h|` (the hand itself when the two coincide within
+/// 1 mm), passes farther than `r + NO_MEETING_SPHERE_MARGIN_M` from every meeting sphere's
+/// center. A ray, not the endpoint: early in a reach the fit falls short and half-way
+/// through a curved recorded reach it overshoots by metres, but it points where the hand is
+/// heading.
+pub fn heading_for_no_meeting_sphere(
+    prediction: &crate::predict::ReachPrediction,
+    hand: &Point3,
+    workspace: &Workspace,
+) -> bool {
+    let to_end = prediction.endpoint_m - hand;
+    let n = to_end.norm();
+    workspace.meeting_spheres.iter().all(|s| {
+        let to_c = s.center_m - hand;
+        let miss = if n < 1e-3 {
+            to_c.norm()
+        } else {
+            let u = to_end / n;
+            (to_c - u * to_c.dot(&u).max(0.0)).norm()
+        };
+        miss > s.radius_m + NO_MEETING_SPHERE_MARGIN_M
+    })
+}
+
 /// The first rule's meeting zone, with hysteresis: true if the sensed `hand` (m, world) is
 /// inside a meeting sphere (`|p_h − c| ≤ r`), or if it was in the zone on the previous tick
 /// (`was_in`) and is within `r + MEETING_ZONE_HYSTERESIS_M` of a sphere's center.
@@ -80,12 +112,14 @@ pub(super) fn body_distance_from_m(
 /// 2. no sensed body (`min_body_distance_m` is `None`: the body occluded,
 ///    lost or stale, only the hand seen): `Brake(StaleInput)`, hold where it is: without a
 ///    body the guard cannot be judged, and a missing body never counts as clear;
-/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, and the
+/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, not heading
+///    for none of them ([`heading_for_no_meeting_sphere`]: then rule 5), and the
 ///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
 ///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
 ///    approach's cap;
-/// 4. p_h ∈ V_OS and the body at least `body_guard_m` away: `follow_hand`, as the reactive
-///    law;
+/// 4. p_h ∈ V_OS and the body at least `body_guard_m` away, and no reach toward none of
+///    the meeting spheres under way: `follow_hand`, as the reactive law (after such a reach
+///    has ended, a hand resting in V_OS is followed again);
 /// 5. otherwise (the person in view but not reaching toward a meeting sphere, or the body
 ///    near the arm): the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
 ///    cap when the body is near), or `Brake(OutsideOperationalSpace)` (hold) once within
@@ -136,7 +170,12 @@ pub(super) fn anticipate(
         return Gate::Brake(ControlStatus::StaleInput);
     };
     let body_clear = body_m >= pr.body_guard_m;
+    // A reach toward none of the meeting spheres: stay at (or go back to) the ready point.
+    let toward_none = predictor
+        .prediction()
+        .is_some_and(|p| heading_for_no_meeting_sphere(p, input.hand, workspace));
     if let Some(p) = predictor.prediction()
+        && !toward_none
         && p.meeting_sphere.is_some()
         && p.confidence >= pr.min_confidence
         && body_clear
@@ -149,7 +188,7 @@ pub(super) fn anticipate(
             predicted: true,
         };
     }
-    if input.in_operational_space && body_clear {
+    if input.in_operational_space && body_clear && !toward_none {
         return follow_hand;
     }
     let ready = Point3::from(pr.ready_point_m);
@@ -194,16 +233,89 @@ mod tests {
 
     /// A predictor fed an exact minimum-jerk reach toward sphere `i` up to `fraction` of it.
     fn predictor_toward(ws: &Workspace, i: usize, fraction: f64) -> ReachPredictor {
-        let mut p = ReachPredictor::default();
         let c = ws.meeting_spheres[i].center_m;
         let start = c + Vector3::new(0.40, 0.15 * c.y.signum(), -0.40);
+        predictor_along(ws, start, c, 1.0, fraction)
+    }
+
+    /// A predictor fed an exact minimum-jerk reach of `duration_s` from rest at `start` to
+    /// `end` (m, world) up to `fraction` of it, after 0.5 s at rest.
+    fn predictor_along(
+        ws: &Workspace,
+        start: Point3,
+        end: Point3,
+        duration_s: f64,
+        fraction: f64,
+    ) -> ReachPredictor {
+        let mut p = ReachPredictor::default();
         let cfg = PredictiveConfig::default();
-        for k in 0..=((0.5 + fraction) * 30.0) as usize {
+        for k in 0..=((0.5 + fraction * duration_s) * 30.0) as usize {
             let t = k as f64 / 30.0;
-            let s = crate::predict::minimum_jerk_fraction(t - 0.5);
-            p.observe(t, Some(start + (c - start) * s), &ws.meeting_spheres, &cfg);
+            let s = crate::predict::minimum_jerk_fraction((t - 0.5) / duration_s);
+            p.observe(
+                t,
+                Some(start + (end - start) * s),
+                &ws.meeting_spheres,
+                &cfg,
+            );
         }
         p
+    }
+
+    #[test]
+    fn a_reach_toward_none_of_the_meeting_spheres_leaves_the_tool_at_the_ready_point() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        // The default minimum-jerk person's resting right hand, standing at x = 1.0 m.
+        let rest = Point3::new(0.95, 0.29, 0.15);
+        let (mut named, mut checked) = (0, 0);
+        for (what, end) in [
+            ("scratching the head", Point3::new(1.0, 0.1, 0.85)),
+            ("reaching to the table", Point3::new(0.78, 0.42, 0.02)),
+            ("reaching sideways", Point3::new(1.0, 0.75, 0.3)),
+        ] {
+            for fraction in [0.25, 0.5, 0.75] {
+                let pred = predictor_along(&ws, rest, end, 1.0, fraction);
+                let Some(pr) = pred.prediction() else {
+                    continue;
+                };
+                checked += 1;
+                named += usize::from(pr.meeting_sphere.is_some());
+                // The sensed hand on the way.
+                let hand = rest + (end - rest) * crate::predict::minimum_jerk_fraction(fraction);
+                assert!(
+                    heading_for_no_meeting_sphere(pr, &hand, &ws),
+                    "{what} at {fraction}: {pr:?}"
+                );
+                // Wherever it is (in V_OS or not), the ready point.
+                for in_os in [false, true] {
+                    assert_eq!(
+                        anticipate(&pred, &p, &ws, &input(&hand, &ready, in_os), FOLLOW),
+                        Gate::Brake(ControlStatus::OutsideOperationalSpace),
+                        "{what} at {fraction}"
+                    );
+                }
+            }
+        }
+        assert!(checked >= 6, "only {checked} predictions");
+        // The posterior alone names a sphere for such reaches: the gate is what keeps the
+        // tool back.
+        assert!(named > 0);
+        // A reach toward each meeting sphere is not "none", from a quarter of the way on.
+        for i in 0..ws.meeting_spheres.len() {
+            for fraction in [0.25, 0.5, 0.75] {
+                let pred = predictor_toward(&ws, i, fraction);
+                let c = ws.meeting_spheres[i].center_m;
+                let start = c + Vector3::new(0.40, 0.15 * c.y.signum(), -0.40);
+                let hand = start + (c - start) * crate::predict::minimum_jerk_fraction(fraction);
+                if let Some(pr) = pred.prediction() {
+                    assert!(
+                        !heading_for_no_meeting_sphere(pr, &hand, &ws),
+                        "{i} {fraction}"
+                    );
+                }
+            }
+        }
     }
 
     /// The input of one tick: the body clear (0.5 m from every link), the zone without

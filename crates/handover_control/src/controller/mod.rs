@@ -49,7 +49,9 @@ mod sum;
 mod tcp_cap;
 mod whole_arm;
 
-pub use anticipation::MEETING_ZONE_HYSTERESIS_M;
+pub use anticipation::{
+    MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, heading_for_no_meeting_sphere,
+};
 pub use input::{ControllerInput, HumanSensing};
 pub use output::{ClosestPair, ControlTerms, ControllerOutput, LinkTerm, SsmReport};
 pub use state::ControllerState;
