@@ -9,7 +9,7 @@ use crate::predict::ReachPredictor;
 
 /// Width (m) of the hysteresis band of the first rule's meeting zone: once the sensed hand
 /// was inside a meeting sphere V_MP, it counts as inside until it is farther than
-/// `radius + MEETING_ZONE_HYSTERESIS_M` from every sphere's center ([`in_meeting_zone`]).
+/// `radius + MEETING_ZONE_HYSTERESIS_M` from every sphere's center (`in_meeting_zone`).
 /// Without it a hand resting on a sphere's surface would switch the approach between the
 /// sensed hand (inside) and the ready point (outside, where the receiving forearm counts for
 /// the body guard again) from frame to frame. 0.03 m: the fused hand's frame-to-frame
