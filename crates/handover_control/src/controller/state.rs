@@ -42,8 +42,9 @@ pub struct ControllerState {
     pub home_position: Option<Point3>,
     /// The online reach predictor (predictive mode only).
     pub predictor: ReachPredictor,
-    /// The predictive approach's meeting zone of the last tick (with its hysteresis,
-    /// [`crate::MEETING_ZONE_HYSTERESIS_M`]; predictive mode only).
+    /// The predictive approach's meeting zone, with its hysteresis
+    /// ([`crate::MEETING_ZONE_HYSTERESIS_M`]), as of the last approach tick with a usable
+    /// hand (predictive mode only).
     pub in_meeting_zone: bool,
     /// The minimum-jerk speed profile's last commanded linear velocity (m/s) and its
     /// change per second (m/s²); zero after a brake.
