@@ -14,7 +14,9 @@
 //!    elsewhere for [`REST_SAMPLES`] ticks; a reach begins when the hand is farther than
 //!    `onset_distance_m` from `r` and faster
 //!    than `onset_speed_m_s` (speed over the last [`SPEED_BASELINE`] samples) on two ticks in
-//!    a row; the onset sample is the last one within `onset_distance_m / 2` of `r`;
+//!    a row; the onset sample is the last one within `onset_distance_m / 2` of `r`, and the
+//!    buffer then keeps only the [`REST_SAMPLES`] before it (all the fit reads; the reach
+//!    has the rest of the buffer before it is thinned);
 //! 2. **fit**: on at most [`MAX_FIT_SAMPLES`] samples from [`REST_SAMPLES`] before the onset
 //!    to the newest (evenly thinned; the resting samples pin t0), for given `(t0, D)` the
 //!    rest point `r` and the displacement `Δ` are linear least squares on `[1, s_i]`
@@ -467,6 +469,17 @@ impl ReachPredictor {
                     while o > 0 && (self.points[o] - rest).norm() > 0.5 * config.onset_distance_m {
                         o -= 1;
                     }
+                    // Keep only the `REST_SAMPLES` before the onset (all the fit reads): an
+                    // onset found in a nearly full buffer would otherwise leave fewer than
+                    // `MIN_FIT_SAMPLES` after it once the reach's thinning starts, and the
+                    // predictor would never fit (nor see the reach end).
+                    let from = o.saturating_sub(REST_SAMPLES);
+                    if from > 0 {
+                        self.times_s.copy_within(from..self.len, 0);
+                        self.points.copy_within(from..self.len, 0);
+                        self.len -= from;
+                    }
+                    let o = o - from;
                     self.rest = rest;
                     self.onset = Some(o);
                     self.slow_ticks = 0;
@@ -737,10 +750,21 @@ mod tests {
         noise_m: f64,
         at: &[f64],
     ) -> Vec<Option<ReachPrediction>> {
+        run_reach_after_rest(start, end, duration, noise_m, at, 0.5)
+    }
+
+    /// [`run_reach`] after `rest_s` of rest.
+    fn run_reach_after_rest(
+        start: Point3,
+        end: Point3,
+        duration: f64,
+        noise_m: f64,
+        at: &[f64],
+        rest_s: f64,
+    ) -> Vec<Option<ReachPrediction>> {
         let ws = Workspace::default();
         let cfg = PredictiveConfig::default();
         let mut pr = ReachPredictor::default();
-        let rest_s = 0.5;
         let mut out = vec![None; at.len()];
         let mut k = 0u64;
         // A fixed pseudo-random sequence (no RNG dependency needed).
@@ -949,6 +973,27 @@ mod tests {
             all[0].is_none(),
             "the reach ended and the prediction is dropped"
         );
+    }
+
+    #[test]
+    fn an_onset_found_in_a_nearly_full_buffer_still_fits() {
+        // The resting hand fills the buffer (it is trimmed only when full), so depending on
+        // how long the person rests the onset falls anywhere in it, the last slots included.
+        // Every rest length of a whole buffer's span, tick by tick: a prediction at 50 and
+        // 80 % of the reach, and the reach's end drops it.
+        let ws = Workspace::default();
+        let end = ws.meeting_spheres[0].center_m;
+        let start = Point3::new(0.95, 0.37, 0.15);
+        for k in 0..PREDICTOR_CAPACITY {
+            // Half a tick off the 30 Hz grid, so that each fraction falls clearly in one tick.
+            let rest_s = 3.0 + (k as f64 + 0.5) / 30.0;
+            let p = run_reach_after_rest(start, end, 1.0, 0.0, &[0.5, 0.8, 1.4], rest_s);
+            for q in &p[..2] {
+                let q = q.unwrap_or_else(|| panic!("no prediction after {rest_s:.3} s of rest"));
+                assert!((q.endpoint_m - end).norm() < 0.01, "{rest_s}: {q:?}");
+            }
+            assert!(p[2].is_none(), "{rest_s}: the reach did not end");
+        }
     }
 
     #[test]
