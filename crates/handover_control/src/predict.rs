@@ -48,7 +48,10 @@
 //! reach ends when the hand is slower than `rest_speed_m_s` on four ticks in a row past 80 %
 //! of the fitted duration, on 15 ticks in a row anywhere, or once the fitted progress exceeds
 //! [`MAX_PROGRESS`]; then the prediction is dropped and the predictor
-//! waits for the next onset. A missing hand sample changes nothing. No allocation: the
+//! waits for the next onset. A fitted progress past [`MAX_PROGRESS`] while the hand is still
+//! faster than `onset_speed_m_s` (and not slowed as above) is no end but a new reach (a short
+//! movement before the reach, such as a hand drawn back first): it begins at once at the
+//! sample [`MIN_FIT_SAMPLES`] back, so the prediction goes on without a gap. A missing hand sample changes nothing. No allocation: the
 //! samples live in a fixed buffer of [`PREDICTOR_CAPACITY`]; a longer reach is thinned (every
 //! other sample after the onset dropped).
 
@@ -425,6 +428,24 @@ impl ReachPredictor {
         self.len += 1;
     }
 
+    /// Begins a reach at the sample `o` from the rest point `rest` (the next fit searches
+    /// afresh). Keeps only the [`REST_SAMPLES`] before the onset (all the fit reads): an
+    /// onset found in a nearly full buffer would otherwise leave fewer than
+    /// [`MIN_FIT_SAMPLES`] after it once the reach's thinning starts, and the predictor would
+    /// never fit (nor see the reach end).
+    fn start_reach(&mut self, o: usize, rest: Point3) {
+        let from = o.saturating_sub(REST_SAMPLES);
+        if from > 0 {
+            self.times_s.copy_within(from..self.len, 0);
+            self.points.copy_within(from..self.len, 0);
+            self.len -= from;
+        }
+        self.rest = rest;
+        self.onset = Some(o - from);
+        self.slow_ticks = 0;
+        self.warm = None;
+    }
+
     /// Feeds the hand sample of time `t_s` (s; `None` = no usable hand this tick) and updates
     /// the prediction against `meeting_spheres`. Samples must come in time order (an older
     /// or equal time is ignored).
@@ -469,21 +490,7 @@ impl ReachPredictor {
                     while o > 0 && (self.points[o] - rest).norm() > 0.5 * config.onset_distance_m {
                         o -= 1;
                     }
-                    // Keep only the `REST_SAMPLES` before the onset (all the fit reads): an
-                    // onset found in a nearly full buffer would otherwise leave fewer than
-                    // `MIN_FIT_SAMPLES` after it once the reach's thinning starts, and the
-                    // predictor would never fit (nor see the reach end).
-                    let from = o.saturating_sub(REST_SAMPLES);
-                    if from > 0 {
-                        self.times_s.copy_within(from..self.len, 0);
-                        self.points.copy_within(from..self.len, 0);
-                        self.len -= from;
-                    }
-                    let o = o - from;
-                    self.rest = rest;
-                    self.onset = Some(o);
-                    self.slow_ticks = 0;
-                    self.warm = None;
+                    self.start_reach(o, rest);
                 } else {
                     self.rest = rest;
                     self.prediction = None;
@@ -495,9 +502,16 @@ impl ReachPredictor {
                 self.slow_ticks = if slow { self.slow_ticks + 1 } else { 0 };
                 let late = self.prediction.is_some_and(|p| p.progress >= 0.8);
                 let over = self.prediction.is_some_and(|p| p.progress >= MAX_PROGRESS);
-                if (late && self.slow_ticks >= 4 || self.slow_ticks >= 15 || over)
-                    && self.len - o >= MIN_FIT_SAMPLES
-                {
+                let stopped = late && self.slow_ticks >= 4 || self.slow_ticks >= 15;
+                let moving = speed.is_some_and(|v| v > config.onset_speed_m_s);
+                if over && !stopped && moving && self.len - o >= MIN_FIT_SAMPLES {
+                    // The fitted reach is over but the hand still moves fast (a short
+                    // movement before the reach, or a reach that changed its mind): a new
+                    // reach begins here, at once, with its first fit on the last
+                    // `MIN_FIT_SAMPLES` samples (no rest to wait for).
+                    let o = self.len - MIN_FIT_SAMPLES;
+                    self.start_reach(o, self.points[o]);
+                } else if (stopped || over) && self.len - o >= MIN_FIT_SAMPLES {
                     // The reach has ended: wait for the next one.
                     self.onset = None;
                     self.fast_ticks = 0;
@@ -993,6 +1007,43 @@ mod tests {
                 assert!((q.endpoint_m - end).norm() < 0.01, "{rest_s}: {q:?}");
             }
             assert!(p[2].is_none(), "{rest_s}: the reach did not end");
+        }
+    }
+
+    #[test]
+    fn a_hand_drawn_back_before_the_reach_is_predicted_without_a_gap() {
+        // The hand first moves 0.1 m away from the spheres and back (a half sine in x over
+        // `lead` s) and reaches for sphere 1 as it comes back, without resting in between.
+        // The first movement's fit runs out while the hand is still fast: the predictor
+        // starts the next reach at once, so there is a prediction on every tick from the
+        // first one until near the reach's end (the hand slows there).
+        let ws = Workspace::default();
+        let cfg = PredictiveConfig::default();
+        let end = ws.meeting_spheres[1].center_m;
+        let start = Point3::new(0.9, 0.55, 0.02);
+        for (lead, duration) in [(0.6, 1.0), (0.8, 1.5), (0.5, 0.8)] {
+            let mut pr = ReachPredictor::default();
+            let (rest_s, reach_s) = (0.5, 0.5 + 0.5 * lead);
+            let mut first = None;
+            let mut gaps = 0;
+            for k in 0..=((reach_s + 0.9 * duration) * 30.0) as usize {
+                let t = k as f64 / 30.0;
+                let bump = if t > rest_s && t < rest_s + lead {
+                    0.1 * (std::f64::consts::PI * (t - rest_s) / lead).sin()
+                } else {
+                    0.0
+                };
+                let s = minimum_jerk_fraction((t - reach_s) / duration);
+                let p = start + Vector3::new(bump, 0.0, 0.0) + (end - start) * s;
+                let got = pr.observe(t, Some(p), &ws.meeting_spheres, &cfg).is_some();
+                match (got, first) {
+                    (true, None) => first = Some(t),
+                    (false, Some(_)) => gaps += 1,
+                    _ => {}
+                }
+            }
+            assert!(first.is_some_and(|t| t < reach_s), "{lead}: {first:?}");
+            assert_eq!(gaps, 0, "{lead}/{duration}: ticks without a prediction");
         }
     }
 
