@@ -412,8 +412,9 @@ pub struct PredictiveConfig {
     /// (`handover_sim`'s `tests/predictive.rs`), and a person at rest is farther from it than
     /// the protective separation distance at rest (`tests/experiment.rs`).
     pub ready_point_m: [f64; 3],
-    /// Confidence (0–1) of the predicted meeting sphere from which the tool moves toward
-    /// the predicted hand-over point. Default 0.6.
+    /// Confidence (0–1) of the predicted meeting volume (the named sphere and those connected
+    /// to it by overlaps, `ReachPrediction::volume_confidence`) from which the tool moves
+    /// toward the predicted hand-over point. Default 0.6.
     pub min_confidence: f64,
     /// Extra stop distance (m, ≥ 0) from a **predicted** hand-over point, added to
     /// `R_H + k σ_hand`: the tool waits a little farther out until the sensed hand is there.

@@ -39,8 +39,15 @@
 //!    the named sphere's estimate is `endpoint_with_prior_m` with its σ
 //!    (`endpoint_sigma_m`). An exact minimum-jerk reach toward a center passes through it,
 //!    so the estimate is that center exactly;
-//! 4. **hand-over point**: the prior-pulled endpoint, within the named sphere's inner half
-//!    (within `R_MP / 2` of its center);
+//! 4. **hand-over point**: overlapping spheres form one meeting volume
+//!    ([`meeting_volume`]), and within it the line says little about which sphere's part
+//!    the hand stops in (the default's upper and lower spheres on each side share x and y;
+//!    a hand rising from below passes through the lower one first). The hand-over point is
+//!    the posterior mean over the named sphere's volume,
+//!    `Σ_{j∈V} w_j e_j / Σ_{j∈V} w_j` (w_j the sphere's posterior weight, e_j its estimate
+//!    within its inner half, within `R_MP / 2` of its center), and the volume's posterior
+//!    `Σ_{j∈V} w_j / Σ_j w_j` is `volume_confidence`. Disjoint volumes are not mixed (a
+//!    mean between them would be in neither);
 //! 5. **arrival**: the fit's `t0 + D` while its endpoint is within 3 σ of the prior-pulled
 //!    one, else the time to go along the path ([`minimum_jerk_time_to_go`]).
 //!
@@ -192,6 +199,30 @@ fn line_map(
     )
 }
 
+/// The meeting volume of sphere `i`: the spheres connected to it through overlaps
+/// (`|c_a − c_b| < r_a + r_b`, transitively), as a bit mask over `spheres` (at most
+/// [`MAX_MEETING_SPHERES`]; bit `i` always set).
+pub fn meeting_volume(spheres: &[Sphere], i: usize) -> u32 {
+    let n = spheres.len().min(MAX_MEETING_SPHERES);
+    let mut volume = 1u32 << i;
+    loop {
+        let before = volume;
+        for a in 0..n {
+            if before & (1 << a) == 0 {
+                continue;
+            }
+            for (b, s) in spheres.iter().enumerate().take(n) {
+                if (spheres[a].center_m - s.center_m).norm() < spheres[a].radius_m + s.radius_m {
+                    volume |= 1 << b;
+                }
+            }
+        }
+        if volume == before {
+            return volume;
+        }
+    }
+}
+
 /// Phases τ searched by [`minimum_jerk_time_to_go`] (evenly in (0, 1)).
 pub const TIME_TO_GO_PHASES: usize = 39;
 
@@ -264,8 +295,13 @@ pub struct ReachPrediction {
     pub meeting_sphere: Option<usize>,
     /// Posterior probability (0–1) of `meeting_sphere`.
     pub confidence: f64,
-    /// The predicted hand-over point (m, world): `endpoint_with_prior_m` within half the
-    /// named sphere's radius of its center (the fitted endpoint without a sphere).
+    /// Posterior probability (0–1) of the named sphere's meeting volume: the sum over the
+    /// spheres connected to `meeting_sphere` by overlaps ([`meeting_volume`]); 0 without a
+    /// sphere. At least `confidence`.
+    pub volume_confidence: f64,
+    /// The predicted hand-over point (m, world): the posterior mean, over the spheres of the
+    /// named sphere's meeting volume, of each sphere's endpoint estimate within half its
+    /// radius of its center (module docs, step 4); the fitted endpoint without a sphere.
     pub target_m: Point3,
 }
 
@@ -719,18 +755,30 @@ impl ReachPredictor {
             }
             _ => t0 + duration,
         };
-        let target = match meeting_sphere {
+        // Hand-over point: the posterior mean over the named sphere's meeting volume of each
+        // sphere's estimate within its inner half.
+        let (target, volume_confidence) = match meeting_sphere {
             Some(i) => {
-                let s = &spheres[i];
-                let off = endpoint_with_prior - s.center_m;
-                let lim = 0.5 * s.radius_m;
-                if off.norm() > lim {
-                    s.center_m + off * (lim / off.norm())
-                } else {
-                    endpoint_with_prior
+                let volume = meeting_volume(&spheres[..count], i);
+                let (mut acc, mut w_volume) = (Vector3::zeros(), 0.0);
+                for (j, (s, m)) in spheres.iter().zip(&maps).enumerate().take(count) {
+                    let w = (m.2 - max_ll).exp();
+                    if volume & (1 << j) == 0 || !w.is_finite() {
+                        continue;
+                    }
+                    let off = m.0 - s.center_m;
+                    let lim = 0.5 * s.radius_m;
+                    let inner = if off.norm() > lim {
+                        s.center_m + off * (lim / off.norm())
+                    } else {
+                        m.0
+                    };
+                    acc += inner.coords * w;
+                    w_volume += w;
                 }
+                (Point3::from(acc / w_volume), w_volume / total)
             }
-            None => endpoint,
+            None => (endpoint, 0.0),
         };
         Some(ReachPrediction {
             onset_s: t0,
@@ -744,6 +792,7 @@ impl ReachPredictor {
             rms_residual_m: (f.residual.max(0.0) / m as f64).sqrt(),
             meeting_sphere,
             confidence,
+            volume_confidence,
             target_m: target,
         })
     }
@@ -1045,6 +1094,57 @@ mod tests {
             assert!(first.is_some_and(|t| t < reach_s), "{lead}: {first:?}");
             assert_eq!(gaps, 0, "{lead}/{duration}: ticks without a prediction");
         }
+    }
+
+    #[test]
+    fn meeting_volumes_are_the_spheres_connected_by_overlaps() {
+        // The default: the upper and lower sphere on each side overlap (0.30 and 0.28 m
+        // apart, R = 0.2 m), the two sides do not (0.44 m apart).
+        let ws = Workspace::default();
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 0), 0b0011);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 1), 0b0011);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 2), 0b1100);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 3), 0b1100);
+        // A chain a–b–c (a and c apart) is one volume; touching is not overlapping.
+        let s = |x: f64| Sphere {
+            center_m: Point3::new(x, 0.0, 0.0),
+            radius_m: 0.1,
+        };
+        let chain = [s(0.0), s(0.15), s(0.3), s(0.5)];
+        assert_eq!(meeting_volume(&chain, 0), 0b0111);
+        assert_eq!(meeting_volume(&chain, 2), 0b0111);
+        assert_eq!(meeting_volume(&chain, 3), 0b1000);
+    }
+
+    #[test]
+    fn the_hand_over_point_is_the_posterior_mean_over_the_meeting_volume() {
+        // A reach whose tangent passes half-way between the two overlapping spheres of one
+        // side: the hand-over point lies between their centers (the convex hull of the
+        // volume's inner halves), nearer the likelier one, and the volume is at least as
+        // likely as its likeliest sphere; a reach straight at a center of a volume whose
+        // other sphere is far off the line is that center.
+        let ws = Workspace::default();
+        let (c0, c1) = (
+            ws.meeting_spheres[0].center_m,
+            ws.meeting_spheres[1].center_m,
+        );
+        let mid = Point3::from((c0.coords + c1.coords) * 0.5);
+        let start = Point3::new(0.95, 0.3, mid.z);
+        let p = run_reach(start, mid, 1.0, 0.0, &[0.5])[0].expect("a prediction");
+        let i = p.meeting_sphere.expect("a sphere");
+        assert!(i <= 1, "{i}");
+        assert!(p.volume_confidence >= p.confidence);
+        assert!(p.volume_confidence > 0.9, "{}", p.volume_confidence);
+        // Between the centers in z, and on the named one's side of the middle.
+        let along = (p.target_m - c1).dot(&(c0 - c1)) / (c0 - c1).norm_squared();
+        assert!((0.0..=1.0).contains(&along), "{along}");
+        assert!((i == 0) == (along >= 0.5), "{i}: {along}");
+        assert!(
+            p.target_m.z > c1.z + 0.02 && p.target_m.z < c0.z - 0.02,
+            "{p:?}"
+        );
+        // Each sphere's own estimate is pulled toward its center, the mean of the two less.
+        assert!((p.target_m.z - mid.z).abs() < (p.endpoint_with_prior_m.z - mid.z).abs());
     }
 
     #[test]

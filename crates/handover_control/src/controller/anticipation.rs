@@ -29,10 +29,11 @@ pub(super) struct AnticipationInput<'a> {
 /// 1. the sensed hand inside a meeting sphere V_MP, or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
-/// 2. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, and the
-///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
-///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
-///    approach's cap;
+/// 2. a prediction naming a meeting sphere whose meeting volume (the spheres connected to it
+///    by overlaps) has a posterior `volume_confidence` ≥ `min_confidence`, and the sensed
+///    body at least `body_guard_m` from every link: follow the predicted hand-over point
+///    `target_m` (the posterior mean over that volume) to the stop distance
+///    `R_H + k σ_hand + prediction_margin_m` at the approach's cap;
 /// 3. p_h ∈ V_OS and the body at least `body_guard_m` away: `follow_hand`, as the reactive
 ///    law;
 /// 4. otherwise (the person in view but not reaching toward a meeting sphere, or the body
@@ -67,7 +68,7 @@ pub(super) fn anticipate(
         .is_none_or(|d| d >= pr.body_guard_m);
     if let Some(p) = predictor.prediction()
         && p.meeting_sphere.is_some()
-        && p.confidence >= pr.min_confidence
+        && p.volume_confidence >= pr.min_confidence
         && body_clear
     {
         return Gate::Follow {
