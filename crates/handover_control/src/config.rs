@@ -400,17 +400,21 @@ pub enum SpeedProfile {
 pub struct PredictiveConfig {
     /// The ready (standby) point of the tool (m, world): where it waits while the person is
     /// in view but not reaching, and where the retreat returns; the ready pose
-    /// ([`crate::ready_configuration`]) puts the tool there. Default (0.40, 0.0, 0.46): on the
-    /// robot's side of the four default meeting spheres, 0.31–0.34 m from their centers
-    /// (between them in y and at their mid height 0.45 m in z, 0.20 m nearer the robot than
-    /// their plane x = 0.6 m) and outside all of them. It is that far back because a person
+    /// ([`crate::ready_configuration`]) puts the tool there. Default (0.45, 0.0, 0.60): on the
+    /// robot's side of the four default meeting spheres, 0.27 m from the two upper centers
+    /// and 0.40 m from the two lower ones (between them in y, at the upper ones' height, 0.15
+    /// m nearer the robot than their plane x = 0.6 m) and outside all of them. A person
     /// standing behind the table edge lifts the hand from below the table top and sweeps the
-    /// hand and forearm up in front of the spheres: at the earlier (0.50, 0.0, 0.45) test 1's
-    /// rising hand passed 0.03 m from the waiting arm, which at 0.25 m/s cannot get out of
-    /// the way of a 0.4 s reach. From (0.40, 0.0, 0.46) the arm standing still stays at least
-    /// `body_guard_m` from the true body of every default reach at every speed
-    /// (`handover_sim`'s `tests/predictive.rs`), and a person at rest is farther from it than
-    /// the protective separation distance at rest (`tests/experiment.rs`).
+    /// hand and forearm up in front of the spheres, so the point must stay out of that path:
+    /// at (0.50, 0.0, 0.45) test 1's rising hand passed 0.03 m from the waiting arm, which at
+    /// 0.25 m/s cannot get out of the way of a 0.4 s reach. From (0.45, 0.0, 0.60) the arm
+    /// standing still stays at least `body_guard_m` from the true body of every default
+    /// reach at every speed (`handover_sim`'s `tests/predictive.rs`; closest 0.135 m, test 1,
+    /// against 0.125 m from the earlier (0.40, 0.0, 0.46)), and a person at rest is farther
+    /// from it than the protective separation distance at rest (`tests/experiment.rs`). Being
+    /// nearer the spheres and level with the upper ones, it shortens the way to a hand that
+    /// rises past the lower sphere to the upper one (test 1 at 1.0 T: 0.59 T of wait against
+    /// 1.23 T from the earlier point).
     pub ready_point_m: [f64; 3],
     /// Confidence (0–1) of the predicted meeting volume (the named sphere and those connected
     /// to it by overlaps, `ReachPrediction::volume_confidence`) from which the tool moves
@@ -452,7 +456,7 @@ pub struct PredictiveConfig {
 impl Default for PredictiveConfig {
     fn default() -> Self {
         Self {
-            ready_point_m: [0.40, 0.0, 0.46],
+            ready_point_m: [0.45, 0.0, 0.60],
             min_confidence: 0.6,
             prediction_margin_m: 0.02,
             guard_m: 0.10,

@@ -46,8 +46,9 @@
 //!    the posterior mean over the named sphere's volume,
 //!    `Σ_{j∈V} w_j e_j / Σ_{j∈V} w_j` (w_j the sphere's posterior weight, e_j its estimate
 //!    within its inner half, within `R_MP / 2` of its center), and the volume's posterior
-//!    `Σ_{j∈V} w_j / Σ_j w_j` is `volume_confidence`. Disjoint volumes are not mixed (a
-//!    mean between them would be in neither);
+//!    `Σ_{j∈V} w_j / Σ_j w_j` is `volume_confidence` (0 while the hand moves away from the
+//!    hand-over point). Disjoint volumes are not mixed (a mean between them would be in
+//!    neither);
 //! 5. **arrival**: the fit's `t0 + D` while its endpoint is within 3 σ of the prior-pulled
 //!    one, else the time to go along the path ([`minimum_jerk_time_to_go`]).
 //!
@@ -296,8 +297,10 @@ pub struct ReachPrediction {
     /// Posterior probability (0–1) of `meeting_sphere`.
     pub confidence: f64,
     /// Posterior probability (0–1) of the named sphere's meeting volume: the sum over the
-    /// spheres connected to `meeting_sphere` by overlaps ([`meeting_volume`]); 0 without a
-    /// sphere. At least `confidence`.
+    /// spheres connected to `meeting_sphere` by overlaps ([`meeting_volume`]), at least
+    /// `confidence`; 0 without a sphere, and 0 while the hand's direction of motion (over the
+    /// last [`TANGENT_WINDOW_S`]) points away from `target_m` (`(target − p)·u ≤ 0`: the hand
+    /// is not reaching for it).
     pub volume_confidence: f64,
     /// The predicted hand-over point (m, world): the posterior mean, over the spheres of the
     /// named sphere's meeting volume, of each sphere's endpoint estimate within half its
@@ -776,7 +779,10 @@ impl ReachPredictor {
                     acc += inner.coords * w;
                     w_volume += w;
                 }
-                (Point3::from(acc / w_volume), w_volume / total)
+                let target = Point3::from(acc / w_volume);
+                // A hand moving away from the hand-over point is not reaching for it.
+                let approaching = line.is_none_or(|(u, _, _)| (target - p_now).dot(&u) > 0.0);
+                (target, if approaching { w_volume / total } else { 0.0 })
             }
             None => (endpoint, 0.0),
         };

@@ -273,7 +273,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// The predictive tests that miss the 0.5 T target at 1.0 T, with the wait (units of T) they
 /// are held to instead (README, "Anticipation", "Not met").
-const KNOWN_MISSES_T: [(&str, f64); 1] = [("test1", 1.3)];
+const KNOWN_MISSES_T: [(&str, f64); 1] = [("test1", 0.6)];
 
 #[test]
 fn the_predictive_mode_cuts_the_wait_and_keeps_every_limit() {
@@ -290,11 +290,10 @@ fn the_predictive_mode_cuts_the_wait_and_keeps_every_limit() {
         assert_eq!(r.violations.total(), 0, "{}", r.name);
         // At the original speed the person waits at most 0.5 T in the predictive mode, in
         // every test of both sets (issue 15), but for the miss README states (with people
-        // standing behind the table edge): test 1, whose floor from the ready point is
-        // already 0.27 s = 0.37 T and whose hand rises through the right waist sphere, so
-        // the predictor first names that one and the shoulder sphere only late in the reach
-        // (a wrong prediction costs time); it is held to its measured wait and must beat the
-        // reactive one.
+        // standing behind the table edge): test 1 (0.59 T), whose hand rises from below the
+        // table through the right waist sphere to the shoulder one and sweeps hand and
+        // forearm past the waiting arm (the body guard and the avoidance hold the tool for
+        // about 0.2 s); it is held to its measured wait and must beat the reactive one.
         if r.speed_factor == 1.0 {
             let t = p.metrics.waiting_time_t.unwrap();
             let reactive_t = r.metrics.waiting_time_t.unwrap();
