@@ -1154,6 +1154,25 @@ mod tests {
     }
 
     #[test]
+    fn a_hand_moving_away_from_the_hand_over_point_gives_no_volume_confidence() {
+        // A reach from in front of the right spheres away from them (toward the person): the
+        // spheres still get a posterior (the nearest side is named), but the hand is not
+        // reaching for them, so the volume's confidence is 0 and the tool does not move.
+        let ws = Workspace::default();
+        let start = Point3::new(0.75, 0.22, 0.45);
+        let end = Point3::new(1.15, 0.35, 0.25);
+        for q in run_reach(start, end, 1.0, 0.0, &[0.3, 0.5, 0.75]) {
+            let q = q.expect("a prediction");
+            assert!(q.meeting_sphere.is_some_and(|i| i <= 1), "{q:?}");
+            assert!(q.confidence > 0.0);
+            assert_eq!(q.volume_confidence, 0.0, "{q:?}");
+        }
+        // The same path the other way: toward the spheres, a confident volume.
+        let back = run_reach(end, start, 1.0, 0.0, &[0.5])[0].expect("a prediction");
+        assert!(back.volume_confidence >= 0.6, "{back:?}");
+    }
+
+    #[test]
     fn a_long_reach_is_thinned_without_losing_the_fit() {
         let ws = Workspace::default();
         let end = ws.meeting_spheres[2].center_m;
