@@ -1158,7 +1158,6 @@ mod tests {
         // A reach from in front of the right spheres away from them (toward the person): the
         // spheres still get a posterior (the nearest side is named), but the hand is not
         // reaching for them, so the volume's confidence is 0 and the tool does not move.
-        let ws = Workspace::default();
         let start = Point3::new(0.75, 0.22, 0.45);
         let end = Point3::new(1.15, 0.35, 0.25);
         for q in run_reach(start, end, 1.0, 0.0, &[0.3, 0.5, 0.75]) {
