@@ -14,7 +14,9 @@
 //!    elsewhere for [`REST_SAMPLES`] ticks; a reach begins when the hand is farther than
 //!    `onset_distance_m` from `r` and faster
 //!    than `onset_speed_m_s` (speed over the last [`SPEED_BASELINE`] samples) on two ticks in
-//!    a row; the onset sample is the last one within `onset_distance_m / 2` of `r`;
+//!    a row; the onset sample is the last one within `onset_distance_m / 2` of `r`, and the
+//!    buffer then keeps only the [`REST_SAMPLES`] before it (all the fit reads; the reach
+//!    has the rest of the buffer before it is thinned);
 //! 2. **fit**: on at most [`MAX_FIT_SAMPLES`] samples from [`REST_SAMPLES`] before the onset
 //!    to the newest (evenly thinned; the resting samples pin t0), for given `(t0, D)` the
 //!    rest point `r` and the displacement `Δ` are linear least squares on `[1, s_i]`
@@ -37,8 +39,16 @@
 //!    the named sphere's estimate is `endpoint_with_prior_m` with its σ
 //!    (`endpoint_sigma_m`). An exact minimum-jerk reach toward a center passes through it,
 //!    so the estimate is that center exactly;
-//! 4. **hand-over point**: the prior-pulled endpoint, within the named sphere's inner half
-//!    (within `R_MP / 2` of its center);
+//! 4. **hand-over point**: overlapping spheres form one meeting volume
+//!    ([`meeting_volume`]), and within it the line says little about which sphere's part
+//!    the hand stops in (the default's upper and lower spheres on each side share x and y;
+//!    a hand rising from below passes through the lower one first). The hand-over point is
+//!    the posterior mean over the named sphere's volume,
+//!    `Σ_{j∈V} w_j e_j / Σ_{j∈V} w_j` (w_j the sphere's posterior weight, e_j its estimate
+//!    within its inner half, within `R_MP / 2` of its center), and the volume's posterior
+//!    `Σ_{j∈V} w_j / Σ_j w_j` is `volume_confidence` (0 while the hand moves away from the
+//!    hand-over point). Disjoint volumes are not mixed (a mean between them would be in
+//!    neither);
 //! 5. **arrival**: the fit's `t0 + D` while its endpoint is within 3 σ of the prior-pulled
 //!    one, else the time to go along the path ([`minimum_jerk_time_to_go`]).
 //!
@@ -46,7 +56,10 @@
 //! reach ends when the hand is slower than `rest_speed_m_s` on four ticks in a row past 80 %
 //! of the fitted duration, on 15 ticks in a row anywhere, or once the fitted progress exceeds
 //! [`MAX_PROGRESS`]; then the prediction is dropped and the predictor
-//! waits for the next onset. A missing hand sample changes nothing. No allocation: the
+//! waits for the next onset. A fitted progress past [`MAX_PROGRESS`] while the hand is still
+//! faster than `onset_speed_m_s` (and not slowed as above) is no end but a new reach (a short
+//! movement before the reach, such as a hand drawn back first): it begins at once at the
+//! sample [`MIN_FIT_SAMPLES`] back, so the prediction goes on without a gap. A missing hand sample changes nothing. No allocation: the
 //! samples live in a fixed buffer of [`PREDICTOR_CAPACITY`]; a longer reach is thinned (every
 //! other sample after the onset dropped).
 
@@ -187,6 +200,30 @@ fn line_map(
     )
 }
 
+/// The meeting volume of sphere `i`: the spheres connected to it through overlaps
+/// (`|c_a − c_b| < r_a + r_b`, transitively), as a bit mask over `spheres` (at most
+/// [`MAX_MEETING_SPHERES`]; bit `i` always set).
+pub fn meeting_volume(spheres: &[Sphere], i: usize) -> u32 {
+    let n = spheres.len().min(MAX_MEETING_SPHERES);
+    let mut volume = 1u32 << i;
+    loop {
+        let before = volume;
+        for a in 0..n {
+            if before & (1 << a) == 0 {
+                continue;
+            }
+            for (b, s) in spheres.iter().enumerate().take(n) {
+                if (spheres[a].center_m - s.center_m).norm() < spheres[a].radius_m + s.radius_m {
+                    volume |= 1 << b;
+                }
+            }
+        }
+        if volume == before {
+            return volume;
+        }
+    }
+}
+
 /// Phases τ searched by [`minimum_jerk_time_to_go`] (evenly in (0, 1)).
 pub const TIME_TO_GO_PHASES: usize = 39;
 
@@ -259,8 +296,15 @@ pub struct ReachPrediction {
     pub meeting_sphere: Option<usize>,
     /// Posterior probability (0–1) of `meeting_sphere`.
     pub confidence: f64,
-    /// The predicted hand-over point (m, world): `endpoint_with_prior_m` within half the
-    /// named sphere's radius of its center (the fitted endpoint without a sphere).
+    /// Posterior probability (0–1) of the named sphere's meeting volume: the sum over the
+    /// spheres connected to `meeting_sphere` by overlaps ([`meeting_volume`]), at least
+    /// `confidence`; 0 without a sphere, and 0 while the hand's direction of motion (over the
+    /// last [`TANGENT_WINDOW_S`]) points away from `target_m` (`(target − p)·u ≤ 0`: the hand
+    /// is not reaching for it).
+    pub volume_confidence: f64,
+    /// The predicted hand-over point (m, world): the posterior mean, over the spheres of the
+    /// named sphere's meeting volume, of each sphere's endpoint estimate within half its
+    /// radius of its center (module docs, step 4); the fitted endpoint without a sphere.
     pub target_m: Point3,
 }
 
@@ -423,6 +467,24 @@ impl ReachPredictor {
         self.len += 1;
     }
 
+    /// Begins a reach at the sample `o` from the rest point `rest` (the next fit searches
+    /// afresh). Keeps only the [`REST_SAMPLES`] before the onset (all the fit reads): an
+    /// onset found in a nearly full buffer would otherwise leave fewer than
+    /// [`MIN_FIT_SAMPLES`] after it once the reach's thinning starts, and the predictor would
+    /// never fit (nor see the reach end).
+    fn start_reach(&mut self, o: usize, rest: Point3) {
+        let from = o.saturating_sub(REST_SAMPLES);
+        if from > 0 {
+            self.times_s.copy_within(from..self.len, 0);
+            self.points.copy_within(from..self.len, 0);
+            self.len -= from;
+        }
+        self.rest = rest;
+        self.onset = Some(o - from);
+        self.slow_ticks = 0;
+        self.warm = None;
+    }
+
     /// Feeds the hand sample of time `t_s` (s; `None` = no usable hand this tick) and updates
     /// the prediction against `meeting_spheres`. Samples must come in time order (an older
     /// or equal time is ignored).
@@ -467,10 +529,7 @@ impl ReachPredictor {
                     while o > 0 && (self.points[o] - rest).norm() > 0.5 * config.onset_distance_m {
                         o -= 1;
                     }
-                    self.rest = rest;
-                    self.onset = Some(o);
-                    self.slow_ticks = 0;
-                    self.warm = None;
+                    self.start_reach(o, rest);
                 } else {
                     self.rest = rest;
                     self.prediction = None;
@@ -482,9 +541,16 @@ impl ReachPredictor {
                 self.slow_ticks = if slow { self.slow_ticks + 1 } else { 0 };
                 let late = self.prediction.is_some_and(|p| p.progress >= 0.8);
                 let over = self.prediction.is_some_and(|p| p.progress >= MAX_PROGRESS);
-                if (late && self.slow_ticks >= 4 || self.slow_ticks >= 15 || over)
-                    && self.len - o >= MIN_FIT_SAMPLES
-                {
+                let stopped = late && self.slow_ticks >= 4 || self.slow_ticks >= 15;
+                let moving = speed.is_some_and(|v| v > config.onset_speed_m_s);
+                if over && !stopped && moving && self.len - o >= MIN_FIT_SAMPLES {
+                    // The fitted reach is over but the hand still moves fast (a short
+                    // movement before the reach, or a reach that changed its mind): a new
+                    // reach begins here, at once, with its first fit on the last
+                    // `MIN_FIT_SAMPLES` samples (no rest to wait for).
+                    let o = self.len - MIN_FIT_SAMPLES;
+                    self.start_reach(o, self.points[o]);
+                } else if (stopped || over) && self.len - o >= MIN_FIT_SAMPLES {
                     // The reach has ended: wait for the next one.
                     self.onset = None;
                     self.fast_ticks = 0;
@@ -692,18 +758,33 @@ impl ReachPredictor {
             }
             _ => t0 + duration,
         };
-        let target = match meeting_sphere {
+        // Hand-over point: the posterior mean over the named sphere's meeting volume of each
+        // sphere's estimate within its inner half.
+        let (target, volume_confidence) = match meeting_sphere {
             Some(i) => {
-                let s = &spheres[i];
-                let off = endpoint_with_prior - s.center_m;
-                let lim = 0.5 * s.radius_m;
-                if off.norm() > lim {
-                    s.center_m + off * (lim / off.norm())
-                } else {
-                    endpoint_with_prior
+                let volume = meeting_volume(&spheres[..count], i);
+                let (mut acc, mut w_volume) = (Vector3::zeros(), 0.0);
+                for (j, (s, m)) in spheres.iter().zip(&maps).enumerate().take(count) {
+                    let w = (m.2 - max_ll).exp();
+                    if volume & (1 << j) == 0 || !w.is_finite() {
+                        continue;
+                    }
+                    let off = m.0 - s.center_m;
+                    let lim = 0.5 * s.radius_m;
+                    let inner = if off.norm() > lim {
+                        s.center_m + off * (lim / off.norm())
+                    } else {
+                        m.0
+                    };
+                    acc += inner.coords * w;
+                    w_volume += w;
                 }
+                let target = Point3::from(acc / w_volume);
+                // A hand moving away from the hand-over point is not reaching for it.
+                let approaching = line.is_none_or(|(u, _, _)| (target - p_now).dot(&u) > 0.0);
+                (target, if approaching { w_volume / total } else { 0.0 })
             }
-            None => endpoint,
+            None => (endpoint, 0.0),
         };
         Some(ReachPrediction {
             onset_s: t0,
@@ -717,6 +798,7 @@ impl ReachPredictor {
             rms_residual_m: (f.residual.max(0.0) / m as f64).sqrt(),
             meeting_sphere,
             confidence,
+            volume_confidence,
             target_m: target,
         })
     }
@@ -737,10 +819,21 @@ mod tests {
         noise_m: f64,
         at: &[f64],
     ) -> Vec<Option<ReachPrediction>> {
+        run_reach_after_rest(start, end, duration, noise_m, at, 0.5)
+    }
+
+    /// [`run_reach`] after `rest_s` of rest.
+    fn run_reach_after_rest(
+        start: Point3,
+        end: Point3,
+        duration: f64,
+        noise_m: f64,
+        at: &[f64],
+        rest_s: f64,
+    ) -> Vec<Option<ReachPrediction>> {
         let ws = Workspace::default();
         let cfg = PredictiveConfig::default();
         let mut pr = ReachPredictor::default();
-        let rest_s = 0.5;
         let mut out = vec![None; at.len()];
         let mut k = 0u64;
         // A fixed pseudo-random sequence (no RNG dependency needed).
@@ -949,6 +1042,133 @@ mod tests {
             all[0].is_none(),
             "the reach ended and the prediction is dropped"
         );
+    }
+
+    #[test]
+    fn an_onset_found_in_a_nearly_full_buffer_still_fits() {
+        // The resting hand fills the buffer (it is trimmed only when full), so depending on
+        // how long the person rests the onset falls anywhere in it, the last slots included.
+        // Every rest length of a whole buffer's span, tick by tick: a prediction at 50 and
+        // 80 % of the reach, and the reach's end drops it.
+        let ws = Workspace::default();
+        let end = ws.meeting_spheres[0].center_m;
+        let start = Point3::new(0.95, 0.37, 0.15);
+        for k in 0..PREDICTOR_CAPACITY {
+            // Half a tick off the 30 Hz grid, so that each fraction falls clearly in one tick.
+            let rest_s = 3.0 + (k as f64 + 0.5) / 30.0;
+            let p = run_reach_after_rest(start, end, 1.0, 0.0, &[0.5, 0.8, 1.4], rest_s);
+            for q in &p[..2] {
+                let q = q.unwrap_or_else(|| panic!("no prediction after {rest_s:.3} s of rest"));
+                assert!((q.endpoint_m - end).norm() < 0.01, "{rest_s}: {q:?}");
+            }
+            assert!(p[2].is_none(), "{rest_s}: the reach did not end");
+        }
+    }
+
+    #[test]
+    fn a_hand_drawn_back_before_the_reach_is_predicted_without_a_gap() {
+        // The hand first moves 0.1 m away from the spheres and back (a half sine in x over
+        // `lead` s) and reaches for sphere 1 as it comes back, without resting in between.
+        // The first movement's fit runs out while the hand is still fast: the predictor
+        // starts the next reach at once, so there is a prediction on every tick from the
+        // first one until near the reach's end (the hand slows there).
+        let ws = Workspace::default();
+        let cfg = PredictiveConfig::default();
+        let end = ws.meeting_spheres[1].center_m;
+        let start = Point3::new(0.9, 0.55, 0.02);
+        for (lead, duration) in [(0.6, 1.0), (0.8, 1.5), (0.5, 0.8)] {
+            let mut pr = ReachPredictor::default();
+            let (rest_s, reach_s) = (0.5, 0.5 + 0.5 * lead);
+            let mut first = None;
+            let mut gaps = 0;
+            for k in 0..=((reach_s + 0.9 * duration) * 30.0) as usize {
+                let t = k as f64 / 30.0;
+                let bump = if t > rest_s && t < rest_s + lead {
+                    0.1 * (std::f64::consts::PI * (t - rest_s) / lead).sin()
+                } else {
+                    0.0
+                };
+                let s = minimum_jerk_fraction((t - reach_s) / duration);
+                let p = start + Vector3::new(bump, 0.0, 0.0) + (end - start) * s;
+                let got = pr.observe(t, Some(p), &ws.meeting_spheres, &cfg).is_some();
+                match (got, first) {
+                    (true, None) => first = Some(t),
+                    (false, Some(_)) => gaps += 1,
+                    _ => {}
+                }
+            }
+            assert!(first.is_some_and(|t| t < reach_s), "{lead}: {first:?}");
+            assert_eq!(gaps, 0, "{lead}/{duration}: ticks without a prediction");
+        }
+    }
+
+    #[test]
+    fn meeting_volumes_are_the_spheres_connected_by_overlaps() {
+        // The default: the upper and lower sphere on each side overlap (0.30 and 0.28 m
+        // apart, R = 0.2 m), the two sides do not (0.44 m apart).
+        let ws = Workspace::default();
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 0), 0b0011);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 1), 0b0011);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 2), 0b1100);
+        assert_eq!(meeting_volume(&ws.meeting_spheres, 3), 0b1100);
+        // A chain a–b–c (a and c apart) is one volume; touching is not overlapping.
+        let s = |x: f64| Sphere {
+            center_m: Point3::new(x, 0.0, 0.0),
+            radius_m: 0.1,
+        };
+        let chain = [s(0.0), s(0.15), s(0.3), s(0.5)];
+        assert_eq!(meeting_volume(&chain, 0), 0b0111);
+        assert_eq!(meeting_volume(&chain, 2), 0b0111);
+        assert_eq!(meeting_volume(&chain, 3), 0b1000);
+    }
+
+    #[test]
+    fn the_hand_over_point_is_the_posterior_mean_over_the_meeting_volume() {
+        // A reach whose tangent passes half-way between the two overlapping spheres of one
+        // side: the hand-over point lies between their centers (the convex hull of the
+        // volume's inner halves), nearer the likelier one, and the volume is at least as
+        // likely as its likeliest sphere; a reach straight at a center of a volume whose
+        // other sphere is far off the line is that center.
+        let ws = Workspace::default();
+        let (c0, c1) = (
+            ws.meeting_spheres[0].center_m,
+            ws.meeting_spheres[1].center_m,
+        );
+        let mid = Point3::from((c0.coords + c1.coords) * 0.5);
+        let start = Point3::new(0.95, 0.3, mid.z);
+        let p = run_reach(start, mid, 1.0, 0.0, &[0.5])[0].expect("a prediction");
+        let i = p.meeting_sphere.expect("a sphere");
+        assert!(i <= 1, "{i}");
+        assert!(p.volume_confidence >= p.confidence);
+        assert!(p.volume_confidence > 0.9, "{}", p.volume_confidence);
+        // Between the centers in z, and on the named one's side of the middle.
+        let along = (p.target_m - c1).dot(&(c0 - c1)) / (c0 - c1).norm_squared();
+        assert!((0.0..=1.0).contains(&along), "{along}");
+        assert!((i == 0) == (along >= 0.5), "{i}: {along}");
+        assert!(
+            p.target_m.z > c1.z + 0.02 && p.target_m.z < c0.z - 0.02,
+            "{p:?}"
+        );
+        // Each sphere's own estimate is pulled toward its center, the mean of the two less.
+        assert!((p.target_m.z - mid.z).abs() < (p.endpoint_with_prior_m.z - mid.z).abs());
+    }
+
+    #[test]
+    fn a_hand_moving_away_from_the_hand_over_point_gives_no_volume_confidence() {
+        // A reach from in front of the right spheres away from them (toward the person): the
+        // spheres still get a posterior (the nearest side is named), but the hand is not
+        // reaching for them, so the volume's confidence is 0 and the tool does not move.
+        let start = Point3::new(0.75, 0.22, 0.45);
+        let end = Point3::new(1.15, 0.35, 0.25);
+        for q in run_reach(start, end, 1.0, 0.0, &[0.3, 0.5, 0.75]) {
+            let q = q.expect("a prediction");
+            assert!(q.meeting_sphere.is_some_and(|i| i <= 1), "{q:?}");
+            assert!(q.confidence > 0.0);
+            assert_eq!(q.volume_confidence, 0.0, "{q:?}");
+        }
+        // The same path the other way: toward the spheres, a confident volume.
+        let back = run_reach(end, start, 1.0, 0.0, &[0.5])[0].expect("a prediction");
+        assert!(back.volume_confidence >= 0.6, "{back:?}");
     }
 
     #[test]

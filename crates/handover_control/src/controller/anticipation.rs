@@ -112,11 +112,12 @@ pub(super) fn body_distance_from_m(
 /// 2. no sensed body (`min_body_distance_m` is `None`: the body occluded,
 ///    lost or stale, only the hand seen): `Brake(StaleInput)`, hold where it is: without a
 ///    body the guard cannot be judged, and a missing body never counts as clear;
-/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, not heading
+/// 3. a prediction naming a meeting sphere whose meeting volume (the spheres connected to it
+///    by overlaps) has a posterior `volume_confidence` ≥ `min_confidence`, not heading
 ///    for none of them ([`heading_for_no_meeting_sphere`]: then rule 5), and the
 ///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
-///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
-///    approach's cap;
+///    point `target_m` (the posterior mean over that volume) to the stop distance
+///    `R_H + k σ_hand + prediction_margin_m` at the approach's cap;
 /// 4. p_h ∈ V_OS and the body at least `body_guard_m` away, and no reach toward none of
 ///    the meeting spheres under way: `follow_hand`, as the reactive law (after such a reach
 ///    has ended, a hand resting in V_OS is followed again);
@@ -177,7 +178,7 @@ pub(super) fn anticipate(
     if let Some(p) = predictor.prediction()
         && !toward_none
         && p.meeting_sphere.is_some()
-        && p.confidence >= pr.min_confidence
+        && p.volume_confidence >= pr.min_confidence
         && body_clear
     {
         return Gate::Follow {
