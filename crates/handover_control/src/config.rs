@@ -421,7 +421,10 @@ pub struct PredictiveConfig {
     pub prediction_margin_m: f64,
     /// When the sensed hand comes within `stop distance + guard_m` (m, ≥ 0) of the tool, the
     /// tool follows the sensed hand whatever the prediction says (a wrong prediction cannot
-    /// hold the tool in the hand's way). Default 0.10.
+    /// hold the tool in the hand's way) — or, when σ_hand is above
+    /// `uncertainty.max_hand_over_sigma_m` (too uncertain to declare a hand-over on), holds
+    /// where it is, backing off from the hand to the stop distance and with the avoidance on,
+    /// until the hand is certain again. Default 0.10.
     pub guard_m: f64,
     /// Hand speed (m/s, > 0) above which the predictor declares a reach onset (two ticks in
     /// a row). Default 0.15.
@@ -439,7 +442,10 @@ pub struct PredictiveConfig {
     pub ready_speed_m_s: f64,
     /// The prediction (and, outside V_MP, the sensed hand) is followed only while the sensed
     /// body is at least this far (m, ≥ 0) from every link; closer, the tool goes back to the
-    /// ready point (a wrong prediction must not lead the arm into the person). Default 0.10.
+    /// ready point at the approach's cap (a wrong prediction must not lead the arm into the
+    /// person), or holds where it is with the avoidance on when the sensed body is also
+    /// within this distance of the ready point itself (the person over it); while the person
+    /// is over the ready point the tool never moves there. Default 0.10.
     pub body_guard_m: f64,
     /// The hand-over is declared only on a hand whose mean speed over the last
     /// `hand_over_confirm_ticks` samples is below this (m/s, > 0): the predictive tool can be

@@ -418,7 +418,9 @@ fn hold_times_out_into_a_gentle_retreat_to_the_start_pose() {
 /// once the person's speed is measured;
 /// the tool arrives at the ready point and holds there (`OutsideOperationalSpace`, still).
 /// With the same person leaning in (the trunk within `body_guard_m` of the arm) the move is
-/// at the approach's cap (0.25 m/s) and its tool avoidance and SSM stay on.
+/// at the approach's cap (0.25 m/s) and its tool avoidance and SSM stay on; with the person
+/// over the ready point itself the arm holds, its avoidance on: it moves only away from
+/// them.
 #[test]
 fn the_move_to_the_ready_point_outside_v_os_keeps_every_limit() {
     use handover_control::ControllerMode;
@@ -510,11 +512,20 @@ fn the_move_to_the_ready_point_outside_v_os_keeps_every_limit() {
             assert!(out.ssm.margin_m.is_some());
             if out.status.is_moving() {
                 moved += 1;
-                assert!(!holds, "x {x_m}, tick {k}: moved ({:?})", out.status);
-                assert!(
-                    out.following_prediction,
-                    "x {x_m}, tick {k}: toward the ready point"
-                );
+                if holds {
+                    // The hold keeps the avoidance: it moves only to yield, never toward the
+                    // ready point (no target, no following term).
+                    assert!(
+                        !out.following_prediction && out.terms.follow_twist.linear.norm() == 0.0,
+                        "x {x_m}, tick {k}: moved ({:?})",
+                        out.status
+                    );
+                } else {
+                    assert!(
+                        out.following_prediction,
+                        "x {x_m}, tick {k}: toward the ready point"
+                    );
+                }
                 avoid = avoid.max(out.terms.avoidance_velocity_m_s.norm());
             } else {
                 assert_eq!(out.status, ControlStatus::OutsideOperationalSpace);
@@ -528,10 +539,87 @@ fn the_move_to_the_ready_point_outside_v_os_keeps_every_limit() {
             closest_body >= d0 - 1e-3,
             "x {x_m}: the arm went toward the body"
         );
-        if holds {
-            assert!(fastest <= 0.005, "x {x_m}: {fastest} m/s");
-        } else {
-            assert!(moved > 0 && avoid > 0.0);
-        }
+        assert!(moved > 0 && avoid > 0.0, "x {x_m}: the avoidance acted");
     }
+}
+
+/// Issue 15 review: the predictive approach's holds keep the avoidance and the back-off
+/// (`Gate::Hold`), where a brake would stand still. Beside each held loop runs a pure brake
+/// (the same controller without a hand: `StaleInput`, the stop ramp) on the same person.
+/// 1. At the ready point, the hand outside V_OS, the person walks toward the arm (trunk from
+///    x = 1.0 m to 0.62 m at 0.3 m/s, then stands, 0.06 m from the ready point): the held arm
+///    yields, the braked one does not.
+/// 2. Near the tool, the sensed hand too uncertain to declare on (σ = 0.05 m > 0.04 m, stop
+///    distance R_H + 2σ = 0.2 m), the hand coming to 0.12 m of the tool: the held arm backs
+///    off to the stop distance, the braked one stays.
+#[test]
+fn the_predictive_holds_yield_to_a_person_moving_toward_the_arm() {
+    use handover_control::{ControllerMode, HumanSensing};
+    use handover_core::{FusionStatus, Vector3};
+    let mut cfg = long_hold();
+    cfg.mode = ControllerMode::Predictive;
+    let model = ArmModel::iiwa14();
+    let params = ControllerParams::try_from(cfg.clone()).unwrap();
+    let ready = Point3::from(cfg.predictive.ready_point_m);
+    let q_ready = handover_control::ready_configuration(&model, &params).unwrap();
+
+    // 1. The person walking toward the arm at the ready point.
+    let hand = Point3::new(1.0, 0.3, 0.2);
+    let (mut held, mut braked) = (
+        Loop::new(controller(cfg.clone()), &q_ready),
+        Loop::new(controller(cfg.clone()), &q_ready),
+    );
+    let (mut d_held, mut d_braked) = (f64::INFINITY, f64::INFINITY);
+    let mut yielding = 0;
+    for k in 0..75 {
+        let x_m = (1.0 - 0.01 * k as f64).max(0.62);
+        let body = person_capsules(x_m, hand);
+        let (out, _) = held.tick(Some(hand), &body);
+        if out.status.is_moving() {
+            yielding += 1;
+        }
+        let (b, _) = braked.tick(None, &body);
+        assert_eq!(b.status, ControlStatus::StaleInput);
+        d_held = out.min_body_distance_m.unwrap();
+        d_braked = b.min_body_distance_m.unwrap();
+    }
+    let moved = (held.tool() - ready).norm();
+    println!(
+        "walking in: held arm {d_held:.3} m from the body ({yielding} ticks yielding, tool {moved:.3} m from the ready point), braked arm {d_braked:.3} m"
+    );
+    assert!(yielding > 0, "the held arm never yielded");
+    assert!(
+        d_held >= d_braked + 0.03,
+        "held {d_held} m, braked {d_braked} m"
+    );
+
+    // 2. An uncertain hand coming inside the stop distance.
+    let unsure = HumanSensing {
+        hand_sigma_m: 0.05,
+        body_part_sigma_m: None,
+        fusion_status: FusionStatus::Both,
+        hand_view_disagreement_m: None,
+    };
+    let (mut held, mut braked) = (
+        Loop::new(controller(cfg.clone()), &q_ready),
+        Loop::new(controller(cfg.clone()), &q_ready),
+    );
+    let tool0 = held.tool();
+    let (mut d_held, mut d_braked) = (0.0, 0.0);
+    for k in 0..60 {
+        let toward = (0.25 - 0.01 * k as f64).max(0.12);
+        let hand = tool0 + Vector3::new(toward, 0.0, 0.0);
+        let body = person_capsules(1.2, hand);
+        let (out, _) = held.tick_with(Some(hand), &body, unsure);
+        assert!(out.phase == handover_core::HandOverPhase::Approach);
+        let (b, _) = braked.tick_with(None, &body, unsure);
+        assert_eq!(b.status, ControlStatus::StaleInput);
+        d_held = (hand - held.tool()).norm();
+        d_braked = (hand - braked.tool()).norm();
+    }
+    println!(
+        "uncertain hand at 0.12 m: held arm {d_held:.3} m from it, braked arm {d_braked:.3} m"
+    );
+    assert!(d_braked < 0.13, "the braked arm stayed ({d_braked} m)");
+    assert!(d_held >= 0.18, "the held arm backed off ({d_held} m)");
 }

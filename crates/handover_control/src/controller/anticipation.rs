@@ -29,6 +29,9 @@ pub const NO_MEETING_SPHERE_MARGIN_M: f64 = 0.1;
 /// center. A ray, not the endpoint: early in a reach the fit falls short and half-way
 /// through a curved recorded reach it overshoots by metres, but it points where the hand is
 /// heading.
+///
+/// With no meeting spheres at all every reach counts as toward none of them (the test is
+/// vacuously true); a validated workspace has at least one (`Workspace::validate`).
 pub fn heading_for_no_meeting_sphere(
     prediction: &crate::predict::ReachPrediction,
     hand: &Point3,
@@ -47,6 +50,49 @@ pub fn heading_for_no_meeting_sphere(
         miss > s.radius_m + NO_MEETING_SPHERE_MARGIN_M
     })
 }
+
+/// Consecutive ticks of a reach whose prediction is [`heading_for_no_meeting_sphere`] after
+/// which the reach counts as toward none of the meeting spheres for the rest of it
+/// (`reach_toward_none_ticks` in the controller's anticipation stage).
+pub const TOWARD_NONE_CONFIRM_TICKS: u32 = 5;
+
+/// The "none of them" latch of the current reach, as a count: `ticks` (the previous tick's
+/// count) + 1 on a tick whose prediction, with the sensed `hand` (m, world), is
+/// [`heading_for_no_meeting_sphere`], 0 on one whose prediction is not (or without a hand or
+/// a prediction) — until it reaches [`TOWARD_NONE_CONFIRM_TICKS`]: from then on the reach is
+/// decided toward none of them and the count stays for the rest of the reach, i.e. while
+/// `predictor.reaching()`; 0 between reaches. Updated on every tick of the predictive mode,
+/// whatever the phase, so that the end of a reach is never missed. Once decided, the target
+/// no longer flips between the sensed hand (or the predicted point) and the ready point as
+/// the fit changes its mind; before, one tick heading for none sends the tool toward the
+/// ready point for that tick only (a transient early in a reach toward a sphere must not
+/// cost the whole reach: on test 4 a latch on the first such tick raised the wait at 1.0 T
+/// from 0.26 T to 1.19 T).
+pub(super) fn reach_toward_none_ticks(
+    ticks: u32,
+    predictor: &ReachPredictor,
+    hand: Option<&Point3>,
+    workspace: &Workspace,
+) -> u32 {
+    if !predictor.reaching() {
+        return 0;
+    }
+    if ticks >= TOWARD_NONE_CONFIRM_TICKS {
+        return ticks;
+    }
+    let heading = predictor
+        .prediction()
+        .zip(hand)
+        .is_some_and(|(p, h)| heading_for_no_meeting_sphere(p, h, workspace));
+    if heading { ticks + 1 } else { 0 }
+}
+
+/// The body part that must be tracked for the sensed body to count at all in the
+/// predictive approach's body guard: the trunk. Any other part may be missing (occluded
+/// limbs, the receiving forearm left out inside V_MP), but without the trunk the person's
+/// largest part is unseen, and the smallest distance over the parts that are tracked says
+/// nothing about it.
+pub const REQUIRED_BODY_PART: BodyPart = BodyPart::Trunk;
 
 /// The first rule's meeting zone, with hysteresis: true if the sensed `hand` (m, world) is
 /// inside a meeting sphere (`|p_h − c| ≤ r`), or if it was in the zone on the previous tick
@@ -84,6 +130,8 @@ pub(super) struct AnticipationInput<'a> {
     pub min_body_distance_m: Option<f64>,
     /// The sensed body capsules (m, world).
     pub body_capsules: &'a [Option<Capsule>; BodyPart::COUNT],
+    /// The "none of them" latch of the current reach ([`reach_toward_none`]).
+    pub reach_toward_none: bool,
 }
 
 /// The sensed body's smallest surface distance (m) from `point`, `|p − axis| − r` over the
@@ -104,28 +152,44 @@ pub(super) fn body_distance_from_m(
 ///    `uncertainty.max_hand_over_sigma_m` (too uncertain to declare a hand-over on; in the
 ///    fault matrix with sensor B blind the arm hid the hand from sensor A, whose inferred
 ///    hand was 0.12 m off with σ 0.05 m, and following it brought the tool 0.075 m from the
-///    true hand): `Brake(UncertainInput)`, hold until the hand is certain again; else the
+///    true hand): [`Gate::Hold`] with status `UncertainInput`, the back-off from that hand
+///    to the stop distance and the avoidance on, until the hand is certain again; else the
 ///    sensed hand inside a meeting sphere V_MP (with the hysteresis band
 ///    [`MEETING_ZONE_HYSTERESIS_M`] once inside), or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
-/// 2. no sensed body (`min_body_distance_m` is `None`: the body occluded,
-///    lost or stale, only the hand seen): `Brake(StaleInput)`, hold where it is: without a
-///    body the guard cannot be judged, and a missing body never counts as clear;
-/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, not heading
-///    for none of them ([`heading_for_no_meeting_sphere`]: then rule 5), and the
-///    sensed body at least `body_guard_m` from every link: follow the predicted hand-over
-///    point `target_m` to the stop distance `R_H + k σ_hand + prediction_margin_m` at the
-///    approach's cap;
-/// 4. p_h ∈ V_OS and the body at least `body_guard_m` away, and no reach toward none of
-///    the meeting spheres under way: `follow_hand`, as the reactive law (after such a reach
-///    has ended, a hand resting in V_OS is followed again);
-/// 5. otherwise (the person in view but not reaching toward a meeting sphere, or the body
-///    near the arm): the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
-///    cap when the body is near), or `Brake(OutsideOperationalSpace)` (hold) once within
-///    `phases.home_tolerance_m` of it, or when the body is near the arm and the sensed body
-///    is within `body_guard_m` of the ready point itself (the person leaning over it: the
-///    move there would go into them).
+/// 2. no usable sensed body (`min_body_distance_m` is `None`, or the
+///    [`REQUIRED_BODY_PART`], the trunk, is not tracked: the body occluded, lost or stale,
+///    only the hand or a few limbs seen): [`Gate::Hold`] with status `StaleInput` where the
+///    tool is, the avoidance of whatever parts are tracked on: without the body the guard
+///    cannot be judged, and a missing or partial body never counts as clear (stricter than
+///    the reactive mode, which brakes only on a missing hand);
+/// 3. a prediction naming a meeting sphere with confidence ≥ `min_confidence`, the reach
+///    not toward none of them (rule 5), and the sensed body at least `body_guard_m` from
+///    every link: follow the predicted hand-over point `target_m` to the stop distance
+///    `R_H + k σ_hand + prediction_margin_m` at the approach's cap;
+/// 4. p_h ∈ V_OS and the body at least `body_guard_m` away, and neither a reach toward none
+///    of the meeting spheres nor a reach without a prediction under way: `follow_hand`, as
+///    the reactive law (a hand resting in V_OS, or moving slowly below the onset, is
+///    followed; so is a reach whose prediction names no sphere with confidence);
+/// 5. otherwise: the ready point `ready_point_m`, at `ready_speed_m_s` (at the approach's
+///    cap when the body is near). This is the case of the person in view but not reaching
+///    toward a meeting sphere, of a reach toward none of them (once a prediction of the
+///    reach was [`heading_for_no_meeting_sphere`], latched for the rest of that reach:
+///    [`reach_toward_none`], `AnticipationInput::reach_toward_none`), of a reach under way
+///    (`ReachPredictor::reaching`) without a prediction (its first samples, or a failed
+///    fit), and of the body near the arm. At the ready point (within
+///    `phases.home_tolerance_m` of it), or with the sensed body within `body_guard_m` of the
+///    ready point itself (the person leaning over it: the move there would go into them),
+///    the tool stays where it is with the avoidance on:
+///    [`Gate::Hold`] with status `OutsideOperationalSpace` if p_h ∉ V_OS; if p_h ∈ V_OS a
+///    `Follow` of the ready point (at it) or of the tool itself (leaning), stop distance 0,
+///    whose status is that of a moving tick (`Following`, `Avoiding`, ...).
+///
+/// Only the sensed hand (rules 1 and 4) and the predicted point (rule 3) bring the tool
+/// toward the person; during a reach toward none of the meeting spheres or without a
+/// prediction the tool neither follows the prediction nor the sensed hand, unless the hand
+/// comes into a meeting sphere or near the tool (rule 1).
 ///
 /// # The move to the ready point while p_h ∉ V_OS
 /// Rules 3 and 5 move the tool while the hand is outside V_OS, where the reactive mode
@@ -155,25 +219,44 @@ pub(super) fn anticipate(
             Gate::Brake(ControlStatus::OutsideOperationalSpace)
         }
     };
+    // Stay where the tool is, the avoidance on (`Gate::Hold`).
+    let hold_here = |status| Gate::Hold {
+        target: *input.tool,
+        stop_distance_m: 0.0,
+        cap_m_s: input.cap_m_s,
+        status,
+    };
     let near_tool = (input.hand - input.tool).norm() < input.stop_distance_m + pr.guard_m;
     if near_tool && input.sigma_m > params.uncertainty.max_hand_over_sigma_m {
         // Near the hand on a hand too uncertain to declare the hand-over on (typically the
         // arm hides it from a sensor and the inferred hand is biased by more than its σ
-        // says): hold instead of creeping after it; the hand-over waits for a certain hand.
-        return Gate::Brake(ControlStatus::UncertainInput);
+        // says): hold instead of creeping after it, backing off if it comes inside the stop
+        // distance; the hand-over waits for a certain hand.
+        return Gate::Hold {
+            target: *input.hand,
+            stop_distance_m: input.stop_distance_m,
+            cap_m_s: input.cap_m_s,
+            status: ControlStatus::UncertainInput,
+        };
     }
     if input.in_meeting_zone || near_tool {
         return hand_or_brake();
     }
-    // A missing body is not a clear body: hold, as the reactive mode does on missing data.
-    let Some(body_m) = input.min_body_distance_m else {
-        return Gate::Brake(ControlStatus::StaleInput);
+    // A missing or partial body is not a clear body: hold (the reactive mode holds only on
+    // a missing hand; here the body guard needs the body).
+    let trunk_tracked = input.body_capsules[REQUIRED_BODY_PART.index()].is_some();
+    let Some(body_m) = input.min_body_distance_m.filter(|_| trunk_tracked) else {
+        return hold_here(ControlStatus::StaleInput);
     };
     let body_clear = body_m >= pr.body_guard_m;
-    // A reach toward none of the meeting spheres: stay at (or go back to) the ready point.
-    let toward_none = predictor
-        .prediction()
-        .is_some_and(|p| heading_for_no_meeting_sphere(p, input.hand, workspace));
+    // A reach toward none of the meeting spheres (latched for the reach): stay at (or go
+    // back to) the ready point.
+    let toward_none = input.reach_toward_none
+        || predictor
+            .prediction()
+            .is_some_and(|p| heading_for_no_meeting_sphere(p, input.hand, workspace));
+    // A reach under way that the predictor cannot say anything about yet.
+    let unpredicted_reach = predictor.reaching() && predictor.prediction().is_none();
     if let Some(p) = predictor.prediction()
         && !toward_none
         && p.meeting_sphere.is_some()
@@ -188,19 +271,39 @@ pub(super) fn anticipate(
             predicted: true,
         };
     }
-    if input.in_operational_space && body_clear && !toward_none {
+    if input.in_operational_space && body_clear && !toward_none && !unpredicted_reach {
         return follow_hand;
     }
     let ready = Point3::from(pr.ready_point_m);
+    // Stay at `target` with the avoidance on: a hold outside V_OS, a follow of `target`
+    // (at it) at `cap_m_s` inside, where `OutsideOperationalSpace` would be wrong.
+    let stay = |target: Point3, cap_m_s: f64| {
+        if input.in_operational_space {
+            Gate::Follow {
+                target,
+                stop_distance_m: 0.0,
+                cap_m_s,
+                retreating: false,
+                predicted: true,
+            }
+        } else {
+            hold_here(ControlStatus::OutsideOperationalSpace)
+        }
+    };
     if (input.tool - ready).norm() <= params.phases.home_tolerance_m {
-        return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+        // Gently with the body clear, at the approach's cap (for the avoidance) when near.
+        let cap_m_s = if body_clear {
+            pr.ready_speed_m_s.min(input.cap_m_s)
+        } else {
+            input.cap_m_s
+        };
+        return stay(ready, cap_m_s);
     }
-    // The body near the arm and the person over the ready point itself (leaning in): going
-    // there would go into them; hold instead.
-    if !body_clear
-        && body_distance_from_m(&ready, input.body_capsules).is_some_and(|d| d < pr.body_guard_m)
-    {
-        return Gate::Brake(ControlStatus::OutsideOperationalSpace);
+    // The person over the ready point itself (leaning in): going there would go into them;
+    // hold instead (also once the hold's avoidance has taken the arm clear of them, else it
+    // would go back toward them and yield again).
+    if body_distance_from_m(&ready, input.body_capsules).is_some_and(|d| d < pr.body_guard_m) {
+        return stay(*input.tool, input.cap_m_s);
     }
     Gate::Follow {
         target: ready,
@@ -291,7 +394,7 @@ mod tests {
                 for in_os in [false, true] {
                     assert_eq!(
                         anticipate(&pred, &p, &ws, &input(&hand, &ready, in_os), FOLLOW),
-                        Gate::Brake(ControlStatus::OutsideOperationalSpace),
+                        stay(ready, in_os, 0.1),
                         "{what} at {fraction}"
                     );
                 }
@@ -318,8 +421,22 @@ mod tests {
         }
     }
 
-    /// The input of one tick: the body clear (0.5 m from every link), the zone without
-    /// hysteresis.
+    /// A sensed body of the trunk alone, standing back at x = 1.5 m.
+    fn far_trunk() -> [Option<Capsule>; BodyPart::COUNT] {
+        let mut body = crate::test_support::NO_BODY;
+        body[BodyPart::Trunk.index()] = Some(Capsule::new(
+            Point3::new(1.5, 0.0, 0.0),
+            Point3::new(1.5, 0.0, 0.6),
+            0.15,
+        ));
+        body
+    }
+
+    static FAR_TRUNK: std::sync::LazyLock<[Option<Capsule>; BodyPart::COUNT]> =
+        std::sync::LazyLock::new(far_trunk);
+
+    /// The input of one tick: the body clear (0.5 m from every link, the trunk tracked), the
+    /// zone without hysteresis, no reach latched toward none.
     fn input<'a>(hand: &'a Point3, tool: &'a Point3, in_os: bool) -> AnticipationInput<'a> {
         AnticipationInput {
             hand,
@@ -330,7 +447,35 @@ mod tests {
             in_operational_space: in_os,
             in_meeting_zone: in_meeting_zone(false, hand, &Workspace::default()),
             min_body_distance_m: Some(0.5),
-            body_capsules: &crate::test_support::NO_BODY,
+            body_capsules: &FAR_TRUNK,
+            reach_toward_none: false,
+        }
+    }
+
+    /// What staying at `at` (the tool's position) looks like: outside V_OS a hold with the
+    /// avoidance on (status `OutsideOperationalSpace`), inside a follow of `at` itself at
+    /// `cap_m_s`.
+    fn stay(at: Point3, in_os: bool, cap_m_s: f64) -> Gate {
+        if in_os {
+            Gate::Follow {
+                target: at,
+                stop_distance_m: 0.0,
+                cap_m_s,
+                retreating: false,
+                predicted: true,
+            }
+        } else {
+            hold_at(at, ControlStatus::OutsideOperationalSpace)
+        }
+    }
+
+    /// A hold at the tool `at` with `status`, the approach's cap 0.25 m/s.
+    fn hold_at(at: Point3, status: ControlStatus) -> Gate {
+        Gate::Hold {
+            target: at,
+            stop_distance_m: 0.0,
+            cap_m_s: 0.25,
+            status,
         }
     }
 
@@ -357,7 +502,12 @@ mod tests {
             };
             assert_eq!(
                 anticipate(predictor, &p, &ws, &uncertain, FOLLOW),
-                Gate::Brake(ControlStatus::UncertainInput)
+                Gate::Hold {
+                    target: near,
+                    stop_distance_m: 0.12,
+                    cap_m_s: 0.25,
+                    status: ControlStatus::UncertainInput
+                }
             );
             // Certain enough to declare on: the sensed hand, as before.
             let certain = AnticipationInput {
@@ -398,9 +548,36 @@ mod tests {
                 };
                 assert_eq!(
                     anticipate(predictor, &p, &ws, &i, FOLLOW),
-                    Gate::Brake(ControlStatus::StaleInput),
+                    hold_at(*tool, ControlStatus::StaleInput),
                     "hand {hand:?}, tool {tool:?}"
                 );
+                // A partly tracked body (every part but the trunk, 0.5 m from the arm) is
+                // not a clear body either.
+                let mut limbs =
+                    crate::test_support::person_capsules(1.0, Point3::new(0.9, 0.2, 0.3));
+                limbs[REQUIRED_BODY_PART.index()] = None;
+                let partial = AnticipationInput {
+                    body_capsules: &limbs,
+                    ..input(hand, tool, in_os)
+                };
+                assert_eq!(
+                    anticipate(predictor, &p, &ws, &partial, FOLLOW),
+                    hold_at(*tool, ControlStatus::StaleInput),
+                    "trunk missing: hand {hand:?}, tool {tool:?}"
+                );
+                // The same body with its trunk: clear.
+                let whole = crate::test_support::person_capsules(1.0, Point3::new(0.9, 0.2, 0.3));
+                let tracked = AnticipationInput {
+                    body_capsules: &whole,
+                    ..input(hand, tool, in_os)
+                };
+                assert!(!matches!(
+                    anticipate(predictor, &p, &ws, &tracked, FOLLOW),
+                    Gate::Hold {
+                        status: ControlStatus::StaleInput,
+                        ..
+                    }
+                ));
             }
         }
         // The sensed hand inside a meeting sphere: the reactive law, as in the reactive mode
@@ -449,7 +626,7 @@ mod tests {
             };
             assert_eq!(
                 anticipate(predictor, &p, &ws, &leaning, FOLLOW),
-                Gate::Brake(ControlStatus::OutsideOperationalSpace)
+                stay(off, in_os, 0.25)
             );
             // At the ready point: hold.
             let there = AnticipationInput {
@@ -458,7 +635,7 @@ mod tests {
             };
             assert_eq!(
                 anticipate(predictor, &p, &ws, &there, FOLLOW),
-                Gate::Brake(ControlStatus::OutsideOperationalSpace)
+                stay(ready, in_os, 0.25)
             );
             // At the guard exactly the body is clear: the prediction or the sensed hand.
             let clear = AnticipationInput {
@@ -526,7 +703,7 @@ mod tests {
         // A resting hand outside V_OS: at the ready point, hold; elsewhere, go there slowly.
         let far = Point3::new(1.1, 0.3, 0.15);
         let g = anticipate(&idle, &p, &ws, &input(&far, &ready, false), follow);
-        assert_eq!(g, Gate::Brake(ControlStatus::OutsideOperationalSpace));
+        assert_eq!(g, stay(ready, false, 0.1));
         let off = ready + Vector3::new(0.0, 0.0, 0.2);
         let g = anticipate(&idle, &p, &ws, &input(&far, &off, false), follow);
         assert!(
@@ -564,6 +741,126 @@ mod tests {
         assert_eq!(
             anticipate(&idle, &p, &ws, &input(&mid, &ready, true), follow),
             follow
+        );
+    }
+
+    /// Issue 15 review: between the onset and the first fit (`MIN_FIT_SAMPLES` samples),
+    /// the predictor knows a reach is under way but has no prediction; the sensed hand in
+    /// V_OS is then not followed (it could be going to the head): the ready point.
+    #[test]
+    fn a_reach_without_a_prediction_yet_keeps_the_tool_at_the_ready_point() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let off = ready + Vector3::new(0.0, 0.0, 0.2);
+        let (rest, end) = (Point3::new(0.95, 0.29, 0.15), Point3::new(0.75, 0.1, 0.45));
+        let cfg = PredictiveConfig::default();
+        let mut unpredicted = 0;
+        // Fast reaches: the onset test fires a few samples after the traced-back onset.
+        for duration_s in [0.3, 0.4, 0.6] {
+            let mut pred = ReachPredictor::default();
+            for k in 0..=45 {
+                let t = k as f64 / 30.0;
+                let hand = rest
+                    + (end - rest) * crate::predict::minimum_jerk_fraction((t - 0.5) / duration_s);
+                pred.observe(t, Some(hand), &ws.meeting_spheres, &cfg);
+                if !(pred.reaching() && pred.prediction().is_none()) {
+                    continue;
+                }
+                unpredicted += 1;
+                for tool in [&ready, &off] {
+                    let i = input(&hand, tool, true);
+                    assert!(!i.in_meeting_zone && (hand - tool).norm() > 0.22);
+                    let g = anticipate(&pred, &p, &ws, &i, FOLLOW);
+                    let expected = if tool == &ready {
+                        stay(ready, true, 0.1)
+                    } else {
+                        Gate::Follow {
+                            target: ready,
+                            stop_distance_m: 0.0,
+                            cap_m_s: 0.1,
+                            retreating: false,
+                            predicted: true,
+                        }
+                    };
+                    assert_eq!(g, expected, "tick {k}");
+                }
+            }
+        }
+        println!("{unpredicted} ticks of a reach without a prediction");
+        assert!(unpredicted >= 1, "no tick of a reach without a prediction");
+        // Resting (no reach): the hand in V_OS is followed, as before.
+        let idle = ReachPredictor::default();
+        let mid = Point3::new(0.75, 0.1, 0.45);
+        assert_eq!(
+            anticipate(&idle, &p, &ws, &input(&mid, &off, true), FOLLOW),
+            FOLLOW
+        );
+    }
+
+    /// Issue 15 review: once a reach was decided toward none of the meeting spheres
+    /// (`TOWARD_NONE_CONFIRM_TICKS` ticks in a row) it stays so until it ends, whatever later
+    /// fits say (no flipping between the ready point and a target); fewer ticks do not
+    /// decide it; the latch drops between reaches.
+    #[test]
+    fn the_none_of_them_decision_is_latched_for_the_reach() {
+        let (ws, p) = (Workspace::default(), params());
+        let ready = Point3::from(p.predictive.ready_point_m);
+        let off = ready + Vector3::new(0.0, 0.0, 0.2);
+        let n = TOWARD_NONE_CONFIRM_TICKS;
+        let toward = predictor_toward(&ws, 1, 0.5);
+        let pr = *toward.prediction().unwrap();
+        let c = ws.meeting_spheres[1].center_m;
+        let start = c + Vector3::new(0.40, 0.15, -0.40);
+        let hand = start + (c - start) * crate::predict::minimum_jerk_fraction(0.5);
+        assert!(toward.reaching() && pr.confidence >= p.predictive.min_confidence);
+        assert!(!heading_for_no_meeting_sphere(&pr, &hand, &ws));
+        // This tick's fit names sphere 1, but the reach was decided: it stays decided, and
+        // the tool goes to the ready point.
+        assert_eq!(reach_toward_none_ticks(n, &toward, Some(&hand), &ws), n);
+        let latched = AnticipationInput {
+            reach_toward_none: true,
+            ..input(&hand, &off, true)
+        };
+        let g = anticipate(&toward, &p, &ws, &latched, FOLLOW);
+        assert!(
+            matches!(g, Gate::Follow { target, predicted: true, .. } if target == ready),
+            "{g:?}"
+        );
+        // Not decided yet: a tick toward the sphere restarts the count, and the tool goes to
+        // the predicted point.
+        assert_eq!(reach_toward_none_ticks(n - 1, &toward, Some(&hand), &ws), 0);
+        let g = anticipate(&toward, &p, &ws, &input(&hand, &off, true), FOLLOW);
+        assert!(
+            matches!(g, Gate::Follow { target, .. } if target == pr.target_m),
+            "{g:?}"
+        );
+        // A reach to the head, fed tick by tick: decided within the first half of the reach,
+        // and kept for the rest of it (a tick without a hand included); between reaches, 0.
+        let rest = Point3::new(0.95, 0.29, 0.15);
+        let head = Point3::new(1.0, 0.1, 0.85);
+        let cfg = PredictiveConfig::default();
+        let mut pred = ReachPredictor::default();
+        let (mut ticks, mut decided_at) = (0, None);
+        for k in 0..=45 {
+            let t = k as f64 / 30.0;
+            let h = rest + (head - rest) * crate::predict::minimum_jerk_fraction(t - 0.5);
+            pred.observe(t, Some(h), &ws.meeting_spheres, &cfg);
+            let hand = (k != 30).then_some(&h);
+            let before = ticks;
+            ticks = reach_toward_none_ticks(ticks, &pred, hand, &ws);
+            if before >= n {
+                assert_eq!(ticks, before, "tick {k}: the decision was dropped");
+            }
+            if ticks >= n {
+                decided_at.get_or_insert(t - 0.5);
+            }
+        }
+        let decided_at = decided_at.expect("never decided");
+        println!("reach to the head decided at {decided_at:.2} s of 1 s");
+        assert!(decided_at <= 0.5, "decided at {decided_at} s");
+        assert_eq!(
+            reach_toward_none_ticks(n, &ReachPredictor::default(), Some(&rest), &ws),
+            0
         );
     }
 }

@@ -31,6 +31,27 @@ pub(super) fn hand_following(
     scale
 }
 
+/// A hold's following term (`Gate::Hold`): of `terms.follow_twist` as [`hand_following`]
+/// wrote it for `target` (m, world), the tool at `tool` (m, world) and the stop distance
+/// R = `stop_distance_m` (m), only the back-off is kept: the linear part while
+/// `d = |target − p_e| < R` (then `e_p = (d − R) ĥ` points away from the target); the
+/// angular part, and the linear part otherwise, are zeroed. Returns true when a back-off is
+/// left.
+pub(super) fn back_off_only(
+    stop_distance_m: f64,
+    target: &Point3,
+    tool: &Point3,
+    terms: &mut ControlTerms,
+) -> bool {
+    terms.follow_twist.angular = Vector3::zeros();
+    let d = (target - tool).norm();
+    let backing_off = d < stop_distance_m && terms.follow_twist.linear.norm() > 0.0;
+    if !backing_off {
+        terms.follow_twist.linear = Vector3::zeros();
+    }
+    backing_off
+}
+
 /// Shortest duration (s) of the minimum-jerk profile's re-planned quintic.
 pub const MINIMUM_JERK_MIN_DURATION_S: f64 = 0.2;
 

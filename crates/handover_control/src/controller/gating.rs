@@ -38,6 +38,27 @@ pub(super) enum Gate {
     /// σ_hand ≥ the hold threshold; `OutsideOperationalSpace`: p_h ∉ V_OS, Table 1 line 12;
     /// `HandOverReached`: the hand-over and hold phases).
     Brake(ControlStatus),
+    /// Hold where it is, with the avoidance on (beyond the paper: the predictive approach's
+    /// holds). The tool moves toward nothing: of the following term only the back-off
+    /// `(d − R) ĥ` from `target` is kept, and only while `d = |target − p_e| < R` =
+    /// `stop_distance_m` (m); the tool's and the links' repulsion from the sensed body stay
+    /// on, under the TCP cap `cap_m_s` (m/s), the joint limits and speed-and-separation
+    /// monitoring. When neither the back-off nor the avoidance acts (the tool avoidance's
+    /// speed at most `avoidance.status_threshold_m_s` and no whole-arm push) the tick is a
+    /// `Brake(status)`; when one does, the arm yields and the tick reports the moving status
+    /// of the stages (`Avoiding`, `SeparationLimited`, ...), so that the robot follows the
+    /// command instead of its stop ramp.
+    Hold {
+        /// The point to keep `stop_distance_m` from (m, world): the sensed hand, or the tool
+        /// itself when there is nothing to back off from.
+        target: Point3,
+        /// The back-off distance (m): `R_H + k σ_hand` from the hand, 0 from the tool.
+        stop_distance_m: f64,
+        /// The TCP speed cap of this tick (m/s).
+        cap_m_s: f64,
+        /// The status of the tick when nothing moves it (a braking status).
+        status: ControlStatus,
+    },
     /// Follow (Table 1 line 5): regulate to `stop_distance_m` from `target` (m, world) with
     /// the TCP capped at `cap_m_s`.
     Follow {
@@ -78,6 +99,9 @@ pub(super) struct GateInput<'a> {
 fn enter(state: &mut ControllerState, phase: HandOverPhase, now: TimeNs) {
     state.phase = phase;
     state.phase_since = Some(now);
+    // The meeting zone's hysteresis belongs to one stretch of approach ticks: a new phase
+    // starts without it (the hand must be inside a sphere again to count as in the zone).
+    state.in_meeting_zone = false;
 }
 
 fn seconds_since(since: Option<TimeNs>, now: TimeNs) -> f64 {
@@ -110,6 +134,14 @@ pub(super) fn gate(
         FusionStatus::OnlyA | FusionStatus::OnlyB => state.single_view_since.or(Some(now)),
         _ => None,
     };
+    if params.mode == ControllerMode::Predictive {
+        state.reach_toward_none_ticks = anticipation::reach_toward_none_ticks(
+            state.reach_toward_none_ticks,
+            &state.predictor,
+            input.hand.as_ref(),
+            workspace,
+        );
+    }
     if matches!(state.phase, HandOverPhase::HandOver | HandOverPhase::Hold)
         && let Some(gate) = hold(state, params, workspace, input)
     {
@@ -201,6 +233,10 @@ fn approach(
     workspace: &Workspace,
     input: &GateInput<'_>,
 ) -> Gate {
+    // The meeting zone's hysteresis holds only from one approach tick that reached the
+    // anticipation to the next: every other tick (an early return below, a tick of another
+    // phase, `enter`) leaves it false.
+    let was_in_meeting_zone = std::mem::take(&mut state.in_meeting_zone);
     // A missing or uncertain hand also breaks the declaration's streak: the confirm window
     // holds consecutive ticks only.
     let Some(hand) = input.hand else {
@@ -264,7 +300,7 @@ fn approach(
     };
     if predictive {
         state.in_meeting_zone =
-            anticipation::in_meeting_zone(state.in_meeting_zone, &hand, workspace);
+            anticipation::in_meeting_zone(was_in_meeting_zone, &hand, workspace);
         return anticipation::anticipate(
             &state.predictor,
             params,
@@ -279,6 +315,8 @@ fn approach(
                 in_meeting_zone: state.in_meeting_zone,
                 min_body_distance_m: input.min_body_distance_m,
                 body_capsules: input.body_capsules,
+                reach_toward_none: state.reach_toward_none_ticks
+                    >= anticipation::TOWARD_NONE_CONFIRM_TICKS,
             },
             follow_hand,
         );
@@ -638,5 +676,115 @@ mod tests {
             25,
         );
         assert_eq!(g, Gate::Brake(ControlStatus::UncertainInput));
+    }
+
+    /// The predictive mode's parameters.
+    fn predictive() -> ControllerParams {
+        ControllerParams::try_from(crate::config::ControllerConfig {
+            mode: ControllerMode::Predictive,
+            ..crate::config::ControllerConfig::default()
+        })
+        .unwrap()
+    }
+
+    /// One predictive gate call at tick `k` (30 Hz), the predictor fed the hand first (as
+    /// the step does), with the body given as `min_body_distance_m` and `body`.
+    #[allow(clippy::too_many_arguments)] // Each argument is a distinct input of the tick.
+    fn predictive_step(
+        state: &mut ControllerState,
+        params: &ControllerParams,
+        ws: &Workspace,
+        hand: Point3,
+        tool: &Point3,
+        body: (Option<f64>, &[Option<Capsule>; BodyPart::COUNT]),
+        k: u64,
+    ) -> Gate {
+        let now = TimeNs::of_tick(k, 30.0);
+        state.predictor.observe(
+            now.as_secs_f64(),
+            Some(hand),
+            &ws.meeting_spheres,
+            &params.predictive,
+        );
+        let exact = sensing(0.0, FusionStatus::Both);
+        let input = GateInput {
+            hand: Some(hand),
+            tool,
+            tcp_speed_m_s: 0.0,
+            sensing: &exact,
+            now,
+            min_body_distance_m: body.0,
+            body_capsules: body.1,
+        };
+        gate(state, params, ws, &input)
+    }
+
+    /// Issue 15 review: the meeting zone's hysteresis must not outlive the approach ticks it
+    /// belongs to. Declared with the hand at a sphere's center (in the zone), the hand
+    /// leaves, the retreat ends, and on the first approach tick the hand rests in the
+    /// hysteresis band (0.01 m outside the sphere): it is not in the zone, so without a
+    /// body the arm holds and with the body near the arm it goes to the ready point; the
+    /// sensed hand is not followed.
+    #[test]
+    fn the_meeting_zone_hysteresis_does_not_survive_a_hand_over() {
+        let ws = Workspace::default();
+        let params = predictive();
+        let ready = Point3::from(params.predictive.ready_point_m);
+        let sphere = ws.meeting_spheres[1];
+        let center = sphere.center_m;
+        // Sideways (+y), inside V_OS and 0.37 m from the other spheres' centers.
+        let band = center + Vector3::new(0.0, sphere.radius_m + 0.01, 0.0);
+        assert!(ws.operational_sphere.contains(&band));
+        assert!(!ws.meeting_spheres.iter().any(|s| s.contains(&band)));
+        let away = center + Vector3::new(0.0, 0.0, -0.3);
+        let none = (None, &[None; BodyPart::COUNT]);
+        let mut near_body = crate::test_support::person_capsules(1.0, band);
+        near_body[BodyPart::HandRight.index()] = None;
+        for (what, body, expected) in [
+            (
+                "no body",
+                none,
+                Gate::Hold {
+                    target: ready,
+                    stop_distance_m: 0.0,
+                    cap_m_s: 0.25,
+                    status: ControlStatus::StaleInput,
+                },
+            ),
+            (
+                "the body near",
+                (Some(0.05), &near_body),
+                Gate::Follow {
+                    target: ready,
+                    stop_distance_m: 0.0,
+                    cap_m_s: 0.25,
+                    retreating: false,
+                    predicted: true,
+                },
+            ),
+        ] {
+            let mut state = ControllerState::default();
+            let tool = center + Vector3::new(0.0, 0.0, 0.1);
+            let mut k = 0;
+            // Rest at the center, the tool at R_H above: in the zone, then declared.
+            while state.phase == HandOverPhase::Approach {
+                predictive_step(&mut state, &params, &ws, center, &tool, none, k);
+                k += 1;
+                assert!(k < 60, "{what}: never declared");
+            }
+            assert_eq!(state.phase, HandOverPhase::HandOver, "{what}");
+            // The hand leaves: the retreat, toward a home at the ready point.
+            state.home_position = Some(ready);
+            while state.phase != HandOverPhase::Retreat {
+                predictive_step(&mut state, &params, &ws, away, &tool, none, k);
+                k += 1;
+                assert!(k < 120, "{what}: no retreat");
+            }
+            // Home, the hand in the band: back to approach on this tick.
+            let g = predictive_step(&mut state, &params, &ws, band, &ready, body, k);
+            assert_eq!(state.phase, HandOverPhase::Approach, "{what}");
+            assert_eq!(g, expected, "{what}");
+            assert!(!state.in_meeting_zone, "{what}");
+        }
     }
 }

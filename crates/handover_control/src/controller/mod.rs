@@ -50,7 +50,8 @@ mod tcp_cap;
 mod whole_arm;
 
 pub use anticipation::{
-    MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, heading_for_no_meeting_sphere,
+    MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, REQUIRED_BODY_PART,
+    TOWARD_NONE_CONFIRM_TICKS, heading_for_no_meeting_sphere,
 };
 pub use input::{ControllerInput, HumanSensing};
 pub use output::{ClosestPair, ControlTerms, ControllerOutput, LinkTerm, SsmReport};
@@ -110,6 +111,27 @@ fn tcp_speed_m_s(jacobian: &nalgebra::Matrix6xX<f64>, qd: &[f64]) -> f64 {
         v += jacobian.fixed_view::<3, 1>(0, i) * *w;
     }
     v.norm()
+}
+
+/// The brake of a tick (`Gate::Brake`, or a `Gate::Hold` that nothing moves): the
+/// minimum-jerk profile's memory zeroed, the braking command, `status`, and
+/// speed-and-separation monitoring.
+fn brake_tick(
+    p: &ControllerParams,
+    model: &ArmModel,
+    data: &mut ArmData,
+    state: &mut ControllerState,
+    input: &ControllerInput<'_>,
+    status: ControlStatus,
+    out: &mut ControllerOutput,
+) {
+    state.profile_velocity_m_s = handover_core::Vector3::zeros();
+    state.profile_acceleration_m_s2 = handover_core::Vector3::zeros();
+    let fallback = p.joint_limits.fallback_acceleration_rad_s2;
+    braking::brake(model, input.qd, fallback, input.dt_s, &mut out.qd_cmd);
+    out.status = status;
+    let gain = p.uncertainty.ssm_sigma_gain;
+    ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
 }
 
 impl Controller {
@@ -260,7 +282,7 @@ impl Controller {
         };
         let gate = gating::gate(state, p, ws, &gate_input);
         out.phase = state.phase;
-        let (target, stop_distance_m, cap_m_s, retreating) = match gate {
+        let (target, stop_distance_m, cap_m_s, retreating, hold) = match gate {
             Gate::Follow {
                 target,
                 stop_distance_m,
@@ -269,24 +291,29 @@ impl Controller {
                 predicted,
             } => {
                 out.following_prediction = predicted;
-                (target, stop_distance_m, cap_m_s, retreating)
+                (target, stop_distance_m, cap_m_s, retreating, None)
             }
+            Gate::Hold {
+                target,
+                stop_distance_m,
+                cap_m_s,
+                status,
+            } => (target, stop_distance_m, cap_m_s, false, Some(status)),
             Gate::Brake(status) => {
-                state.profile_velocity_m_s = handover_core::Vector3::zeros();
-                state.profile_acceleration_m_s2 = handover_core::Vector3::zeros();
-                let fallback = p.joint_limits.fallback_acceleration_rad_s2;
-                braking::brake(model, input.qd, fallback, input.dt_s, &mut out.qd_cmd);
-                out.status = status;
-                let gain = p.uncertainty.ssm_sigma_gain;
-                ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
+                brake_tick(p, model, data, state, input, status, out);
                 return out;
             }
         };
         out.stop_distance_m = stop_distance_m;
-        // Line 6: hand following.
+        // Line 6: hand following (in a hold, only its back-off).
         let follow_scale =
             following::hand_following(p, stop_distance_m, cap_m_s, &target, &tool, &mut out.terms);
-        if p.speed_profile == SpeedProfile::MinimumJerk {
+        let backing_off = hold.is_some()
+            && following::back_off_only(stop_distance_m, &target, &tool.position, &mut out.terms);
+        if hold.is_some() {
+            state.profile_velocity_m_s = handover_core::Vector3::zeros();
+            state.profile_acceleration_m_s2 = handover_core::Vector3::zeros();
+        } else if p.speed_profile == SpeedProfile::MinimumJerk {
             following::minimum_jerk_profile(
                 state,
                 stop_distance_m,
@@ -319,6 +346,19 @@ impl Controller {
             damping.lambda2,
             &mut out.terms,
         );
+        // A hold that nothing moves (no back-off, no avoidance above the status threshold, no
+        // whole-arm push) is a brake with its status.
+        let avoiding = avoid.norm() > p.avoidance.status_threshold_m_s || pushed;
+        if let Some(status) = hold
+            && !backing_off
+            && !avoiding
+        {
+            out.terms.follow_twist = handover_core::Twist::default();
+            out.terms.avoidance_velocity_m_s = handover_core::Vector3::zeros();
+            out.terms.task_twist = handover_core::Twist::default();
+            brake_tick(p, model, data, state, input, status, out);
+            return out;
+        }
         null_space::null_space_input(p, input.q, &out.terms, &mut sc.null_space_input);
         joint_limits::braking_bounds(model, &p.joint_limits, input.q, input.dt_s, &mut sc.bounds);
         let dls = DlsTask {
@@ -355,7 +395,7 @@ impl Controller {
                 separation_limited: ssm_scale < 1.0,
                 at_joint_limit: out.terms.saturated_joints > 0,
                 near_singular: damping.near_singular,
-                avoiding: avoid.norm() > p.avoidance.status_threshold_m_s || pushed,
+                avoiding,
                 speed_capped: out.speed_capped,
             })
         };

@@ -43,9 +43,16 @@ pub struct ControllerState {
     /// The online reach predictor (predictive mode only).
     pub predictor: ReachPredictor,
     /// The predictive approach's meeting zone, with its hysteresis
-    /// ([`crate::MEETING_ZONE_HYSTERESIS_M`]), as of the last approach tick with a usable
-    /// hand (predictive mode only).
+    /// ([`crate::MEETING_ZONE_HYSTERESIS_M`]), as of the previous tick if that was an
+    /// approach tick that reached the anticipation; false after any other tick (a missing or
+    /// uncertain hand, a declaration, another phase) and on entering a phase (predictive mode
+    /// only).
     pub in_meeting_zone: bool,
+    /// The predictive approach's "none of them" latch, as the count of
+    /// `anticipation::reach_toward_none_ticks`: the current reach is decided toward none of
+    /// the meeting spheres once it reaches [`crate::TOWARD_NONE_CONFIRM_TICKS`]; 0 between
+    /// reaches (predictive mode only).
+    pub reach_toward_none_ticks: u32,
     /// The minimum-jerk speed profile's last commanded linear velocity (m/s) and its
     /// change per second (m/s²); zero after a brake.
     pub profile_velocity_m_s: Vector3,
@@ -71,6 +78,7 @@ impl Default for ControllerState {
             home_position: None,
             predictor: ReachPredictor::default(),
             in_meeting_zone: false,
+            reach_toward_none_ticks: 0,
             profile_velocity_m_s: Vector3::zeros(),
             profile_acceleration_m_s2: Vector3::zeros(),
         }

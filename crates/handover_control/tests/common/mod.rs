@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use handover_control::test_support::{DT, input_at};
-use handover_control::{Controller, ControllerOutput};
+use handover_control::{Controller, ControllerInput, ControllerOutput, HumanSensing};
 use handover_core::{BodyPart, Capsule, Point3, TimeNs};
 use handover_robot::{ArmData, ArmModel, FirstOrderServo, forward_kinematics};
 
@@ -46,14 +46,27 @@ impl Loop {
         hand: Option<Point3>,
         body: &[Option<Capsule>; BodyPart::COUNT],
     ) -> (ControllerOutput, f64) {
+        self.tick_with(hand, body, HumanSensing::EXACT)
+    }
+
+    /// [`Loop::tick`] with the given sensing (σ_hand, fusion status).
+    pub fn tick_with(
+        &mut self,
+        hand: Option<Point3>,
+        body: &[Option<Capsule>; BodyPart::COUNT],
+        sensing: HumanSensing<'static>,
+    ) -> (ControllerOutput, f64) {
         let before = self.tool();
-        let input = input_at(
-            &self.q,
-            &self.qd,
-            hand,
-            body,
-            TimeNs::of_tick(self.tick, 30.0),
-        );
+        let input = ControllerInput {
+            sensing,
+            ..input_at(
+                &self.q,
+                &self.qd,
+                hand,
+                body,
+                TimeNs::of_tick(self.tick, 30.0),
+            )
+        };
         let out = self.ctrl.step(&self.model, &mut self.data, &input).clone();
         let cmd: Vec<f64> = out.qd_cmd.iter().copied().collect();
         // While the controller brakes, the robot runs its own stop ramp (as the simulator's
