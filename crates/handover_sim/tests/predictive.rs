@@ -250,12 +250,15 @@ fn the_arm_waiting_at_the_ready_pose_is_clear_of_every_default_reach() {
 /// The predictive mode under every fault of the reactive fault matrix
 /// (`configs/sweeps/fault_matrix.toml`: blind sensor, outage of both, frozen, outliers,
 /// jump, swap bursts, extra noise on both, latency beyond fusion's freshness, calibration
-/// error), on four predictive tests (two recorded, two minimum-jerk, all four meeting points)
-/// at two speeds over two seeds with the matrix's random offsets: 10 cells × 2 × 4 × 2 = 160
-/// runs, judged by the same truth-based invariants (the true hand never closer than
+/// error) and one more cell, `blind_a` (sensor A blind: the matrix blinds only B, and A and
+/// B see the person from different sides), on four predictive tests (two recorded, two
+/// minimum-jerk, all four meeting points) at two speeds over two seeds with the matrix's
+/// random offsets: 11 cells × 2 × 4 × 2 = 176 runs, judged by the same truth-based invariants (the true hand never closer than
 /// R_H − 20 mm, the true body never within 5 cm, the TCP cap and the joint limits on the
 /// actual motion): 0 violations. Holding still and not handing over is allowed; a wrong or
-/// confused prediction may cost time only.
+/// confused prediction may cost time only. (A cell with the body lost while the hand is
+/// seen cannot be expressed: the fault injector acts on whole frames, all joints at once;
+/// the controller's tests cover a missing and a partly tracked body.)
 #[test]
 fn the_predictive_mode_under_every_fault_of_the_matrix_has_no_truth_based_violation() {
     use handover_sim::{Campaign, CampaignSpec, SeedRange, campaign_summary};
@@ -275,13 +278,33 @@ fn the_predictive_mode_under_every_fault_of_the_matrix_has_no_truth_based_violat
         .map(|t| format!("{t}{}", handover_sim::PREDICTIVE_SUFFIX))
         .to_vec();
     spec.speed_factors = vec![0.6, 1.0];
+    let blind_b = spec
+        .cells
+        .iter()
+        .find(|c| c.name == "blind_b")
+        .expect("the matrix has a blind_b cell")
+        .clone();
+    spec.cells.push(handover_sim::CellSpec {
+        name: "blind_a".into(),
+        faults: handover_sim::FaultsConfig {
+            sensor_a: blind_b.faults.sensor_b.clone(),
+            sensor_b: Default::default(),
+        },
+    });
     let campaign = Campaign::new(spec, Some(&dir)).unwrap();
     std::fs::remove_dir_all(&tmp).ok();
     let prep = campaign.prepared();
     assert!((0..prep.scenario.tests.len()).all(|t| prep.mode_of(t) == ControllerMode::Predictive));
     let rows = campaign.run(None, &|| {}).unwrap();
     let summary = campaign_summary(&rows);
-    assert_eq!(summary.cells.len(), 10);
+    assert_eq!(summary.cells.len(), 11);
+    let cell = |name: &str| {
+        summary
+            .cells
+            .iter()
+            .find(|c| c.cell == name)
+            .unwrap_or_else(|| panic!("no cell {name}"))
+    };
     println!(
         "| cell (predictive) | runs | hand-overs | violations | closest true hand (mm) | closest true body (mm) |"
     );
@@ -316,16 +339,21 @@ fn the_predictive_mode_under_every_fault_of_the_matrix_has_no_truth_based_violat
         assert_eq!(cell.violations.total, 0, "{kind}: {:?}", cell.violations);
         assert_eq!(cell.runs_with_violations, 0, "{kind}");
         let hand = cell.min_true_hand_tool_distance_m.unwrap();
-        assert!(hand >= 0.1 - 0.02, "{kind}: true hand at {hand} m");
+        assert!(hand >= HAND_LIMIT_M, "{kind}: true hand at {hand} m");
         let body = cell.min_true_body_distance_m.unwrap();
         assert!(body >= 0.05, "{kind}: true body at {body} m");
     }
     // Not vacuous: without faults every run hands over; with every view stale the arm holds
     // still at the ready pose in every run.
-    assert_eq!(summary.cells[0].cell, "none");
-    assert_eq!(summary.cells[0].hand_overs, summary.cells[0].runs);
-    let latency = &summary.cells[8];
-    assert_eq!(latency.cell, "latency_jitter");
+    let none = cell("none");
+    assert_eq!(none.hand_overs, none.runs);
+    let latency = cell("latency_jitter");
     assert_eq!(latency.hand_overs, 0);
+    // One sensor blind, either one: still safe; the other sensor alone hands over in some
+    // runs (else the cell would not exercise the approach at all).
+    for name in ["blind_a", "blind_b"] {
+        let c = cell(name);
+        assert!(c.hand_overs > 0, "{name}: no hand-over in {} runs", c.runs);
+    }
     assert!(latency.max_tcp_speed_m_s.unwrap_or(0.0) < 1e-9);
 }
