@@ -458,13 +458,12 @@ fn the_move_to_the_ready_point_outside_v_os_keeps_every_limit() {
         let d = out.min_body_distance_m.expect("the body is sensed");
         closest_body = closest_body.min(d);
         assert!(d >= guard, "tick {k}: body {d} m");
-        // SSM on every tick; once the person's speed is measured (from the second tick; the
-        // first assumes the standard's 1.6 m/s), a standing person leaves a positive margin.
+        // SSM on every tick; the person's speed is measured from the second tick on (the
+        // first assumes the standard's 1.6 m/s), and from then on a standing person leaves a
+        // positive margin.
         let margin = out.ssm.margin_m.expect("SSM evaluated every tick");
-        assert!(
-            !out.ssm.human_speed_measured || margin >= 0.0,
-            "tick {k}: SSM margin {margin} m"
-        );
+        assert_eq!(out.ssm.human_speed_measured, k >= 1, "tick {k}");
+        assert!(k == 0 || margin >= 0.0, "tick {k}: SSM margin {margin} m");
         if out.status.is_moving() {
             assert!(out.following_prediction, "tick {k}: {:?}", out.status);
         } else {

@@ -405,6 +405,7 @@ mod tests {
         // tool back.
         assert!(named > 0);
         // A reach toward each meeting sphere is not "none", from a quarter of the way on.
+        let mut toward_checked = 0;
         for i in 0..ws.meeting_spheres.len() {
             for fraction in [0.25, 0.5, 0.75] {
                 let pred = predictor_toward(&ws, i, fraction);
@@ -412,6 +413,7 @@ mod tests {
                 let start = c + Vector3::new(0.40, 0.15 * c.y.signum(), -0.40);
                 let hand = start + (c - start) * crate::predict::minimum_jerk_fraction(fraction);
                 if let Some(pr) = pred.prediction() {
+                    toward_checked += 1;
                     assert!(
                         !heading_for_no_meeting_sphere(pr, &hand, &ws),
                         "{i} {fraction}"
@@ -419,6 +421,8 @@ mod tests {
                 }
             }
         }
+        // Every sphere at every fraction has a prediction to check.
+        assert_eq!(toward_checked, 3 * ws.meeting_spheres.len());
     }
 
     /// A sensed body of the trunk alone, standing back at x = 1.5 m.
@@ -650,6 +654,8 @@ mod tests {
         }
     }
 
+    /// The pure function and the rule; how the gate keeps (and drops) the state between
+    /// ticks is `gating`'s `the_meeting_zone_hysteresis_does_not_survive_a_hand_over`.
     #[test]
     fn the_meeting_zone_has_hysteresis_so_a_hand_on_the_surface_does_not_flicker() {
         let (ws, p) = (Workspace::default(), params());
