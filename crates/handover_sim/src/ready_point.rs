@@ -4,13 +4,17 @@
 //! Run only when a test runs in the predictive mode:
 //! - [`check_ready_point_in_workspace`] (from [`crate::Scenario::validate`]): the point lies
 //!   inside the operational sphere V_OS (`|p − c_OS| ≤ R_OS`: the tool moves there, and
-//!   V_OS is where the robot works) and not inside or below the table (within the table's
-//!   footprint it must be above the top face, `z > z_top`);
+//!   V_OS is where the robot works), clear of the table (within the table's footprint it
+//!   must be at least [`READY_POINT_TABLE_CLEARANCE_M`] above the top face,
+//!   `z ≥ z_top + clearance`: the tool's capsule must not touch it) and outside every
+//!   meeting sphere V_MP (`|p − c| > r`: the tool waits outside them, as the key's
+//!   documentation promises; inside one, a hand there would be met by a tool that is not
+//!   waiting but already in the hand-over zone);
 //! - reachable: [`handover_control::ready_configuration`] in [`crate::prepare`] (an error
 //!   naming `controller.predictive.ready_point_m` with the remaining position error);
 //! - [`check_ready_point_clear_of_people`] (from [`crate::prepare`]): at the first frame of
-//!   every predictive test (the person standing at their placement before the reach, speed
-//!   factor 1 or the first one), the point is at least `body_guard_m` from the surface of
+//!   every predictive test (the person standing at their nominal placement before the reach,
+//!   speed factor 1 or the first one; a test without frames is an error), the point is at least `body_guard_m` from the surface of
 //!   every body capsule (`|p − axis| − r`, `handover_core::body_capsules` of the true
 //!   skeleton): the waiting tool is outside the distance at which the predictive mode would
 //!   send it back there. The random offsets of a campaign (a few cm) are not checked.
@@ -23,6 +27,11 @@ use crate::scenario::Scenario;
 
 /// The full key of the ready point in a scenario file.
 pub const READY_POINT_KEY: &str = "controller.predictive.ready_point_m";
+
+/// Least height (m) of the ready point above the table's top face, within its footprint:
+/// the tool's capsule around the waiting tool point (the built-in iiwa's flange link has
+/// radius 0.055 m) plus a margin, so the waiting tool does not touch the table.
+pub const READY_POINT_TABLE_CLEARANCE_M: f64 = 0.10;
 
 fn error(origin: &str, why: String) -> SimError {
     SimError::Scenario {
@@ -65,6 +74,31 @@ pub(crate) fn check_ready_point_in_workspace(
             ),
         ));
     }
+    if over && p.z < hi[2] + READY_POINT_TABLE_CLEARANCE_M {
+        return Err(error(
+            origin,
+            format!(
+                "{:?} m is {:.3} m above the table top (z = {} m), less than the clearance {READY_POINT_TABLE_CLEARANCE_M} m the waiting tool needs",
+                [p.x, p.y, p.z],
+                p.z - hi[2],
+                hi[2]
+            ),
+        ));
+    }
+    for (k, s) in ws.meeting_spheres.iter().enumerate() {
+        let d = (p - s.center_m).norm();
+        if d <= s.radius_m {
+            return Err(error(
+                origin,
+                format!(
+                    "{:?} m is inside meeting sphere workspace.meeting_spheres[{k}] ({d:.3} m from its center {:?} m, radius {} m): the tool waits outside every meeting sphere",
+                    [p.x, p.y, p.z],
+                    [s.center_m.x, s.center_m.y, s.center_m.z],
+                    s.radius_m
+                ),
+            ));
+        }
+    }
     Ok(())
 }
 
@@ -88,7 +122,13 @@ pub(crate) fn check_ready_point_clear_of_people(
         }
         let motion = prepared.motion(RunPlan { test, factor })?;
         let Some(first) = motion.frames.first() else {
-            continue;
+            return Err(error(
+                origin,
+                format!(
+                    "test '{}' has no frames: the ready point cannot be checked against its person",
+                    s.tests[test].name
+                ),
+            ));
         };
         for (k, capsule) in body_capsules(first).iter().enumerate() {
             let Some(c) = capsule else { continue };

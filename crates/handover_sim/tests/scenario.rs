@@ -172,8 +172,8 @@ fn the_controller_mode_key_its_per_test_override_and_the_predictive_copies() {
     assert!(e.contains("predictive.min_confidence"), "{e}");
 }
 
-/// The predictive mode's ready point is checked as the scenario is read (inside V_OS, above
-/// the table) and prepared (reachable, clear of every predictive test's person), each error
+/// The predictive mode's ready point is checked as the scenario is read (inside V_OS, at
+/// least 0.10 m above the table, outside every meeting sphere) and prepared (reachable, clear of every predictive test's person), each error
 /// naming the file, the key `controller.predictive.ready_point_m` and why.
 #[test]
 fn a_bad_ready_point_is_an_error_naming_the_key_and_why() {
@@ -195,6 +195,27 @@ fn a_bad_ready_point_is_an_error_naming_the_key_and_why() {
     println!("{e}");
     assert!(
         e.contains("ready.toml") && e.contains(KEY) && e.contains("inside or below the table"),
+        "{e}"
+    );
+    // Above the table but closer to its top than the waiting tool's clearance (0.10 m).
+    let e = read("[controller.predictive]\nready_point_m = [0.4, 0.0, 0.001]\n");
+    println!("{e}");
+    assert!(
+        e.contains("ready.toml")
+            && e.contains(KEY)
+            && e.contains("0.001 m above the table top")
+            && e.contains("clearance 0.1 m"),
+        "{e}"
+    );
+    // Inside a meeting sphere (sphere 2's center, [0.6, 0.22, 0.3]).
+    let e = read("[controller.predictive]\nready_point_m = [0.6, 0.22, 0.35]\n");
+    println!("{e}");
+    assert!(
+        e.contains("ready.toml")
+            && e.contains(KEY)
+            && e.contains("inside meeting sphere workspace.meeting_spheres[1]")
+            && e.contains("0.050 m from its center")
+            && e.contains("radius 0.2 m"),
         "{e}"
     );
     // Only a predictive test needs it: the reactive protocol keeps a ready point anywhere.
