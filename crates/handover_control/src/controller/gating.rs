@@ -346,9 +346,11 @@ pub(super) struct Evidence<'a> {
 /// The declaration on robust evidence (`state.hand_over_latched`, `hand_over_distances_m`,
 /// `hand_over_streak`, `hand_over_streak_sphere`). Returns true on the tick it declares.
 ///
-/// 1. The streak of ticks with hand and tool inside the same meeting sphere (the first
-///    sphere containing both, [`Workspace::shared_meeting_sphere`]) records the hand–tool
-///    distance `d` (m); a tick outside, or in another sphere, restarts it.
+/// 1. The streak of ticks with hand and tool inside the same meeting sphere (the streak's
+///    sphere while it holds both, else the first sphere containing both,
+///    [`Workspace::shared_meeting_sphere`]) records the hand–tool distance `d` (m); a tick
+///    with the two not both inside the streak's sphere restarts it (in another sphere, or
+///    none). Where spheres overlap, hand and tool in both keep the streak going.
 /// 2. The hand-over is declared in that sphere, at the current hand position, when the rule
 ///    holds and the evidence is robust:
 ///    - `SameMeetingSphere`: at once; `SameMeetingSphereAtStopDistance`: the streak has at
@@ -363,7 +365,17 @@ pub(super) fn update_hand_over_latch(
     workspace: &Workspace,
     e: &Evidence<'_>,
 ) -> bool {
-    let same = workspace.shared_meeting_sphere(e.hand, e.tool);
+    // The streak's sphere as long as it still holds both: where spheres overlap, the first
+    // sphere containing both changes as the hand crosses into the other one while both stay
+    // in the streak's (test 4 at 1.0 T, predictive: a hand on the upper sphere's surface
+    // restarted the streak at its fifth tick).
+    let kept = state.hand_over_streak_sphere.filter(|&i| {
+        workspace
+            .meeting_spheres
+            .get(i)
+            .is_some_and(|s| s.contains(e.hand) && s.contains(e.tool))
+    });
+    let same = kept.or_else(|| workspace.shared_meeting_sphere(e.hand, e.tool));
     if same.is_none() || same != state.hand_over_streak_sphere {
         state.hand_over_streak = 0;
     }
@@ -627,6 +639,67 @@ mod tests {
         assert_eq!(state.hand_over_streak, 0);
         assert_eq!(feed(&mut state, &params, &ws, &[0.1; 4], &both, 5), None);
         assert_eq!(feed(&mut state, &params, &ws, &[0.1], &both, 9), Some(9));
+    }
+
+    /// Overlapping meeting spheres (the default's upper and lower sphere on each side): hand
+    /// and tool both inside the streak's sphere keep the streak going while the hand moves
+    /// in and out of the other one (the first sphere containing both changes); leaving the
+    /// streak's sphere restarts it.
+    #[test]
+    fn the_streak_keeps_its_sphere_where_meeting_spheres_overlap() {
+        let ws = Workspace::default();
+        let params = ControllerParams::default();
+        let (upper, lower) = (&ws.meeting_spheres[2], &ws.meeting_spheres[3]);
+        // The tool in both spheres, 0.14 m from each center.
+        let tool = Point3::new(0.60, -0.22, 0.44);
+        assert!(upper.contains(&tool) && lower.contains(&tool));
+        // In the lower sphere only, and in both; each 0.11 m from the tool.
+        let low = Point3::new(0.60, -0.22, 0.33);
+        let both = Point3::new(0.60, -0.33, 0.44);
+        assert!(lower.contains(&low) && !upper.contains(&low));
+        assert!(lower.contains(&both) && upper.contains(&both));
+        assert_eq!(ws.shared_meeting_sphere(&both, &tool), Some(2));
+        fn evidence<'a>(hand: &'a Point3, tool: &'a Point3) -> Evidence<'a> {
+            Evidence {
+                hand,
+                tool,
+                hand_tool_distance_m: (hand - tool).norm(),
+                stop_distance_m: 0.12,
+                sigma_m: 0.01,
+                single_view_s: None,
+                view_disagreement_m: None,
+            }
+        }
+        let mut state = ControllerState::default();
+        let path = [low, both, low, both, low];
+        let declared: Vec<bool> = path
+            .iter()
+            .map(|h| update_hand_over_latch(&mut state, &params, &ws, &evidence(h, &tool)))
+            .collect();
+        assert_eq!(declared, [false, false, false, false, true]);
+        assert_eq!(state.hand_over_latched.map(|(i, _)| i), Some(3));
+        // Out of the streak's (lower) sphere, into the upper one only: a new streak.
+        let high = Point3::new(0.60, -0.22, 0.55);
+        assert!(upper.contains(&high) && !lower.contains(&high));
+        let mut state = ControllerState::default();
+        for h in [low, both, low, both] {
+            assert!(!update_hand_over_latch(
+                &mut state,
+                &params,
+                &ws,
+                &evidence(&h, &tool)
+            ));
+        }
+        assert!(!update_hand_over_latch(
+            &mut state,
+            &params,
+            &ws,
+            &evidence(&high, &tool)
+        ));
+        assert_eq!(
+            (state.hand_over_streak, state.hand_over_streak_sphere),
+            (1, Some(2))
+        );
     }
 
     #[test]
