@@ -188,23 +188,40 @@ pub fn format_robot_command(
     status: &str,
     phase: &str,
 ) {
+    // On the receive → command path: plain byte copies and serde_json's float writer
+    // (shortest round-trip digits, several times cheaper than `core::fmt`'s `Display`
+    // for f64); `status` and `phase` are the enums' plain names (no JSON escapes needed).
     buf.clear();
-    let _ = write!(buf, "{{\"stamp_s\":{stamp_s},\"q_rad\":");
+    buf.extend_from_slice(b"{\"stamp_s\":");
+    write_f64(buf, stamp_s);
+    buf.extend_from_slice(b",\"q_rad\":");
     write_array(buf, q_rad);
-    let _ = write!(buf, ",\"qd_rad_s\":");
+    buf.extend_from_slice(b",\"qd_rad_s\":");
     write_array(buf, qd_rad_s);
-    let _ = write!(buf, ",\"tool_m\":");
+    buf.extend_from_slice(b",\"tool_m\":");
     write_array(buf, tool_m);
-    let _ = write!(buf, ",\"status\":\"{status}\",\"phase\":\"{phase}\"}}");
+    buf.extend_from_slice(b",\"status\":\"");
+    buf.extend_from_slice(status.as_bytes());
+    buf.extend_from_slice(b"\",\"phase\":\"");
+    buf.extend_from_slice(phase.as_bytes());
+    buf.extend_from_slice(b"\"}");
+}
+
+/// Writes `v` as a JSON number (0 if not finite: JSON has no NaN).
+fn write_f64(buf: &mut Vec<u8>, v: f64) {
+    // Writing into a Vec cannot fail.
+    let _ = serde_json::to_writer(&mut *buf, &finite_or_zero(v));
 }
 
 fn write_array(buf: &mut Vec<u8>, values: &[f64]) {
-    let _ = write!(buf, "[");
+    buf.push(b'[');
     for (i, v) in values.iter().enumerate() {
-        let sep = if i == 0 { "" } else { "," };
-        let _ = write!(buf, "{sep}{}", finite_or_zero(*v));
+        if i > 0 {
+            buf.push(b',');
+        }
+        write_f64(buf, *v);
     }
-    let _ = write!(buf, "]");
+    buf.push(b']');
 }
 
 /// The robot's measured state, as received in one datagram.
@@ -335,6 +352,69 @@ mod tests {
             "approach",
         );
         assert_eq!(buf.capacity(), cap, "the buffer is reused");
+    }
+
+    #[test]
+    fn robot_command_numbers_read_back_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        // The text of each number, read by the standard library's parser (an independent
+        // reference), is the value written; non-finite values are written as 0.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut buf = Vec::new();
+        let special = [
+            0.0,
+            -0.0,
+            1e-7,
+            -1e300,
+            f64::MIN_POSITIVE / 4.0,
+            f64::MAX,
+            f64::NAN,
+            f64::INFINITY,
+            0.1 + 0.2,
+            1.0,
+            -3.0,
+            1e21,
+            123_456_789.125,
+        ];
+        for round in 0..300 {
+            let mut q = [0.0; ROBOT_DOF];
+            let mut qd = [0.0; ROBOT_DOF];
+            for (i, v) in q.iter_mut().chain(qd.iter_mut()).enumerate() {
+                *v = if round == 0 {
+                    special[i % special.len()]
+                } else {
+                    let e: i32 = rng.random_range(-12..12);
+                    rng.random_range(-1.0..1.0) * 10f64.powi(e)
+                };
+            }
+            let tool = [q[0], qd[1], -q[2]];
+            let stamp = rng.random_range(0.0..2e9);
+            format_robot_command(&mut buf, stamp, &q, &qd, &tool, "stale_input", "hold");
+            let text = std::str::from_utf8(&buf).unwrap();
+            let array = |key: &str| -> Vec<f64> {
+                let start = text.find(&format!("\"{key}\":[")).unwrap() + key.len() + 4;
+                let end = start + text[start..].find(']').unwrap();
+                text[start..end]
+                    .split(',')
+                    .map(|t| t.parse::<f64>().unwrap())
+                    .collect()
+            };
+            let expect = |v: &[f64]| -> Vec<u64> {
+                v.iter()
+                    .map(|x| if x.is_finite() { *x } else { 0.0 }.to_bits())
+                    .collect()
+            };
+            let bits = |v: Vec<f64>| -> Vec<u64> { v.iter().map(|x| x.to_bits()).collect() };
+            assert_eq!(bits(array("q_rad")), expect(&q), "{text}");
+            assert_eq!(bits(array("qd_rad_s")), expect(&qd), "{text}");
+            assert_eq!(bits(array("tool_m")), expect(&tool), "{text}");
+            let m: RobotCommandMsg = serde_json::from_slice(&buf).unwrap();
+            assert!((m.stamp_s - stamp).abs() <= stamp * 1e-15);
+            assert_eq!(
+                (m.status.as_str(), m.phase.as_str()),
+                ("stale_input", "hold")
+            );
+        }
     }
 
     #[test]
