@@ -187,10 +187,26 @@ impl Controller {
         data: &mut ArmData,
         input: &ControllerInput<'_>,
     ) -> &ControllerOutput {
-        let mut state = std::mem::take(&mut self.state);
-        self.step_with_state(model, data, &mut state, input);
-        self.state = state;
-        &self.output
+        // The state is borrowed in place beside the other fields (it holds the predictor's
+        // sample buffers, about 5 KB: moving it out and back each tick costs more than the
+        // rest of the bookkeeping).
+        let Self {
+            params,
+            workspace,
+            state,
+            tool_capsule,
+            scratch,
+            output,
+        } = self;
+        let mut parts = Parts {
+            params,
+            workspace,
+            tool_capsule: *tool_capsule,
+            scratch,
+            output,
+        };
+        parts.step(model, data, state, input);
+        output
     }
 
     /// One tick with an explicit `state` (read and updated). Does not allocate.
@@ -204,9 +220,47 @@ impl Controller {
         state: &mut ControllerState,
         input: &ControllerInput<'_>,
     ) -> &ControllerOutput {
+        let Self {
+            params,
+            workspace,
+            tool_capsule,
+            scratch,
+            output,
+            ..
+        } = self;
+        let mut parts = Parts {
+            params,
+            workspace,
+            tool_capsule: *tool_capsule,
+            scratch,
+            output,
+        };
+        parts.step(model, data, state, input);
+        output
+    }
+}
+
+/// The controller's fields but its state, borrowed for one step.
+struct Parts<'c> {
+    params: &'c ControllerParams,
+    workspace: &'c Workspace,
+    tool_capsule: Option<usize>,
+    scratch: &'c mut Scratch,
+    output: &'c mut ControllerOutput,
+}
+
+impl Parts<'_> {
+    /// The body of [`Controller::step_with_state`].
+    fn step(
+        &mut self,
+        model: &ArmModel,
+        data: &mut ArmData,
+        state: &mut ControllerState,
+        input: &ControllerInput<'_>,
+    ) {
         self.output.clear();
-        if !input.is_valid_for(model, data, &self.output) {
-            return &self.output;
+        if !input.is_valid_for(model, data, self.output) {
+            return;
         }
         let Self {
             params: p,
@@ -214,8 +268,8 @@ impl Controller {
             tool_capsule,
             scratch: sc,
             output: out,
-            ..
         } = self;
+        let (p, ws): (&ControllerParams, &Workspace) = (p, ws);
 
         // Line 4: direct kinematics, p_e, φ_e and e_o.
         let tool = kinematics::direct_kinematics(model, data, input.q, state, out);
@@ -275,7 +329,7 @@ impl Controller {
                 out.status = status;
                 let gain = p.uncertainty.ssm_sigma_gain;
                 ssm::separation_monitoring(out, &p.ssm, &input.sensing, gain, data, model);
-                return out;
+                return;
             }
         };
         out.stop_distance_m = stop_distance_m;
@@ -355,7 +409,6 @@ impl Controller {
                 speed_capped: out.speed_capped,
             })
         };
-        out
     }
 }
 
