@@ -1429,7 +1429,9 @@ impl LiveLoop {
         seg.t0 = started;
         seg.q0.copy_from_slice(&self.q1);
         seg.qd0.copy_from_slice(&self.qd1);
-        self.core.servo_step(
+        // The kinematic state at q_{k+1} (for the records and the live view) is updated
+        // after the command is sent.
+        self.core.servo_advance(
             &self.model,
             &self.servo,
             servo_status,
@@ -1470,6 +1472,7 @@ impl LiveLoop {
             FusionStatus::Both => {}
         }
         // Record (off the latency path).
+        self.core.update_kinematics(&self.model, &self.q1);
         if prev_phase != c.phase || self.ticks == 1 {
             self.push_event(t_data, EventKind::Phase(c.phase));
         }

@@ -288,12 +288,29 @@ impl TickCore {
         qd_cmd: &[f64],
         dt_s: f64,
     ) {
+        self.servo_advance(model, servo, status, q, qd, qd_cmd, dt_s);
+        self.update_kinematics(model, q);
+    }
+
+    /// [`TickCore::servo_step`] without the kinematic update: the live loop sends its
+    /// command first and calls [`TickCore::update_kinematics`] after (the next
+    /// [`TickCore::sense_and_control`] recomputes the kinematics at its own `q` anyway).
+    #[allow(clippy::too_many_arguments)] // As `servo_step`.
+    pub fn servo_advance(
+        &self,
+        model: &ArmModel,
+        servo: &FirstOrderServo,
+        status: ControlStatus,
+        q: &mut [f64],
+        qd: &mut [f64],
+        qd_cmd: &[f64],
+        dt_s: f64,
+    ) {
         if status.is_braking() {
             servo.brake(model, q, qd, dt_s, self.fallback_acceleration_rad_s2);
         } else {
             servo.step(model, q, qd, qd_cmd, dt_s);
         }
-        self.update_kinematics(model, q);
     }
 
     /// Recomputes the link frames and capsules at `q`.
