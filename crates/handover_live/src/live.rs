@@ -147,6 +147,12 @@ pub struct LiveOptions {
     /// receive → command time). Costs one core at 100 %; meant with a dedicated core or
     /// `realtime_priority` on a machine with cores to spare.
     pub busy_poll: bool,
+    /// Pins the loop's threads to CPUs (`--pin-cpus R[,S]`): the receiver, which runs the
+    /// ticks, to CPU `R`, the scheduler to CPU `S` (default `R` as well). Empty: the
+    /// kernel places them. A pinned tick thread is not migrated between frames, so it
+    /// finds its code and data in the same core's caches; on a machine with spare cores,
+    /// give it one of its own.
+    pub pin_cpus: Vec<usize>,
 }
 
 impl LiveOptions {
@@ -167,6 +173,7 @@ impl LiveOptions {
             fixed_cycle: false,
             realtime_priority: None,
             busy_poll: false,
+            pin_cpus: Vec::new(),
         }
     }
 
@@ -216,9 +223,23 @@ impl LiveOptions {
                 "realtime_priority (--realtime-priority): must be in 1..=99, got {p}"
             )));
         }
+        if self.pin_cpus.len() > 2 {
+            return Err(LiveError::Config(format!(
+                "pin_cpus (--pin-cpus): at most two CPUs (receiver, scheduler), got {}",
+                self.pin_cpus.len()
+            )));
+        }
+        if let Some(c) = self.pin_cpus.iter().find(|&&c| c >= MAX_PIN_CPU) {
+            return Err(LiveError::Config(format!(
+                "pin_cpus (--pin-cpus): CPU {c} is out of range (0..{MAX_PIN_CPU})"
+            )));
+        }
         Ok(())
     }
 }
+
+/// CPUs `--pin-cpus` accepts: `0..MAX_PIN_CPU` (the size of the kernel's CPU set).
+pub const MAX_PIN_CPU: usize = 1024;
 
 /// Everything prepared once: the scenario's robot, controller, servo, workspace and
 /// fusion, and the sensors of the calibration file.
@@ -680,6 +701,7 @@ pub struct LiveLoop {
     fixed_cycle: bool,
     realtime_priority: Option<u8>,
     busy_poll: bool,
+    pin_cpus: Vec<usize>,
     // A tick's latency to measure at the next scheduled command (`fixed_cycle`): the
     // tick's data time and whether it waited.
     pending_r2c: Option<(TimeNs, bool)>,
@@ -885,6 +907,7 @@ impl LiveLoop {
             fixed_cycle: options.fixed_cycle,
             realtime_priority: options.realtime_priority,
             busy_poll: options.busy_poll,
+            pin_cpus: options.pin_cpus.clone(),
             pending_r2c: None,
             start,
             last_tick_at: None,
@@ -1824,6 +1847,40 @@ fn set_realtime(priority: u8) -> Result<()> {
     })
 }
 
+/// The calling thread pinned to one CPU; its previous CPU set is restored when dropped
+/// (the scheduler runs on the caller's thread, which outlives the session).
+struct PinnedThread(nix::sched::CpuSet);
+
+impl PinnedThread {
+    /// Pins the calling thread to `cpu` (`what` names the thread in the error).
+    ///
+    /// # Errors
+    /// [`LiveError::Config`] naming the flag when the system refuses (no such CPU, or not
+    /// in this process's allowed set).
+    fn pin(cpu: usize, what: &str) -> Result<Self> {
+        use nix::sched::{CpuSet, sched_getaffinity, sched_setaffinity};
+        use nix::unistd::Pid;
+        let err = |e: nix::Error| {
+            LiveError::Config(format!(
+                "--pin-cpus: cannot pin the {what} thread to CPU {cpu}: {e} (CPUs online: {})",
+                std::thread::available_parallelism().map_or(0, |n| n.get())
+            ))
+        };
+        // Pid 0: the calling thread.
+        let previous = sched_getaffinity(Pid::from_raw(0)).map_err(err)?;
+        let mut set = CpuSet::new();
+        set.set(cpu).map_err(err)?;
+        sched_setaffinity(Pid::from_raw(0), &set).map_err(err)?;
+        Ok(Self(previous))
+    }
+}
+
+impl Drop for PinnedThread {
+    fn drop(&mut self) {
+        let _ = nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &self.0);
+    }
+}
+
 /// Robot-state datagrams read per scheduler pass, at most.
 const MAX_STATES_PER_PASS: usize = 64;
 
@@ -2038,6 +2095,11 @@ impl LiveRunner {
                 .set_nonblocking(true)
                 .map_err(|e| LiveError::io("configuring the sensor port", e))?;
         }
+        let pin_receiver = self.live.pin_cpus.first().copied();
+        let pin_scheduler = self.live.pin_cpus.get(1).copied().or(pin_receiver);
+        let _pinned = pin_scheduler
+            .map(|c| PinnedThread::pin(c, "scheduler"))
+            .transpose()?;
         if let Some(p) = realtime {
             set_realtime(p)?;
         }
@@ -2065,13 +2127,22 @@ impl LiveRunner {
             let scheduler = std::thread::current();
             let (live, done, failed, planned_wake) = (&live, &done, &failed, &planned_wake);
             let receiver = scope.spawn(move || -> Result<()> {
-                if let Some(p) = realtime
-                    && let Err(e) = set_realtime(p)
-                {
-                    failed.store(true, Ordering::SeqCst);
-                    scheduler.unpark();
-                    return Err(e);
-                }
+                // Held to the thread's end (its own thread: nothing to restore after).
+                let pinned = pin_receiver
+                    .map(|c| PinnedThread::pin(c, "receiver"))
+                    .transpose();
+                let started = pinned.and_then(|p| {
+                    realtime.map(set_realtime).transpose()?;
+                    Ok(p)
+                });
+                let _pinned = match started {
+                    Ok(p) => p,
+                    Err(e) => {
+                        failed.store(true, Ordering::SeqCst);
+                        scheduler.unpark();
+                        return Err(e);
+                    }
+                };
                 let mut rbuf = vec![0u8; 65_536];
                 while !done.load(Ordering::Relaxed) {
                     match socket.recv(&mut rbuf) {
@@ -2223,6 +2294,41 @@ mod tests {
         }
         o.realtime_priority = Some(99);
         assert!(o.validate().is_ok());
+    }
+
+    #[test]
+    fn pinning_checks_its_cpus_and_restores_the_thread() {
+        let mut o = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+        o.pin_cpus = vec![0, 1, 0];
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.starts_with("pin_cpus (--pin-cpus): at most two"), "{e}");
+        o.pin_cpus = vec![MAX_PIN_CPU];
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.contains("CPU 1024 is out of range"), "{e}");
+        // On a thread of its own: pinned to CPU 0 while held, the old set back after.
+        std::thread::spawn(|| {
+            use nix::sched::sched_getaffinity;
+            use nix::unistd::Pid;
+            let before = sched_getaffinity(Pid::from_raw(0)).unwrap();
+            {
+                let _p = PinnedThread::pin(0, "test").unwrap();
+                let now = sched_getaffinity(Pid::from_raw(0)).unwrap();
+                assert!(now.is_set(0).unwrap());
+                assert!((1..64).all(|c| !now.is_set(c).unwrap()));
+            }
+            assert_eq!(sched_getaffinity(Pid::from_raw(0)).unwrap(), before);
+            // A CPU the machine does not have is refused by name.
+            let e = PinnedThread::pin(MAX_PIN_CPU - 1, "receiver")
+                .err()
+                .unwrap();
+            assert!(
+                e.to_string()
+                    .contains("--pin-cpus: cannot pin the receiver thread to CPU 1023"),
+                "{e}"
+            );
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]

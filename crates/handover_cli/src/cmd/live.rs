@@ -53,6 +53,11 @@ pub(crate) struct Args {
     /// are handled with warm caches (lower receive -> command latency); costs one core.
     #[arg(long)]
     busy_poll: bool,
+    /// Pin the receiver thread (which runs the ticks) to CPU R and the scheduler thread to
+    /// CPU S (default: R too), e.g. `--pin-cpus 1` or `--pin-cpus 1,0`; by default the
+    /// kernel places them.
+    #[arg(long, value_delimiter = ',', num_args = 1, value_name = "R[,S]")]
+    pin_cpus: Vec<usize>,
     /// Receive the robot's measured joint positions here (`{"stamp_s", "q_rad"}`); the
     /// controller uses them as its state.
     #[arg(long, value_parser = parse_addr)]
@@ -171,6 +176,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     options.fixed_cycle = args.fixed_cycle;
     options.realtime_priority = args.realtime_priority;
     options.busy_poll = args.busy_poll;
+    options.pin_cpus = args.pin_cpus;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
