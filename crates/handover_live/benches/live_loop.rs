@@ -8,6 +8,11 @@
 //!    sensors, commands go to a UDP sink at 250 Hz; prints the summary's
 //!    `receive_to_command_us` and `command_period_jitter_us` percentiles (the targets:
 //!    p99 ≤ 100 µs and ≤ 1 ms). Length `HANDOVER_LIVE_BENCH_S` seconds (default 10).
+//!    Sessions (`HANDOVER_LIVE_BENCH_SESSIONS`, comma-separated; default all but
+//!    `process`): `normal`, `fifo` (`--realtime-priority 20`), `busy` (`--busy-poll`),
+//!    `busy_fifo`, `pinned` (`--pin-cpus 1`, the sender and sink threads on CPU 0), and
+//!    `process` (the sender in a process of its own, as `handover stream` in a second
+//!    terminal: this bench binary run again with `HANDOVER_LIVE_BENCH_SENDER` set).
 
 use std::hint::black_box;
 use std::net::UdpSocket;
@@ -109,11 +114,61 @@ fn bench_tick(c: &mut Criterion) {
     });
 }
 
-fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
-    let seconds: f64 = std::env::var("HANDOVER_LIVE_BENCH_S")
+/// Set in the environment of the sender process of the `process` session.
+const SENDER_ENV: &str = "HANDOVER_LIVE_BENCH_SENDER";
+
+fn session_seconds() -> f64 {
+    std::env::var("HANDOVER_LIVE_BENCH_S")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(10.0);
+        .unwrap_or(10.0)
+}
+
+/// The sender process: prepares the same plan, reads the live loop's address from stdin,
+/// streams, and prints the frames sent.
+fn sender_process() {
+    let (_, plan) = setup(session_seconds());
+    let mut line = String::new();
+    std::io::stdin().read_line(&mut line).unwrap();
+    let addr: std::net::SocketAddr = line.trim().parse().unwrap();
+    let stop = AtomicBool::new(false);
+    let report = handover_live::stream(plan, &StreamFaults::default(), addr, &stop).unwrap();
+    println!("{}", report.frames_sent);
+}
+
+/// Pins the calling thread to `cpu` (the bench's own threads in the `pinned` session).
+fn pin_this_thread(cpu: usize) {
+    let mut set = nix::sched::CpuSet::new();
+    set.set(cpu).unwrap();
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set).unwrap();
+}
+
+/// How a session runs (see the module doc).
+#[derive(Debug, Clone, Copy, Default)]
+struct Session {
+    realtime_priority: Option<u8>,
+    busy_poll: bool,
+    pinned: bool,
+    sender_process: bool,
+}
+
+fn realtime_session(session: Session) {
+    let Session {
+        realtime_priority,
+        busy_poll,
+        pinned,
+        sender_process,
+    } = session;
+    let seconds = session_seconds();
+    // The sender process prepares its plan while this one does.
+    let mut child = sender_process.then(|| {
+        std::process::Command::new(std::env::current_exe().unwrap())
+            .env(SENDER_ENV, "1")
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    });
     let (setup, plan) = setup(seconds);
     let sink = UdpSocket::bind("127.0.0.1:0").unwrap();
     let mut opts = LiveOptions::new("127.0.0.1:0".parse().unwrap());
@@ -123,6 +178,9 @@ fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
     opts.duration_s = Some(seconds + 0.2);
     opts.realtime_priority = realtime_priority;
     opts.busy_poll = busy_poll;
+    if pinned {
+        opts.pin_cpus = vec![1];
+    }
     let clock = WallClock::new();
     let mut runner = LiveRunner::bind(&setup, &opts, None, &clock).unwrap();
     let addr = runner.sensor_addr().unwrap();
@@ -134,6 +192,9 @@ fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
     let sink_done = std::sync::Arc::new(AtomicBool::new(false));
     let sink_stop = std::sync::Arc::clone(&sink_done);
     let sink_thread = std::thread::spawn(move || {
+        if pinned {
+            pin_this_thread(0);
+        }
         sink.set_nonblocking(true).unwrap();
         let mut buf = vec![0u8; 65536];
         let mut n = 0u64;
@@ -147,10 +208,23 @@ fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
     });
-    let sender = std::thread::spawn(move || {
-        let stop = AtomicBool::new(false);
-        handover_live::stream(plan, &StreamFaults::default(), addr, &stop).unwrap()
-    });
+    let sender = match &mut child {
+        Some(c) => {
+            use std::io::Write as _;
+            let mut stdin = c.stdin.take().unwrap();
+            writeln!(stdin, "{addr}").unwrap();
+            None
+        }
+        None => Some(std::thread::spawn(move || {
+            if pinned {
+                pin_this_thread(0);
+            }
+            let stop = AtomicBool::new(false);
+            handover_live::stream(plan, &StreamFaults::default(), addr, &stop)
+                .unwrap()
+                .frames_sent
+        })),
+    };
     if let Err(e) = runner.run(&clock, &stop) {
         // The sender and sink threads are left to end on their own.
         println!("live session with realtime priority {realtime_priority:?} not run: {e}");
@@ -158,15 +232,21 @@ fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
         return;
     }
     let summary = runner.finish(&clock);
-    let sent = sender.join().unwrap();
+    let sent = match (sender, child) {
+        (Some(s), _) => s.join().unwrap(),
+        (None, Some(c)) => {
+            let out = c.wait_with_output().unwrap();
+            String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
+        }
+        (None, None) => unreachable!("a sender thread or process"),
+    };
     std::thread::sleep(std::time::Duration::from_millis(50));
     sink_done.store(true, std::sync::atomic::Ordering::Relaxed);
     let received_by_robot = sink_thread.join().unwrap();
     let l = &summary.latency;
     let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     println!(
-        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}, busy poll {busy_poll}: {} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
-        sent.frames_sent,
+        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}, busy poll {busy_poll}, pinned {pinned}, sender process {sender_process}: {sent} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
         summary.frames_received,
         summary.ticks,
         summary.commands,
@@ -206,20 +286,47 @@ fn realtime_session(realtime_priority: Option<u8>, busy_poll: bool) {
 criterion_group!(benches, bench_tick);
 
 fn main() {
+    if std::env::var_os(SENDER_ENV).is_some() {
+        sender_process();
+        return;
+    }
     benches();
-    // HANDOVER_LIVE_BENCH_SESSIONS: which sessions, e.g. "normal,fifo,busy,busy_fifo"
-    // (default: all four). FIFO needs root or CAP_SYS_NICE (skipped with a message
-    // otherwise); busy poll keeps one core at 100 %.
+    // HANDOVER_LIVE_BENCH_SESSIONS: which sessions, e.g. "normal,process" (default: all
+    // but `process`). FIFO needs root or CAP_SYS_NICE (skipped with a message otherwise);
+    // busy poll keeps one core at 100 %; `pinned` needs CPUs 0 and 1.
     let sessions = std::env::var("HANDOVER_LIVE_BENCH_SESSIONS")
-        .unwrap_or_else(|_| "normal,fifo,busy,busy_fifo".into());
+        .unwrap_or_else(|_| "normal,fifo,busy,busy_fifo,pinned".into());
+    let fifo = Some(20);
     for s in sessions.split(',') {
-        match s.trim() {
-            "normal" => realtime_session(None, false),
-            "fifo" => realtime_session(Some(20), false),
-            "busy" => realtime_session(None, true),
-            "busy_fifo" => realtime_session(Some(20), true),
-            other => println!("unknown session '{other}' in HANDOVER_LIVE_BENCH_SESSIONS"),
-        }
+        let session = match s.trim() {
+            "normal" => Session::default(),
+            "fifo" => Session {
+                realtime_priority: fifo,
+                ..Session::default()
+            },
+            "busy" => Session {
+                busy_poll: true,
+                ..Session::default()
+            },
+            "busy_fifo" => Session {
+                realtime_priority: fifo,
+                busy_poll: true,
+                ..Session::default()
+            },
+            "pinned" => Session {
+                pinned: true,
+                ..Session::default()
+            },
+            "process" => Session {
+                sender_process: true,
+                ..Session::default()
+            },
+            other => {
+                println!("unknown session '{other}' in HANDOVER_LIVE_BENCH_SESSIONS");
+                continue;
+            }
+        };
+        realtime_session(session);
     }
     criterion::Criterion::default()
         .configure_from_args()
