@@ -212,10 +212,26 @@ impl Controller {
         data: &mut ArmData,
         input: &ControllerInput<'_>,
     ) -> &ControllerOutput {
-        let mut state = std::mem::take(&mut self.state);
-        self.step_with_state(model, data, &mut state, input);
-        self.state = state;
-        &self.output
+        // The state is borrowed in place beside the other fields (it holds the predictor's
+        // sample buffers, about 5 KB: moving it out and back each tick costs more than the
+        // rest of the bookkeeping).
+        let Self {
+            params,
+            workspace,
+            state,
+            tool_capsule,
+            scratch,
+            output,
+        } = self;
+        let mut parts = Parts {
+            params,
+            workspace,
+            tool_capsule: *tool_capsule,
+            scratch,
+            output,
+        };
+        parts.step(model, data, state, input);
+        output
     }
 
     /// One tick with an explicit `state` (read and updated). Does not allocate.
@@ -229,9 +245,47 @@ impl Controller {
         state: &mut ControllerState,
         input: &ControllerInput<'_>,
     ) -> &ControllerOutput {
+        let Self {
+            params,
+            workspace,
+            tool_capsule,
+            scratch,
+            output,
+            ..
+        } = self;
+        let mut parts = Parts {
+            params,
+            workspace,
+            tool_capsule: *tool_capsule,
+            scratch,
+            output,
+        };
+        parts.step(model, data, state, input);
+        output
+    }
+}
+
+/// The controller's fields but its state, borrowed for one step.
+struct Parts<'c> {
+    params: &'c ControllerParams,
+    workspace: &'c Workspace,
+    tool_capsule: Option<usize>,
+    scratch: &'c mut Scratch,
+    output: &'c mut ControllerOutput,
+}
+
+impl Parts<'_> {
+    /// The body of [`Controller::step_with_state`].
+    fn step(
+        &mut self,
+        model: &ArmModel,
+        data: &mut ArmData,
+        state: &mut ControllerState,
+        input: &ControllerInput<'_>,
+    ) {
         self.output.clear();
-        if !input.is_valid_for(model, data, &self.output) {
-            return &self.output;
+        if !input.is_valid_for(model, data, self.output) {
+            return;
         }
         let Self {
             params: p,
@@ -239,8 +293,8 @@ impl Controller {
             tool_capsule,
             scratch: sc,
             output: out,
-            ..
         } = self;
+        let (p, ws): (&ControllerParams, &Workspace) = (p, ws);
 
         // Line 4: direct kinematics, p_e, φ_e and e_o.
         let tool = kinematics::direct_kinematics(model, data, input.q, state, out);
@@ -301,7 +355,7 @@ impl Controller {
             } => (target, stop_distance_m, cap_m_s, false, Some(status)),
             Gate::Brake(status) => {
                 brake_tick(p, model, data, state, input, status, out);
-                return out;
+                return;
             }
         };
         out.stop_distance_m = stop_distance_m;
@@ -357,7 +411,7 @@ impl Controller {
             out.terms.avoidance_velocity_m_s = handover_core::Vector3::zeros();
             out.terms.task_twist = handover_core::Twist::default();
             brake_tick(p, model, data, state, input, status, out);
-            return out;
+            return;
         }
         null_space::null_space_input(p, input.q, &out.terms, &mut sc.null_space_input);
         joint_limits::braking_bounds(model, &p.joint_limits, input.q, input.dt_s, &mut sc.bounds);
@@ -399,7 +453,6 @@ impl Controller {
                 speed_capped: out.speed_capped,
             })
         };
-        out
     }
 }
 
