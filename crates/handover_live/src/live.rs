@@ -1847,8 +1847,7 @@ fn set_realtime(priority: u8) -> Result<()> {
     })
 }
 
-/// The calling thread pinned to one CPU; its previous CPU set is restored when dropped
-/// (the scheduler runs on the caller's thread, which outlives the session).
+/// The calling thread pinned to one CPU; its previous CPU set is restored when dropped.
 struct PinnedThread(nix::sched::CpuSet);
 
 impl PinnedThread {
@@ -2097,12 +2096,6 @@ impl LiveRunner {
         }
         let pin_receiver = self.live.pin_cpus.first().copied();
         let pin_scheduler = self.live.pin_cpus.get(1).copied().or(pin_receiver);
-        let _pinned = pin_scheduler
-            .map(|c| PinnedThread::pin(c, "scheduler"))
-            .transpose()?;
-        if let Some(p) = realtime {
-            set_realtime(p)?;
-        }
         let done = AtomicBool::new(false);
         // Set by the receiver when it fails: the scheduler brakes the arm and ends.
         let failed = AtomicBool::new(false);
@@ -2124,8 +2117,23 @@ impl LiveRunner {
         };
         let live = Mutex::new(live);
         std::thread::scope(|scope| {
-            let scheduler = std::thread::current();
             let (live, done, failed, planned_wake) = (&live, &done, &failed, &planned_wake);
+            // The scheduler runs in a thread of its own, so that `--pin-cpus` and
+            // `--realtime-priority` never change the caller's thread (a library caller's, or
+            // the bench's, whose later sessions would otherwise inherit SCHED_FIFO).
+            let scheduler_handle = scope.spawn(move || -> Result<()> {
+                // Set on every exit, a panic included, so the receiver ends and the scope
+                // returns.
+                let _done = DoneGuard(done);
+                let _pinned = pin_scheduler
+                    .map(|c| PinnedThread::pin(c, "scheduler"))
+                    .transpose()?;
+                if let Some(p) = realtime {
+                    set_realtime(p)?;
+                }
+                sched.run(live, clock, [stop, failed], planned_wake)
+            });
+            let scheduler = scheduler_handle.thread().clone();
             let receiver = scope.spawn(move || -> Result<()> {
                 // Held to the thread's end (its own thread: nothing to restore after).
                 let pinned = pin_receiver
@@ -2181,10 +2189,10 @@ impl LiveRunner {
                 }
                 Ok(())
             });
-            // Set on every exit, a panic included, so the receiver ends and the scope returns.
-            let guard = DoneGuard(done);
-            let result = sched.run(live, clock, [stop, failed], planned_wake);
-            drop(guard);
+            let result = scheduler_handle.join().unwrap_or_else(|_| {
+                done.store(true, Ordering::Relaxed);
+                Err(LiveError::Config("the scheduler thread panicked".into()))
+            });
             let received = receiver
                 .join()
                 .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
