@@ -320,13 +320,14 @@ impl<'a> FrameReader<'a> {
             if self.digits(&mut e, &mut e_overflow) == 0 {
                 return Err(self.err("expected a digit in the exponent"));
             }
-            // Past ±2^31 the fast path below is not taken either way.
+            // Saturating: an exponent past u64 (or i64) must not overflow; any |exp10| of
+            // that size is far outside the fast path, so the text goes to std's parser.
             let e = if e_overflow {
                 i64::MAX
             } else {
-                e.min(1 << 31) as i64
+                i64::try_from(e).unwrap_or(i64::MAX)
             };
-            exp10 += if minus { -e } else { e };
+            exp10 = exp10.saturating_add(if minus { -e } else { e });
         }
         Ok(Number {
             token: &self.b[start..self.i],
@@ -881,6 +882,12 @@ mod tests {
             "0.000000125",
             "-1.25e+7",
             "1.00000000000000000000000000001",
+            // Exponents past u64 (the reader saturates them; no overflow).
+            "0.12e-99999999999999999999",
+            "1e-99999999999999999999",
+            "0e99999999999999999999",
+            "-1.5e-99999999999999999999999",
+            "0.0000000000000000000001e99999999999999999999999",
         ]
         .iter()
         .map(|t| t.to_string())
@@ -931,6 +938,39 @@ mod tests {
                 i: 0,
             };
             assert_eq!(r.u64().ok(), int, "{t} as u64");
+        }
+    }
+
+    #[test]
+    fn huge_exponents_read_as_the_standard_library_reads_them_or_are_refused() {
+        // Beyond f64: refused as out of range (serde_json refuses them too); to zero: 0.
+        for t in ["1e99999999999999999999", "-1e+99999999999999999999"] {
+            let mut r = FrameReader {
+                b: t.as_bytes(),
+                i: 0,
+            };
+            let e = r.f64().unwrap_err().to_string();
+            assert!(e.contains("number out of range"), "{t}: {e}");
+        }
+        for t in [
+            "0.12e-99999999999999999999",
+            "0e99999999999999999999",
+            "-1.5e-99999999999999999999999",
+        ] {
+            let mut r = FrameReader {
+                b: t.as_bytes(),
+                i: 0,
+            };
+            let v = r.f64().unwrap_or_else(|e| panic!("{t}: {e}"));
+            assert_eq!(v.to_bits(), t.parse::<f64>().unwrap().to_bits(), "{t}");
+        }
+        // In a whole datagram: refused or read as serde_json does, never a panic.
+        let mut buf = Vec::new();
+        format_sensor_frame(&mut buf, "a", 1.5, 1, &skeleton());
+        let text = String::from_utf8(buf).unwrap();
+        for t in ["0.12e-99999999999999999999", "1e99999999999999999999"] {
+            let f = text.replace("\"stamp_s\":1.5", &format!("\"stamp_s\":{t}"));
+            assert!(same_as_serde(f.as_bytes()), "{t}");
         }
     }
 
