@@ -149,7 +149,8 @@ pub struct LiveOptions {
     pub busy_poll: bool,
     /// Pins the loop's threads to CPUs (`--pin-cpus R[,S]`): the receiver, which runs the
     /// ticks, to CPU `R`, the scheduler to CPU `S` (default `R` as well). Empty: the
-    /// kernel places them. A pinned tick thread is not migrated between frames, so it
+    /// kernel places them. With `busy_poll` and `realtime_priority`, `S` must differ from
+    /// `R` (refused otherwise: the receiver would never let the scheduler run). A pinned tick thread is not migrated between frames, so it
     /// finds its code and data in the same core's caches; on a machine with spare cores,
     /// give it one of its own.
     pub pin_cpus: Vec<usize>,
@@ -232,6 +233,19 @@ impl LiveOptions {
         if let Some(c) = self.pin_cpus.iter().find(|&&c| c >= MAX_PIN_CPU) {
             return Err(LiveError::Config(format!(
                 "pin_cpus (--pin-cpus): CPU {c} is out of range (0..{MAX_PIN_CPU})"
+            )));
+        }
+        // A busy-polling SCHED_FIFO receiver never yields its CPU: a scheduler pinned to
+        // the same CPU would never run (no commands, no watchdog, no stop).
+        if let (true, Some(p), [r, rest @ ..]) =
+            (self.busy_poll, self.realtime_priority, self.pin_cpus.as_slice())
+            && rest.first().is_none_or(|sch| sch == r)
+        {
+            return Err(LiveError::Config(format!(
+                "busy_poll (--busy-poll) with realtime_priority (--realtime-priority {p}) and \
+                 pin_cpus (--pin-cpus {r}): the receiver and the scheduler would share CPU {r}, \
+                 where the busy-polling real-time receiver never lets the scheduler run; give \
+                 the scheduler a CPU of its own (--pin-cpus {r},S) or drop --busy-poll"
             )));
         }
         Ok(())
@@ -801,6 +815,23 @@ struct DoneGuard<'a>(&'a AtomicBool);
 impl Drop for DoneGuard<'_> {
     fn drop(&mut self) {
         self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// While armed, sets `failed` and wakes the scheduler when dropped (the receiver's exit
+/// on an error or a panic), so that the scheduler brakes the arm.
+struct FailGuard<'a> {
+    failed: &'a AtomicBool,
+    scheduler: &'a std::thread::Thread,
+    armed: bool,
+}
+
+impl Drop for FailGuard<'_> {
+    fn drop(&mut self) {
+        if self.armed {
+            self.failed.store(true, Ordering::SeqCst);
+            self.scheduler.unpark();
+        }
     }
 }
 
@@ -1811,8 +1842,9 @@ fn estimate_hand_stop_s(ticks: &[TickRecord], sphere: &handover_core::Sphere, dt
         .unwrap_or(0.0)
 }
 
-/// Locks the loop; a poisoned lock (the other thread panicked inside the loop) ends the
-/// session with an error rather than running on a loop in an unknown state.
+/// Locks the loop for the receiver; a poisoned lock (the scheduler panicked inside the
+/// loop) ends the receiver with an error. The scheduler does not use it: it recovers a
+/// poisoned lock to brake the arm ([`Scheduler::run`]).
 fn lock_loop<'a, 'b>(
     live: &'a Mutex<&'b mut LiveLoop>,
 ) -> Result<std::sync::MutexGuard<'a, &'b mut LiveLoop>> {
@@ -1900,14 +1932,25 @@ impl Scheduler<'_> {
         planned_wake: &AtomicI64,
     ) -> Result<()> {
         let mut stop_deadline: Option<TimeNs> = None;
+        // Set once the lock was found poisoned (the receiver panicked inside the loop).
+        let mut panicked = false;
         loop {
             let wake = {
-                let mut l = lock_loop(live)?;
+                // A poisoned lock is recovered: commands must not just stop, the arm is
+                // braked to rest from the loop's last state, and the session then fails.
+                let mut l = live.lock().unwrap_or_else(|poisoned| {
+                    if !panicked {
+                        tracing::error!("the receiver thread panicked in the live loop; braking");
+                    }
+                    panicked = true;
+                    live.clear_poison();
+                    poisoned.into_inner()
+                });
                 let now = clock.now();
                 let end_due = self
                     .duration_s
                     .is_some_and(|d| (now.0 - self.start.0) as f64 * 1e-9 >= d);
-                let stop_asked = stop.iter().any(|f| f.load(Ordering::Relaxed));
+                let stop_asked = panicked || stop.iter().any(|f| f.load(Ordering::Relaxed));
                 if (end_due || stop_asked) && stop_deadline.is_none() {
                     l.begin_stop(now);
                     stop_deadline = Some(TimeNs(now.0 + 5_000_000_000));
@@ -1915,6 +1958,11 @@ impl Scheduler<'_> {
                 if let Some(d) = stop_deadline
                     && (l.is_stopped() || now >= d)
                 {
+                    if panicked {
+                        return Err(LiveError::Config(
+                            "a live-loop thread panicked; the arm was braked".into(),
+                        ));
+                    }
                     return Ok(());
                 }
                 if let Some(s) = self.state_socket {
@@ -2059,21 +2107,29 @@ impl LiveRunner {
     /// Runs in real time until `--duration-s` has passed or `stop` is set, then brakes the
     /// arm to rest (at most 5 s more).
     ///
-    /// Two threads share the loop behind a mutex (uncontended almost always: each holds it
-    /// for tens of µs at most):
+    /// Two threads of their own share the loop behind a mutex (uncontended almost always:
+    /// each holds it for tens of µs at most); the caller's thread only waits for them, so
+    /// `--realtime-priority` and `--pin-cpus` never change it:
     /// - the **receiver** blocks on the sensor port, stamps each datagram with the clock and
     ///   handles it at once, in its own thread: parse, and when the tick is due, fusion →
     ///   controller → the first command. Nothing hands the frame to another thread in
     ///   between, so `receive_to_command_us` is the work itself (no cross-thread wake-up,
     ///   which on a virtual machine costs 50–100 µs). Datagrams that arrive while it works
     ///   wait in the kernel's socket buffer.
-    /// - the **scheduler** (this thread) sleeps until the next thing due
-    ///   ([`LiveLoop::next_wakeup`]: a command slot, a tick deadline, the watchdog), reads
-    ///   the robot-state port, and runs [`LiveLoop::poll`]. The receiver wakes it early when
-    ///   a datagram moved that time forward.
+    /// - the **scheduler** sleeps until the next thing due ([`LiveLoop::next_wakeup`]: a
+    ///   command slot, a tick deadline, the watchdog), reads the robot-state port, and runs
+    ///   [`LiveLoop::poll`]. The receiver wakes it early when a datagram moved that time
+    ///   forward.
+    ///
+    /// Each thread is pinned and put under SCHED_FIFO before any datagram is read or any
+    /// command sent: the scheduler sets itself up, then starts the receiver, which sets
+    /// itself up and reports back; a refusal ends the session before the first command.
+    /// A receiver failure (a socket error, a panic) makes the scheduler brake the arm to
+    /// rest before the session ends with the error.
     ///
     /// # Errors
-    /// A socket error other than a timeout; a panic in either thread.
+    /// A socket error other than a timeout; a refused pinning or priority; a panic in
+    /// either thread.
     pub fn run(&mut self, clock: &WallClock, stop: &AtomicBool) -> Result<()> {
         let socket = self
             .sensor_socket
@@ -2125,78 +2181,89 @@ impl LiveRunner {
                 // Set on every exit, a panic included, so the receiver ends and the scope
                 // returns.
                 let _done = DoneGuard(done);
+                // Its own set-up first: on a refusal no receiver was started, nothing sent.
                 let _pinned = pin_scheduler
                     .map(|c| PinnedThread::pin(c, "scheduler"))
                     .transpose()?;
                 if let Some(p) = realtime {
                     set_realtime(p)?;
                 }
-                sched.run(live, clock, [stop, failed], planned_wake)
-            });
-            let scheduler = scheduler_handle.thread().clone();
-            let receiver = scope.spawn(move || -> Result<()> {
-                // Held to the thread's end (its own thread: nothing to restore after).
-                let pinned = pin_receiver
-                    .map(|c| PinnedThread::pin(c, "receiver"))
-                    .transpose();
-                let started = pinned.and_then(|p| {
-                    realtime.map(set_realtime).transpose()?;
-                    Ok(p)
+                let scheduler = std::thread::current();
+                let (ready_tx, ready_rx) = sync_channel::<bool>(1);
+                let receiver = scope.spawn(move || -> Result<()> {
+                    // Sets `failed` and wakes the scheduler on every exit but a normal one
+                    // (a panic included), so that it brakes the arm.
+                    let mut failing = FailGuard {
+                        failed,
+                        scheduler: &scheduler,
+                        armed: true,
+                    };
+                    // Held to the thread's end (its own thread: nothing to restore after).
+                    let pinned = pin_receiver
+                        .map(|c| PinnedThread::pin(c, "receiver"))
+                        .transpose();
+                    let started = pinned.and_then(|p| {
+                        realtime.map(set_realtime).transpose()?;
+                        Ok(p)
+                    });
+                    let _ = ready_tx.send(started.is_ok());
+                    let _pinned = started?;
+                    let mut rbuf = vec![0u8; 65_536];
+                    while !done.load(Ordering::Relaxed) {
+                        match socket.recv(&mut rbuf) {
+                            Ok(n) => {
+                                let received = clock.now();
+                                let n = n.min(MAX_DATAGRAM_BYTES + 1);
+                                let wake = {
+                                    let mut l = lock_loop(live)?;
+                                    l.on_datagram_at(&rbuf[..n], received, clock);
+                                    l.next_wakeup()
+                                };
+                                if wake.0 < planned_wake.load(Ordering::Acquire) {
+                                    scheduler.unpark();
+                                }
+                            }
+                            Err(e)
+                                if matches!(
+                                    e.kind(),
+                                    std::io::ErrorKind::WouldBlock
+                                        | std::io::ErrorKind::TimedOut
+                                        | std::io::ErrorKind::Interrupted
+                                        | std::io::ErrorKind::ConnectionRefused
+                                ) =>
+                            {
+                                if busy_poll {
+                                    std::hint::spin_loop();
+                                }
+                            }
+                            Err(e) => {
+                                tracing::error!("receiving on the sensor port: {e}; braking");
+                                return Err(LiveError::io("receiving on the sensor port", e));
+                            }
+                        }
+                    }
+                    failing.armed = false;
+                    Ok(())
                 });
-                let _pinned = match started {
-                    Ok(p) => p,
-                    Err(e) => {
-                        failed.store(true, Ordering::SeqCst);
-                        scheduler.unpark();
-                        return Err(e);
-                    }
+                let joined = |h: std::thread::ScopedJoinHandle<'_, Result<()>>| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(LiveError::Config("the receiver thread panicked".into()))
+                    })
                 };
-                let mut rbuf = vec![0u8; 65_536];
-                while !done.load(Ordering::Relaxed) {
-                    match socket.recv(&mut rbuf) {
-                        Ok(n) => {
-                            let received = clock.now();
-                            let n = n.min(MAX_DATAGRAM_BYTES + 1);
-                            let wake = {
-                                let mut l = lock_loop(live)?;
-                                l.on_datagram_at(&rbuf[..n], received, clock);
-                                l.next_wakeup()
-                            };
-                            if wake.0 < planned_wake.load(Ordering::Acquire) {
-                                scheduler.unpark();
-                            }
-                        }
-                        Err(e)
-                            if matches!(
-                                e.kind(),
-                                std::io::ErrorKind::WouldBlock
-                                    | std::io::ErrorKind::TimedOut
-                                    | std::io::ErrorKind::Interrupted
-                                    | std::io::ErrorKind::ConnectionRefused
-                            ) =>
-                        {
-                            if busy_poll {
-                                std::hint::spin_loop();
-                            }
-                        }
-                        Err(e) => {
-                            tracing::error!("receiving on the sensor port: {e}; braking");
-                            failed.store(true, Ordering::SeqCst);
-                            scheduler.unpark();
-                            return Err(LiveError::io("receiving on the sensor port", e));
-                        }
-                    }
+                // Nothing is ticked or sent until the receiver is set up too.
+                if ready_rx.recv() != Ok(true) {
+                    done.store(true, Ordering::Relaxed);
+                    return joined(receiver).and(Err(LiveError::Config(
+                        "the receiver thread did not start".into(),
+                    )));
                 }
-                Ok(())
-            });
-            let result = scheduler_handle.join().unwrap_or_else(|_| {
+                let result = sched.run(live, clock, [stop, failed], planned_wake);
                 done.store(true, Ordering::Relaxed);
-                Err(LiveError::Config("the scheduler thread panicked".into()))
+                result.and(joined(receiver))
             });
-            let received = receiver
+            scheduler_handle
                 .join()
-                .unwrap_or_else(|_| Err(LiveError::Config("the receiver thread panicked".into())));
-            result.and(received)
+                .unwrap_or_else(|_| Err(LiveError::Config("the scheduler thread panicked".into())))
         })
     }
 
@@ -2337,6 +2404,88 @@ mod tests {
         })
         .join()
         .unwrap();
+    }
+
+    #[test]
+    fn busy_poll_real_time_on_one_cpu_is_refused_by_name() {
+        let mut o = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+        o.busy_poll = true;
+        o.realtime_priority = Some(10);
+        for pins in [vec![1], vec![1, 1]] {
+            o.pin_cpus = pins;
+            let e = o.validate().unwrap_err().to_string();
+            assert!(
+                e.starts_with("busy_poll (--busy-poll) with realtime_priority")
+                    && e.contains("--pin-cpus 1")
+                    && e.contains("share CPU 1"),
+                "{e}"
+            );
+        }
+        // Two CPUs, no pinning, or without one of the two flags: accepted.
+        o.pin_cpus = vec![1, 0];
+        assert!(o.validate().is_ok());
+        o.pin_cpus = vec![];
+        assert!(o.validate().is_ok());
+        o.pin_cpus = vec![1];
+        o.realtime_priority = None;
+        assert!(o.validate().is_ok());
+        o.realtime_priority = Some(10);
+        o.busy_poll = false;
+        assert!(o.validate().is_ok());
+    }
+
+    #[test]
+    fn the_scheduler_brakes_and_fails_on_a_poisoned_loop() {
+        // The receiver panicking inside the loop poisons its lock: the scheduler recovers
+        // the loop, brakes it to rest and ends with an error (it used to end at once,
+        // without braking: the commands just stopped).
+        let mut scenario = Scenario::paper_protocol();
+        scenario.calibrate_sensors = false;
+        let poses = scenario
+            .sensors
+            .sensors()
+            .unwrap()
+            .iter()
+            .map(|k| (k.name.clone(), k.world_from_sensor))
+            .collect::<Vec<_>>();
+        let setup = LiveSetup::new(scenario, None, poses).unwrap();
+        let mut o = LiveOptions::new("127.0.0.1:0".parse().unwrap());
+        o.foxglove_port = None;
+        let clock = WallClock::new();
+        let mut live = LiveLoop::new(&setup, &o, None, None, clock.now()).unwrap();
+        let m = Mutex::new(&mut live);
+        std::thread::scope(|s| {
+            let r = s
+                .spawn(|| {
+                    let _g = m.lock().unwrap();
+                    panic!("injected: the receiver panics holding the loop");
+                })
+                .join();
+            assert!(r.is_err());
+        });
+        assert!(m.is_poisoned());
+        let (stop, failed) = (AtomicBool::new(false), AtomicBool::new(false));
+        let mut buf = vec![0u8; 1024];
+        let sched = Scheduler {
+            state_socket: None,
+            buf: &mut buf,
+            duration_s: None,
+            start: clock.now(),
+        };
+        let e = sched
+            .run(&m, &clock, [&stop, &failed], &AtomicI64::new(i64::MIN))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("panicked; the arm was braked"), "{e}");
+        assert!(!m.is_poisoned(), "recovered");
+        let _ = m.into_inner();
+        assert!(live.is_stopped(), "braked to rest");
+        let summary = live.finish(clock.now());
+        assert!(
+            summary.events.iter().any(|e| e.event == "shutdown"),
+            "{:?}",
+            summary.events
+        );
     }
 
     #[test]

@@ -45,3 +45,37 @@ fn a_real_time_session_leaves_the_callers_thread_as_it_was() {
         "the caller's CPU set changed"
     );
 }
+
+#[test]
+fn a_refused_scheduler_set_up_ends_the_session_before_any_command() {
+    use handover_live::datagram::format_sensor_frame;
+    // The scheduler cannot be pinned (CPU 1023 passes the option check, the machine has
+    // no such CPU): the session ends with that error, and the frames already waiting on
+    // the sensor port were never read, no tick run, no command sent.
+    let case = common::case(0, 1.0);
+    let mut opts = common::options(&case);
+    let mut sink = common::RobotSink::new();
+    opts.robot_udp = Some(sink.addr());
+    opts.pin_cpus = vec![0, 1023];
+    opts.duration_s = Some(0.5);
+    let clock = WallClock::new();
+    let mut runner = LiveRunner::bind(&case.setup, &opts, None, &clock).expect("bind");
+    let to = runner.sensor_addr().unwrap();
+    let sender = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut buf = Vec::new();
+    for f in case.plan.frames.iter().take(20) {
+        let name = &case.plan.names[f.sensor];
+        format_sensor_frame(&mut buf, name, f.t_s, f.frame, &f.skeleton_in_sensor);
+        sender.send_to(&buf, to).unwrap();
+    }
+    let stop = AtomicBool::new(false);
+    let e = runner.run(&clock, &stop).unwrap_err().to_string();
+    assert!(
+        e.contains("cannot pin the scheduler thread to CPU 1023"),
+        "{e}"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    sink.drain();
+    assert_eq!(sink.commands.len(), 0, "commands were sent");
+    assert_eq!(runner.live().ticks(), 0, "a tick ran");
+}
