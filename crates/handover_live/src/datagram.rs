@@ -95,16 +95,19 @@ impl SensorFrameMsg<'_> {
     /// the receive → command path, and serde_json's generic deserializer (key strings
     /// matched through visitors, the derive's field machinery) took about 4.5 µs a frame
     /// warm and twice that with cold caches; this reader does the same checks in a
-    /// fraction of that. Numbers are read by the standard library's `f64`/`u64` parsers
-    /// (correctly rounded); a string with an escape is decoded by serde_json. It accepts
-    /// and rejects what `serde_json::from_slice::<SensorFrameMsg>` does (the tests compare
-    /// both on valid, reformatted and corrupted frames).
+    /// fraction of that. Numbers are read by Clinger's exact fast path, with the standard
+    /// library's `f64` parser as the fallback (so correctly rounded), integers by a checked
+    /// `u64` fold; a string with an escape is decoded by serde_json. It accepts and rejects
+    /// what `serde_json::from_slice::<SensorFrameMsg>` does (the tests compare both on
+    /// valid, reformatted and corrupted frames), except next to `f64::MAX`, where
+    /// serde_json is not correctly rounded: `1.7976931348623158e308` rounds to `f64::MAX`
+    /// and is accepted here, refused as out of range by serde_json.
     ///
     /// # Errors
-    /// The reason and byte offset (wrong field, type, joint count, …) when the datagram is
-    /// not a frame.
+    /// The field (with the joint's index, e.g. `joints[3].x_m`), the reason and the byte
+    /// offset (wrong field, type, joint count, …) when the datagram is not a frame.
     pub fn parse(bytes: &[u8]) -> Result<SensorFrameMsg<'_>, serde_json::Error> {
-        FrameReader { b: bytes, i: 0 }.frame()
+        FrameReader::new(bytes).frame()
     }
 
     /// True if every coordinate and the stamp are finite.
@@ -178,13 +181,42 @@ impl Number<'_> {
 struct FrameReader<'a> {
     b: &'a [u8],
     i: usize,
+    /// The key whose value is being read (`""` between values), for the errors.
+    field: &'static str,
+    /// The joint being read, for the errors.
+    joint_index: Option<usize>,
 }
 
 type ParseResult<T> = Result<T, serde_json::Error>;
 
 impl<'a> FrameReader<'a> {
+    fn new(b: &'a [u8]) -> Self {
+        Self {
+            b,
+            i: 0,
+            field: "",
+            joint_index: None,
+        }
+    }
+
+    /// An error naming the field (and the joint) being read, and the byte offset.
     fn err(&self, what: &str) -> serde_json::Error {
-        <serde_json::Error as serde::de::Error>::custom(format!("{what} at byte {}", self.i))
+        let at = self.i;
+        let msg = match (self.joint_index, self.field) {
+            (Some(k), "") => format!("joints[{k}]: {what} at byte {at}"),
+            (Some(k), f) => format!("joints[{k}].{f}: {what} at byte {at}"),
+            (None, "") => format!("{what} at byte {at}"),
+            (None, f) => format!("{f}: {what} at byte {at}"),
+        };
+        <serde_json::Error as serde::de::Error>::custom(msg)
+    }
+
+    /// An unknown key's error, naming it.
+    fn unknown(&self, key: &[u8], expected: &str) -> serde_json::Error {
+        let key = String::from_utf8_lossy(key);
+        self.err(&format!(
+            "unknown field `{key}`, expected one of {expected}"
+        ))
     }
 
     /// The next byte after JSON whitespace (not consumed).
@@ -237,7 +269,9 @@ impl<'a> FrameReader<'a> {
         if escaped {
             // The raw bytes with their quotes.
             let quoted = &self.b[self.i - raw.len() - 2..self.i];
-            serde_json::from_slice::<String>(quoted).map(Cow::Owned)
+            serde_json::from_slice::<String>(quoted)
+                .map(Cow::Owned)
+                .map_err(|e| self.err(&e.to_string()))
         } else {
             std::str::from_utf8(raw)
                 .map(Cow::Borrowed)
@@ -252,7 +286,9 @@ impl<'a> FrameReader<'a> {
         let (raw, escaped) = self.raw_string()?;
         if escaped {
             let quoted = &self.b[self.i - raw.len() - 2..self.i];
-            serde_json::from_slice::<String>(quoted).map(|s| Cow::Owned(s.into_bytes()))
+            serde_json::from_slice::<String>(quoted)
+                .map(|s| Cow::Owned(s.into_bytes()))
+                .map_err(|e| self.err(&e.to_string()))
         } else {
             Ok(Cow::Borrowed(raw))
         }
@@ -383,24 +419,31 @@ impl<'a> FrameReader<'a> {
     fn joint(&mut self) -> ParseResult<JointMsg> {
         let (mut x, mut y, mut z, mut state) = (None, None, None, None);
         self.object(|r, key| {
+            r.field = match key {
+                b"x_m" => "x_m",
+                b"y_m" => "y_m",
+                b"z_m" => "z_m",
+                b"state" => "state",
+                _ => return Err(r.unknown(key, "x_m, y_m, z_m, state")),
+            };
             let dup = match key {
                 b"x_m" => x.replace(r.f64()?).is_some(),
                 b"y_m" => y.replace(r.f64()?).is_some(),
                 b"z_m" => z.replace(r.f64()?).is_some(),
-                b"state" => {
+                _ => {
                     let s = match r.name()?.as_ref() {
                         b"tracked" => JointState::Tracked,
                         b"inferred" => JointState::Inferred,
                         b"not_tracked" => JointState::NotTracked,
-                        _ => return Err(r.err("state: expected tracked, inferred or not_tracked")),
+                        _ => return Err(r.err("expected tracked, inferred or not_tracked")),
                     };
                     state.replace(s).is_some()
                 }
-                _ => return Err(r.err("unknown joint field")),
             };
             if dup {
-                return Err(r.err("duplicate joint field"));
+                return Err(r.err("duplicate field"));
             }
+            r.field = "";
             Ok(())
         })?;
         match (x, y, z, state) {
@@ -421,30 +464,41 @@ impl<'a> FrameReader<'a> {
             z_m: 0.0,
             state: JointState::NotTracked,
         }; BodyJoint::COUNT];
-        self.expect(b'[', "joints: expected an array")?;
+        self.expect(b'[', "expected an array")?;
         for (k, j) in joints.iter_mut().enumerate() {
             if k > 0 {
-                self.expect(b',', "joints: expected 25 joints")?;
+                self.expect(b',', "expected 25 joints")?;
             }
+            self.joint_index = Some(k);
+            self.field = "";
             *j = self.joint()?;
+            self.joint_index = None;
+            self.field = "joints";
         }
-        self.expect(b']', "joints: expected 25 joints")?;
+        self.expect(b']', "expected 25 joints")?;
         Ok(joints)
     }
 
     fn frame(mut self) -> ParseResult<SensorFrameMsg<'a>> {
         let (mut sensor, mut stamp, mut frame, mut joints) = (None, None, None, None);
         self.object(|r, key| {
+            r.field = match key {
+                b"sensor" => "sensor",
+                b"stamp_s" => "stamp_s",
+                b"frame" => "frame",
+                b"joints" => "joints",
+                _ => return Err(r.unknown(key, "sensor, stamp_s, frame, joints")),
+            };
             let dup = match key {
                 b"sensor" => sensor.replace(r.string()?).is_some(),
                 b"stamp_s" => stamp.replace(r.f64()?).is_some(),
                 b"frame" => frame.replace(r.u64()?).is_some(),
-                b"joints" => joints.replace(r.joints()?).is_some(),
-                _ => return Err(r.err("unknown field")),
+                _ => joints.replace(r.joints()?).is_some(),
             };
             if dup {
                 return Err(r.err("duplicate field"));
             }
+            r.field = "";
             Ok(())
         })?;
         if self.peek().is_some() {
@@ -924,19 +978,13 @@ mod tests {
             tokens.push(t);
         }
         for t in &tokens {
-            let mut r = FrameReader {
-                b: t.as_bytes(),
-                i: 0,
-            };
+            let mut r = FrameReader::new(t.as_bytes());
             let n = r.number().unwrap_or_else(|e| panic!("{t}: {e}"));
             assert_eq!(r.i, t.len(), "{t}: the whole token");
             let std = t.parse::<f64>().unwrap();
             assert_eq!(n.to_f64().map(f64::to_bits), Some(std.to_bits()), "{t}");
             let int = t.parse::<u64>().ok();
-            let mut r = FrameReader {
-                b: t.as_bytes(),
-                i: 0,
-            };
+            let mut r = FrameReader::new(t.as_bytes());
             assert_eq!(r.u64().ok(), int, "{t} as u64");
         }
     }
@@ -945,10 +993,7 @@ mod tests {
     fn huge_exponents_read_as_the_standard_library_reads_them_or_are_refused() {
         // Beyond f64: refused as out of range (serde_json refuses them too); to zero: 0.
         for t in ["1e99999999999999999999", "-1e+99999999999999999999"] {
-            let mut r = FrameReader {
-                b: t.as_bytes(),
-                i: 0,
-            };
+            let mut r = FrameReader::new(t.as_bytes());
             let e = r.f64().unwrap_err().to_string();
             assert!(e.contains("number out of range"), "{t}: {e}");
         }
@@ -957,10 +1002,7 @@ mod tests {
             "0e99999999999999999999",
             "-1.5e-99999999999999999999999",
         ] {
-            let mut r = FrameReader {
-                b: t.as_bytes(),
-                i: 0,
-            };
+            let mut r = FrameReader::new(t.as_bytes());
             let v = r.f64().unwrap_or_else(|e| panic!("{t}: {e}"));
             assert_eq!(v.to_bits(), t.parse::<f64>().unwrap().to_bits(), "{t}");
         }
@@ -972,6 +1014,87 @@ mod tests {
             let f = text.replace("\"stamp_s\":1.5", &format!("\"stamp_s\":{t}"));
             assert!(same_as_serde(f.as_bytes()), "{t}");
         }
+    }
+
+    /// The test frame as text, with `from` replaced by `to` (exactly once).
+    fn edited(from: &str, to: &str) -> String {
+        let mut buf = Vec::new();
+        format_sensor_frame(&mut buf, "a", 1.5, 1, &skeleton());
+        let text = String::from_utf8(buf).unwrap();
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    }
+
+    #[test]
+    fn errors_name_the_field_and_the_joint() {
+        let e = |f: String| SensorFrameMsg::parse(f.as_bytes()).unwrap_err().to_string();
+        let first_x = "{\"x_m\":0,";
+        let m = e(edited("\"stamp_s\":1.5", "\"stamp_s\":1e400"));
+        assert!(m.starts_with("stamp_s: number out of range at byte"), "{m}");
+        let m = e(edited("\"frame\":1", "\"frame\":1.5"));
+        assert!(
+            m.starts_with("frame: expected a non-negative integer"),
+            "{m}"
+        );
+        let m = e(edited("\"frame\":1", "\"frame\":18446744073709551616"));
+        assert!(m.starts_with("frame: integer out of range"), "{m}");
+        let m = e(edited(first_x, "{\"x_m\":-1e999,"));
+        assert!(m.starts_with("joints[0].x_m: number out of range"), "{m}");
+        let m = e(edited("\"state\":\"not_tracked\"", "\"state\":\"seen\""));
+        assert!(m.starts_with("joints[2].state: expected tracked"), "{m}");
+        let m = e(edited(first_x, "{\"w_m\":0,"));
+        assert!(m.starts_with("joints[0]: unknown field `w_m`"), "{m}");
+        let m = e(edited("\"frame\"", "\"frames\""));
+        assert!(m.starts_with("unknown field `frames`"), "{m}");
+        let m = e(edited("\"sensor\":\"a\"", "\"sensor\":\"\\x\""));
+        assert!(m.starts_with("sensor: invalid escape"), "{m}");
+    }
+
+    #[test]
+    fn explicit_corruptions_are_refused_or_read_as_documented() {
+        let joint = "{\"x_m\":0,\"y_m\":0,\"z_m\":0,\"state\":\"tracked\"}";
+        let refused = [
+            // A 26th joint.
+            edited("}]}", &format!("}},{joint}]}}")),
+            // A joint's field twice, and written once escaped.
+            edited("{\"x_m\":0,", "{\"x_m\":0,\"x_m\":0,"),
+            edited("{\"x_m\":0,", "{\"x_m\":0,\"x\\u005fm\":0,"),
+            // A top-level field twice, once escaped.
+            edited("\"frame\":1", "\"frame\":1,\"fr\\u0061me\":1"),
+            // A byte-order mark.
+            format!("\u{feff}{}", edited("", "")),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":NaN"),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":1."),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":-"),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":01"),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":.5"),
+            edited("\"stamp_s\":1.5", "\"stamp_s\":+1"),
+            // Trailing commas: in the object, in the joints, in a joint.
+            edited("]}", "],}"),
+            edited("}]}", "},]}"),
+            edited("\"tracked\"}", "\"tracked\",}"),
+        ];
+        for f in &refused {
+            assert!(SensorFrameMsg::parse(f.as_bytes()).is_err(), "{f}");
+            assert!(same_as_serde(f.as_bytes()), "{f}");
+        }
+        // Accepted number forms.
+        for (from, to) in [
+            ("\"stamp_s\":1.5", "\"stamp_s\":-0"),
+            ("\"stamp_s\":1.5", "\"stamp_s\":1E0"),
+            ("\"stamp_s\":1.5", "\"stamp_s\":0.5e-0"),
+        ] {
+            let f = edited(from, to);
+            assert!(SensorFrameMsg::parse(f.as_bytes()).is_ok(), "{f}");
+            assert!(same_as_serde(f.as_bytes()), "{f}");
+        }
+        // Next to f64::MAX the reader is correctly rounded and serde_json is not.
+        let f = edited("\"stamp_s\":1.5", "\"stamp_s\":1.7976931348623158e308");
+        assert_eq!(
+            SensorFrameMsg::parse(f.as_bytes()).unwrap().stamp_s,
+            f64::MAX
+        );
+        assert!(reference(f.as_bytes()).is_err());
     }
 
     #[test]

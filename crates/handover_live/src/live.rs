@@ -237,9 +237,11 @@ impl LiveOptions {
         }
         // A busy-polling SCHED_FIFO receiver never yields its CPU: a scheduler pinned to
         // the same CPU would never run (no commands, no watchdog, no stop).
-        if let (true, Some(p), [r, rest @ ..]) =
-            (self.busy_poll, self.realtime_priority, self.pin_cpus.as_slice())
-            && rest.first().is_none_or(|sch| sch == r)
+        if let (true, Some(p), [r, rest @ ..]) = (
+            self.busy_poll,
+            self.realtime_priority,
+            self.pin_cpus.as_slice(),
+        ) && rest.first().is_none_or(|sch| sch == r)
         {
             return Err(LiveError::Config(format!(
                 "busy_poll (--busy-poll) with realtime_priority (--realtime-priority {p}) and \
