@@ -87,7 +87,16 @@ fn ticks_and_commands_allocate_nothing() {
     while !OBSERVER_STARTED.load(Ordering::SeqCst) {
         std::thread::yield_now();
     }
-    std::thread::sleep(std::time::Duration::from_millis(50));
+    // Then until its start-up allocations are done: the count unchanged over 50 ms (at most
+    // 5 s, so a loaded machine that deschedules the observer thread does not fail the test).
+    let settle_until = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        let was = ALLOC.total_allocated();
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        if ALLOC.total_allocated() == was || std::time::Instant::now() > settle_until {
+            break;
+        }
+    }
     let before = ALLOC.total_allocated();
     for (at, bytes) in &datagrams {
         // The scheduled commands and deadlines up to this frame, then the frame.
