@@ -325,6 +325,9 @@ pub struct ReachPredictor {
     /// The last fit's (t0, ln D), the next fit's start.
     warm: Option<(f64, f64)>,
     prediction: Option<ReachPrediction>,
+    /// Reaches begun since the predictor was made or reset (a reach begun at once after
+    /// another, without a rest between, counts too).
+    reaches_begun: u64,
 }
 
 impl Default for ReachPredictor {
@@ -341,6 +344,7 @@ impl Default for ReachPredictor {
             rest_ticks: 0,
             warm: None,
             prediction: None,
+            reaches_begun: 0,
         }
     }
 }
@@ -367,6 +371,14 @@ impl ReachPredictor {
     /// True between a detected onset and the end of the reach.
     pub fn reaching(&self) -> bool {
         self.onset.is_some()
+    }
+
+    /// The number of reaches begun since the predictor was made or reset: it changes at every
+    /// onset, also when a reach begins at once after another without a rest between (then
+    /// [`ReachPredictor::reaching`] stays true across the two), so per-reach state kept
+    /// outside the predictor can tell one reach from the next.
+    pub fn reaches_begun(&self) -> u64 {
+        self.reaches_begun
     }
 
     /// Mean speed (m/s) of the hand over the last `n` sample intervals,
@@ -483,6 +495,7 @@ impl ReachPredictor {
         self.onset = Some(o - from);
         self.slow_ticks = 0;
         self.warm = None;
+        self.reaches_begun += 1;
     }
 
     /// Feeds the hand sample of time `t_s` (s; `None` = no usable hand this tick) and updates

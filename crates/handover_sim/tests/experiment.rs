@@ -317,6 +317,9 @@ fn the_predictive_mode_cuts_the_wait_and_keeps_every_limit() {
             p.name
         );
     }
+    // The target above is judged on every test of both sets at 1.0 T (not vacuously).
+    let at_original_speed = pairs.iter().filter(|(r, _)| r.speed_factor == 1.0).count();
+    assert_eq!(at_original_speed, 8, "runs at 1.0 T");
     let reactive = median(pairs.iter().map(|(r, _)| wait(r)).collect());
     let predictive = median(pairs.iter().map(|(_, p)| wait(p)).collect());
     assert!(

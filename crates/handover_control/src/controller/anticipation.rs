@@ -87,6 +87,26 @@ pub(super) fn reach_toward_none_ticks(
     if heading { ticks + 1 } else { 0 }
 }
 
+/// [`reach_toward_none_ticks`] for the reach `latch_reach` the count `ticks` belongs to:
+/// when the predictor has begun another reach since (`ReachPredictor::reaches_begun`; a
+/// reach can begin at once after another, with `reaching()` true across both), the count
+/// starts again from 0, so a decision on one reach is never carried into the next. Returns
+/// the new count and the reach it belongs to.
+pub(super) fn reach_toward_none_latch(
+    ticks: u32,
+    latch_reach: u64,
+    predictor: &ReachPredictor,
+    hand: Option<&Point3>,
+    workspace: &Workspace,
+) -> (u32, u64) {
+    let reach = predictor.reaches_begun();
+    let ticks = if reach == latch_reach { ticks } else { 0 };
+    (
+        reach_toward_none_ticks(ticks, predictor, hand, workspace),
+        reach,
+    )
+}
+
 /// The body part that must be tracked for the sensed body to count at all in the
 /// predictive approach's body guard: the trunk. Any other part may be missing (occluded
 /// limbs, the receiving forearm left out inside V_MP), but without the trunk the person's
@@ -130,7 +150,7 @@ pub(super) struct AnticipationInput<'a> {
     pub min_body_distance_m: Option<f64>,
     /// The sensed body capsules (m, world).
     pub body_capsules: &'a [Option<Capsule>; BodyPart::COUNT],
-    /// The "none of them" latch of the current reach ([`reach_toward_none`]).
+    /// The "none of them" latch of the current reach ([`reach_toward_none_ticks`]).
     pub reach_toward_none: bool,
 }
 
@@ -178,7 +198,7 @@ pub(super) fn body_distance_from_m(
 ///    cap when the body is near). This is the case of the person in view but not reaching
 ///    toward a meeting sphere, of a reach toward none of them (once a prediction of the
 ///    reach was [`heading_for_no_meeting_sphere`], latched for the rest of that reach:
-///    [`reach_toward_none`], `AnticipationInput::reach_toward_none`), of a reach under way
+///    [`reach_toward_none_ticks`], `AnticipationInput::reach_toward_none`), of a reach under way
 ///    (`ReachPredictor::reaching`) without a prediction (its first samples, or a failed
 ///    fit), and of the body near the arm. At the ready point (within
 ///    `phases.home_tolerance_m` of it), or with the sensed body within `body_guard_m` of the
@@ -870,5 +890,17 @@ mod tests {
             reach_toward_none_ticks(n, &ReachPredictor::default(), Some(&rest), &ws),
             0
         );
+        // The decision belongs to its reach: on the same reach it stays, and a reach begun
+        // since (here the head reach's predictor has begun at least one: the count was made
+        // for reach 0) starts from 0 — one tick heading for none counts 1, not `n`.
+        let reach = pred.reaches_begun();
+        assert!(reach >= 1 && pred.reaching());
+        assert_eq!(
+            reach_toward_none_latch(n, reach, &pred, Some(&head), &ws),
+            (n, reach)
+        );
+        let (fresh, now) = reach_toward_none_latch(n, reach - 1, &pred, Some(&head), &ws);
+        assert_eq!(now, reach);
+        assert!(fresh <= 1, "a new reach inherited the decision: {fresh}");
     }
 }

@@ -135,12 +135,14 @@ pub(super) fn gate(
         _ => None,
     };
     if params.mode == ControllerMode::Predictive {
-        state.reach_toward_none_ticks = anticipation::reach_toward_none_ticks(
-            state.reach_toward_none_ticks,
-            &state.predictor,
-            input.hand.as_ref(),
-            workspace,
-        );
+        (state.reach_toward_none_ticks, state.reach_toward_none_reach) =
+            anticipation::reach_toward_none_latch(
+                state.reach_toward_none_ticks,
+                state.reach_toward_none_reach,
+                &state.predictor,
+                input.hand.as_ref(),
+                workspace,
+            );
     }
     if matches!(state.phase, HandOverPhase::HandOver | HandOverPhase::Hold)
         && let Some(gate) = hold(state, params, workspace, input)
@@ -258,6 +260,11 @@ fn approach(
             .predictor
             .mean_speed_m_s(params.hand_over_confirm_ticks)
             .is_some_and(|v| v <= params.predictive.max_hand_over_hand_speed_m_s);
+    // A moving hand breaks the streak too (consecutive still ticks only): else distances from
+    // before the motion would make up the declaration's median.
+    if !still {
+        state.hand_over_streak = 0;
+    }
     let declared = still
         && update_hand_over_latch(
             state,

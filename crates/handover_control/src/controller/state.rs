@@ -53,6 +53,9 @@ pub struct ControllerState {
     /// the meeting spheres once it reaches [`crate::TOWARD_NONE_CONFIRM_TICKS`]; 0 between
     /// reaches (predictive mode only).
     pub reach_toward_none_ticks: u32,
+    /// The reach (`ReachPredictor::reaches_begun`) that `reach_toward_none_ticks` counts
+    /// for: a new reach starts the count from 0, also one begun at once after another.
+    pub reach_toward_none_reach: u64,
     /// The minimum-jerk speed profile's last commanded linear velocity (m/s) and its
     /// change per second (m/s²); zero after a brake.
     pub profile_velocity_m_s: Vector3,
@@ -79,6 +82,7 @@ impl Default for ControllerState {
             predictor: ReachPredictor::default(),
             in_meeting_zone: false,
             reach_toward_none_ticks: 0,
+            reach_toward_none_reach: 0,
             profile_velocity_m_s: Vector3::zeros(),
             profile_acceleration_m_s2: Vector3::zeros(),
         }
