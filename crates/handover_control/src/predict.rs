@@ -394,6 +394,18 @@ impl ReachPredictor {
         (dt > 0.0).then(|| (self.points[i] - self.points[j]).norm() / dt)
     }
 
+    /// Mean velocity (m/s, world) of the hand over the last `n` sample intervals,
+    /// `(p_last − p_{last−n}) / (t_last − t_{last−n})`; `None` as for
+    /// [`ReachPredictor::mean_speed_m_s`] (whose value is this one's norm).
+    pub fn mean_velocity_m_s(&self, n: usize) -> Option<Vector3> {
+        if n == 0 || self.len <= n {
+            return None;
+        }
+        let (i, j) = (self.len - 1, self.len - 1 - n);
+        let dt = self.times_s[i] - self.times_s[j];
+        (dt > 0.0).then(|| (self.points[i] - self.points[j]) / dt)
+    }
+
     /// Forgets everything.
     pub fn reset(&mut self) {
         *self = Self::default();

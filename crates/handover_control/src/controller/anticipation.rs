@@ -167,6 +167,49 @@ pub(super) fn body_distance_from_m(
         .reduce(f64::min)
 }
 
+/// The sensed hand's speed toward the tool (m/s), `v_close = v̄_h · (p_tool − p_h)/|p_tool −
+/// p_h|`, with `v̄_h` the hand's mean velocity over the predictor's last
+/// `hand_over_confirm_ticks` sample intervals ([`ReachPredictor::mean_velocity_m_s`], the
+/// window of the declaration's stillness test); negative for a hand moving away. `None`
+/// without enough samples or with the hand at the tool (within 1 mm).
+pub(super) fn hand_closing_speed_m_s(
+    predictor: &ReachPredictor,
+    params: &ControllerParams,
+    hand: &Point3,
+    tool: &Point3,
+) -> Option<f64> {
+    let to_tool = tool - hand;
+    let d = to_tool.norm();
+    if d < 1e-3 {
+        return None;
+    }
+    predictor
+        .mean_velocity_m_s(params.hand_over_confirm_ticks)
+        .map(|v| v.dot(&to_tool) / d)
+}
+
+/// Rule 1's closing-speed hold: true when the sensed hand closes on the tool faster than
+/// `predictive.max_hand_over_hand_speed_m_s`, `v_close > v_slow` ([`hand_closing_speed_m_s`]),
+/// and would reach the stop distance within the speed-and-separation horizon,
+/// `|p_h − p_tool| − stop_distance < v_close (T_r + T_latency + T_s)` (`ssm.reaction_time_s +
+/// ssm.sensor_latency_s + ssm.stopping_time_s`, 0.417 s by default: the time the robot needs
+/// to notice and stop). A hand still far on its way to a meeting sphere is followed as
+/// before (the tool gains ground); a near one coming fast is met once it slows.
+pub(super) fn hand_coming_at_the_tool(
+    predictor: &ReachPredictor,
+    params: &ControllerParams,
+    hand: &Point3,
+    tool: &Point3,
+    stop_distance_m: f64,
+) -> bool {
+    let horizon_s =
+        params.ssm.reaction_time_s + params.ssm.sensor_latency_s + params.ssm.stopping_time_s;
+    let gap_m = (hand - tool).norm() - stop_distance_m;
+    hand_closing_speed_m_s(predictor, params, hand, tool).is_some_and(|v| {
+        v > params.predictive.max_hand_over_hand_speed_m_s && gap_m < v * horizon_s
+    })
+}
+
 /// The predictive approach, in this order (the first that applies):
 /// 1. the sensed hand within `stop distance + guard_m` of the tool and σ_hand above
 ///    `uncertainty.max_hand_over_sigma_m` (too uncertain to declare a hand-over on; in the
@@ -178,6 +221,18 @@ pub(super) fn body_distance_from_m(
 ///    [`MEETING_ZONE_HYSTERESIS_M`] once inside), or within `stop distance + guard_m` of
 ///    the tool: `follow_hand` (the reactive law on the sensed hand; the prediction never
 ///    holds the tool in the hand's way), or `Brake(OutsideOperationalSpace)` if p_h ∉ V_OS;
+///    but while p_h ∈ V_OS and the hand is still coming at the tool fast, its closing speed
+///    `v_close = v̄_h · (p_tool − p_h)/|p_tool − p_h|` ([`hand_closing_speed_m_s`]: the
+///    mean velocity over the last `hand_over_confirm_ticks` samples) above
+///    `predictive.max_hand_over_hand_speed_m_s` (0.2 m/s, the speed below which a hand-over
+///    can be declared) and the hand that near that it would reach the stop distance within
+///    the speed-and-separation horizon, `|p_h − p_tool| − stop distance < v_close (T_r +
+///    T_latency + T_s)` ([`hand_coming_at_the_tool`], 0.417 s by default), the tool does not
+///    advance toward it: [`Gate::Hold`] with status
+///    `Following`, the back-off from the hand to the stop distance and the avoidance on.
+///    The person brings the hand; the robot meets it once it slows. Following a hand that
+///    closes at up to 1–2 m/s at the cap adds the two speeds: in the fault matrix (sensor B
+///    blind, test 1 at 1.0 T) the true hand's capsule came 46 mm from the tool's;
 /// 2. no usable sensed body (`min_body_distance_m` is `None`, or the
 ///    [`REQUIRED_BODY_PART`], the trunk, is not tracked: the body occluded, lost or stale,
 ///    only the hand or a few limbs seen): [`Gate::Hold`] with status `StaleInput` where the
@@ -262,6 +317,25 @@ pub(super) fn anticipate(
         };
     }
     if input.in_meeting_zone || near_tool {
+        // The hand still coming at the tool fast: the tool does not advance toward it (the
+        // person brings the hand; the robot meets it once it slows), it holds where it is,
+        // backing off from the hand inside the stop distance, the avoidance on.
+        if input.in_operational_space
+            && hand_coming_at_the_tool(
+                predictor,
+                params,
+                input.hand,
+                input.tool,
+                input.stop_distance_m,
+            )
+        {
+            return Gate::Hold {
+                target: *input.hand,
+                stop_distance_m: input.stop_distance_m,
+                cap_m_s: input.cap_m_s,
+                status: ControlStatus::Following,
+            };
+        }
         return hand_or_brake();
     }
     // A missing or partial body is not a clear body: hold (the reactive mode holds only on
@@ -361,6 +435,12 @@ mod tests {
         let c = ws.meeting_spheres[i].center_m;
         let start = c + Vector3::new(0.40, 0.15 * c.y.signum(), -0.40);
         predictor_along(ws, start, c, 1.0, fraction)
+    }
+
+    /// A predictor whose hand has come to rest: a reach toward sphere 1 ended 0.5 s ago (its
+    /// mean velocity 0, so rule 1's closing-speed hold does not apply whatever the hand).
+    fn settled(ws: &Workspace) -> ReachPredictor {
+        predictor_toward(ws, 1, 1.5)
     }
 
     /// A predictor fed an exact minimum-jerk reach of `duration_s` from rest at `start` to
@@ -521,7 +601,8 @@ mod tests {
         let max = p.uncertainty.max_hand_over_sigma_m;
         let near = ready + Vector3::new(0.2, 0.0, 0.0);
         let in_mp = ws.meeting_spheres[0].center_m;
-        for predictor in [&pred, &ReachPredictor::default()] {
+        let still = settled(&ws);
+        for predictor in [&pred, &still, &ReachPredictor::default()] {
             let uncertain = AnticipationInput {
                 sigma_m: max + 1e-3,
                 ..input(&near, &ready, true)
@@ -535,19 +616,44 @@ mod tests {
                     status: ControlStatus::UncertainInput
                 }
             );
-            // Certain enough to declare on: the sensed hand, as before.
+            // Certain enough to declare on: the sensed hand, as before (unless it is still
+            // coming at the tool fast: `pred`'s samples are mid-reach).
             let certain = AnticipationInput {
                 sigma_m: max,
                 ..uncertain
             };
-            assert_eq!(anticipate(predictor, &p, &ws, &certain, FOLLOW), FOLLOW);
+            let fast = hand_closing_speed_m_s(predictor, &p, &near, &ready)
+                .is_some_and(|v| v > p.predictive.max_hand_over_hand_speed_m_s);
+            assert_eq!(fast, std::ptr::eq(predictor, &pred));
+            let expected = if fast {
+                Gate::Hold {
+                    target: near,
+                    stop_distance_m: 0.12,
+                    cap_m_s: 0.25,
+                    status: ControlStatus::Following,
+                }
+            } else {
+                FOLLOW
+            };
+            assert_eq!(anticipate(predictor, &p, &ws, &certain, FOLLOW), expected);
             // Far from the tool, inside a meeting sphere: still the sensed hand (the arm
             // moves toward it, slowed by σ, and holds once near).
             let far = AnticipationInput {
                 sigma_m: max + 1e-3,
                 ..input(&in_mp, &ready, true)
             };
-            assert_eq!(anticipate(predictor, &p, &ws, &far, FOLLOW), FOLLOW);
+            if std::ptr::eq(predictor, &pred) {
+                // `pred`'s hand is coming at the tool fast: held, not followed.
+                assert!(matches!(
+                    anticipate(predictor, &p, &ws, &far, FOLLOW),
+                    Gate::Hold {
+                        status: ControlStatus::Following,
+                        ..
+                    }
+                ));
+            } else {
+                assert_eq!(anticipate(predictor, &p, &ws, &far, FOLLOW), FOLLOW);
+            }
         }
     }
 
@@ -613,7 +719,7 @@ mod tests {
             min_body_distance_m: None,
             ..input(&in_mp, &ready, true)
         };
-        assert_eq!(anticipate(&pred, &p, &ws, &i, FOLLOW), FOLLOW);
+        assert_eq!(anticipate(&settled(&ws), &p, &ws, &i, FOLLOW), FOLLOW);
     }
 
     #[test]
@@ -749,15 +855,18 @@ mod tests {
                 if target == pr.target_m && (stop_distance_m - 0.14).abs() < 1e-12),
             "{g:?}"
         );
-        // The hand inside a meeting sphere, or near the tool: the sensed hand wins.
+        // The hand inside a meeting sphere, or near the tool: the sensed hand wins (a hand
+        // that has slowed; `pred`'s samples are mid-reach, see
+        // `a_hand_coming_at_the_tool_fast_holds_the_tool`).
+        let still = settled(&ws);
         let in_mp = ws.meeting_spheres[0].center_m;
         assert_eq!(
-            anticipate(&pred, &p, &ws, &input(&in_mp, &ready, true), follow),
+            anticipate(&still, &p, &ws, &input(&in_mp, &ready, true), follow),
             follow
         );
         let near = ready + Vector3::new(0.2, 0.0, 0.0);
         assert_eq!(
-            anticipate(&pred, &p, &ws, &input(&near, &ready, true), follow),
+            anticipate(&still, &p, &ws, &input(&near, &ready, true), follow),
             follow
         );
         assert_eq!(
@@ -769,6 +878,59 @@ mod tests {
         assert_eq!(
             anticipate(&idle, &p, &ws, &input(&mid, &ready, true), follow),
             follow
+        );
+    }
+
+    /// A hand inside a meeting sphere still coming at the tool fast (0.5 m/s along the
+    /// hand→tool direction): the tool holds where it is (back-off and avoidance on) instead
+    /// of following it; the same hand coming slowly (0.1 m/s), or moving away at 0.5 m/s,
+    /// is followed. Before the rule the fast one was followed too.
+    #[test]
+    fn a_hand_coming_at_the_tool_fast_holds_the_tool() {
+        let (ws, p) = (Workspace::default(), params());
+        let hand = ws.meeting_spheres[0].center_m;
+        let tool = hand + Vector3::new(-0.25, 0.0, 0.05);
+        let u = (tool - hand).normalize();
+        let cfg = PredictiveConfig::default();
+        // The predictor fed 1 s of the hand moving at `v` (m/s) along `u`, ending at `hand`.
+        let moving = |v: f64| {
+            let mut pr = ReachPredictor::default();
+            for k in 0..=30 {
+                let t = k as f64 / 30.0;
+                let at = hand - u * v * (1.0 - t);
+                pr.observe(t, Some(at), &ws.meeting_spheres, &cfg);
+            }
+            pr
+        };
+        let inp = input(&hand, &tool, true);
+        assert!(inp.in_meeting_zone);
+        let fast = moving(0.5);
+        let v = hand_closing_speed_m_s(&fast, &p, &hand, &tool).unwrap();
+        assert!((v - 0.5).abs() < 1e-9, "{v}");
+        assert_eq!(
+            anticipate(&fast, &p, &ws, &inp, FOLLOW),
+            Gate::Hold {
+                target: hand,
+                stop_distance_m: 0.12,
+                cap_m_s: 0.25,
+                status: ControlStatus::Following,
+            }
+        );
+        for v in [0.1, -0.5] {
+            assert_eq!(anticipate(&moving(v), &p, &ws, &inp, FOLLOW), FOLLOW, "{v}");
+        }
+        // The same fast hand 0.6 m from the tool, 0.48 m beyond the stop distance (more than
+        // 0.5 m/s × 0.417 s): followed (the tool gains ground while the hand is far).
+        let far_tool = hand + u * 0.6;
+        assert!(in_meeting_zone(false, &hand, &ws));
+        assert_eq!(
+            anticipate(&fast, &p, &ws, &input(&hand, &far_tool, true), FOLLOW),
+            FOLLOW
+        );
+        // Outside V_OS the brake of rule 1 stays.
+        assert_eq!(
+            anticipate(&fast, &p, &ws, &input(&hand, &tool, false), FOLLOW),
+            Gate::Brake(ControlStatus::OutsideOperationalSpace)
         );
     }
 
