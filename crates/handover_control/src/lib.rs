@@ -129,8 +129,8 @@ pub use config::{
 pub use controller::{
     ClosestPair, ControlTerms, Controller, ControllerInput, ControllerOutput, ControllerState,
     HumanSensing, LinkTerm, MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M,
-    REQUIRED_BODY_PART, SsmReport, TCP_CAP_MARGIN, TOWARD_NONE_CONFIRM_TICKS,
-    heading_for_no_meeting_sphere,
+    NO_MEETING_SPHERE_MIN_LEAD_M, REQUIRED_BODY_PART, SsmReport, TCP_CAP_MARGIN,
+    TOWARD_NONE_CONFIRM_TICKS, heading_for_no_meeting_sphere,
 };
 pub use predict::{ReachPrediction, ReachPredictor, minimum_jerk_fraction};
 pub use ready::{

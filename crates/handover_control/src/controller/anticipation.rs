@@ -20,15 +20,28 @@ pub const MEETING_ZONE_HYSTERESIS_M: f64 = 0.03;
 /// ([`heading_for_no_meeting_sphere`]).
 pub const NO_MEETING_SPHERE_MARGIN_M: f64 = 0.1;
 
+/// Shortest distance (m) between two points of a reach (the fitted endpoint and the sensed
+/// hand, or the fitted rest point and the endpoint) from which the direction between them
+/// counts as a heading in [`heading_for_no_meeting_sphere`]. 0.05 m: the fused hand moves
+/// about 0.01 m from frame to frame by noise alone, and a fit whose endpoint lies within a
+/// few centimetres of a hand still moving fast (it falls short early in a reach) points
+/// anywhere; on test 4 at 1.0 T such endpoints, 0.005–0.01 m from the hand 0.5 m before the
+/// meeting spheres, sent the tool back toward the ready point on 3 ticks of a reach toward
+/// the low left sphere.
+pub const NO_MEETING_SPHERE_MIN_LEAD_M: f64 = 0.05;
+
 /// The "none of them" hypothesis beside the posterior over the meeting spheres (which is
 /// normalised over the spheres, so it names one even for a reach toward none, such as a
 /// hand going to the head or to the table): true if the ray from the sensed `hand` (m,
-/// world) toward the fitted endpoint `endpoint_m`, `{p_h + t u, t ≥ 0}` with
-/// `u = (endpoint − p_h)/|endpoint − p_h|` (the hand itself when the two coincide within
-/// 1 mm), passes farther than `r + NO_MEETING_SPHERE_MARGIN_M` from every meeting sphere's
-/// center. A ray, not the endpoint: early in a reach the fit falls short and half-way
+/// world) along the reach's heading, `{p_h + t u, t ≥ 0}`, passes farther than
+/// `r + NO_MEETING_SPHERE_MARGIN_M` from every meeting sphere's center. The heading `u` is
+/// the direction from the hand toward the fitted endpoint, `(endpoint − p_h)/|endpoint −
+/// p_h|`, when the endpoint is at least [`NO_MEETING_SPHERE_MIN_LEAD_M`] ahead of the hand;
+/// else the fitted reach's own direction, from its rest point to its endpoint, when those
+/// are that far apart; else (no direction at all) the test is on the hand itself
+/// (`|p_h − c|`). A ray, not the endpoint: early in a reach the fit falls short and half-way
 /// through a curved recorded reach it overshoots by metres, but it points where the hand is
-/// heading.
+/// heading; an endpoint a few millimetres from the hand points nowhere in particular.
 ///
 /// With no meeting spheres at all every reach counts as toward none of them (the test is
 /// vacuously true); a validated workspace has at least one (`Workspace::validate`).
@@ -37,15 +50,17 @@ pub fn heading_for_no_meeting_sphere(
     hand: &Point3,
     workspace: &Workspace,
 ) -> bool {
-    let to_end = prediction.endpoint_m - hand;
-    let n = to_end.norm();
+    let lead = prediction.endpoint_m - hand;
+    let reach = prediction.endpoint_m - prediction.start_m;
+    let heading = [lead, reach]
+        .into_iter()
+        .find(|d| d.norm() >= NO_MEETING_SPHERE_MIN_LEAD_M)
+        .map(|d| d / d.norm());
     workspace.meeting_spheres.iter().all(|s| {
         let to_c = s.center_m - hand;
-        let miss = if n < 1e-3 {
-            to_c.norm()
-        } else {
-            let u = to_end / n;
-            (to_c - u * to_c.dot(&u).max(0.0)).norm()
+        let miss = match heading {
+            Some(u) => (to_c - u * to_c.dot(&u).max(0.0)).norm(),
+            None => to_c.norm(),
         };
         miss > s.radius_m + NO_MEETING_SPHERE_MARGIN_M
     })
@@ -985,6 +1000,41 @@ mod tests {
             anticipate(&idle, &p, &ws, &input(&mid, &off, true), FOLLOW),
             FOLLOW
         );
+    }
+
+    /// A fitted endpoint within [`NO_MEETING_SPHERE_MIN_LEAD_M`] of the hand gives no
+    /// heading: the fitted reach's own direction (rest point to endpoint) is judged instead,
+    /// so a reach toward a sphere whose fit falls short at the hand is not "none of them";
+    /// a resolvable lead away from every sphere still is, and so is a fit without any
+    /// direction with the hand far from every sphere.
+    #[test]
+    fn an_endpoint_at_the_hand_gives_no_heading_toward_none() {
+        let ws = Workspace::default();
+        let c = ws.meeting_spheres[3].center_m;
+        // A reach from 0.6 m beyond the low left sphere toward it, a tenth of the way on,
+        // the hand still farther than r + margin from every center.
+        let start = c + Vector3::new(0.6, -0.1, 0.1);
+        let hand = start + (c - start) * 0.1;
+        let far = ws
+            .meeting_spheres
+            .iter()
+            .all(|s| (hand - s.center_m).norm() > s.radius_m + NO_MEETING_SPHERE_MARGIN_M);
+        assert!(far);
+        let mut pr = *predictor_toward(&ws, 3, 0.5).prediction().unwrap();
+        pr.start_m = start;
+        // The fit's endpoint 6 mm behind the hand (away from the spheres): the old ray from
+        // the hand toward it said "none of them".
+        let back = Vector3::new(1.0, 0.0, 0.2).normalize();
+        pr.endpoint_m = hand + back * 0.006;
+        assert!(!heading_for_no_meeting_sphere(&pr, &hand, &ws));
+        // A resolvable lead away from every sphere: none of them.
+        pr.endpoint_m = hand + back * 2.0 * NO_MEETING_SPHERE_MIN_LEAD_M;
+        assert!(heading_for_no_meeting_sphere(&pr, &hand, &ws));
+        // No direction at all (rest point, endpoint and hand within millimetres): the hand
+        // itself, far from every sphere.
+        pr.endpoint_m = hand + back * 0.006;
+        pr.start_m = hand - back * 0.006;
+        assert!(heading_for_no_meeting_sphere(&pr, &hand, &ws));
     }
 
     /// Issue 15 review: once a reach was decided toward none of the meeting spheres

@@ -50,8 +50,8 @@ mod tcp_cap;
 mod whole_arm;
 
 pub use anticipation::{
-    MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, REQUIRED_BODY_PART,
-    TOWARD_NONE_CONFIRM_TICKS, heading_for_no_meeting_sphere,
+    MEETING_ZONE_HYSTERESIS_M, NO_MEETING_SPHERE_MARGIN_M, NO_MEETING_SPHERE_MIN_LEAD_M,
+    REQUIRED_BODY_PART, TOWARD_NONE_CONFIRM_TICKS, heading_for_no_meeting_sphere,
 };
 pub use input::{ControllerInput, HumanSensing};
 pub use output::{ClosestPair, ControlTerms, ControllerOutput, LinkTerm, SsmReport};
