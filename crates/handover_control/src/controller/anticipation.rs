@@ -318,18 +318,20 @@ pub(super) fn anticipate(
         cap_m_s: input.cap_m_s,
         status,
     };
+    // Hold at the hand's stop distance: backing off if it comes inside, the avoidance on.
+    let hold_off_hand = |status| Gate::Hold {
+        target: *input.hand,
+        stop_distance_m: input.stop_distance_m,
+        cap_m_s: input.cap_m_s,
+        status,
+    };
     let near_tool = (input.hand - input.tool).norm() < input.stop_distance_m + pr.guard_m;
     if near_tool && input.sigma_m > params.uncertainty.max_hand_over_sigma_m {
         // Near the hand on a hand too uncertain to declare the hand-over on (typically the
         // arm hides it from a sensor and the inferred hand is biased by more than its σ
         // says): hold instead of creeping after it, backing off if it comes inside the stop
         // distance; the hand-over waits for a certain hand.
-        return Gate::Hold {
-            target: *input.hand,
-            stop_distance_m: input.stop_distance_m,
-            cap_m_s: input.cap_m_s,
-            status: ControlStatus::UncertainInput,
-        };
+        return hold_off_hand(ControlStatus::UncertainInput);
     }
     if input.in_meeting_zone || near_tool {
         // The hand still coming at the tool fast: the tool does not advance toward it (the
@@ -344,12 +346,7 @@ pub(super) fn anticipate(
                 input.stop_distance_m,
             )
         {
-            return Gate::Hold {
-                target: *input.hand,
-                stop_distance_m: input.stop_distance_m,
-                cap_m_s: input.cap_m_s,
-                status: ControlStatus::Following,
-            };
+            return hold_off_hand(ControlStatus::Following);
         }
         return hand_or_brake();
     }

@@ -215,23 +215,9 @@ impl Controller {
         // The state is borrowed in place beside the other fields (it holds the predictor's
         // sample buffers, about 5 KB: moving it out and back each tick costs more than the
         // rest of the bookkeeping).
-        let Self {
-            params,
-            workspace,
-            state,
-            tool_capsule,
-            scratch,
-            output,
-        } = self;
-        let mut parts = Parts {
-            params,
-            workspace,
-            tool_capsule: *tool_capsule,
-            scratch,
-            output,
-        };
+        let (mut parts, state) = self.split();
         parts.step(model, data, state, input);
-        output
+        parts.output
     }
 
     /// One tick with an explicit `state` (read and updated). Does not allocate.
@@ -245,23 +231,29 @@ impl Controller {
         state: &mut ControllerState,
         input: &ControllerInput<'_>,
     ) -> &ControllerOutput {
+        let (mut parts, _) = self.split();
+        parts.step(model, data, state, input);
+        parts.output
+    }
+
+    /// The fields a step reads and writes, beside the controller's own state.
+    fn split(&mut self) -> (Parts<'_>, &mut ControllerState) {
         let Self {
             params,
             workspace,
+            state,
             tool_capsule,
             scratch,
             output,
-            ..
         } = self;
-        let mut parts = Parts {
+        let parts = Parts {
             params,
             workspace,
             tool_capsule: *tool_capsule,
             scratch,
             output,
         };
-        parts.step(model, data, state, input);
-        output
+        (parts, state)
     }
 }
 
