@@ -84,6 +84,8 @@ fn stream_into_live_through_the_binary_writes_the_summary() {
     assert!(s["dropped"]["malformed"].as_u64().unwrap() > 0);
     assert!(s["ticks"].as_u64().unwrap() > 30);
     assert!(s["commands"].as_u64().unwrap() > 100);
+    // The receiver ran the cache warm-up between frame sets (on by default).
+    assert!(s["warm_ups"].as_u64().unwrap() > 0, "{text}");
     assert!(
         s["latency"]["receive_to_command_us"]["p99"]
             .as_f64()

@@ -150,6 +150,7 @@ struct Session {
     busy_poll: bool,
     pinned: bool,
     sender_process: bool,
+    no_warm_up: bool,
 }
 
 fn realtime_session(session: Session) {
@@ -158,6 +159,7 @@ fn realtime_session(session: Session) {
         busy_poll,
         pinned,
         sender_process,
+        no_warm_up,
     } = session;
     let seconds = session_seconds();
     // The sender process prepares its plan while this one does.
@@ -178,6 +180,7 @@ fn realtime_session(session: Session) {
     opts.duration_s = Some(seconds + 0.2);
     opts.realtime_priority = realtime_priority;
     opts.busy_poll = busy_poll;
+    opts.warm_up = !no_warm_up;
     if pinned {
         opts.pin_cpus = vec![1];
     }
@@ -246,9 +249,11 @@ fn realtime_session(session: Session) {
     let l = &summary.latency;
     let f = |p: Option<f64>| p.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
     println!(
-        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}, busy poll {busy_poll}, pinned {pinned}, sender process {sender_process}: {sent} frames sent, {} received, {} ticks, {} commands ({} at the robot), {} slots missed",
+        "live session {seconds} s, SCHED_FIFO priority {realtime_priority:?}, busy poll {busy_poll}, pinned {pinned}, sender process {sender_process}, warm-up {}: {sent} frames sent, {} received, {} ticks ({} warm-ups), {} commands ({} at the robot), {} slots missed",
+        !no_warm_up,
         summary.frames_received,
         summary.ticks,
+        summary.warm_ups,
         summary.commands,
         received_by_robot,
         summary.command_slots_missed
@@ -319,6 +324,15 @@ fn main() {
             },
             "process" => Session {
                 sender_process: true,
+                ..Session::default()
+            },
+            "cold" => Session {
+                no_warm_up: true,
+                ..Session::default()
+            },
+            "cold_process" => Session {
+                sender_process: true,
+                no_warm_up: true,
                 ..Session::default()
             },
             other => {

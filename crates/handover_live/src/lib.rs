@@ -38,6 +38,6 @@ pub use live::{
     MIN_TICK_SPACING_PERIODS, OBSERVER_CHANNEL_CAPACITY, RESERVED_SENSOR_NAME,
     SENDER_RESTART_FRAMES_BACK, SENDER_RESTART_GAP_PERIODS, SENSOR_LOST_PERIODS,
     STOPPED_JOINT_SPEED_RAD_S, SensorCounts, TIMER_TICK_PERIODS, TickInfo, TickSnapshot,
-    WAIT_FOR_SENSORS_PERIODS, run_live, write_summary,
+    WAIT_FOR_SENSORS_PERIODS, WARM_UP_LEAD_S, run_live, write_summary,
 };
 pub use stream::{StreamFaults, StreamPlan, StreamReport, Streamer, stream};

@@ -154,6 +154,42 @@ pub struct LiveOptions {
     /// finds its code and data in the same core's caches; on a machine with spare cores,
     /// give it one of its own.
     pub pin_cpus: Vec<usize>,
+    /// Cache warm-up (on by default; `--no-warm-up` turns it off): [`WARM_UP_LEAD_S`]
+    /// before the next frame set is due, the receiver runs one tick's fusion and control on
+    /// a copy of the loop's core ([`LiveLoop::warm_up`]), whose result is thrown away, so
+    /// that the real tick finds its code and the shared model in the core's caches rather
+    /// than cold after the 33 ms the CPU slept between frames (the cold tick is about three
+    /// times the warm one on this project's 2-vCPU VM). It changes no command.
+    pub warm_up: bool,
+}
+
+/// How long before the next frame set is due (the last tick + one sensor period) the
+/// receiver runs the cache warm-up ([`LiveOptions::warm_up`]), in seconds: long enough for
+/// the cold warm-up itself (about 50–70 µs) and the arrival jitter of the frames (p99 about
+/// 0.3 ms on loopback), short enough that the caches are still warm when the frame comes.
+pub const WARM_UP_LEAD_S: f64 = 0.001;
+
+/// Waits up to `timeout_ns` for `socket` to have a datagram (`ppoll`, a high-resolution
+/// timeout); `true` when it has one (or a signal interrupted the wait: the caller receives,
+/// and a blocking receive has its own timeout).
+///
+/// # Errors
+/// [`LiveError::Io`] on a poll error other than an interruption.
+fn wait_readable(socket: &UdpSocket, timeout_ns: i64) -> Result<bool> {
+    use nix::poll::{PollFd, PollFlags, ppoll};
+    use std::os::fd::AsFd as _;
+    let mut fds = [PollFd::new(socket.as_fd(), PollFlags::POLLIN)];
+    let timeout = nix::sys::time::TimeSpec::from_duration(std::time::Duration::from_nanos(
+        timeout_ns.max(0) as u64,
+    ));
+    match ppoll(&mut fds, Some(timeout), None) {
+        Ok(n) => Ok(n > 0),
+        Err(nix::errno::Errno::EINTR) => Ok(true),
+        Err(e) => Err(LiveError::io(
+            "waiting on the sensor port",
+            std::io::Error::from_raw_os_error(e as i32),
+        )),
+    }
 }
 
 impl LiveOptions {
@@ -175,6 +211,7 @@ impl LiveOptions {
             realtime_priority: None,
             busy_poll: false,
             pin_cpus: Vec::new(),
+            warm_up: true,
         }
     }
 
@@ -575,6 +612,9 @@ pub struct LiveSummary {
     pub single_sensor_ticks: u64,
     /// Timer ticks (no new frame).
     pub timer_ticks: u64,
+    /// Cache warm-ups run ([`LiveOptions::warm_up`]; at most one per tick, 0 with
+    /// `--no-warm-up`).
+    pub warm_ups: u64,
     /// Ticks fired by the wait deadline (some live sensor's frame missing).
     pub deadline_ticks: u64,
     /// Ticks not kept for the metrics (beyond the preallocated capacity).
@@ -705,6 +745,14 @@ pub struct LiveLoop {
     model: ArmModel,
     servo: FirstOrderServo,
     core: TickCore,
+    // The cache warm-up's own core (a clone of `core` at the start; it sees each tick's
+    // views once, one warm-up later), views and data time of the last tick, and its output.
+    warm_up: bool,
+    warm_core: TickCore,
+    warm_views: [Option<Skeleton>; MAX_SENSORS],
+    warm_t_data: TimeNs,
+    warm_qd_cmd: Vec<f64>,
+    warm_ups: u64,
     workspace: Workspace,
     slots: Vec<SensorSlot>,
     names: Arc<[String]>,
@@ -927,6 +975,12 @@ impl LiveLoop {
             cmd_data: setup.model.new_data(),
             model: setup.model.clone(),
             servo: setup.servo.clone(),
+            warm_up: options.warm_up,
+            warm_core: core.clone(),
+            warm_views: [None; MAX_SENSORS],
+            warm_t_data: start,
+            warm_qd_cmd: vec![0.0; n],
+            warm_ups: 0,
             core,
             workspace: s.workspace.clone(),
             slots,
@@ -1289,6 +1343,45 @@ impl LiveLoop {
         t
     }
 
+    /// When the next cache warm-up is due ([`LiveOptions::warm_up`]): [`WARM_UP_LEAD_S`]
+    /// before the next frame set, one sensor period after the last tick; `None` when it is
+    /// off, before the first tick, or already run for this period.
+    pub fn warm_up_at(&self) -> Option<TimeNs> {
+        let last = self.last_tick_at?;
+        if !self.warm_up || self.warm_t_data == TimeNs(i64::MIN) {
+            return None;
+        }
+        Some(TimeNs(
+            last.0 + self.period_ns - (WARM_UP_LEAD_S * 1e9) as i64,
+        ))
+    }
+
+    /// The cache warm-up: the last tick's fusion and control again, on the warm-up's own
+    /// core (a clone of the loop's, so the loop's state, commands and records are not
+    /// touched), with the last tick's views, data time and arm state; the result is thrown
+    /// away. It runs the same code on the same model as the next tick will, so that tick
+    /// finds them in the caches. Allocates nothing. Runs once per tick: it marks itself done
+    /// until the next one ([`LiveLoop::warm_up_at`] is `None` until then).
+    pub fn warm_up(&mut self) {
+        if self.warm_t_data == TimeNs(i64::MIN) {
+            return;
+        }
+        let views = self.warm_views;
+        let _ = self.warm_core.sense_and_control(
+            &self.model,
+            Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
+            &self.q,
+            &self.qd,
+            self.warm_t_data,
+            self.period_s,
+            &mut self.warm_qd_cmd,
+        );
+        std::hint::black_box(&self.warm_qd_cmd);
+        // Done for this period: the next tick sets the data time again.
+        self.warm_t_data = TimeNs(i64::MIN);
+        self.warm_ups += 1;
+    }
+
     /// Runs what is due at the clock's time: a tick (deadline or timer), the robot-state
     /// watchdog, and the scheduled commands.
     pub fn poll(&mut self, clock: &dyn Clock) {
@@ -1460,6 +1553,8 @@ impl LiveLoop {
             ),
             None => self.period_s,
         };
+        self.warm_views = views;
+        self.warm_t_data = t_data;
         let c = self.core.sense_and_control(
             &self.model,
             Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
@@ -1719,6 +1814,7 @@ impl LiveLoop {
             stale_ticks: self.stale_ticks,
             single_sensor_ticks: self.single_sensor_ticks,
             timer_ticks: self.timer_ticks,
+            warm_ups: self.warm_ups,
             deadline_ticks: self.deadline_ticks,
             ticks_not_recorded: self.ticks_not_recorded,
             commands: self.commands,
@@ -2118,6 +2214,9 @@ impl LiveRunner {
     ///   between, so `receive_to_command_us` is the work itself (no cross-thread wake-up,
     ///   which on a virtual machine costs 50–100 µs). Datagrams that arrive while it works
     ///   wait in the kernel's socket buffer.
+    ///   Between frames, [`WARM_UP_LEAD_S`] before the next set is due, it runs the cache
+    ///   warm-up ([`LiveOptions::warm_up`], [`LiveLoop::warm_up`]); it waits for that time
+    ///   with `ppoll` on the socket, so a datagram that comes first is received at once.
     /// - the **scheduler** sleeps until the next thing due ([`LiveLoop::next_wakeup`]: a
     ///   command slot, a tick deadline, the watchdog), reads the robot-state port, and runs
     ///   [`LiveLoop::poll`]. The receiver wakes it early when a datagram moved that time
@@ -2211,7 +2310,28 @@ impl LiveRunner {
                     let _ = ready_tx.send(started.is_ok());
                     let _pinned = started?;
                     let mut rbuf = vec![0u8; 65_536];
+                    // When the cache warm-up is due (`LiveLoop::warm_up_at`), and a due
+                    // time passed while a datagram was handled (skipped: the frame set
+                    // may be about to arrive).
+                    let mut warm_at: Option<TimeNs> = None;
+                    let mut skipped: Option<TimeNs> = None;
                     while !done.load(Ordering::Relaxed) {
+                        if let Some(at) = warm_at.filter(|&at| !busy_poll && Some(at) != skipped) {
+                            // SO_RCVTIMEO counts in jiffies (4 ms here): the wait until
+                            // the warm-up is a ppoll, whose timeout is a high-resolution
+                            // timer.
+                            let left_ns = at.0 - clock.now().0;
+                            if left_ns <= 0 {
+                                skipped = Some(at);
+                            } else if wait_readable(&socket, left_ns)? {
+                                // A datagram came first: receive it.
+                            } else {
+                                let mut l = lock_loop(live)?;
+                                l.warm_up();
+                                warm_at = l.warm_up_at();
+                                continue;
+                            }
+                        }
                         match socket.recv(&mut rbuf) {
                             Ok(n) => {
                                 let received = clock.now();
@@ -2219,6 +2339,7 @@ impl LiveRunner {
                                 let wake = {
                                     let mut l = lock_loop(live)?;
                                     l.on_datagram_at(&rbuf[..n], received, clock);
+                                    warm_at = l.warm_up_at();
                                     l.next_wakeup()
                                 };
                                 if wake.0 < planned_wake.load(Ordering::Acquire) {

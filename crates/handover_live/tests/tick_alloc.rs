@@ -3,7 +3,8 @@
 //! formatted and sent) and the scheduled commands leaves the heap untouched. Covered too:
 //! a frame gap of 0.4 s (timer ticks on stale input and the watchdog's brake), the live
 //! view's snapshots (a no-op observer: the snapshot and its `try_send`), and the shutdown
-//! brake (`begin_stop` 0.5 s before the end).
+//! brake (`begin_stop` 0.5 s before the end), and the cache warm-up before each frame set
+//! (`LiveLoop::warm_up`).
 //!
 //! Not covered, and not allocation-free: a rejected datagram. The reader's error (the
 //! field, reason and offset as text, in a boxed `serde_json::Error`) is built and then
@@ -109,6 +110,10 @@ fn ticks_and_commands_allocate_nothing() {
             clock.set(TimeNs(wake.0.max(clock.now().0 + 1_000)));
             live.poll(&clock);
         }
+        // The cache warm-up the receiver runs before the frame set (`LiveLoop::warm_up`).
+        if live.warm_up_at().is_some_and(|w| w <= *at) {
+            live.warm_up();
+        }
         clock.set(*at);
         if !stopping && *at >= stop_at {
             live.begin_stop(clock.now());
@@ -137,6 +142,11 @@ fn ticks_and_commands_allocate_nothing() {
         summary.events
     );
     assert!(ticks > 150, "{ticks} ticks");
+    assert!(
+        summary.warm_ups > 100,
+        "{} cache warm-ups ran",
+        summary.warm_ups
+    );
     assert!(received > 2000, "{received} commands at the robot");
     assert!(reached, "the hand-over was reached");
     assert_eq!(

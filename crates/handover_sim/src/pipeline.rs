@@ -116,8 +116,9 @@ pub struct SensedControl {
 
 /// Stages 2–5 of a tick, shared by the offline [`Pipeline`] and the live loop
 /// (`handover_live`): the duplex fusion, the hand target and body capsules, the controller
-/// and the arm's kinematic state. Does not allocate per tick.
-#[derive(Debug)]
+/// and the arm's kinematic state. Does not allocate per tick. A clone is an independent core
+/// in the same state (the live loop's cache warm-up runs one).
+#[derive(Debug, Clone)]
 pub struct TickCore {
     data: ArmData,
     controller: Controller,

@@ -53,6 +53,11 @@ pub(crate) struct Args {
     /// are handled with warm caches (lower receive -> command latency); costs one core.
     #[arg(long)]
     busy_poll: bool,
+    /// Turn off the cache warm-up: by default, 1 ms before each frame set is due the
+    /// receiver runs one tick's fusion and control on a copy of the loop (result thrown
+    /// away), so the real tick finds its code in the caches; it changes no command.
+    #[arg(long)]
+    no_warm_up: bool,
     /// Pin the receiver thread (which runs the ticks) to CPU R and the scheduler thread to
     /// CPU S (default: R too), e.g. `--pin-cpus 1` or `--pin-cpus 1,0`; by default the
     /// kernel places them.
@@ -176,6 +181,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
     options.fixed_cycle = args.fixed_cycle;
     options.realtime_priority = args.realtime_priority;
     options.busy_poll = args.busy_poll;
+    options.warm_up = !args.no_warm_up;
     options.pin_cpus = args.pin_cpus;
     let stop = Arc::new(AtomicBool::new(false));
     {
