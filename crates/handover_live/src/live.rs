@@ -155,19 +155,23 @@ pub struct LiveOptions {
     /// give it one of its own.
     pub pin_cpus: Vec<usize>,
     /// Cache warm-up (on by default; `--no-warm-up` turns it off): [`WARM_UP_LEAD_S`]
-    /// before the next frame set is due, the receiver runs one tick's fusion and control on
-    /// a copy of the loop's core ([`LiveLoop::warm_up`]), whose result is thrown away, so
-    /// that the real tick finds its code and the shared model in the core's caches rather
-    /// than cold after the 33 ms the CPU slept between frames (the cold tick is about three
-    /// times the warm one on this project's 2-vCPU VM). It changes no command.
+    /// before the next frame set is due, the receiver runs one tick's work on copies
+    /// ([`LiveLoop::warm_up`]: the last datagram's parse, fusion and control on a clone of
+    /// the loop's core, the servo step, the command's kinematics and text, not sent), whose
+    /// result is thrown away, so that the real tick finds its code and the shared model in
+    /// the CPU's caches rather than cold after the 33 ms the CPU slept between frames (on
+    /// this project's 2-vCPU VM the median `receive_to_command_us` falls from about 47 to
+    /// 26 µs). It changes no tick, command or record. Not with `busy_poll`.
     pub warm_up: bool,
 }
 
 /// How long before the next frame set is due (the last tick + one sensor period) the
 /// receiver runs the cache warm-up ([`LiveOptions::warm_up`]), in seconds: long enough for
-/// the cold warm-up itself (about 50–70 µs) and the arrival jitter of the frames (p99 about
-/// 0.3 ms on loopback), short enough that the caches are still warm when the frame comes.
-pub const WARM_UP_LEAD_S: f64 = 0.001;
+/// the cold warm-up itself (about 50 µs), short enough that the caches are still warm when
+/// the frame comes. Measured (BENCHMARKS.md, "Live loop"): 1 ms, 0.5 ms and 0.3 ms gave
+/// about the same latency (with the fusion and control warmed only); at 0.3 ms 14–22 % of
+/// the ticks had no warm-up (their frames came before it), at 0.5 ms and 1 ms 6–7 %.
+pub const WARM_UP_LEAD_S: f64 = 0.0005;
 
 /// Waits up to `timeout_ns` for `socket` to have a datagram (`ppoll`, a high-resolution
 /// timeout); `true` when it has one (or a signal interrupted the wait: the caller receives,
@@ -752,6 +756,12 @@ pub struct LiveLoop {
     warm_views: [Option<Skeleton>; MAX_SENSORS],
     warm_t_data: TimeNs,
     warm_qd_cmd: Vec<f64>,
+    // The last accepted datagram (parsed again), the servo's and the command's scratch.
+    warm_datagram: Vec<u8>,
+    warm_q1: Vec<f64>,
+    warm_qd1: Vec<f64>,
+    warm_cmd_data: ArmData,
+    warm_cmd_buf: Vec<u8>,
     warm_ups: u64,
     workspace: Workspace,
     slots: Vec<SensorSlot>,
@@ -980,6 +990,11 @@ impl LiveLoop {
             warm_views: [None; MAX_SENSORS],
             warm_t_data: start,
             warm_qd_cmd: vec![0.0; n],
+            warm_datagram: Vec::with_capacity(MAX_DATAGRAM_BYTES),
+            warm_q1: vec![0.0; n],
+            warm_qd1: vec![0.0; n],
+            warm_cmd_data: setup.model.new_data(),
+            warm_cmd_buf: Vec::with_capacity(1024),
             warm_ups: 0,
             core,
             workspace: s.workspace.clone(),
@@ -1190,6 +1205,11 @@ impl LiveLoop {
         if !msg.is_finite() {
             return Err((DropReason::Malformed, None));
         }
+        if self.warm_up {
+            // For the warm-up's parse (within the capacity reserved: no allocation).
+            self.warm_datagram.clear();
+            self.warm_datagram.extend_from_slice(bytes);
+        }
         let i = self
             .slots
             .iter()
@@ -1356,18 +1376,28 @@ impl LiveLoop {
         ))
     }
 
-    /// The cache warm-up: the last tick's fusion and control again, on the warm-up's own
-    /// core (a clone of the loop's, so the loop's state, commands and records are not
-    /// touched), with the last tick's views, data time and arm state; the result is thrown
-    /// away. It runs the same code on the same model as the next tick will, so that tick
-    /// finds them in the caches. Allocates nothing. Runs once per tick: it marks itself done
-    /// until the next one ([`LiveLoop::warm_up_at`] is `None` until then).
+    /// The cache warm-up: the last tick's work again on copies, with the result thrown
+    /// away: the last accepted datagram parsed and checked, the fusion and the controller on
+    /// the warm-up's own core (a clone of the loop's, so the loop's state, commands and
+    /// records are not touched) with the last tick's views, data time and arm state, the
+    /// servo's step, the command's kinematics and its text (not sent). It runs the same code
+    /// on the same model as the next tick will, so that tick finds them in the caches.
+    /// Allocates nothing. Runs once per tick: it marks itself done until the next one
+    /// ([`LiveLoop::warm_up_at`] is `None` until then).
     pub fn warm_up(&mut self) {
         if self.warm_t_data == TimeNs(i64::MIN) {
             return;
         }
+        // The datagram's parse and checks.
+        if let Ok(msg) = SensorFrameMsg::parse(&self.warm_datagram) {
+            let finite = msg.is_finite();
+            let skeleton = msg.skeleton(self.warm_t_data);
+            let pose = self.slots.first().map(|s| s.world_from_sensor);
+            std::hint::black_box((finite, pose.map(|p| view_in_world(&skeleton, &p))));
+        }
+        // Fusion and control.
         let views = self.warm_views;
-        let _ = self.warm_core.sense_and_control(
+        let c = self.warm_core.sense_and_control(
             &self.model,
             Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
             &self.q,
@@ -1376,7 +1406,34 @@ impl LiveLoop {
             self.period_s,
             &mut self.warm_qd_cmd,
         );
-        std::hint::black_box(&self.warm_qd_cmd);
+        // The servo's step and the command (its kinematics and its text; not sent).
+        self.warm_q1.copy_from_slice(&self.q);
+        self.warm_qd1.copy_from_slice(&self.qd);
+        self.warm_core.servo_advance(
+            &self.model,
+            &self.servo,
+            c.status,
+            &mut self.warm_q1,
+            &mut self.warm_qd1,
+            &self.warm_qd_cmd,
+            self.period_s,
+        );
+        forward_kinematics(&self.model, &mut self.warm_cmd_data, &self.warm_q1);
+        let tool = self.warm_cmd_data.base_from_tip.translation.vector;
+        let mut q = [0.0; ROBOT_DOF];
+        let mut qd = [0.0; ROBOT_DOF];
+        q.copy_from_slice(&self.warm_q1[..ROBOT_DOF]);
+        qd.copy_from_slice(&self.warm_qd1[..ROBOT_DOF]);
+        format_robot_command(
+            &mut self.warm_cmd_buf,
+            self.warm_t_data.as_secs_f64(),
+            &q,
+            &qd,
+            &[tool.x, tool.y, tool.z],
+            c.status.name(),
+            c.phase.name(),
+        );
+        std::hint::black_box(&self.warm_cmd_buf);
         // Done for this period: the next tick sets the data time again.
         self.warm_t_data = TimeNs(i64::MIN);
         self.warm_ups += 1;

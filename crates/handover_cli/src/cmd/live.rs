@@ -53,9 +53,9 @@ pub(crate) struct Args {
     /// are handled with warm caches (lower receive -> command latency); costs one core.
     #[arg(long)]
     busy_poll: bool,
-    /// Turn off the cache warm-up: by default, 1 ms before each frame set is due the
-    /// receiver runs one tick's fusion and control on a copy of the loop (result thrown
-    /// away), so the real tick finds its code in the caches; it changes no command.
+    /// Turn off the cache warm-up: by default, 0.5 ms before each frame set is due, the
+    /// receiver runs one tick's work on copies of the loop (result thrown away, nothing
+    /// sent), so the real tick finds its code in the caches; it changes no command.
     #[arg(long)]
     no_warm_up: bool,
     /// Pin the receiver thread (which runs the ticks) to CPU R and the scheduler thread to
