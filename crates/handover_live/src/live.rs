@@ -173,9 +173,12 @@ pub struct LiveOptions {
 /// the ticks had no warm-up (their frames came before it), at 0.5 ms and 1 ms 6–7 %.
 pub const WARM_UP_LEAD_S: f64 = 0.0005;
 
+/// How often (ns) the waiting receiver without a known warm-up time reads the loop's (a tick
+/// the scheduler ran sets one it would not otherwise see).
+const WARM_UP_REFRESH_NS: i64 = 4_000_000;
+
 /// Waits up to `timeout_ns` for `socket` to have a datagram (`ppoll`, a high-resolution
-/// timeout); `true` when it has one (or a signal interrupted the wait: the caller receives,
-/// and a blocking receive has its own timeout).
+/// timeout); `true` when it has one, `false` on the timeout or an interruption by a signal.
 ///
 /// # Errors
 /// [`LiveError::Io`] on a poll error other than an interruption.
@@ -188,7 +191,8 @@ fn wait_readable(socket: &UdpSocket, timeout_ns: i64) -> Result<bool> {
     ));
     match ppoll(&mut fds, Some(timeout), None) {
         Ok(n) => Ok(n > 0),
-        Err(nix::errno::Errno::EINTR) => Ok(true),
+        // The caller looks again at what is due and waits anew.
+        Err(nix::errno::Errno::EINTR) => Ok(false),
         Err(e) => Err(LiveError::io(
             "waiting on the sensor port",
             std::io::Error::from_raw_os_error(e as i32),
@@ -617,7 +621,7 @@ pub struct LiveSummary {
     /// Timer ticks (no new frame).
     pub timer_ticks: u64,
     /// Cache warm-ups run ([`LiveOptions::warm_up`]; at most one per tick, 0 with
-    /// `--no-warm-up`).
+    /// `--no-warm-up` or `--busy-poll`).
     pub warm_ups: u64,
     /// Ticks fired by the wait deadline (some live sensor's frame missing).
     pub deadline_ticks: u64,
@@ -755,6 +759,8 @@ pub struct LiveLoop {
     warm_core: TickCore,
     warm_views: [Option<Skeleton>; MAX_SENSORS],
     warm_t_data: TimeNs,
+    // When the next warm-up is due (None: off, before the first tick, or run this period).
+    warm_due: Option<TimeNs>,
     warm_qd_cmd: Vec<f64>,
     // The last accepted datagram (parsed again), the servo's and the command's scratch.
     warm_datagram: Vec<u8>,
@@ -989,6 +995,7 @@ impl LiveLoop {
             warm_core: core.clone(),
             warm_views: [None; MAX_SENSORS],
             warm_t_data: start,
+            warm_due: None,
             warm_qd_cmd: vec![0.0; n],
             warm_datagram: Vec::with_capacity(MAX_DATAGRAM_BYTES),
             warm_q1: vec![0.0; n],
@@ -1205,11 +1212,7 @@ impl LiveLoop {
         if !msg.is_finite() {
             return Err((DropReason::Malformed, None));
         }
-        if self.warm_up {
-            // For the warm-up's parse (within the capacity reserved: no allocation).
-            self.warm_datagram.clear();
-            self.warm_datagram.extend_from_slice(bytes);
-        }
+
         let i = self
             .slots
             .iter()
@@ -1265,6 +1268,12 @@ impl LiveLoop {
             return Err((DropReason::Late, Some(i)));
         }
         self.sender_to_received.record_us(delay_s * 1e6);
+        if self.warm_up {
+            // For the warm-up's parse (within the capacity reserved: accepted datagrams are
+            // at most `MAX_DATAGRAM_BYTES`; no allocation).
+            self.warm_datagram.clear();
+            self.warm_datagram.extend_from_slice(bytes);
+        }
         let skeleton = msg.skeleton(now);
         let slot = &mut self.slots[i];
         if slot.pending.is_some() {
@@ -1364,16 +1373,11 @@ impl LiveLoop {
     }
 
     /// When the next cache warm-up is due ([`LiveOptions::warm_up`]): [`WARM_UP_LEAD_S`]
-    /// before the next frame set, one sensor period after the last tick; `None` when it is
-    /// off, before the first tick, or already run for this period.
+    /// before the next frame set, which is expected one sensor period after the last tick's
+    /// data (the receive time of its newest frame; a timer tick's own time); `None` when it
+    /// is off, before the first tick, or already run for this period.
     pub fn warm_up_at(&self) -> Option<TimeNs> {
-        let last = self.last_tick_at?;
-        if !self.warm_up || self.warm_t_data == TimeNs(i64::MIN) {
-            return None;
-        }
-        Some(TimeNs(
-            last.0 + self.period_ns - (WARM_UP_LEAD_S * 1e9) as i64,
-        ))
+        self.warm_due
     }
 
     /// The cache warm-up: the last tick's work again on copies, with the result thrown
@@ -1385,11 +1389,15 @@ impl LiveLoop {
     /// Allocates nothing. Runs once per tick: it marks itself done until the next one
     /// ([`LiveLoop::warm_up_at`] is `None` until then).
     pub fn warm_up(&mut self) {
-        if self.warm_t_data == TimeNs(i64::MIN) {
+        if self.warm_due.is_none() {
             return;
         }
-        // The datagram's parse and checks.
-        if let Ok(msg) = SensorFrameMsg::parse(&self.warm_datagram) {
+        // The datagram's parse and checks (none before the first accepted one: an empty
+        // buffer's error would allocate).
+        if let Some(msg) = (!self.warm_datagram.is_empty())
+            .then(|| SensorFrameMsg::parse(&self.warm_datagram).ok())
+            .flatten()
+        {
             let finite = msg.is_finite();
             let skeleton = msg.skeleton(self.warm_t_data);
             let pose = self.slots.first().map(|s| s.world_from_sensor);
@@ -1434,8 +1442,8 @@ impl LiveLoop {
             c.phase.name(),
         );
         std::hint::black_box(&self.warm_cmd_buf);
-        // Done for this period: the next tick sets the data time again.
-        self.warm_t_data = TimeNs(i64::MIN);
+        // Done for this period: the next tick sets the due time again.
+        self.warm_due = None;
         self.warm_ups += 1;
     }
 
@@ -1612,6 +1620,11 @@ impl LiveLoop {
         };
         self.warm_views = views;
         self.warm_t_data = t_data;
+        // The next frame set is due one period after this one's data (not after the tick:
+        // a deadline or held tick fires up to T/2 after its frames came).
+        self.warm_due = self
+            .warm_up
+            .then(|| TimeNs(t_data.0 + self.period_ns - (WARM_UP_LEAD_S * 1e9) as i64));
         let c = self.core.sense_and_control(
             &self.model,
             Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
@@ -2367,24 +2380,37 @@ impl LiveRunner {
                     let _ = ready_tx.send(started.is_ok());
                     let _pinned = started?;
                     let mut rbuf = vec![0u8; 65_536];
-                    // When the cache warm-up is due (`LiveLoop::warm_up_at`), and a due
-                    // time passed while a datagram was handled (skipped: the frame set
-                    // may be about to arrive).
+                    // When the cache warm-up is due as last read from the loop
+                    // (`LiveLoop::warm_up_at`), and a due time that passed while a
+                    // datagram was handled (skipped: the frame set may be about to arrive).
                     let mut warm_at: Option<TimeNs> = None;
                     let mut skipped: Option<TimeNs> = None;
                     while !done.load(Ordering::Relaxed) {
-                        if let Some(at) = warm_at.filter(|&at| !busy_poll && Some(at) != skipped) {
-                            // SO_RCVTIMEO counts in jiffies (4 ms here): the wait until
-                            // the warm-up is a ppoll, whose timeout is a high-resolution
-                            // timer.
-                            let left_ns = at.0 - clock.now().0;
+                        if !busy_poll {
+                            // Without a blocking receive: a ppoll until a datagram, the
+                            // warm-up's time or, without one, `WARM_UP_REFRESH_NS` (the
+                            // scheduler's ticks set a due time the receiver must read).
+                            // SO_RCVTIMEO counts in jiffies (4 ms here); ppoll's timeout is
+                            // a high-resolution timer.
+                            let target = warm_at.filter(|&at| Some(at) != skipped);
+                            let left_ns = match target {
+                                Some(at) => at.0 - clock.now().0,
+                                None => WARM_UP_REFRESH_NS,
+                            };
                             if left_ns <= 0 {
-                                skipped = Some(at);
-                            } else if wait_readable(&socket, left_ns)? {
-                                // A datagram came first: receive it.
-                            } else {
+                                skipped = target;
+                                continue;
+                            }
+                            if !wait_readable(&socket, left_ns)? {
+                                // Timed out (or interrupted): warm up if the loop's own due
+                                // time has come, else learn it.
                                 let mut l = lock_loop(live)?;
-                                l.warm_up();
+                                if let Some(at) = l.warm_up_at()
+                                    && clock.now() >= at
+                                    && Some(at) != skipped
+                                {
+                                    l.warm_up();
+                                }
                                 warm_at = l.warm_up_at();
                                 continue;
                             }

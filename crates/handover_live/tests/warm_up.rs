@@ -78,3 +78,111 @@ fn the_warm_up_changes_no_tick_and_no_command() {
         "the same summary but for the warm-up count"
     );
 }
+
+/// After a tick that waited (fired by the wait deadline when a set misses a dropped frame,
+/// up to T/2 after its frame came), the warm-up is due one period after the tick's data, where the
+/// next frame set comes, not one period after the tick.
+#[test]
+fn after_a_tick_that_waited_the_warm_up_is_due_before_the_next_frame_set() {
+    let case = common::case(0, 4.0);
+    let opts = common::options(&case);
+    // Frames dropped at random: a set missing one frame waits for it until the deadline.
+    let faults = StreamFaults {
+        drop_prob: 0.3,
+        seed: 3,
+        ..StreamFaults::default()
+    };
+    let period_s = 1.0 / case.exp.scenario.rate_hz;
+    let mut seen = 0u64;
+    let mut waited_checked = 0;
+    let (summary, _) = common::run_virtual(
+        &case,
+        case.plan.clone(),
+        &faults,
+        &opts,
+        3.0,
+        |runner, _, _| {
+            let live = runner.live_mut();
+            if live.ticks() != seen {
+                seen = live.ticks();
+                let tick = live.last_tick().unwrap();
+                let expected =
+                    common::T0.0 + ((tick.t_s + period_s - WARM_UP_LEAD_S) * 1e9).round() as i64;
+                let due = live
+                    .warm_up_at()
+                    .expect("a warm-up is due after every tick");
+                assert!(
+                    (due.0 - expected).abs() < 2_000,
+                    "due {} ns after T0, expected {} (tick data {:.4} s, fired {:.4} s)",
+                    due.0 - common::T0.0,
+                    expected - common::T0.0,
+                    tick.t_s,
+                    tick.fired_s
+                );
+                if tick.fired_s - tick.t_s > 0.25 * period_s {
+                    waited_checked += 1;
+                }
+            }
+        },
+    );
+    assert!(
+        summary.deadline_ticks > 20,
+        "{} deadline ticks",
+        summary.deadline_ticks
+    );
+    assert!(
+        waited_checked > 20,
+        "{waited_checked} ticks that waited were checked"
+    );
+}
+
+/// The receiver thread of a real session (`LiveRunner::run` on the wall clock) runs the
+/// warm-up between frame sets: with frames streamed in real time from another thread, most
+/// ticks had one (a tick has none when its set came before the due time was reached, or on
+/// a loaded machine); with `--no-warm-up`, none. Both sessions hand over.
+#[test]
+fn a_real_time_session_warms_up_between_frame_sets() {
+    use handover_live::{LiveRunner, WallClock};
+    use std::sync::atomic::AtomicBool;
+    for warm in [true, false] {
+        let case = common::case(0, 4.5);
+        let mut opts = common::options(&case);
+        opts.duration_s = Some(4.6);
+        opts.warm_up = warm;
+        let clock = WallClock::new();
+        let mut runner = LiveRunner::bind(&case.setup, &opts, None, &clock).expect("bind");
+        let to = runner.sensor_addr().unwrap();
+        let plan = case.plan.clone();
+        let sender = std::thread::spawn(move || {
+            let stop = AtomicBool::new(false);
+            handover_live::stream(plan, &StreamFaults::default(), to, &stop).unwrap()
+        });
+        let stop = AtomicBool::new(false);
+        runner.run(&clock, &stop).expect("the session runs");
+        sender.join().unwrap();
+        let summary = runner.finish(&clock);
+        let frame_ticks = summary.ticks - summary.timer_ticks;
+        eprintln!(
+            "warm-up {warm}: {} warm-ups, {} ticks ({} with frames), receive_to_command_us {:?}",
+            summary.warm_ups, summary.ticks, frame_ticks, summary.latency.receive_to_command_us
+        );
+        assert!(frame_ticks > 100, "{frame_ticks} ticks with frames");
+        if warm {
+            assert!(
+                summary.warm_ups * 2 > frame_ticks,
+                "{} warm-ups over {frame_ticks} ticks with frames",
+                summary.warm_ups
+            );
+        } else {
+            assert_eq!(summary.warm_ups, 0);
+        }
+        assert!(
+            summary
+                .metrics
+                .as_ref()
+                .and_then(|m| m.hand_over_time_s)
+                .is_some(),
+            "the session hands over"
+        );
+    }
+}
