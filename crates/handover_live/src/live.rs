@@ -160,8 +160,8 @@ pub struct LiveOptions {
     /// the loop's core, the servo step, the command's kinematics and text, not sent), whose
     /// result is thrown away, so that the real tick finds its code and the shared model in
     /// the CPU's caches rather than cold after the 33 ms the CPU slept between frames (on
-    /// this project's 2-vCPU VM the median `receive_to_command_us` falls from about 47 to
-    /// 26 µs). It changes no tick, command or record. Not with `busy_poll`.
+    /// this project's 2-vCPU VM the median `receive_to_command_us` falls from 43–63 to
+    /// 23–29 µs). It changes no tick, command or record. Not with `busy_poll`.
     pub warm_up: bool,
 }
 
