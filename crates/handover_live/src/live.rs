@@ -176,6 +176,8 @@ pub const WARM_UP_LEAD_S: f64 = 0.0005;
 /// How often (ns) the waiting receiver without a known warm-up time reads the loop's (a tick
 /// the scheduler ran sets one it would not otherwise see).
 const WARM_UP_REFRESH_NS: i64 = 4_000_000;
+/// The receiver's longest wait for the warm-up's time (ns), so it sees the session's end.
+const RECEIVE_WAIT_MAX_NS: i64 = 50_000_000;
 
 /// Waits up to `timeout_ns` for `socket` to have a datagram (`ppoll`, a high-resolution
 /// timeout); `true` when it has one, `false` on the timeout or an interruption by a signal.
@@ -2316,6 +2318,13 @@ impl LiveRunner {
         self.nonblocking = false;
         let realtime = self.live.realtime_priority;
         let busy_poll = self.live.busy_poll;
+        // The receiver waits in ppoll for the warm-up's time (else it blocks in `recv`).
+        let warming = self.live.warm_up && !busy_poll;
+        // How often it reads the loop's due time when it knows none: at most 4 ms, and a
+        // quarter period at high sensor rates (a tick the scheduler ran sets one at least
+        // T/2 − lead ahead).
+        let refresh_ns = WARM_UP_REFRESH_NS.min(self.live.period_ns / 4).max(100_000);
+        let lead_ns = (WARM_UP_LEAD_S * 1e9) as i64;
         if busy_poll {
             socket
                 .set_nonblocking(true)
@@ -2386,16 +2395,17 @@ impl LiveRunner {
                     let mut warm_at: Option<TimeNs> = None;
                     let mut skipped: Option<TimeNs> = None;
                     while !done.load(Ordering::Relaxed) {
-                        if !busy_poll {
+                        if warming {
                             // Without a blocking receive: a ppoll until a datagram, the
-                            // warm-up's time or, without one, `WARM_UP_REFRESH_NS` (the
-                            // scheduler's ticks set a due time the receiver must read).
-                            // SO_RCVTIMEO counts in jiffies (4 ms here); ppoll's timeout is
-                            // a high-resolution timer.
+                            // warm-up's time or, without one, the refresh time (the
+                            // scheduler's ticks set a due time the receiver must read);
+                            // at most 50 ms, so `done` is seen. SO_RCVTIMEO counts in
+                            // jiffies (4 ms here); ppoll's timeout is a high-resolution
+                            // timer.
                             let target = warm_at.filter(|&at| Some(at) != skipped);
                             let left_ns = match target {
-                                Some(at) => at.0 - clock.now().0,
-                                None => WARM_UP_REFRESH_NS,
+                                Some(at) => (at.0 - clock.now().0).min(RECEIVE_WAIT_MAX_NS),
+                                None => refresh_ns,
                             };
                             if left_ns <= 0 {
                                 skipped = target;
@@ -2403,13 +2413,16 @@ impl LiveRunner {
                             }
                             if !wait_readable(&socket, left_ns)? {
                                 // Timed out (or interrupted): warm up if the loop's own due
-                                // time has come, else learn it.
+                                // time has come and its frame set is not due yet (a due
+                                // time found late, within the lead, is skipped: the set may
+                                // be arriving), else learn it.
                                 let mut l = lock_loop(live)?;
-                                if let Some(at) = l.warm_up_at()
-                                    && clock.now() >= at
-                                    && Some(at) != skipped
-                                {
-                                    l.warm_up();
+                                let now = clock.now();
+                                match l.warm_up_at() {
+                                    Some(at) if Some(at) == skipped || now < at => {}
+                                    Some(at) if now.0 - at.0 < lead_ns => l.warm_up(),
+                                    Some(at) => skipped = Some(at),
+                                    None => {}
                                 }
                                 warm_at = l.warm_up_at();
                                 continue;
