@@ -54,35 +54,37 @@ def tangent(t, p, k):
     return v / np.linalg.norm(v)
 
 
+def line_and_center(r, centers, f):
+    """At fraction `f` of run `r`'s reach: the foot of the true sphere's center on the
+    sensed hand's tangent line, the center, and the true endpoint."""
+    k = np.searchsorted(r["t"], r["onset"] + f * r["T"] + 1e-9) - 1
+    p = r["fused"][k]
+    c = centers[np.linalg.norm(centers - r["end"], axis=1).argmin()]
+    u = tangent(r["t"], r["fused"], k)
+    return p + u * max(0.0, (c - p) @ u), c, r["end"]
+
+
+def error_mm(foot, c, end, w):
+    return 1000 * np.linalg.norm(foot + w * (c - foot) - end)
+
+
 def main():
     centers, runs = load(Path(sys.argv[1]))
     print(f"{len(runs)} recorded predictive runs")
     for f in FRACTIONS:
         print(f"at {int(f * 100)} % of the reach:")
+        at = [(r["test"], line_and_center(r, centers, f)) for r in runs]
         for w in WEIGHTS:
             errors = {}
-            for r in runs:
-                k = np.searchsorted(r["t"], r["onset"] + f * r["T"] + 1e-9) - 1
-                p = r["fused"][k]
-                c = centers[np.linalg.norm(centers - r["end"], axis=1).argmin()]
-                u = tangent(r["t"], r["fused"], k)
-                foot = p + u * max(0.0, (c - p) @ u)
-                e = foot + w * (c - foot)
-                errors.setdefault(r["test"], []).append(1000 * np.linalg.norm(e - r["end"]))
+            for test, (foot, c, end) in at:
+                errors.setdefault(test, []).append(error_mm(foot, c, end, w))
             all_mm = np.concatenate([np.array(v) for v in errors.values()])
             label = {0.0: "line alone", 1.0: "true center"}.get(w, f"w = {w}")
             per = ", ".join(f"{k} {min(v):.0f}-{max(v):.0f}" for k, v in errors.items())
             print(f"  {label:12s} median {np.median(all_mm):6.1f} mm  ({per})")
         # The best w of each run, chosen afterwards with the truth (no rule can do this).
-        best = []
-        for r in runs:
-            k = np.searchsorted(r["t"], r["onset"] + f * r["T"] + 1e-9) - 1
-            p = r["fused"][k]
-            c = centers[np.linalg.norm(centers - r["end"], axis=1).argmin()]
-            u = tangent(r["t"], r["fused"], k)
-            foot = p + u * max(0.0, (c - p) @ u)
-            best.append(min(1000 * np.linalg.norm(foot + w * (c - foot) - r["end"])
-                            for w in np.linspace(0.0, 1.0, 101)))
+        best = [min(error_mm(foot, c, end, w) for w in np.linspace(0.0, 1.0, 101))
+                for _, (foot, c, end) in at]
         print(f"  {'best w/run':12s} median {np.median(best):6.1f} mm  (chosen with the truth)")
 
 

@@ -761,13 +761,13 @@ pub struct LiveLoop {
     warm_core: TickCore,
     warm_views: [Option<Skeleton>; MAX_SENSORS],
     warm_t_data: TimeNs,
-    // When the next warm-up is due (None: off, before the first tick, or run this period).
-    warm_due: Option<TimeNs>,
+    // A warm-up is due for the last tick (false: off, before the first tick, or run).
+    warm_pending: bool,
     warm_qd_cmd: Vec<f64>,
     // The last accepted datagram (parsed again), the servo's and the command's scratch.
     warm_datagram: Vec<u8>,
-    warm_q1: Vec<f64>,
-    warm_qd1: Vec<f64>,
+    warm_q1: [f64; ROBOT_DOF],
+    warm_qd1: [f64; ROBOT_DOF],
     warm_cmd_data: ArmData,
     warm_cmd_buf: Vec<u8>,
     warm_ups: u64,
@@ -997,11 +997,11 @@ impl LiveLoop {
             warm_core: core.clone(),
             warm_views: [None; MAX_SENSORS],
             warm_t_data: start,
-            warm_due: None,
+            warm_pending: false,
             warm_qd_cmd: vec![0.0; n],
             warm_datagram: Vec::with_capacity(MAX_DATAGRAM_BYTES),
-            warm_q1: vec![0.0; n],
-            warm_qd1: vec![0.0; n],
+            warm_q1: [0.0; ROBOT_DOF],
+            warm_qd1: [0.0; ROBOT_DOF],
             warm_cmd_data: setup.model.new_data(),
             warm_cmd_buf: Vec::with_capacity(1024),
             warm_ups: 0,
@@ -1379,7 +1379,9 @@ impl LiveLoop {
     /// data (the receive time of its newest frame; a timer tick's own time); `None` when it
     /// is off, before the first tick, or already run for this period.
     pub fn warm_up_at(&self) -> Option<TimeNs> {
-        self.warm_due
+        // Not after the tick: a deadline or held tick fires up to T/2 after its frames came.
+        self.warm_pending
+            .then(|| TimeNs(self.warm_t_data.0 + self.period_ns - (WARM_UP_LEAD_S * 1e9) as i64))
     }
 
     /// The cache warm-up: the last tick's work again on copies, with the result thrown
@@ -1391,7 +1393,7 @@ impl LiveLoop {
     /// Allocates nothing. Runs once per tick: it marks itself done until the next one
     /// ([`LiveLoop::warm_up_at`] is `None` until then).
     pub fn warm_up(&mut self) {
-        if self.warm_due.is_none() {
+        if !self.warm_pending {
             return;
         }
         // The datagram's parse and checks (none before the first accepted one: an empty
@@ -1430,22 +1432,18 @@ impl LiveLoop {
         );
         forward_kinematics(&self.model, &mut self.warm_cmd_data, &self.warm_q1);
         let tool = self.warm_cmd_data.base_from_tip.translation.vector;
-        let mut q = [0.0; ROBOT_DOF];
-        let mut qd = [0.0; ROBOT_DOF];
-        q.copy_from_slice(&self.warm_q1[..ROBOT_DOF]);
-        qd.copy_from_slice(&self.warm_qd1[..ROBOT_DOF]);
         format_robot_command(
             &mut self.warm_cmd_buf,
             self.warm_t_data.as_secs_f64(),
-            &q,
-            &qd,
+            &self.warm_q1,
+            &self.warm_qd1,
             &[tool.x, tool.y, tool.z],
             c.status.name(),
             c.phase.name(),
         );
         std::hint::black_box(&self.warm_cmd_buf);
-        // Done for this period: the next tick sets the due time again.
-        self.warm_due = None;
+        // Done for this period: the next tick sets it due again.
+        self.warm_pending = false;
         self.warm_ups += 1;
     }
 
@@ -1620,13 +1618,6 @@ impl LiveLoop {
             ),
             None => self.period_s,
         };
-        self.warm_views = views;
-        self.warm_t_data = t_data;
-        // The next frame set is due one period after this one's data (not after the tick:
-        // a deadline or held tick fires up to T/2 after its frames came).
-        self.warm_due = self
-            .warm_up
-            .then(|| TimeNs(t_data.0 + self.period_ns - (WARM_UP_LEAD_S * 1e9) as i64));
         let c = self.core.sense_and_control(
             &self.model,
             Sensed::Views([views[0].as_ref(), views[1].as_ref()]),
@@ -1696,6 +1687,10 @@ impl LiveLoop {
         }
         // Record (off the latency path).
         self.core.update_kinematics(&self.model, &self.q1);
+        // What the cache warm-up repeats before the next frame set.
+        self.warm_views = views;
+        self.warm_t_data = t_data;
+        self.warm_pending = self.warm_up;
         if prev_phase != c.phase || self.ticks == 1 {
             self.push_event(t_data, EventKind::Phase(c.phase));
         }
